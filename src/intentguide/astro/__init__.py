@@ -1,0 +1,1 @@
+"""Relative-orbit dynamics: constants, elements, qnsROE, STM, control/RTN maps, truth."""

@@ -1,0 +1,5 @@
+"""Physical constants, stated once (interfaces.md, "Units, frames, names")."""
+
+MU_M3PS2 = 3.986004415e14  # Earth's gravitational parameter [m^3/s^2] (EGM96/GGM)
+R_E_M = 6378136.3  # Earth's equatorial radius [m]
+J2 = 1.082635819197e-3  # Earth's second zonal harmonic [-]

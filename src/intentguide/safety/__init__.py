@@ -1,0 +1,1 @@
+"""Chance-constrained passive safety: covariance models and the drift-sample constraint."""

@@ -1,0 +1,58 @@
+"""Uncertainty models of the passive-safety constraint (paper supplement eqs. 3-4).
+
+- Navigation: std of each scaled-ROE component = rho(x) * s_k with
+  s = beta * 1e-3 * [0.1, 4, 2, 2, 2, 2] (per metre of range); Sigma_nav = diag((rho s)^2).
+  (The paper writes rho s s^T, rank one and not in m^2; dynamics.md fixes this reading.)
+- Execution: Gates (1963), magnitude std sm = sqrt((2e-3 |u|)^2 + (0.3e-3)^2),
+  direction std sd = sqrt((3e-4 |u|)^2 + (0.3e-3)^2) per transverse axis;
+  Sigma_exe = sm^2 uu^T + sd^2 (I - uu^T). Written as a polynomial in u, so u = 0 is
+  regular: v^T Sigma_exe v = c^2 |v|^2 + km^2 (u.v)^2 + kd^2 (|u|^2 |v|^2 - (u.v)^2).
+- Process noise: Q = 1e-6 I [m^2] per drift sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+NAV_SHAPE = np.array([0.1, 4.0, 2.0, 2.0, 2.0, 2.0]) * 1e-3  # s / beta [per m of range]
+EXE_MAG_PROP = 2e-3  # Gates magnitude proportional error [-]
+EXE_DIR_PROP = 3e-4  # Gates pointing proportional error [rad]
+EXE_FIXED_MPS = 0.3e-3  # Gates fixed error per axis [m/s]
+PROCESS_NOISE_M2 = 1e-6  # per drift sample, times identity [m^2]
+Q_SIGMA = 3.0  # q(Delta): 3-sigma, Delta = 1.35e-3 (one-sided normal)
+
+
+def nav_std_coeffs(beta: float) -> np.ndarray:
+    """s = beta * 1e-3 * [0.1, 4, 2, 2, 2, 2]: nav std per metre of range."""
+    return beta * NAV_SHAPE
+
+
+def nav_cov(rho_m: np.ndarray, beta: float) -> np.ndarray:
+    """Sigma_nav = diag((rho s)^2) for ranges rho (...,) -> (..., 6, 6)."""
+    s = nav_std_coeffs(beta)
+    d = (np.asarray(rho_m)[..., None] * s) ** 2
+    return d[..., None] * np.eye(6)
+
+
+def exe_cov(u_mps: np.ndarray) -> np.ndarray:
+    """Gates execution covariance (..., 3, 3); equals (0.3e-3)^2 I at u = 0."""
+    u = np.asarray(u_mps, float)
+    uu = np.einsum("...i,...j->...ij", u, u)
+    n2 = np.sum(u * u, axis=-1)[..., None, None]
+    eye = np.eye(3)
+    c2 = EXE_FIXED_MPS**2
+    # sm^2 uhat uhat^T + sd^2 (I - uhat uhat^T), expanded without dividing by |u|
+    return (c2 * eye + EXE_MAG_PROP**2 * uu + EXE_DIR_PROP**2 * (n2 * eye - uu))
+
+
+def exe_quad(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """v^T Sigma_exe(u) v and its gradients w.r.t. u and v (batched over leading axes)."""
+    uv = np.sum(u * v, axis=-1)
+    uu = np.sum(u * u, axis=-1)
+    vv = np.sum(v * v, axis=-1)
+    km2, kd2, c2 = EXE_MAG_PROP**2, EXE_DIR_PROP**2, EXE_FIXED_MPS**2
+    val = c2 * vv + km2 * uv**2 + kd2 * (uu * vv - uv**2)
+    d_u = 2 * km2 * uv[..., None] * v + 2 * kd2 * (vv[..., None] * u - uv[..., None] * v)
+    d_v = 2 * c2 * v + 2 * km2 * uv[..., None] * u + 2 * kd2 * (uu[..., None] * v
+                                                                  - uv[..., None] * u)
+    return val, d_u, d_v

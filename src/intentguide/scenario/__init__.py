@@ -1,0 +1,50 @@
+"""Mission scenario model (paper supplement, Tables 1-4), declared once as data.
+
+- `domains`: domains a-e (Table 1), membership, distances, sampling, bounded parametrisation.
+- `behaviors`: the 11 behaviours as edges of the domain graph (Table 2).
+- `missions`: mission types, phases, no-ops and phase windows (Table 3); admissibility.
+- `sampling`: seeded randomised scenarios (Table 4).
+- `heuristics`: heuristic reasoning and waypoint baselines; plan / waypoint checks.
+"""
+
+from .behaviors import BEHAVIOR_EDGES, edge_behaviors, out_edges, target_domain
+from .domains import (
+    DOMAIN_BOXES,
+    DOMAIN_TOL_M,
+    DomainBox,
+    distance_to_domain,
+    domain_of,
+    domain_param_to_roe,
+    ei_sign,
+    roe_to_domain_param,
+    sample_in_domain,
+)
+from .heuristics import (
+    check_plan,
+    check_waypoints,
+    heuristic_plan,
+    heuristic_waypoints,
+    sample_durations,
+)
+from .missions import (
+    MISSION_TABLE,
+    N_MAX,
+    PHASE_WINDOWS_ORBITS,
+    SequenceSpec,
+    admissible_sequences,
+    check_sequence,
+    chief_period_s,
+    tf_range_s,
+    windows_steps,
+)
+from .sampling import sample_case, sample_scenario
+
+__all__ = [
+    "BEHAVIOR_EDGES", "DOMAIN_BOXES", "DOMAIN_TOL_M", "MISSION_TABLE", "N_MAX",
+    "PHASE_WINDOWS_ORBITS", "DomainBox", "SequenceSpec", "admissible_sequences",
+    "check_plan", "check_sequence", "check_waypoints", "chief_period_s",
+    "distance_to_domain", "domain_of", "domain_param_to_roe", "edge_behaviors", "ei_sign",
+    "heuristic_plan", "heuristic_waypoints", "out_edges", "roe_to_domain_param",
+    "sample_case", "sample_durations", "sample_in_domain", "sample_scenario",
+    "target_domain", "tf_range_s", "windows_steps",
+]

@@ -1,0 +1,191 @@
+"""Canonical relative-orbit domains a-e (paper supplement, Table 1).
+
+Each domain is a 2-D set in scaled qnsROE [m] (order da, dlambda, dex, dey, dix, diy):
+
+    {da = dex = dix = 0,  dlambda in [lo, hi],  dey = diy = v}
+
+with v in [30, 70] U [-70, -30] for the passively safe domains a, b, d (the E/I vectors
+parallel or anti-parallel; the sign of v is the "E/I sign") and v in [-5, 5] for the V-bar
+axis domains c, e (interfaces.md, "Domains and behaviours"). The paper writes only the
+positive range; the anti-parallel branch is the project's reading of Table 1.
+
+Everything else (behaviours, missions, sampling, waypoint checks) queries `DOMAIN_BOXES`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..vocab import DOMAINS
+
+DOMAIN_TOL_M = 1e-6
+"""Default membership tolerance [m] of `domain_of` (float round-off only)."""
+
+
+@dataclass(frozen=True)
+class DomainBox:
+    """One row of Table 1.
+
+    `dlambda_m` is the (lo, hi) range of dlambda [m]. `ei_m` is the range of v = dey = diy
+    [m]: for a safe domain a magnitude range (lo, hi) with lo > 0, allowed with either sign;
+    for a V-bar axis domain the signed range itself, e.g. (-5, 5).
+    """
+
+    name: str
+    dlambda_m: tuple[float, float]
+    ei_m: tuple[float, float]
+    safe: bool
+
+    def v_range(self, sign: int) -> tuple[float, float]:
+        """Signed (lo, hi) range of v for E/I sign `sign` (sign ignored if not safe)."""
+        lo, hi = self.ei_m
+        if not self.safe or sign >= 0:
+            return lo, hi
+        return -hi, -lo
+
+
+_SAFE_EI = (30.0, 70.0)
+_AXIS_EI = (-5.0, 5.0)
+DOMAIN_BOXES: dict[str, DomainBox] = {
+    "a": DomainBox("a", (-5.0, 5.0), _SAFE_EI, True),     # central, passively safe
+    "b": DomainBox("b", (100.0, 250.0), _SAFE_EI, True),  # +V-bar, passively safe
+    "c": DomainBox("c", (100.0, 250.0), _AXIS_EI, False),  # +V-bar axis
+    "d": DomainBox("d", (-250.0, -100.0), _SAFE_EI, True),  # -V-bar, passively safe
+    "e": DomainBox("e", (-250.0, -100.0), _AXIS_EI, False),  # -V-bar axis
+}
+assert tuple(DOMAIN_BOXES) == DOMAINS
+
+
+def _box(name: str) -> DomainBox:
+    try:
+        return DOMAIN_BOXES[name]
+    except KeyError:
+        raise ValueError(f"unknown domain {name!r} (expected one of {', '.join(DOMAINS)})"
+                         ) from None
+
+
+def _clip_v(box: DomainBox, v: np.ndarray) -> np.ndarray:
+    """Nearest allowed v for each v (for a safe box: nearest of the two signed intervals)."""
+    if not box.safe:
+        return np.clip(v, *box.ei_m)
+    sign = np.where(v < 0.0, -1.0, 1.0)
+    return sign * np.clip(np.abs(v), *box.ei_m)
+
+
+def nearest_point(x_roe_m: np.ndarray, name: str) -> np.ndarray:
+    """Nearest point (..., 6) of domain `name` to each state x (..., 6) [m]."""
+    box = _box(name)
+    x = np.asarray(x_roe_m, float)
+    v = _clip_v(box, 0.5 * (x[..., 3] + x[..., 5]))
+    out = np.zeros_like(x)
+    out[..., 1] = np.clip(x[..., 1], *box.dlambda_m)
+    out[..., 3] = v
+    out[..., 5] = v
+    return out
+
+
+def distance_to_domain(x_roe_m: np.ndarray, name: str) -> np.ndarray:
+    """Euclidean distance [m] from x (..., 6) to the nearest point of domain `name`.
+
+    Minimising (dey - v)^2 + (diy - v)^2 over v gives v* = (dey + diy)/2, clipped into
+    the allowed v set; dlambda is clipped into its range; da, dex, dix go to 0.
+    """
+    x = np.asarray(x_roe_m, float)
+    if x.shape[-1] != 6:
+        raise ValueError(f"expected a state of length 6, got shape {x.shape}")
+    return np.linalg.norm(x - nearest_point(x, name), axis=-1)
+
+
+def distances(x_roe_m: np.ndarray) -> np.ndarray:
+    """Distances (..., 5) [m] of x (..., 6) to the domains in `vocab.DOMAINS` order."""
+    return np.stack([distance_to_domain(x_roe_m, d) for d in DOMAINS], axis=-1)
+
+
+def domain_of(x_roe_m: np.ndarray, tol_m: float = DOMAIN_TOL_M
+              ) -> tuple[str | None, str, float]:
+    """(name or None, nearest domain name, distance to it [m]) of one state x (6,).
+
+    `name` is the nearest domain when its distance is at most tol_m, else None. The
+    domains are at least 25*sqrt(2) m apart, so at most one holds x for tol_m < 17 m.
+    """
+    x = np.asarray(x_roe_m, float)
+    if x.shape != (6,):
+        raise ValueError(f"expected a state of length 6, got shape {x.shape}")
+    d = distances(x)
+    k = int(np.argmin(d))
+    nearest = DOMAINS[k]
+    dist = float(d[k])
+    return (nearest if dist <= tol_m else None), nearest, dist
+
+
+def ei_sign(x_roe_m: np.ndarray) -> int:
+    """E/I sign of x: +1 or -1 from dey + diy, 0 inside the V-bar axis band |v*| <= 5 m."""
+    x = np.asarray(x_roe_m, float)
+    v = 0.5 * (x[3] + x[5])
+    if abs(v) <= _AXIS_EI[1]:
+        return 0
+    return 1 if v > 0 else -1
+
+
+def domain_param_to_roe(name: str, p: np.ndarray, sign: int | np.ndarray = 1) -> np.ndarray:
+    """Map p (..., 2) in [0, 1]^2 to a state (..., 6) of domain `name` (bounded parametrisation).
+
+    dlambda = lo + p0 (hi - lo); v = s (vlo + p1 (vhi - vlo)) with (vlo, vhi) = `ei_m`, so
+    p in [0, 1]^2 lies in the domain by construction. For the V-bar axis domains c, e the
+    sign is ignored (s = 1). `sign` broadcasts against p[..., 0]; 0 counts as +1.
+    """
+    box = _box(name)
+    p = np.asarray(p, float)
+    s = np.where(np.asarray(sign) < 0, -1.0, 1.0) if box.safe else 1.0
+    lo, hi = box.dlambda_m
+    vlo, vhi = box.ei_m
+    v = s * (vlo + p[..., 1] * (vhi - vlo))
+    out = np.zeros(np.broadcast_shapes(p.shape[:-1], np.shape(s)) + (6,))
+    out[..., 1] = lo + p[..., 0] * (hi - lo)
+    out[..., 3] = v
+    out[..., 5] = v
+    return out
+
+
+def roe_to_domain_param(name: str, x_roe_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of `domain_param_to_roe`: (p (..., 2), sign (...)) of x (..., 6).
+
+    Uses v* = (dey + diy)/2 (the projection on dey = diy); da, dex, dix are ignored. The
+    sign is that of v* (+1 at 0; always +1 for c, e). p is not clipped: a state outside the
+    domain gives p outside [0, 1]^2.
+    """
+    box = _box(name)
+    x = np.asarray(x_roe_m, float)
+    v = 0.5 * (x[..., 3] + x[..., 5])
+    lo, hi = box.dlambda_m
+    vlo, vhi = box.ei_m
+    if box.safe:
+        sign = np.where(v < 0.0, -1, 1)
+        mag = np.abs(v)
+    else:
+        sign = np.ones(v.shape, dtype=int)
+        mag = v
+    p = np.stack([(x[..., 1] - lo) / (hi - lo), (mag - vlo) / (vhi - vlo)], axis=-1)
+    return p, sign
+
+
+def sample_in_domain(rng: np.random.Generator, name: str, ei_sign: int | None = None
+                     ) -> np.ndarray:
+    """A state (6,) uniform in domain `name`: dlambda and v uniform in their ranges.
+
+    For a safe domain, `ei_sign` = +1/-1 picks the branch of v; None draws the sign at
+    random (so v is uniform on [30, 70] U [-70, -30]). Ignored for c and e.
+    """
+    box = _box(name)
+    p = rng.uniform(0.0, 1.0, size=2)
+    if box.safe and ei_sign is None:
+        sign = 1 if rng.random() < 0.5 else -1
+    elif box.safe:
+        if ei_sign not in (1, -1):
+            raise ValueError(f"ei_sign must be +1, -1 or None, got {ei_sign!r}")
+        sign = ei_sign
+    else:
+        sign = 1
+    return domain_param_to_roe(name, p, sign)

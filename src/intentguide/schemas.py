@@ -1,0 +1,288 @@
+"""File schemas of interfaces.md as pydantic models; all input validation lives here.
+
+Readers raise `InputError` with one line naming the field (e.g. `scenario.chief.e`).
+Writers go through `write_json_atomic` (temporary file + rename): no partial files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+)
+
+from .astro.constants import R_E_M
+from .errors import InputError
+from .vocab import BEHAVIORS, DOMAINS, METRICS, MISSIONS, STATUSES
+
+SCENARIO_SCHEMA = "intentguide.scenario/1"
+PLAN_SCHEMA = "intentguide.plan/1"
+WAYPOINTS_SCHEMA = "intentguide.waypoints/1"
+TRAJECTORY_SCHEMA = "intentguide.trajectory/1"
+
+
+def _finite(v: float) -> float:
+    if not math.isfinite(v):
+        raise ValueError("must be a finite number")
+    return v
+
+
+Finite = Annotated[float, AfterValidator(_finite)]
+Vec6 = Annotated[list[Finite], Field(min_length=6, max_length=6)]
+Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Behavior = Literal[BEHAVIORS]  # type: ignore[valid-type]
+Domain = Literal[DOMAINS]  # type: ignore[valid-type]
+Mission = Literal[MISSIONS]  # type: ignore[valid-type]
+Metric = Literal[METRICS]  # type: ignore[valid-type]
+Status = Literal[STATUSES]  # type: ignore[valid-type]
+Source = Literal["heuristic", "neural", "operator"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class Chief(_Strict):
+    """Mean Keplerian elements of the chief (target) at t0; angles in degrees."""
+
+    a_m: Finite = Field(description="semi-major axis [m]")
+    e: Finite = Field(description="eccentricity [-]")
+    i_deg: Finite
+    raan_deg: Finite
+    argp_deg: Finite
+    mean_anomaly_deg: Finite
+
+    @field_validator("a_m")
+    @classmethod
+    def _a_above_earth(cls, v: float) -> float:
+        if v <= R_E_M:
+            raise ValueError(f"must exceed Earth's radius {R_E_M} m")
+        return v
+
+    @field_validator("e")
+    @classmethod
+    def _e_elliptic(cls, v: float) -> float:
+        if not 0.0 <= v < 1.0:
+            raise ValueError("must lie in [0, 1)")
+        return v
+
+    @field_validator("i_deg")
+    @classmethod
+    def _i_range(cls, v: float) -> float:
+        if not 0.0 < v < 180.0:
+            raise ValueError("must lie in (0, 180) deg (qnsROE need sin i != 0)")
+        return v
+
+
+DEFAULT_CHIEF = {"a_m": 6738140.0, "e": 5.581e-4, "i_deg": 51.64, "raan_deg": 301.04,
+                 "argp_deg": 26.18, "mean_anomaly_deg": 0.0}
+
+
+class Scenario(_Strict):
+    schema_: Literal["intentguide.scenario/1"] = Field(SCENARIO_SCHEMA, alias="schema")
+    chief: Chief
+    x0_roe_m: Vec6
+    r_koz_m: Finite = Field(gt=0.0)
+    beta: Finite = Field(gt=0.0)
+    dt_s: Finite = Field(900.0, gt=0.0)
+    mission: Mission | None = None
+    intent: list[Metric] | None = None
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
+    @field_validator("intent")
+    @classmethod
+    def _intent_perm(cls, v: list[str] | None) -> list[str] | None:
+        if v is not None and sorted(v) != sorted(METRICS):
+            raise ValueError(f"must be a permutation of {', '.join(METRICS)}")
+        return v
+
+
+class Plan(_Strict):
+    schema_: Literal["intentguide.plan/1"] = Field(PLAN_SCHEMA, alias="schema")
+    reasoning: str = ""
+    tf_s: Finite = Field(gt=0.0)
+    b_seq: list[Behavior] = Field(min_length=1)
+    source: Source = "operator"
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
+
+class Waypoint(_Strict):
+    behavior: Behavior
+    domain: Domain
+    roe_m: Vec6
+    steps: int = Field(ge=1)
+
+
+class Waypoints(_Strict):
+    schema_: Literal["intentguide.waypoints/1"] = Field(WAYPOINTS_SCHEMA, alias="schema")
+    dt_s: Finite = Field(900.0, gt=0.0)
+    waypoints: list[Waypoint] = Field(min_length=1)
+    source: Source = "operator"
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
+
+class Metrics(BaseModel):
+    fuel_mps: float
+    time_s: float
+    observation: float
+    observation_steps: int
+    safety_margin_m: float
+    reward: float
+    reward_lambda: float
+
+
+class SolverInfo(BaseModel):
+    iterations: int = 0
+    wall_s: float = 0.0
+    history: list[dict[str, Any]] = Field(default_factory=list)
+    model_config = ConfigDict(extra="allow")
+
+
+class Trajectory(BaseModel):
+    """Optimizer / propagator output. Extra keys (e.g. truth_rtn_m) are allowed."""
+
+    schema_: Literal["intentguide.trajectory/1"] = Field(TRAJECTORY_SCHEMA, alias="schema")
+    scenario: dict[str, Any]
+    plan: dict[str, Any] | None = None
+    waypoints: dict[str, Any] | None = None
+    status: Literal[STATUSES + ("propagated",)]  # type: ignore[valid-type]
+    t_s: list[float]
+    roe_m: list[list[float]]
+    dv_rtn_mps: list[list[float]]
+    rtn_m: list[list[float]]
+    rtn_mps: list[list[float]]
+    metrics: Metrics | None = None
+    solver: SolverInfo | None = None
+    version: str
+    model_config = ConfigDict(extra="allow", populate_by_name=True)
+
+
+# --- reading -------------------------------------------------------------------------
+M = TypeVar("M", bound=BaseModel)
+
+
+def _loc(prefix: str, loc: tuple[Any, ...]) -> str:
+    out = prefix
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part == "schema_":
+            out += ".schema"
+        else:
+            out += f".{part}"
+    return out
+
+
+def error_line(prefix: str, err: ValidationError) -> InputError:
+    """First validation error as one InputError naming the field."""
+    first = err.errors()[0]
+    loc = tuple(p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+    msg = first["msg"].replace("Value error, ", "").replace("\n", " ")
+    if first["type"] == "missing":
+        msg = "is required"
+    elif first["type"] == "literal_error" and loc and loc[-1] == "schema_":
+        msg = f"expected {first['ctx']['expected']}"
+    elif first["type"] in ("too_short", "too_long"):
+        ctx = first.get("ctx", {})
+        want = ctx.get("min_length") if first["type"] == "too_short" else ctx.get("max_length")
+        msg = f"expected a list of length {want}, got length {ctx.get('actual_length')}"
+        if loc and loc[-1] in ("waypoints", "b_seq"):
+            msg = "must not be empty"
+        return InputError(_loc(prefix, loc), msg)
+    got = first.get("input")
+    if isinstance(got, (int, float, str)) and len(str(got)) < 60:
+        msg += f" (got {got!r})"
+    return InputError(_loc(prefix, loc), msg)
+
+
+def parse_model(data: Any, model: type[M], prefix: str) -> M:
+    try:
+        return model.model_validate(data)
+    except ValidationError as err:
+        raise error_line(prefix, err) from None
+
+
+def _reject_constant(token: str) -> float:
+    raise ValueError(token)
+
+
+def read_json(path: str | Path, prefix: str) -> Any:
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise InputError(prefix, f"cannot read file {str(p)!r}: {exc.strerror}") from None
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except ValueError as exc:
+        if str(exc) in ("NaN", "Infinity", "-Infinity"):
+            raise InputError(prefix, f"{exc} is not allowed in {str(p)!r}") from None
+        raise InputError(prefix, f"{str(p)!r} is not valid JSON ({exc})") from None
+
+
+def read_model(path: str | Path, model: type[M], prefix: str) -> M:
+    return parse_model(read_json(path, prefix), model, prefix)
+
+
+def default_scenario() -> Scenario:
+    """The built-in default scenario (`--scenario default`): interfaces.md's example."""
+    return Scenario.model_validate({
+        "schema": SCENARIO_SCHEMA, "chief": DEFAULT_CHIEF,
+        "x0_roe_m": [0.0, 180.0, 0.0, 50.0, 0.0, 50.0], "r_koz_m": 30.0, "beta": 1.0,
+        "dt_s": 900.0, "mission": "circumnavigation",
+        "intent": ["safety_margin", "fuel", "time", "observation"]})
+
+
+def load_scenario(spec: str | Path) -> Scenario:
+    if str(spec) == "default":
+        return default_scenario()
+    return read_model(spec, Scenario, "scenario")
+
+
+def dump(model: BaseModel) -> dict[str, Any]:
+    return model.model_dump(mode="json", by_alias=True, exclude_none=False)
+
+
+# --- writing -------------------------------------------------------------------------
+def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return p
+
+
+def write_json_atomic(path: str | Path, obj: Any) -> Path:
+    if isinstance(obj, BaseModel):
+        obj = dump(obj)
+    return write_bytes_atomic(path, (json.dumps(obj, indent=1, allow_nan=False) + "\n").encode())
+
+
+def export_json_schemas(out_dir: str | Path) -> list[Path]:
+    """Write the JSON Schema of each file format to out_dir (docs/schemas/)."""
+    out = []
+    for name, model in (("scenario", Scenario), ("plan", Plan), ("waypoints", Waypoints),
+                        ("trajectory", Trajectory)):
+        schema = model.model_json_schema(by_alias=True)
+        out.append(write_json_atomic(Path(out_dir) / f"{name}.schema.json", schema))
+    return out

@@ -1,0 +1,1 @@
+"""Sequential convex programming for the minimum-fuel, passively safe transfer (paper eq. 1)."""
