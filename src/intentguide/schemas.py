@@ -216,21 +216,19 @@ def parse_model(data: Any, model: type[M], prefix: str) -> M:
         raise error_line(prefix, err) from None
 
 
-def _reject_constant(token: str) -> float:
-    raise ValueError(token)
-
-
 def read_json(path: str | Path, prefix: str) -> Any:
+    """Parse a JSON file. NaN/Infinity literals are read as floats so that validation can
+    name the field that holds them (the models reject non-finite numbers)."""
     p = Path(path)
     try:
         text = p.read_text()
     except OSError as exc:
         raise InputError(prefix, f"cannot read file {str(p)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise InputError(prefix, f"{str(p)!r} is not a UTF-8 JSON file") from None
     try:
-        return json.loads(text, parse_constant=_reject_constant)
+        return json.loads(text)
     except ValueError as exc:
-        if str(exc) in ("NaN", "Infinity", "-Infinity"):
-            raise InputError(prefix, f"{exc} is not allowed in {str(p)!r}") from None
         raise InputError(prefix, f"{str(p)!r} is not valid JSON ({exc})") from None
 
 
@@ -265,6 +263,9 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual file mode
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -41,80 +41,78 @@ class ConvexSubproblem:
     def __init__(self, phi: np.ndarray, gamma: np.ndarray, x0: np.ndarray,
                  wp_nodes: list[int], wp_states: np.ndarray, k_rows: int, safety: bool = True,
                  settings: dict | None = None) -> None:
-        N = gamma.shape[0] - 1 if gamma.shape[0] == phi.shape[0] + 1 else phi.shape[0]
+        N = phi.shape[0]
         self.N, self.K, self.safety = N, (k_rows if safety else 0), safety
-        J = N + 1
+        J, K = N + 1, self.K
         nx, nu_, ns, nn = 6 * N, 3 * N, N, (J if safety else 0)
         self.ox, self.ou, self.os, self.on = 0, nx, nx + nu_, nx + nu_ + ns
         self.nvar = nx + nu_ + ns + nn
         self.x0 = np.asarray(x0, float)
-        rows, cols, vals, b = [], [], [], []
-        r = 0
+        R: list[np.ndarray] = []
+        C: list[np.ndarray] = []
+        V: list[np.ndarray] = []
+        count = [0]
 
-        def add(rr, cc, vv):
-            rows.append(np.asarray(rr).ravel())
-            cols.append(np.asarray(cc).ravel())
-            vals.append(np.asarray(vv, float).ravel())
+        def add(rr: np.ndarray, cc: np.ndarray, vv: np.ndarray) -> np.ndarray:
+            """Append entries; return their positions in the value vector (shape of rr)."""
+            rr, cc = np.broadcast_arrays(rr, cc)
+            vv = np.broadcast_to(vv, rr.shape)
+            R.append(rr.ravel())
+            C.append(cc.ravel())
+            V.append(np.asarray(vv, float).ravel())
+            pos = count[0] + np.arange(rr.size).reshape(rr.shape)
+            count[0] += rr.size
+            return pos
 
-        ix = lambda j: self.ox + 6 * (j - 1)  # noqa: E731  (x_j, j >= 1)
-        iu = lambda j: self.ou + 3 * j  # noqa: E731
-        a6 = np.arange(6)
-        a3 = np.arange(3)
-        # dynamics
-        PG = np.einsum("jab,jbc->jac", phi[:N], gamma[:N]) * U_SCALE
-        for j in range(N):
-            rr = r + a6
-            add(rr, ix(j + 1) + a6, np.ones(6))
-            if j >= 1:
-                add(np.repeat(rr, 6), np.tile(ix(j) + a6, 6), -phi[j])
-            add(np.repeat(rr, 3), np.tile(iu(j) + a3, 6), -PG[j])
-            b.append(phi[0] @ self.x0 if j == 0 else np.zeros(6))
-            r += 6
-        for jk, wk in zip(wp_nodes, wp_states, strict=True):
-            add(r + a6, ix(jk) + a6, np.ones(6))
-            b.append(np.asarray(wk, float))
-            r += 6
+        a6, a3 = np.arange(6), np.arange(3)
+        jj = np.arange(N)
+        # dynamics rows 6j..6j+5:  x_{j+1} - Phi_j x_j - Phi_j Gamma_j u_j = (Phi_0 x_0 if j = 0)
+        rdyn = 6 * jj[:, None] + a6                                  # (N, 6)
+        add(rdyn, self.ox + 6 * jj[:, None] + a6, 1.0)               # x_{j+1} at offset 6j
+        if N > 1:
+            add(rdyn[1:, :, None], self.ox + 6 * (jj[1:, None, None] - 1) + a6, -phi[1:])
+        PG = np.einsum("jab,jbc->jac", phi, gamma[:N]) * U_SCALE
+        add(rdyn[:, :, None], self.ou + 3 * jj[:, None, None] + a3, -PG)
+        b = [np.concatenate([phi[0] @ self.x0, np.zeros(6 * (N - 1))])]
+        r = 6 * N
+        # waypoint rows
+        wn = np.asarray(wp_nodes, dtype=np.int64)
+        add(r + 6 * np.arange(wn.size)[:, None] + a6, self.ox + 6 * (wn[:, None] - 1) + a6, 1.0)
+        b.append(np.asarray(wp_states, float).ravel())
+        r += 6 * wn.size
         self.n_zero = r
-        # safety rows
-        self.safety_val_slices: list[tuple[int, int]] = []
-        nnz_before = sum(v.size for v in vals)
         self.r_safety = r
         if safety:
-            self._saf_x_pos, self._saf_u_pos = [], []
-            for j in range(J):
-                for _k in range(self.K):
-                    if j >= 1:
-                        add(np.full(6, r), ix(j) + a6, np.ones(6))
-                    if j < N:
-                        add(np.full(3, r), iu(j) + a3, np.ones(3))
-                    add([r], [self.on + j], [-1.0])
-                    r += 1
-            b.append(np.zeros(J * self.K))
-            add(r + np.arange(J), self.on + np.arange(J), -np.ones(J))  # nu >= 0
+            rs = r + np.arange(J * K).reshape(J, K)                   # row of (node j, slot k)
+            self._pos_ax = add(rs[1:, :, None], self.ox + 6 * (np.arange(1, J)[:, None, None] - 1)
+                               + a6, 0.0)                             # (N, K, 6)
+            self._pos_au = add(rs[:N, :, None], self.ou + 3 * jj[:, None, None] + a3, 0.0)
+            add(rs, self.on + np.arange(J)[:, None], -1.0)
+            b.append(np.zeros(J * K))
+            r += J * K
+            add(r + np.arange(J), self.on + np.arange(J), -1.0)      # nu >= 0
             b.append(np.zeros(J))
             r += J
             self.r_trust = r
-            add(r + np.arange(nx), self.ox + np.arange(nx), np.ones(nx))
-            add(r + nx + np.arange(nx), self.ox + np.arange(nx), -np.ones(nx))
+            add(r + np.arange(nx), self.ox + np.arange(nx), 1.0)
+            add(r + nx + np.arange(nx), self.ox + np.arange(nx), -1.0)
             b.append(np.zeros(2 * nx))
             r += 2 * nx
         self.n_nonneg = r - self.n_zero
-        nnz_safety_end = sum(v.size for v in vals)
-        # second-order cones
+        # second-order cones (s_j, u_j)
         self.r_soc = r
-        for j in range(N):
-            add([r], [self.os + j], [-1.0])
-            add(r + 1 + a3, iu(j) + a3, -np.ones(3))
-            r += 4
+        add(r + 4 * jj, self.os + jj, -1.0)
+        add(r + 4 * jj[:, None] + 1 + a3, self.ou + 3 * jj[:, None] + a3, -1.0)
         b.append(np.zeros(4 * N))
+        r += 4 * N
         self.m = r
-        R, C, V = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
-        # permutation from our value order to CSC data order (values never dropped)
-        tag = sp.csc_matrix((np.arange(1, V.size + 1, dtype=float), (R, C)), shape=(r, self.nvar))
+        Ra, Ca = np.concatenate(R), np.concatenate(C)
+        self._vals = np.concatenate(V)
+        # permutation from our value order to CSC data order (no value is ever dropped)
+        tag = sp.csc_matrix((np.arange(1, Ra.size + 1, dtype=float), (Ra, Ca)),
+                            shape=(r, self.nvar))
         self._perm = tag.data.astype(np.int64) - 1
         self._indices, self._indptr = tag.indices.copy(), tag.indptr.copy()
-        self._vals = V
-        self._saf_slice = slice(nnz_before, nnz_safety_end)
         self.b = np.concatenate(b)
         self.q = np.zeros(self.nvar)
         self.q[self.os:self.os + ns] = U_SCALE
@@ -123,7 +121,7 @@ class ConvexSubproblem:
         self.cones = [clarabel.ZeroConeT(self.n_zero)]
         if self.n_nonneg:
             self.cones.append(clarabel.NonnegativeConeT(self.n_nonneg))
-        self.cones += [clarabel.SecondOrderConeT(4) for _ in range(N)]
+        self.cones += [clarabel.SecondOrderConeT(4)] * N
         st = clarabel.DefaultSettings()
         st.verbose = False
         st.presolve_enable = False
@@ -133,10 +131,6 @@ class ConvexSubproblem:
         self._settings = st
         self._solver: clarabel.DefaultSolver | None = None
         self.P = sp.csc_matrix((self.nvar, self.nvar))
-        if safety:  # positions of the safety coefficients within self._vals
-            sv = np.arange(self._saf_slice.start, self._saf_slice.stop)
-            self._saf_positions = sv[: sv.size - J - 2 * nx]  # the linearised rows only
-        self._wp_nodes = list(wp_nodes)
 
     # --- data updates ------------------------------------------------------------------
     def _A(self) -> sp.csc_matrix:
@@ -144,19 +138,11 @@ class ConvexSubproblem:
                              shape=(self.m, self.nvar))
 
     def set_safety(self, a_x: np.ndarray, a_u: np.ndarray, rhs: np.ndarray) -> None:
-        """Rows a_x (J, K, 6) . x_j + a_u (J, K, 3) . u_j - nu_j <= rhs (J, K); u in m/s."""
-        N, J, K = self.N, self.N + 1, self.K
-        parts = []
-        for j in range(J):  # same order as in __init__
-            blk = []
-            if j >= 1:
-                blk.append(a_x[j])
-            if j < N:
-                blk.append(a_u[j] * U_SCALE)
-            blk.append(-np.ones((K, 1)))
-            parts.append(np.concatenate(blk, axis=1).ravel())
-        self._vals[self._saf_positions] = np.concatenate(parts)
-        self.b[self.r_safety:self.r_safety + J * K] = rhs.ravel()
+        """Rows a_x (J, K, 6) . x_j + a_u (J, K, 3) . u_j - nu_j <= rhs (J, K); u in m/s.
+        a_x of node 0 and a_u of node N are ignored (x_0 is data, u_N does not exist)."""
+        self._vals[self._pos_ax] = a_x[1:]
+        self._vals[self._pos_au] = a_u[:self.N] * U_SCALE
+        self.b[self.r_safety:self.r_safety + (self.N + 1) * self.K] = rhs.ravel()
 
     def set_trust(self, xbar: np.ndarray, radius_m: float) -> None:
         nx = 6 * self.N

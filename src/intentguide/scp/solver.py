@@ -40,13 +40,17 @@ class SCPSettings:
     tol_rel: float = 3e-3               # predicted decrease / merit
     tol_abs_mps: float = 1e-5
     violation_tol: float = 1e-6         # on c = 1 - f + q sigma (dimensionless)
-    k_worst: int = 8                    # drift samples linearised per node (one per block)
+    k_worst: int = 4                    # drift samples linearised per node (one per block)
     trust_growth: float = 3.0
     selection: str = "top"
     line_search: tuple[float, ...] = (0.5, 0.25, 0.125)           # "blocks" | "top"
     row_margin: float = 0.01            # linearised rows require c <= -margin (a buffer for
     #                                     samples not linearised this iteration)
     n_drift: int = 50
+    # Clarabel settings. Iterative refinement of the KKT solves is off: measured 2x faster
+    # per conic solve on this problem with identical statuses and fuel (benchmarks/).
+    clarabel: dict | None = field(default_factory=lambda: {"iterative_refinement_enable": False})
+    backend: str = "clarabel"           # clarabel (direct sparse) | cvxpy-dpp | cvxpy-rebuild
 
 
 @dataclass
@@ -86,7 +90,8 @@ class SCPResult:
                 "time_linearize_s": self.time_linearize_s, "time_conic_s": self.time_conic_s,
                 "conic_solves": self.conic_solves, "max_violation": self.max_violation,
                 "warm_start_safe": self.warm_start_safe, "diagnosis": self.diagnosis,
-                "history": [asdict(h) for h in self.history]}
+                "history": [{k: (v if not isinstance(v, float) or np.isfinite(v) else None)
+                             for k, v in asdict(h).items()} for h in self.history]}
 
 
 @dataclass
@@ -123,10 +128,43 @@ class SCPSolver:
         t = prob.t_s
         self.grid = DriftGrid.build(prob.chief, t, prob.r_koz_m, prob.beta, self.cfg.n_drift)
         self.phi = stm_j2(prob.chief, t[:-1], t[1:])
-        self.sub = ConvexSubproblem(self.phi, self.grid.gamma, prob.x0_m, prob.wp_nodes,
-                                    prob.wp_states_m, self.cfg.k_worst, safety=True)
-        self.warm = ConvexSubproblem(self.phi, self.grid.gamma, prob.x0_m, prob.wp_nodes,
-                                     prob.wp_states_m, 0, safety=False)
+        args = (self.phi, self.grid.gamma, prob.x0_m, prob.wp_nodes, prob.wp_states_m)
+        if self.cfg.backend == "clarabel":
+            self.sub = ConvexSubproblem(*args, self.cfg.k_worst, safety=True,
+                                        settings=self.cfg.clarabel)
+            self.warm = ConvexSubproblem(*args, 0, safety=False, settings=self.cfg.clarabel)
+        else:
+            from .cvxpy_problem import CvxpySubproblem
+            mode = self.cfg.backend.removeprefix("cvxpy-")
+            self.sub = CvxpySubproblem(*args, self.cfg.k_worst, safety=True, mode=mode,
+                                       solver_opts=self.cfg.clarabel)
+            self.warm = CvxpySubproblem(*args, 0, safety=False, mode=mode,
+                                        solver_opts=self.cfg.clarabel)
+
+    @property
+    def pinned_nodes(self) -> set[int]:
+        """Nodes whose post-impulse state is fixed by a waypoint (j_k - 1), and node N."""
+        return {int(j) - 1 for j in self.prob.wp_nodes} | {self.prob.N}
+
+    def pinned_certificate(self) -> str:
+        """A proof of infeasibility that needs no solve: the free drift of a pinned
+        post-impulse state z = Phi^-1 w_k (or of the final waypoint) enters the keep-out
+        sphere even without uncertainty. Empty string if there is none."""
+        p = self.prob
+        msgs = []
+        for k, jk in enumerate(p.wp_nodes):
+            w = p.wp_states_m[k]
+            z = np.linalg.solve(self.phi[jk - 1], w)
+            for j, state, what in ((jk - 1, z, f"post-impulse state pinned by waypoint {k + 1}"),
+                                   (jk, w, f"waypoint {k + 1}")):
+                if what.startswith("waypoint") and jk != p.N:
+                    continue
+                f = np.einsum("ia,iab,ib->i", np.broadcast_to(state, (self.grid.tau_s.size, 6)),
+                              self.grid.S[j], np.broadcast_to(state, (self.grid.tau_s.size, 6)))
+                if f.min() < 1.0:
+                    msgs.append(f"{what} (node {j}) drifts to {p.r_koz_m * np.sqrt(f.min()):.1f} m"
+                                f" < r_koz = {p.r_koz_m:g} m")
+        return ("structurally infeasible: " + "; ".join(msgs)) if msgs else ""
 
     def violation(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Per-node max over drift samples of c, clipped at 0: (N+1,)."""
@@ -170,6 +208,13 @@ class SCPSolver:
         t_lin = t_con = 0.0
         n_con = 1
         hist: list[IterationRecord] = []
+        cert = self.pinned_certificate()
+        if cert:
+            empty = ConicSolution(False, "", np.vstack([self.prob.x0_m] * (self.prob.N + 1)),
+                                  np.zeros((self.prob.N, 3)), np.zeros(self.prob.N + 1), 0.0, 0,
+                                  0.0)
+            return self._result("infeasible", empty, np.inf, 0, t_start, t_lin, t_con, 0, hist,
+                                cert)
         sol0 = self.warm.solve()
         t_con += sol0.solve_s
         if not sol0.ok:
@@ -241,6 +286,10 @@ class SCPSolver:
             if small or r <= cfg.trust_min_m or step <= cfg.step_tol_m:
                 if vmax <= cfg.violation_tol:
                     status = "converged"
+                    break
+                viol_nodes = set(np.nonzero(self.violation(x, u) > cfg.violation_tol)[0])
+                if viol_nodes <= self.pinned_nodes:
+                    status = "infeasible"   # only pinned states violate: no weight can help
                     break
                 if w < cfg.weight_max:   # stationary but violated: raise the penalty
                     w = min(w * cfg.weight_growth, cfg.weight_max)

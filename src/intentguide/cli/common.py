@@ -1,0 +1,67 @@
+"""Shared CLI plumbing: the typer app, the one-line error rule, output helpers."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from functools import wraps
+from typing import Any, TypeVar
+
+import typer
+from typer._click import exceptions as click_exc  # typer vendors its own click
+from rich.console import Console
+
+from ..errors import InputError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Intent-aligned spacecraft guidance: reasoning -> waypoints -> safe SCP.")
+console = Console(stderr=False)
+err_console = Console(stderr=True)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def fail(field: str, expected: str) -> None:
+    """Raise the project's bad-input error (one line on stderr, exit code 2)."""
+    raise InputError(field, expected)
+
+
+def guarded(fn: F) -> F:
+    """Map InputError to one line on stderr and exit code 2."""
+
+    @wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except InputError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            raise typer.Exit(code=2) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
+    """`@command("name")` = app.command with the error rule applied."""
+
+    def deco(fn: F) -> F:
+        app.command(*args, **kwargs)(guarded(fn))
+        return fn
+
+    return deco
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point. Usage errors of typer/click are reported in one line
+    (naming the option) with exit code 2, like every other bad input."""
+    try:
+        rc = app(args=argv, standalone_mode=False)
+    except click_exc.UsageError as exc:
+        hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+        print(f"error: {exc.format_message()}{hint}", file=sys.stderr)
+        sys.exit(2)
+    except click_exc.Abort:
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)
+    except (click_exc.Exit, typer.Exit) as exc:
+        sys.exit(exc.exit_code)
+    sys.exit(rc if isinstance(rc, int) else 0)

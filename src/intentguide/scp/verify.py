@@ -1,0 +1,212 @@
+"""Independent verification of a trajectory JSON: recompute, never trust the solver.
+
+Checks (each with its limit; the report passes only if all pass):
+- dynamics residual: x_{j+1} - Phi(t_{j+1}, t_j)(x_j + Gamma_j u_j), recomputed;
+- initial state and waypoint residuals;
+- fuel recomputed from the impulses vs the stored metric;
+- passive safety (chance constraint, deterministic form) on a drift grid 10x finer than
+  the optimizer's (500 samples per orbit);
+- nonlinear J2 truth (astro.truth): from every node's planned post-impulse state, one
+  free-drift orbit; minimum range vs r_koz, and the one-step node-to-node error;
+- open-loop truth of the whole controlled trajectory (its own, looser tolerance, since an
+  impulse leaves an O(J2) mean-da error that grows along-track; dynamics.md);
+- optional Monte Carlo (mc > 0): per node, draws of the post-impulse state from
+  Sigma_j0 = Sigma_nav + Gamma Sigma_exe Gamma^T, propagated with process noise through
+  the drift samples (linear model); the per-node probability that any drift sample enters
+  the keep-out sphere, against the design risk.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.stats import norm
+
+from ..astro.elements import KeplerElements
+from ..astro.roe import eci_to_rtn_relative, oe_to_eci, roe_to_oe
+from ..astro.stm import control_matrix, rtn_map, stm_j2
+from ..astro.truth import mean_to_osculating_a, propagate_eci, propagate_relative
+from ..errors import InputError
+from ..safety.covariance import PROCESS_NOISE_M2, exe_cov, nav_cov
+from ..safety.passive import N_DRIFT, DriftGrid
+from ..schemas import Scenario, Trajectory, parse_model
+
+# Limits, each with the reason for its size.
+DYN_RESIDUAL_M = 1e-3          # conic solver accuracy (~1e-8 relative) on states of ~100 m
+WAYPOINT_RESIDUAL_M = 1e-3
+FUEL_REL = 1e-9
+FINE_FACTOR = 10               # verification drift grid / optimizer drift grid
+FINE_C_TOL = 0.02              # c on the fine grid (between optimizer samples; ~1 % of range)
+TRUTH_STEP_ERR_M = 2.0         # truth vs linear one step from a node: mean/osculating offsets ~0.3-1.1 m
+OPEN_LOOP_ERR_M = 15.0         # open loop, whole trajectory (J2 mean-da error of impulses)
+MC_CONFIDENCE_SIGMA = 3.0
+
+
+@dataclass
+class Check:
+    name: str
+    passed: bool
+    value: float
+    limit: float
+    detail: str = ""
+
+
+@dataclass
+class VerifyReport:
+    passed: bool
+    status: str
+    checks: list[Check] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"passed": self.passed, "status": self.status,
+                "checks": [asdict(c) for c in self.checks]}
+
+    def lines(self) -> list[str]:
+        return [f"{'PASS' if c.passed else 'FAIL'}  {c.name}: {c.value:.6g} (limit {c.limit:.6g})"
+                + (f"  {c.detail}" if c.detail else "") for c in self.checks]
+
+
+def _chief(sc: Scenario) -> KeplerElements:
+    c = sc.chief
+    return KeplerElements.from_degrees(c.a_m, c.e, c.i_deg, c.raan_deg, c.argp_deg,
+                                       c.mean_anomaly_deg)
+
+
+def _arrays(traj: dict[str, Any]) -> tuple[Scenario, np.ndarray, np.ndarray, np.ndarray]:
+    t = parse_model(traj, Trajectory, "trajectory")
+    sc = parse_model(t.scenario, Scenario, "trajectory.scenario")
+    ts = np.asarray(t.t_s, float)
+    x = np.asarray(t.roe_m, float)
+    u = np.asarray(t.dv_rtn_mps, float).reshape(-1, 3)
+    if x.shape != (ts.size, 6) or u.shape[0] != ts.size - 1:
+        raise InputError("trajectory.roe_m", f"expected {ts.size} rows of 6 and "
+                         f"{ts.size - 1} impulses, got {x.shape} and {u.shape}")
+    if ts.size < 2 or not np.allclose(ts, np.arange(ts.size) * sc.dt_s):
+        raise InputError("trajectory.t_s", "expected nodes j*dt_s, j = 0..N with N >= 1")
+    return sc, ts, x, u
+
+
+def truth_drift_arcs(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
+                     n_eval: int = 240) -> dict[str, np.ndarray]:
+    """Nonlinear truth from every node's planned post-impulse state (the last node: x_N),
+    one chief orbit of free drift, all nodes integrated together (the ODE is autonomous).
+
+    Returns tau grid, relative RTN positions (J, n_eval, 3), and the truth state one step
+    later (J-1, 3) for the node-to-node comparison."""
+    J = t_s.size
+    dt = float(t_s[1] - t_s[0])
+    gam = control_matrix(chief, t_s)
+    post = x.copy()
+    post[:-1] += np.einsum("jab,jb->ja", gam[:-1], u)
+    chief_oe = chief.at(t_s)                                   # (J, 6) mean elements
+    dep_oe = roe_to_oe(chief_oe, post)
+    both = mean_to_osculating_a(np.concatenate([chief_oe, dep_oe]))
+    eci = oe_to_eci(both)
+    T = chief.period_s
+    tau = np.unique(np.concatenate([np.linspace(0.0, T, n_eval), [dt]]))
+    traj = propagate_eci(eci, (0.0, T), t_eval=tau)           # (n_eval, 2J, 6)
+    c, d = traj[:, :J], traj[:, J:]
+    rho, _ = eci_to_rtn_relative(c, d)                        # (n_eval, J, 3)
+    k = int(np.searchsorted(tau, dt))
+    return {"tau_s": tau, "rtn_m": np.swapaxes(rho, 0, 1), "step_rtn_m": rho[k, :-1]}
+
+
+def monte_carlo(grid: DriftGrid, chief: KeplerElements, x: np.ndarray, u: np.ndarray,
+                beta: float, n: int, seed: int) -> np.ndarray:
+    """Per-node probability that the drift enters the keep-out sphere (linear model)."""
+    rng = np.random.default_rng(seed)
+    J = x.shape[0]
+    uu = np.zeros((J, 3))
+    uu[:-1] = u
+    gam = grid.gamma
+    pos = np.einsum("jab,jb->ja", grid.psi_pos, x)
+    rho = np.linalg.norm(pos, axis=1)
+    S0 = nav_cov(rho, beta) + np.einsum("jab,jbc,jdc->jad", gam, exe_cov(uu), gam)
+    S0[-1] = nav_cov(rho[-1:], beta)[0]                        # no impulse at the final node
+    L = np.linalg.cholesky(S0 + 1e-12 * np.eye(6))
+    mean0 = x + np.einsum("jab,jb->ja", gam, uu)
+    y = mean0[:, None, :] + np.einsum("jab,jmb->jma", L, rng.standard_normal((J, n, 6)))
+    t = grid.t_nodes_s
+    ti = t[:, None] + np.concatenate([[0.0], grid.tau_s])[None, :]
+    step = stm_j2(chief, ti[:, :-1], ti[:, 1:])               # (J, I, 6, 6)
+    psi = rtn_map(chief, ti[:, 1:])[..., :3, :]               # (J, I, 3, 6)
+    hit = np.zeros((J, n), bool)
+    qs = np.sqrt(PROCESS_NOISE_M2)
+    for i in range(grid.tau_s.size):
+        y = np.einsum("jab,jmb->jma", step[:, i], y) + qs * rng.standard_normal((J, n, 6))
+        r = np.linalg.norm(np.einsum("jab,jmb->jma", psi[:, i], y), axis=-1)
+        hit |= r < grid.r_koz_m
+    return hit.mean(axis=1)
+
+
+def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
+                      truth: bool = True) -> VerifyReport:
+    sc, t_s, x, u = _arrays(traj)
+    chief = _chief(sc)
+    checks: list[Check] = []
+    J = t_s.size
+    # 1. dynamics and boundary conditions
+    phi = stm_j2(chief, t_s[:-1], t_s[1:])
+    gam = control_matrix(chief, t_s)
+    pred = np.einsum("jab,jb->ja", phi, x[:-1] + np.einsum("jab,jb->ja", gam[:-1], u))
+    res = float(np.max(np.abs(pred - x[1:])))
+    checks.append(Check("dynamics residual [m]", res <= DYN_RESIDUAL_M, res, DYN_RESIDUAL_M))
+    r0 = float(np.max(np.abs(x[0] - np.asarray(sc.x0_roe_m))))
+    checks.append(Check("initial state residual [m]", r0 <= WAYPOINT_RESIDUAL_M, r0,
+                        WAYPOINT_RESIDUAL_M))
+    wps = (traj.get("waypoints") or {}).get("waypoints") or []
+    if wps:
+        nodes = np.cumsum([w["steps"] for w in wps])
+        if nodes[-1] != J - 1:
+            raise InputError("trajectory.waypoints", f"steps sum to {nodes[-1]}, but the "
+                             f"trajectory has N = {J - 1}")
+        wres = float(max(np.max(np.abs(x[j] - np.asarray(w["roe_m"])))
+                         for j, w in zip(nodes, wps, strict=True)))
+        checks.append(Check("waypoint residual [m]", wres <= WAYPOINT_RESIDUAL_M, wres,
+                            WAYPOINT_RESIDUAL_M))
+    fuel = float(np.sum(np.linalg.norm(u, axis=1)))
+    stored = (traj.get("metrics") or {}).get("fuel_mps")
+    if stored is not None:
+        rel = abs(fuel - stored) / max(fuel, 1e-12)
+        checks.append(Check("fuel recomputed (relative)", rel <= FUEL_REL, rel, FUEL_REL,
+                            f"{fuel:.6f} m/s"))
+    # 2. chance constraint on a finer drift grid
+    fine = DriftGrid.build(chief, t_s, sc.r_koz_m, sc.beta, n_drift=N_DRIFT * FINE_FACTOR)
+    ev = fine.evaluate(x, u)
+    cmax = float(ev["c"].max())
+    jw, iw = np.unravel_index(int(np.argmax(ev["c"])), ev["c"].shape)
+    checks.append(Check(f"passive safety, {N_DRIFT * FINE_FACTOR}-sample drift grid (max c)",
+                        cmax <= FINE_C_TOL, cmax, FINE_C_TOL,
+                        f"worst node {jw}, tau {fine.tau_s[iw]:.0f} s; min deterministic "
+                        f"range {sc.r_koz_m * np.sqrt(max(ev['f'].min(), 0)):.2f} m"))
+    # 3. nonlinear truth
+    if truth:
+        arcs = truth_drift_arcs(chief, t_s, x, u)
+        rng_min = np.linalg.norm(arcs["rtn_m"], axis=-1).min(axis=1)
+        jmin = int(np.argmin(rng_min))
+        checks.append(Check("truth drift arcs: min range - r_koz [m]",
+                            bool(rng_min.min() >= sc.r_koz_m), float(rng_min.min() - sc.r_koz_m),
+                            0.0, f"node {jmin}, {J} one-orbit arcs"))
+        lin_next = np.einsum("jab,jb->ja", rtn_map(chief, t_s[1:])[:, :3, :], x[1:])
+        step_err = float(np.max(np.linalg.norm(arcs["step_rtn_m"] - lin_next, axis=1)))
+        checks.append(Check("truth vs plan, one step from each node [m]",
+                            step_err <= TRUTH_STEP_ERR_M, step_err, TRUTH_STEP_ERR_M))
+        ol = propagate_relative(chief, x[0], t_s, impulses=[(t_s[j], u[j]) for j in range(J - 1)])
+        lin = np.einsum("jab,jb->ja", rtn_map(chief, t_s)[:, :3, :], x)
+        ol_err = float(np.max(np.linalg.norm(ol.rtn_m - lin, axis=1)))
+        checks.append(Check("open-loop truth vs plan, whole trajectory [m]",
+                            ol_err <= OPEN_LOOP_ERR_M, ol_err, OPEN_LOOP_ERR_M))
+    # 4. Monte Carlo
+    if mc > 0:
+        grid = DriftGrid.build(chief, t_s, sc.r_koz_m, sc.beta)
+        p = monte_carlo(grid, chief, x, u, sc.beta, mc, seed)
+        delta = float(norm.sf(grid.q))
+        limit = delta + MC_CONFIDENCE_SIGMA * np.sqrt(delta * (1 - delta) / mc)
+        checks.append(Check("Monte Carlo: max per-node drift violation probability",
+                            bool(p.max() <= limit), float(p.max()), float(limit),
+                            f"{mc} draws per node, seed {seed}, design risk {delta:.2e}, "
+                            f"worst node {int(np.argmax(p))}, mean {p.mean():.2e}"))
+    status = str(traj.get("status"))
+    return VerifyReport(all(c.passed for c in checks), status, checks)

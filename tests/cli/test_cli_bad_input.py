@@ -1,0 +1,187 @@
+"""The bad-input rule of interfaces.md: one line on stderr naming the field, exit code 2,
+no output file and no partial file, for every verb that reads a scenario."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints
+from intentguide.schemas import Scenario as ScenarioModel
+from intentguide.schemas import dump, load_scenario, parse_model
+
+
+def _set(d: dict, path: str, value: object) -> dict:
+    d = copy.deepcopy(d)
+    *head, last = path.split(".")
+    node = d
+    for k in head:
+        node = node[k]
+    node[last] = value
+    return d
+
+
+# (case id, edit of the default scenario (or raw text), field the error line must name)
+SCENARIO_CASES = [
+    ("unparsable", "{not json", "scenario"),
+    ("not_an_object", "[1, 2, 3]", "scenario"),
+    ("wrong_schema", ("schema", "intentguide.scenario/2"), "scenario.schema"),
+    ("missing_field", ("r_koz_m", None), "scenario.r_koz_m"),
+    ("nan_text", "NaN", "scenario.chief.e"),
+    ("e_is_one", ("chief.e", 1.0), "scenario.chief.e"),
+    ("e_above_one", ("chief.e", 1.5), "scenario.chief.e"),
+    ("e_negative", ("chief.e", -0.1), "scenario.chief.e"),
+    ("r_koz_zero", ("r_koz_m", 0.0), "scenario.r_koz_m"),
+    ("r_koz_negative", ("r_koz_m", -5.0), "scenario.r_koz_m"),
+    ("a_below_earth", ("chief.a_m", 6.0e6), "scenario.chief.a_m"),
+    ("x0_length_5", ("x0_roe_m", [0.0, 180.0, 0.0, 50.0, 0.0]), "scenario.x0_roe_m"),
+    ("x0_length_7", ("x0_roe_m", [0.0] * 7), "scenario.x0_roe_m"),
+    ("x0_not_number", ("x0_roe_m", [0.0, "far", 0.0, 50.0, 0.0, 50.0]),
+     "scenario.x0_roe_m[1]"),
+    ("unknown_mission", ("mission", "rendezvous"), "scenario.mission"),
+    ("bad_intent", ("intent", ["fuel", "fuel", "time", "observation"]), "scenario.intent"),
+    ("unknown_key", ("colour", "red"), "scenario"),
+]
+
+
+def _scenario_text(case: object, base: dict) -> str:
+    if case == "NaN":  # a NaN literal, which JSON itself does not allow
+        return json.dumps(base).replace('"e": 0.0005581', '"e": NaN')
+    if isinstance(case, str):
+        return case
+    key, value = case
+    if value is None:
+        d = copy.deepcopy(base)
+        del d[key]
+        return json.dumps(d)
+    return json.dumps(_set(base, key, value))
+
+
+@pytest.fixture
+def valid_waypoints(write_json, scenario_dict):
+    import numpy as np
+
+    sc = parse_model(scenario_dict, ScenarioModel, "scenario")
+    rng = np.random.default_rng([0, 0, 1])
+    plan = heuristic_plan(sc, rng)
+    return write_json("ok.plan.json", dump(plan)), write_json(
+        "ok.waypoints.json", dump(heuristic_waypoints(sc, plan, rng)))
+
+
+@pytest.mark.parametrize("verb", ["propagate", "solve"])
+@pytest.mark.parametrize(("name", "case", "field"), SCENARIO_CASES,
+                         ids=[c[0] for c in SCENARIO_CASES])
+def test_bad_scenario(cli, write_json, scenario_dict, out_dir, assert_bad_input,
+                      valid_waypoints, verb, name, case, field):
+    text = _scenario_text(case, scenario_dict)
+    if name == "nan_text":
+        assert "NaN" in text
+    path = write_json(f"{name}.scenario.json", text)
+    args = [verb, "--scenario", path, "--out", out_dir / "t.json", "--plot", out_dir / "t.png"]
+    if verb == "solve":
+        args += ["--waypoints", valid_waypoints[1], "--plan", valid_waypoints[0]]
+    line = assert_bad_input(cli(*args), field, out_dir)
+    if name == "nan_text":
+        assert "finite" in line
+
+
+def test_nan_names_the_field(cli, write_json, scenario_dict, out_dir, assert_bad_input):
+    path = write_json("nan.scenario.json", _scenario_text("NaN", scenario_dict))
+    assert_bad_input(cli("propagate", "--scenario", path, "--out", out_dir / "t.json"),
+                     "scenario.chief.e", out_dir)
+
+
+def test_missing_scenario_file(cli, tmp_path, out_dir, assert_bad_input):
+    res = cli("propagate", "--scenario", tmp_path / "nope.json", "--out", out_dir / "t.json")
+    assert "cannot read" in assert_bad_input(res, "scenario", out_dir)
+
+
+def test_console_script_bad_input(tmp_path, out_dir):
+    """The installed `intentguide` script, as a user runs it."""
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"schema": "intentguide.scenario/1"}')
+    exe = Path(sys.executable).with_name("intentguide")
+    res = subprocess.run([str(exe), "propagate", "--scenario", str(bad), "--out",
+                          str(out_dir / "t.json")], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.count("\n") == 1 and res.stderr.startswith("error: scenario.")
+    assert list(out_dir.iterdir()) == []
+
+
+# --- plan / waypoints files ----------------------------------------------------------
+def _edit_wps(path: Path, k: int, key: str, value: object) -> dict:
+    d = json.loads(path.read_text())
+    d["waypoints"][k][key] = value
+    return d
+
+
+@pytest.mark.parametrize("with_plan", [True, False])
+@pytest.mark.parametrize(("key", "value", "field"), [
+    ("behavior", "teleport", "waypoints.waypoints[0].behavior"),
+    ("domain", "z", "waypoints.waypoints[0].domain"),
+    ("roe_m", [0.0, 1.0, 2.0], "waypoints.waypoints[0].roe_m"),
+    ("steps", 0, "waypoints.waypoints[0].steps"),
+])
+def test_bad_waypoints(cli, write_json, out_dir, assert_bad_input, valid_waypoints,
+                       with_plan, key, value, field):
+    plan, wps = valid_waypoints
+    bad = write_json("bad.waypoints.json", _edit_wps(wps, 0, key, value))
+    args = ["solve", "--scenario", "default", "--waypoints", bad, "--out", out_dir / "t.json"]
+    if with_plan:
+        args += ["--plan", plan]
+    assert_bad_input(cli(*args), field, out_dir)
+
+
+def test_waypoints_outside_their_domain(cli, write_json, out_dir, assert_bad_input,
+                                        valid_waypoints):
+    d = json.loads(valid_waypoints[1].read_text())
+    d["waypoints"][0]["roe_m"] = [0.0, 0.0, 0.0, 500.0, 0.0, 500.0]
+    bad = write_json("far.waypoints.json", d)
+    res = cli("solve", "--scenario", "default", "--waypoints", bad, "--out", out_dir / "t.json")
+    assert_bad_input(res, "waypoints.waypoints[0].roe_m", out_dir)
+
+
+def test_waypoints_dt_mismatch(cli, write_json, out_dir, assert_bad_input, valid_waypoints):
+    d = json.loads(valid_waypoints[1].read_text())
+    d["dt_s"] = 600.0
+    bad = write_json("dt.waypoints.json", d)
+    res = cli("solve", "--scenario", "default", "--waypoints", bad, "--out", out_dir / "t.json")
+    assert_bad_input(res, "waypoints.dt_s", out_dir)
+
+
+@pytest.mark.parametrize(("edit", "field"), [
+    ({"b_seq": ["teleport"]}, "plan.b_seq[0]"),
+    ({"b_seq": []}, "plan.b_seq"),
+    ({"schema": "intentguide.plan/0"}, "plan.schema"),
+    ({"tf_s": -900.0}, "plan.tf_s"),
+    ({"tf_s": 900.0}, "plan.tf_s"),                 # N = 1: outside the phase windows
+    ({"b_seq": ["ducking_plus_v"]}, "plan.b_seq[0]"),  # not an edge from x0's domain
+])
+def test_bad_plan(cli, write_json, out_dir, assert_bad_input, valid_waypoints, edit, field):
+    plan, wps = valid_waypoints
+    d = json.loads(plan.read_text())
+    d.update(edit)
+    bad = write_json("bad.plan.json", d)
+    res = cli("solve", "--scenario", "default", "--waypoints", wps, "--plan", bad,
+              "--out", out_dir / "t.json")
+    assert_bad_input(res, field, out_dir)
+
+
+def test_waypoints_disagree_with_plan(cli, write_json, out_dir, assert_bad_input,
+                                      valid_waypoints):
+    plan, wps = valid_waypoints
+    d = json.loads(wps.read_text())
+    d["waypoints"][0]["steps"] += 1
+    bad = write_json("steps.waypoints.json", d)
+    res = cli("solve", "--scenario", "default", "--waypoints", bad, "--plan", plan,
+              "--out", out_dir / "t.json")
+    assert_bad_input(res, "waypoints.waypoints", out_dir)
+
+
+def test_default_scenario_is_default(scenario_dict):
+    assert dump(load_scenario("default")) == scenario_dict

@@ -1,0 +1,114 @@
+"""SCP solver: the convex limit, an active safety case verified independently, failure
+statuses, determinism, and the two conic back-ends agreeing."""
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from intentguide.astro.elements import KeplerElements
+from intentguide.astro.stm import control_matrix, stm_j2
+from intentguide.schemas import Scenario, Waypoints, default_scenario, dump
+from intentguide.scp.api import solve, trajectory_dict
+from intentguide.scp.solver import SCPSettings, SCPSolver, TransferProblem
+from intentguide.scp.verify import verify_trajectory
+
+CHIEF = KeplerElements.from_degrees(6738140.0, 5.581e-4, 51.64, 301.04, 26.18, 0.0)
+
+
+def prob(x0, nodes, wps, r_koz=30.0, beta=1.0):
+    return TransferProblem(CHIEF, np.asarray(x0, float), 900.0, nodes, np.asarray(wps, float),
+                           r_koz, beta)
+
+
+def plain_convex_fuel(p: TransferProblem) -> tuple[float, np.ndarray]:
+    """Independent reference: min sum ||u|| s.t. dynamics and waypoints, written directly."""
+    N = p.N
+    t = p.t_s
+    Phi = stm_j2(p.chief, t[:-1], t[1:])
+    Gam = control_matrix(p.chief, t[:-1])
+    X = cp.Variable((N + 1, 6))
+    U = cp.Variable((N, 3))
+    cons = [X[0] == p.x0_m]
+    cons += [X[j + 1] == Phi[j] @ (X[j] + Gam[j] @ U[j]) for j in range(N)]
+    cons += [X[j] == w for j, w in zip(p.wp_nodes, p.wp_states_m, strict=True)]
+    pr = cp.Problem(cp.Minimize(cp.sum(cp.norm(U, 2, axis=1))), cons)
+    pr.solve(solver=cp.CLARABEL)
+    return pr.value, U.value
+
+
+def test_inactive_safety_equals_plain_convex_solution():
+    p = prob([0, 200, 0, 50, 0, 50], [20], [[0, 150, 0, 50, 0, 50]])
+    res = SCPSolver(p).solve()
+    assert res.status == "converged" and res.warm_start_safe and res.iterations == 0
+    ref, u_ref = plain_convex_fuel(p)
+    assert res.fuel_mps == pytest.approx(ref, rel=1e-6)
+    np.testing.assert_allclose(res.u, u_ref, atol=1e-6)  # conic tolerance, m/s
+
+
+def test_unsafe_convex_solution_is_made_passively_safe_and_verified():
+    # approach from the +V-bar axis (c) to the central orbit (a): the minimum-fuel transfer
+    # without the constraint cuts through the keep-out zone
+    p = prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 50, 0, 50]])
+    s = SCPSolver(p)
+    res = s.solve()
+    assert res.history[0].max_violation > 0.05          # the warm start violates
+    assert res.status == "converged" and res.max_violation <= 1e-6
+    plain, _ = plain_convex_fuel(p)
+    assert res.fuel_mps > plain                         # safety costs fuel
+    sc = Scenario.model_validate({**dump(default_scenario()), "x0_roe_m": [0, 150, 0, 2, 0, 2],
+                                  "mission": None, "intent": None})
+    traj = trajectory_dict(sc, p.t_s, res.x, res.u, res.status)
+    rep = verify_trajectory(traj, mc=500, seed=1)
+    assert rep.passed, rep.lines()
+
+
+def test_pinned_waypoint_inside_koz_is_infeasible_status_not_exception():
+    # E/I separation 20 m < r_koz = 30 m: the waypoint's own relative orbit enters the KOZ
+    res = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 20, 0, 20]])).solve()
+    assert res.status == "infeasible"
+    assert "structurally infeasible" in res.diagnosis and "waypoint 1" in res.diagnosis
+
+
+def test_three_sigma_margin_failure_is_diagnosed():
+    # 32 m separation clears r_koz = 30 m deterministically but not with the 3-sigma margin
+    res = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]])).solve()
+    assert res.status == "infeasible"
+    assert "node 25" in res.diagnosis or "pinned" in res.diagnosis
+
+
+def test_iteration_cap_is_a_status():
+    p = prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 50, 0, 50]])
+    res = SCPSolver(p, SCPSettings(max_iterations=1)).solve()
+    assert res.status == "max_iterations" and res.iterations == 1
+
+
+def test_same_input_same_output():
+    p = prob([0, -180, 0, 45, 0, 45], [20, 45], [[0, 0, 0, 40, 0, 40], [0, 2, 0, 60, 0, 60]])
+    a, b = SCPSolver(p).solve(), SCPSolver(p).solve()
+    assert a.status == b.status and a.iterations == b.iterations
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(a.x, b.x)
+
+
+@pytest.mark.parametrize("backend", ["cvxpy-dpp", "cvxpy-rebuild"])
+def test_cvxpy_backends_agree_with_direct_formulation(backend):
+    p = prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 50, 0, 50]])
+    a = SCPSolver(p).solve()
+    b = SCPSolver(p, SCPSettings(backend=backend)).solve()
+    assert a.status == b.status == "converged"
+    assert b.fuel_mps == pytest.approx(a.fuel_mps, rel=1e-3)
+
+
+def test_api_solve_writes_status_and_metrics():
+    sc = default_scenario()
+    wp = Waypoints.model_validate({"dt_s": 900.0, "waypoints": [
+        {"behavior": "drift_minus_v", "domain": "a", "roe_m": [0, 0, 0, 50, 0, 50], "steps": 20},
+        {"behavior": "station_keeping", "domain": "a", "roe_m": [0, 1, 0, 50, 0, 50],
+         "steps": 20},
+        {"behavior": "drift_plus_v", "domain": "b", "roe_m": [0, 180, 0, 50, 0, 50],
+         "steps": 20}]})
+    traj, res = solve(sc, wp)
+    assert traj["status"] == res.status
+    assert len(traj["t_s"]) == 61 and len(traj["dv_rtn_mps"]) == 60
+    assert traj["metrics"]["fuel_mps"] == pytest.approx(res.fuel_mps)
+    assert traj["solver"]["iterations"] == res.iterations
