@@ -29,9 +29,11 @@ from ..schemas import Scenario, parse_model
 DELTA_R_OBS_M = 50.0
 """Delta r [m]: the observation region is the sphere of radius r_koz + Delta r."""
 
-REWARD_LAMBDA = 1.0
-"""lambda [1/(m/s)] of R = -lambda R_c + R_o. The paper does not state its value; 1.0 is this
-project's setting (reported with every result as `reward_lambda`)."""
+REWARD_LAMBDA = 100.0
+"""lambda [m per (m/s)] of R = -lambda R_c + R_o. The paper does not state its value. R_o is
+minus a mean range in metres (tens of metres) while R_c is a delta-v of 0.05-0.5 m/s, so
+lambda = 100 makes 1 cm/s of fuel weigh as much as 1 m of mean observation range: both
+terms then shape the reward. Reported with every result as `reward_lambda`."""
 
 SAMPLES_PER_STEP = 10
 
