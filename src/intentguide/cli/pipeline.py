@@ -1,0 +1,169 @@
+"""Verb `plan`: the intent-to-trajectory pipeline with operator overrides.
+
+Everything is read and checked (scenario, intent, stage names, --behaviors / --plan,
+--waypoints) and the stages run before the first file is written: bad input exits 2
+with one line and leaves --out untouched."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from ..errors import InputError
+from .common import command, console
+
+RUN_SCHEMA = "intentguide.run/1"
+
+
+def _fmt(v: Any, spec: str = ".4g") -> str:
+    return "-" if v is None else format(v, spec) if isinstance(v, float) else str(v)
+
+
+def summary_rows(result: Any) -> list[tuple[str, str]]:
+    """(label, value) rows of the summary table of a PipelineResult."""
+    plan, wps, traj = result.plan, result.waypoints, result.trajectory
+    m = traj.get("metrics") or {}
+    solver = traj.get("solver") or {}
+    ver = result.verification
+    wp_text = "; ".join(f"{w.behavior} -> {w.domain} ({w.steps} steps)"
+                        for w in wps.waypoints)
+    if ver is None:
+        ver_text = "skipped"
+    elif ver["passed"]:
+        ver_text = f"PASSED ({len(ver['checks'])} checks)"
+    else:
+        bad = [c["name"] for c in ver["checks"] if not c["passed"]]
+        ver_text = f"FAILED: {', '.join(bad)}"
+    status = str(traj["status"])
+    if solver.get("iterations") is not None:
+        status += f" ({solver['iterations']} iterations, {_fmt(solver.get('wall_s'), '.2f')} s)"
+    if traj["status"] != "converged" and solver.get("diagnosis"):
+        status += f": {solver['diagnosis']}"
+    return [
+        ("behaviours", f"{', '.join(plan.b_seq)}  [{plan.source}]"),
+        ("t_f", f"{plan.tf_s:g} s ({plan.tf_s / 3600:.2f} h, N = "
+                f"{round(plan.tf_s / result.trajectory['scenario']['dt_s'])})"),
+        ("reason", plan.reasoning or "-"),
+        ("waypoints", f"{wp_text}  [{wps.source}]"),
+        ("fuel", f"{_fmt(m.get('fuel_mps'))} m/s"),
+        ("time", f"{_fmt(m.get('time_s'), 'g')} s"),
+        ("observation", f"{_fmt(m.get('observation'))} ({m.get('observation_steps', '-')} "
+                        "steps)"),
+        ("safety margin", f"{_fmt(m.get('safety_margin_m'))} m"),
+        ("reward", _fmt(m.get("reward"))),
+        ("status", status),
+        ("verification", ver_text),
+    ]
+
+
+def _print_summary(rows: list[tuple[str, str]]) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(title="plan", show_header=False)
+    table.add_column("key", style="bold")
+    table.add_column("value", overflow="fold")
+    for k, v in rows:
+        table.add_row(escape(k), escape(v))
+    console.print(table)
+
+
+@command("plan")
+def plan_cmd(
+    scenario: str = typer.Option(..., "--scenario", help="scenario JSON file, or 'default'"),
+    intent: str | None = typer.Option(None, "--intent", help="priorities, most important "
+                                      "first, e.g. fuel,time,observation,safety_margin "
+                                      "(default: the scenario's intent)"),
+    reasoning: str = typer.Option("heuristic", "--reasoning", help="reasoning stage"),
+    waypointer: str = typer.Option("heuristic", "--waypointer", help="waypoint stage"),
+    behaviors: str | None = typer.Option(None, "--behaviors", help="operator override of "
+                                         "the reasoner: b1,b2,... (t_f at the midpoint of "
+                                         "the admissible range)"),
+    plan: Path | None = typer.Option(None, "--plan", help="operator override of the "
+                                     "reasoner: a plan JSON file"),
+    waypoints: Path | None = typer.Option(None, "--waypoints", help="operator override of "
+                                          "the waypointer: a waypoints JSON file"),
+    out: Path = typer.Option(..., "--out", help="output directory"),
+    seed: int = typer.Option(0, "--seed", help="seed of the heuristic stages"),
+    html: bool = typer.Option(False, "--html", help="also write an interactive "
+                              "trajectory.html"),
+    verify: bool = typer.Option(True, "--verify/--no-verify",
+                                help="independent verification of the trajectory"),
+) -> None:
+    """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,
+    trajectory.json, trajectory.png and run.json into --out and prints a summary.
+
+    A run that does not converge still writes its files (with its status) and exits 0."""
+    from ..data.provenance import code_version, utc_now
+    from ..pipeline import (
+        SCPStageSolver,
+        make_reasoner,
+        make_waypointer,
+        parse_behaviors,
+        parse_intent,
+        plan_from_behaviors,
+        run_pipeline,
+    )
+    from ..schemas import Plan, Waypoints, load_scenario, read_model, write_json_atomic
+
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{str(out)!r} is a file, expected a directory")
+    sc = load_scenario(scenario)
+    prio = parse_intent(intent, sc)
+    reasoner = make_reasoner(reasoning, seed)
+    wpt = make_waypointer(waypointer, seed)
+    if behaviors is not None and plan is not None:
+        raise InputError("--plan", "give either --behaviors or --plan, not both")
+    plan_override = None
+    if behaviors is not None:
+        plan_override = plan_from_behaviors(sc, parse_behaviors(behaviors))
+    elif plan is not None:
+        plan_override = read_model(plan, Plan, "plan")
+    wps_override = read_model(waypoints, Waypoints, "waypoints") if waypoints else None
+
+    result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(), plan_override,
+                          wps_override, verify=verify)
+
+    rows = summary_rows(result)
+    files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",
+             "trajectory": out / "trajectory.json", "plot": out / "trajectory.png"}
+    if html:
+        files["html"] = out / "trajectory.html"
+    files["run"] = out / "run.json"
+    traj = dict(result.trajectory)
+    if result.verification is not None:
+        traj["verification"] = result.verification
+    page = None
+    if html:
+        from ..pipeline.html import trajectory_html
+
+        page = trajectory_html(traj, rows)
+    from ..plotting import plot_trajectory
+    from ..schemas import write_bytes_atomic
+
+    plot_trajectory(traj, files["plot"])  # the figure first: the step most likely to fail
+    if page is not None:
+        write_bytes_atomic(files["html"], page.encode())
+    write_json_atomic(files["plan"], result.plan)
+    write_json_atomic(files["waypoints"], result.waypoints)
+    write_json_atomic(files["trajectory"], traj)
+    write_json_atomic(files["run"], {
+        "schema": RUN_SCHEMA, "created": utc_now(), "code_version": code_version(),
+        "argv": ["intentguide", *sys.argv[1:]], "scenario": scenario, "intent": prio,
+        "seed": seed,
+        "stages": {"reasoner": "operator" if plan_override is not None else reasoner.name,
+                   "waypointer": "operator" if wps_override is not None else wpt.name,
+                   "solver": "scp"},
+        "overrides": {"behaviors": (list(plan_override.b_seq)
+                                    if behaviors and plan_override else None),
+                      "plan": str(plan) if plan is not None else None,
+                      "waypoints": str(waypoints) if waypoints is not None else None},
+        "status": result.status,
+        "verification_passed": (result.verification or {}).get("passed"),
+        "files": {k: p.name for k, p in files.items()}})
+    _print_summary(rows)
+    for p in files.values():
+        console.print(f"wrote {p}", markup=False)

@@ -1,0 +1,109 @@
+"""The dataset's typed config and its columns (schema `intentguide.dataset/1`).
+
+The config is everything the content of the dataset depends on: count, seed, shard size,
+mission, the full SCP settings and the reward's lambda. It is saved in the manifest; a
+rerun into the same directory must present the same config (resume), and the number of
+workers or the backend is deliberately not part of it (the content does not depend on it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, fields
+from typing import Any, Final, Literal
+
+import pyarrow as pa
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from ..metrics import REWARD_LAMBDA
+from ..scenario.sampling import DT_S
+from ..schemas import DEFAULT_CHIEF, Finite, Mission
+from ..scp.solver import SCPSettings
+
+DATASET_SCHEMA: Final = "intentguide.dataset/1"
+DEFAULT_SHARD_SIZE = 500
+
+
+def fixed_parameters() -> dict[str, Any]:
+    """Scenario parameters common to every sample, fixed by scenario.sampling (Table 4):
+    recorded in the manifest, not settable."""
+    return {"dt_s": DT_S, "chief": {k: v for k, v in DEFAULT_CHIEF.items()
+                                    if k != "mean_anomaly_deg"}}
+
+
+def _json_value(v: Any) -> Any:
+    return list(v) if isinstance(v, tuple) else v
+
+
+def default_scp_settings() -> dict[str, Any]:
+    """SCPSettings() as a JSON-ready dict (tuples as lists)."""
+    return {k: _json_value(v) for k, v in asdict(SCPSettings()).items()}
+
+
+class DatagenConfig(BaseModel):
+    """What a dataset's content depends on (see the module docstring)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True,
+                              allow_inf_nan=False)
+
+    schema_: Literal["intentguide.dataset/1"] = Field(DATASET_SCHEMA, alias="schema")
+    count: int = Field(ge=1, description="number of samples, indices 0..count-1")
+    seed: int = Field(ge=0)
+    shard_size: int = Field(DEFAULT_SHARD_SIZE, ge=1)
+    mission: Mission | None = Field(None, description="None: the mission is drawn per sample")
+    scp: dict[str, Any] = Field(default_factory=default_scp_settings,
+                                description="all SCPSettings fields (overrides merged in)")
+    reward_lambda: Finite = Field(REWARD_LAMBDA, ge=0.0)
+
+    @field_validator("scp", mode="before")
+    @classmethod
+    def _full_settings(cls, v: Any) -> dict[str, Any]:
+        if not isinstance(v, dict):
+            raise ValueError("expected a mapping of SCPSettings fields")
+        names = {f.name for f in fields(SCPSettings)}
+        unknown = sorted(set(v) - names)
+        if unknown:
+            raise ValueError(f"unknown SCP setting(s) {', '.join(unknown)} (expected some of "
+                             f"{', '.join(sorted(names))})")
+        full = default_scp_settings()
+        full.update({k: _json_value(val) for k, val in v.items()})
+        return full
+
+    @property
+    def n_shards(self) -> int:
+        return -(-self.count // self.shard_size)
+
+    def shard_range(self, k: int) -> range:
+        """Indices of shard k: [k S, min((k + 1) S, count))."""
+        return range(k * self.shard_size, min((k + 1) * self.shard_size, self.count))
+
+    def settings(self) -> SCPSettings:
+        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                              for k, v in self.scp.items()}
+        return SCPSettings(**kw)
+
+    def to_json(self) -> dict[str, Any]:
+        return self.model_dump(mode="json", by_alias=True)
+
+
+# --- columns -------------------------------------------------------------------------
+_F, _I, _S = pa.float64(), pa.int64(), pa.string()
+DETERMINISTIC_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
+    # X: scenario and plan
+    ("index", _I), ("seed", _I), ("mission", _S), ("chief_mean_anomaly_deg", _F),
+    ("r_koz_m", _F), ("beta", _F), ("x0_roe_m", pa.list_(_F)), ("intent", pa.list_(_S)),
+    ("b_seq", pa.list_(_S)), ("tf_s", _F), ("n_steps", _I),
+    # y: the waypoints, K x 6 flattened row-major, with their steps and domains
+    ("wp_roe_m", pa.list_(_F)), ("wp_steps", pa.list_(_I)), ("wp_domains", pa.list_(_S)),
+    # the SCP rollout and R
+    ("status", _S), ("iterations", _I), ("fuel_mps", _F), ("time_s", _F),
+    ("observation", _F), ("observation_steps", _I), ("safety_margin_m", _F), ("reward", _F),
+    ("max_violation", _F), ("diagnosis", _S),
+)
+NONDETERMINISTIC_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
+    ("wall_s", _F), ("time_conic_s", _F), ("time_linearize_s", _F),
+)
+DETERMINISTIC_COLUMNS = tuple(n for n, _ in DETERMINISTIC_FIELDS)
+NONDETERMINISTIC_COLUMNS = tuple(n for n, _ in NONDETERMINISTIC_FIELDS)
+ARROW_SCHEMA = pa.schema([pa.field(n, t) for n, t in
+                          DETERMINISTIC_FIELDS + NONDETERMINISTIC_FIELDS],
+                         metadata={"schema": DATASET_SCHEMA})

@@ -1,0 +1,30 @@
+"""The intent-to-trajectory pipeline: reasoner -> waypointer -> solver, with operator
+overrides at each interception point.
+
+- `stages`: the stage protocols, the heuristic stages, the SCP stage and the registries.
+- `overrides`: operator plans (`--behaviors`, `--plan`) and waypoints, checked.
+- `run`: `run_pipeline`, the main job.
+- `html`: a self-contained interactive HTML view of a trajectory.
+"""
+
+from .overrides import parse_behaviors, plan_from_behaviors
+from .run import PipelineResult, parse_intent, prepare, run_pipeline, verify_dict
+from .stages import (
+    REASONERS,
+    WAYPOINTERS,
+    HeuristicReasoner,
+    HeuristicWaypointer,
+    Reasoner,
+    SCPStageSolver,
+    Solver,
+    Waypointer,
+    make_reasoner,
+    make_waypointer,
+)
+
+__all__ = [
+    "REASONERS", "WAYPOINTERS", "HeuristicReasoner", "HeuristicWaypointer", "PipelineResult",
+    "Reasoner", "SCPStageSolver", "Solver", "Waypointer", "make_reasoner", "make_waypointer",
+    "parse_behaviors", "parse_intent", "plan_from_behaviors", "prepare", "run_pipeline",
+    "verify_dict",
+]

@@ -1,0 +1,86 @@
+"""The product's main job: intent -> plan -> waypoints -> safe trajectory, with the
+operator's interception points (a plan in place of the reasoner's, waypoints in place of
+the waypointer's). Every plan, whatever its source, is checked for admissibility and
+every waypoint set against its plan before the solver runs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import InputError
+from ..schemas import Plan, Scenario, Waypoints
+from ..vocab import METRICS
+from .overrides import check_plan_override, check_waypoints_override
+from .stages import Reasoner, Solver, Waypointer
+
+
+@dataclass
+class PipelineResult:
+    plan: Plan
+    waypoints: Waypoints
+    trajectory: dict[str, Any]
+    verification: dict[str, Any] | None
+    plan_source: str        # "reasoner" | "override"
+    waypoints_source: str   # "waypointer" | "override"
+
+    @property
+    def status(self) -> str:
+        return str(self.trajectory["status"])
+
+
+def parse_intent(text: str | None, scenario: Scenario) -> list[str]:
+    """Intent from `--intent a,b,c,d`, else the scenario's; InputError `--intent` if neither
+    or if it is not a permutation of the four metrics."""
+    if text is None:
+        if scenario.intent is None:
+            raise InputError("--intent", f"is required: the scenario has no intent (give a "
+                             f"permutation of {','.join(METRICS)})")
+        return list(scenario.intent)
+    names = [m.strip() for m in text.split(",")]
+    if sorted(names) != sorted(METRICS):
+        raise InputError("--intent", f"expected a permutation of {','.join(METRICS)}, "
+                         f"got {text!r}")
+    return names
+
+
+def prepare(scenario: Scenario, intent: list[str], reasoner: Reasoner, waypointer: Waypointer,
+            plan_override: Plan | None = None, waypoints_override: Waypoints | None = None
+            ) -> tuple[Scenario, Plan, Waypoints]:
+    """The checked (scenario with intent, plan, waypoints): everything before the solver,
+    so a caller can reject bad input before it writes or computes anything."""
+    if sorted(intent) != sorted(METRICS):
+        raise InputError("--intent", f"expected a permutation of {','.join(METRICS)}")
+    scenario = scenario.model_copy(update={"intent": list(intent)})
+    plan = plan_override if plan_override is not None else reasoner.plan(scenario, intent)
+    check_plan_override(scenario, plan)
+    if waypoints_override is not None:
+        check_waypoints_override(scenario, plan, waypoints_override,
+                                 plan_from_reasoner=plan_override is None)
+        wps = waypoints_override
+    else:
+        wps = waypointer.waypoints(scenario, plan)
+        check_waypoints_override(scenario, plan, wps)
+    return scenario, plan, wps
+
+
+def verify_dict(trajectory: dict[str, Any], mc: int = 0, seed: int = 0) -> dict[str, Any]:
+    """Independent verification (`scp.verify.verify_trajectory`) as a dict."""
+    from ..scp.verify import verify_trajectory
+
+    return verify_trajectory(trajectory, mc=mc, seed=seed).to_dict()
+
+
+def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
+                 waypointer: Waypointer, solver: Solver, plan_override: Plan | None = None,
+                 waypoints_override: Waypoints | None = None, verify: bool = True
+                 ) -> PipelineResult:
+    """Run the three stages (module docstring). Non-convergence is a status, not an error;
+    bad input (an inadmissible plan, waypoints that do not fit it) is an InputError."""
+    scenario, plan, wps = prepare(scenario, intent, reasoner, waypointer, plan_override,
+                                  waypoints_override)
+    traj = solver.solve(scenario, wps, plan)
+    ver = verify_dict(traj) if verify else None
+    return PipelineResult(plan, wps, traj, ver,
+                          "override" if plan_override is not None else "reasoner",
+                          "override" if waypoints_override is not None else "waypointer")

@@ -1,0 +1,141 @@
+"""`intentguide plan`: outputs, run.json, overrides, and the bad-input rule (exit 2, one
+line naming the field, nothing written)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from intentguide.cli import app
+from intentguide.pipeline import HeuristicWaypointer, plan_from_behaviors
+from intentguide.schemas import Plan, Trajectory, default_scenario, dump
+
+SEQ = "drift_minus_v,station_keeping,drift_minus_v"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _cli(*args):
+    return CliRunner().invoke(app, [str(a) for a in args], catch_exceptions=False)
+
+
+def _bad(result, field: str, out: Path) -> str:
+    assert result.exit_code == 2, (result.exit_code, result.stdout, result.stderr)
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith(f"error: {field}"), lines[0]
+    assert result.stdout == ""
+    assert not out.exists() or list(out.iterdir()) == []
+    return lines[0]
+
+
+def _write(path: Path, obj) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj))
+    return path
+
+
+def test_plan_default_writes_everything(tmp_path):
+    out = tmp_path / "out"
+    res = _cli("plan", "--scenario", "default", "--out", out, "--seed", 3, "--html")
+    assert res.exit_code == 0, res.stderr
+    names = {"plan.json", "waypoints.json", "trajectory.json", "trajectory.png",
+             "trajectory.html", "run.json"}
+    assert {p.name for p in out.iterdir()} == names
+    traj = json.loads((out / "trajectory.json").read_text())
+    Trajectory.model_validate(traj)
+    assert traj["verification"]["passed"] in (True, False)
+    assert (out / "trajectory.png").read_bytes()[:8] == PNG_MAGIC
+    assert "<svg" in (out / "trajectory.html").read_text()
+    run = json.loads((out / "run.json").read_text())
+    assert run["seed"] == 3 and run["intent"] == default_scenario().intent
+    assert run["stages"] == {"reasoner": "heuristic", "waypointer": "heuristic",
+                             "solver": "scp"}
+    assert run["overrides"] == {"behaviors": None, "plan": None, "waypoints": None}
+    assert run["code_version"].startswith("intentguide ")
+    for word in ("behaviours", "t_f", "reason", "waypoints", "fuel", "status",
+                 "verification"):
+        assert word in res.stdout
+    # same seed, same plan and waypoints
+    again = tmp_path / "again"
+    assert _cli("plan", "--scenario", "default", "--out", again, "--seed", 3,
+                "--no-verify").exit_code == 0
+    for name in ("plan.json", "waypoints.json"):
+        assert (out / name).read_text() == (again / name).read_text()
+
+
+def test_plan_with_operator_overrides(tmp_path):
+    sc = default_scenario()
+    plan = plan_from_behaviors(sc, SEQ.split(","))
+    wps = HeuristicWaypointer(9).waypoints(sc, plan)
+    wfile = _write(tmp_path / "in" / "w.json", dump(wps))
+    out = tmp_path / "out"
+    res = _cli("plan", "--scenario", "default", "--behaviors", SEQ, "--waypoints", wfile,
+               "--intent", "fuel,time,observation,safety_margin", "--out", out,
+               "--no-verify")
+    assert res.exit_code == 0, res.stderr
+    got = Plan.model_validate(json.loads((out / "plan.json").read_text()))
+    assert got.source == "operator" and ",".join(got.b_seq) == SEQ
+    assert json.loads((out / "waypoints.json").read_text()) == dump(wps)
+    run = json.loads((out / "run.json").read_text())
+    assert run["stages"]["reasoner"] == "operator"
+    assert run["stages"]["waypointer"] == "operator"
+    assert run["overrides"]["behaviors"] == SEQ.split(",")
+    assert run["intent"] == ["fuel", "time", "observation", "safety_margin"]
+    # a plan file works the same way
+    pfile = _write(tmp_path / "in" / "p.json", dump(plan))
+    out2 = tmp_path / "out2"
+    res = _cli("plan", "--scenario", "default", "--plan", pfile, "--out", out2, "--no-verify")
+    assert res.exit_code == 0, res.stderr
+    assert json.loads((out2 / "plan.json").read_text()) == dump(plan)
+
+
+@pytest.fixture
+def files(tmp_path):
+    sc = default_scenario()
+    plan = plan_from_behaviors(sc, SEQ.split(","))
+    wps = dump(HeuristicWaypointer(9).waypoints(sc, plan))
+    bad_steps = json.loads(json.dumps(wps))
+    bad_steps["waypoints"][1]["steps"] = 99
+    bad_plan = dump(plan)
+    bad_plan["b_seq"][1] = "drift_plus_v"
+    no_intent = dump(sc)
+    no_intent["intent"] = None
+    d = tmp_path / "in"
+    return {"wps": _write(d / "w.json", wps), "bad_steps": _write(d / "ws.json", bad_steps),
+            "bad_plan": _write(d / "p.json", bad_plan),
+            "no_intent": _write(d / "s.json", no_intent)}
+
+
+@pytest.mark.parametrize(("args", "field", "words"), [
+    (["--behaviors", "drift_minus_v,warp_drive,drift_minus_v"], "--behaviors[1]",
+     "unknown behaviour 'warp_drive'"),
+    (["--behaviors", "station_keeping,station_keeping,drift_minus_v"], "--behaviors[0]",
+     "'station_keeping' is not admissible from domain 'b'"),
+    (["--behaviors", "drift_minus_v,station_keeping"], "--behaviors", "is incomplete"),
+    (["--plan", "{bad_plan}"], "plan.b_seq[1]", "'drift_plus_v' is not admissible"),
+    (["--behaviors", SEQ, "--plan", "{bad_plan}"], "--plan", "not both"),
+    (["--behaviors", SEQ, "--waypoints", "{bad_steps}"], "waypoints.waypoints[1].steps",
+     "expected 19 to 30 steps"),
+    (["--waypoints", "{wps}", "--seed", "1"], "waypoints.waypoints",
+     "give --behaviors or --plan matching the waypoints"),
+    (["--intent", "fuel,fuel,time,observation"], "--intent", "permutation"),
+    (["--reasoning", "neural"], "--reasoning", "expected one of heuristic"),
+    (["--waypointer", "neural"], "--waypointer", "expected one of heuristic"),
+    (["--seed", "-1"], "--seed", "non-negative"),
+    (["--waypoints", "{missing}"], "waypoints", "cannot read file"),
+])
+def test_plan_bad_input(tmp_path, files, args, field, words):
+    out = tmp_path / "out"
+    subst = {**{k: str(v) for k, v in files.items()}, "missing": str(tmp_path / "nope.json")}
+    args = [a.format(**subst) for a in args]
+    line = _bad(_cli("plan", "--scenario", "default", "--out", out, *args), field, out)
+    assert words in line
+
+
+def test_plan_needs_an_intent(tmp_path, files):
+    out = tmp_path / "out"
+    line = _bad(_cli("plan", "--scenario", files["no_intent"], "--out", out), "--intent", out)
+    assert "the scenario has no intent" in line
