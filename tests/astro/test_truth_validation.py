@@ -1,13 +1,15 @@
 """Linear model Psi(t) Phi(t, t0) x0 (with impulses: stm.propagate_linear) against the
 independent nonlinear truth (truth.propagate_relative: ECI two-body + J2, DOP853).
 
-Mean vs osculating (truth.py): truth.initial_eci matches each spacecraft's one-orbit
-average of osculating a to the mean a and takes the other mean elements as osculating.
-The J2 short-period terms of e, i, RAAN and u that this leaves out differ between the two
-spacecraft by O(J2 x separation), so the error is a nearly constant RTN offset that scales
-with the range. Hence the free-drift and node-by-node tolerances are relative to the
-largest truth range of the run. All numbers below were measured with
-benchmarks/validate_dynamics.py (docs/VALIDATION.md); keep its TOL_* constants in sync.
+Mean vs osculating (truth.py): truth.initial_eci converts both spacecraft with
+truth.mean_to_osculating (all six elements matched by one-orbit numerical averaging;
+tests/astro/test_mean_osculating.py). What remains is mostly the first-order,
+near-circular reading of Psi and the STM (O(e x range), O(J2 x range)): a nearly constant
+RTN offset that scales with the range, so the free-drift and node-by-node tolerances are
+relative to the largest truth range of the run. Matching only a (mean_to_osculating_a,
+the method before) left about 5x larger offsets (docs/VALIDATION.md, 'a only' columns). All
+numbers below were measured with benchmarks/validate_dynamics.py (docs/VALIDATION.md);
+keep its TOL_* constants in sync.
 """
 
 from __future__ import annotations
@@ -28,17 +30,26 @@ ANOMALIES = np.linspace(0.0, 2.0 * np.pi, 20)  # paper Table 4
 DT_S = 900.0
 
 # Free drift, all 20 anomalies x 7 E/I configurations (ranges 150-450 m), 10 orbits:
-# max error / max range = 5.75e-3 (0.90 m at 157 m; worst absolute 1.78 m at 453 m, 1.60 m
-# at 305 m). Tolerance 8e-3 x range (2.4 m at 300 m).
-TOL_REL_RANGE = 8e-3
-# err(10 orbits) - err(1 orbit) for da = 0: measured <= 0.10 m. Tolerance 0.3 m. This is
-# the part that tests the STM's secular J2 terms (the offset above is initialisation).
-TOL_FREE_GROWTH_M = 0.3
+# max error / max range = 1.10e-3 (0.48 m at 453 m, the drifting general state; for
+# da = 0: 1.06e-3, 0.17 m at 157 m, worst absolute 0.30 m at 304 m). Tolerance 2e-3 x
+# range (0.6 m at 300 m). Before, with the a-only map: 5.75e-3, 1.78 m; tolerance 8e-3.
+TOL_REL_RANGE = 2e-3
+# err(10 orbits) - err(1 orbit) for da = 0: measured <= 0.004 m (0.006 m on 40 random
+# states of the slow sweep). Tolerance 0.015 m (before: 0.10 m measured, 0.3 m).
+TOL_FREE_GROWTH_M = 0.015
+# Node by node, one free-drift orbit after each node's impulse: error / range measured
+# <= 1.95e-3 (18 plans of the validation table) and 2.9e-3 (12 random plans of the slow
+# sweep); the one-step part stays within TOL_REL_RANGE (measured <= 1.3e-3). The orbit
+# part is looser because each impulse's O(J2) mean-da error drifts for a whole orbit.
+# Tolerance 5e-3 x range (before: 6.2e-3 measured, 8e-3).
+TOL_NODE_REL_RANGE = 5e-3
 # Open loop with impulses (3 plans of 1-3 cm/s, total up to 6.4 cm/s, 3 starts, 2
-# anomalies): measured 1.23 / 2.92 / 5.10 m after 1 / 5 / 10 orbits; the growth is the
+# anomalies): measured 0.41 / 2.84 / 5.89 m after 1 / 5 / 10 orbits; the growth is the
 # O(J2) mean-da error of each impulse (dynamics.md: 0.3-0.4 m after one orbit, 2.6-3.9 m
-# after ten for 2-3 cm/s). Tolerances 1.5 / 3.5 / 6.0 m.
-TOL_OPEN_LOOP_M = (1.5, 3.5, 6.0)
+# after ten for 2-3 cm/s), which the all-elements start does not remove (a-only start:
+# 1.23 / 2.92 / 5.10 m; the impulses meet other osculating phases). Tolerances
+# 0.8 / 4.0 / 8.0 m (before: 1.5 / 3.5 / 6.0 m).
+TOL_OPEN_LOOP_M = (0.8, 4.0, 8.0)
 ORBITS = (1, 5, 10)
 
 PARALLEL = np.array([0.0, 150.0, 0.0, 50.0, 0.0, 50.0])
@@ -138,8 +149,8 @@ def node_by_node_ratios(chief: KeplerElements, x0: np.ndarray, plan: dict[int, l
 @pytest.mark.parametrize("k_anomaly", [0, 5, 10, 15])
 @pytest.mark.parametrize("name", list(FREE_CASES))
 def test_free_drift_against_truth(name: str, k_anomaly: int) -> None:
-    """Max RTN error over 1 / 5 / 10 orbits <= 8e-3 x range (measured <= 5.75e-3), and the
-    growth from 1 to 10 orbits <= 0.3 m (measured <= 0.10 m)."""
+    """Max RTN error over 1 / 5 / 10 orbits <= 2e-3 x range (measured <= 1.06e-3), and the
+    growth from 1 to 10 orbits <= 0.015 m (measured <= 0.004 m)."""
     err, rng = free_drift_errors(chief_at(ANOMALIES[k_anomaly]), FREE_CASES[name])
     assert rng <= 310.0  # the 'separations up to 300 m' of dynamics.md
     assert np.all(err <= TOL_REL_RANGE * rng), (err, rng)
@@ -149,7 +160,8 @@ def test_free_drift_against_truth(name: str, k_anomaly: int) -> None:
 @pytest.mark.parametrize("k_anomaly", [0, 12])
 def test_free_drift_general_state(k_anomaly: int) -> None:
     """dynamics.md's general row [5,100,30,20,25,40]: da = 5 m drifts ~47 m per orbit (range
-    up to 453 m). Measured max error / range 4.2e-3 (1.78 m); same tolerance 8e-3 x range."""
+    up to 453 m). Measured max error / range 1.10e-3 (0.48 m after 10 orbits; dynamics.md
+    0.37 m); same tolerance 2e-3 x range."""
     x0 = np.array([5.0, 100.0, 30.0, 20.0, 25.0, 40.0])
     err, rng = free_drift_errors(chief_at(ANOMALIES[k_anomaly]), x0)
     assert np.all(err <= TOL_REL_RANGE * rng), (err, rng)
@@ -174,7 +186,7 @@ def test_two_body_limit_is_exact_to_second_order(monkeypatch: pytest.MonkeyPatch
         t = np.linspace(0.0, 10 * ch.period_s, 601)
         lin = np.einsum("tij,tjk,k->ti", stm.rtn_map(ch, t), stm.stm_j2(ch, 0.0, t),
                         np.asarray(x0, float))
-        tr = truth.propagate_relative(ch, np.asarray(x0, float), t, match_mean_a=False)
+        tr = truth.propagate_relative(ch, np.asarray(x0, float), t, match="none")
         err = np.linalg.norm(lin[:, :3] - tr.rtn_m, axis=1).max()
         assert err <= 1e-4 * np.linalg.norm(tr.rtn_m, axis=1).max(), (M, x0, err)
 
@@ -184,8 +196,8 @@ def test_two_body_limit_is_exact_to_second_order(monkeypatch: pytest.MonkeyPatch
     ("parallel", "radial_normal", 0), ("anti_parallel", "drift_pair", 10),
     ("vbar_plus", "mixed", 10), ("parallel", "mixed", 0)])
 def test_impulses_open_loop(start: str, plan: str, k_anomaly: int) -> None:
-    """Whole plan, one truth run: error <= 1.5 / 3.5 / 6.0 m after 1 / 5 / 10 orbits
-    (measured worst over the validation table 1.23 / 2.92 / 5.10 m)."""
+    """Whole plan, one truth run: error <= 0.8 / 4.0 / 8.0 m after 1 / 5 / 10 orbits
+    (measured worst over the validation table 0.41 / 2.84 / 5.89 m)."""
     err, rng = open_loop_errors(chief_at(ANOMALIES[k_anomaly]), FREE_CASES[start],
                                 PLANS[plan])
     assert rng <= 310.0
@@ -195,14 +207,14 @@ def test_impulses_open_loop(start: str, plan: str, k_anomaly: int) -> None:
 @pytest.mark.parametrize(("start", "plan", "k_anomaly", "orbits"), [
     ("parallel", "mixed", 0, 10), ("vbar_plus", "radial_normal", 10, 2)])
 def test_impulses_node_by_node(start: str, plan: str, k_anomaly: int, orbits: int) -> None:
-    """From every node's planned state, one 900 s step and one free-drift orbit (the
-    passive-safety horizon): error <= 8e-3 x range, like free drift (measured <= 6.2e-3
-    over the 18 plans of the validation table, 1.36 m at most; the open-loop mean-da error
-    does not accumulate)."""
+    """From every node's planned state, one 900 s step (error <= 2e-3 x range, like free
+    drift) and one free-drift orbit, the passive-safety horizon (<= 5e-3 x range). Measured
+    over the 18 plans of the validation table: <= 1.95e-3 x range, 0.36 m at most (a-only
+    map: 6.2e-3, 1.36 m); the open-loop mean-da error does not accumulate."""
     ch = chief_at(ANOMALIES[k_anomaly])
     step, orbit = node_by_node_ratios(ch, FREE_CASES[start], PLANS[plan], orbits,
                                       drift_s=ch.period_s)
-    assert step <= TOL_REL_RANGE and orbit <= TOL_REL_RANGE, (step, orbit)
+    assert step <= TOL_REL_RANGE and orbit <= TOL_NODE_REL_RANGE, (step, orbit)
 
 
 def test_truth_samples_pre_impulse_state() -> None:
@@ -245,7 +257,8 @@ def initial_states(draw: st.DrawFn) -> np.ndarray:
 @given(x0=initial_states(), k_anomaly=st.integers(0, 19))
 def test_free_drift_sweep(x0: np.ndarray, k_anomaly: int) -> None:
     """E/I domains of interfaces.md, range <= ~300 m, any of the 20 anomalies. Measured on
-    60 random draws: error / max(range, 50 m) <= 5.7e-3, growth <= 0.07 m."""
+    40 random draws: error / max(range, 50 m) <= 1.07e-3, growth <= 0.006 m (a-only map
+    before: 5.7e-3, 0.07 m)."""
     err, rng = free_drift_errors(chief_at(ANOMALIES[k_anomaly]), x0)
     assert np.all(err <= TOL_REL_RANGE * max(rng, 50.0)), (err, rng)
     assert err[2] - err[0] <= TOL_FREE_GROWTH_M, err
@@ -262,8 +275,9 @@ dv_component = st.floats(-0.015, 0.015)
 def test_impulses_node_by_node_sweep(x0: np.ndarray, k_anomaly: int,
                                      burns: list[tuple[int, float, float, float]]) -> None:
     """Random plans (up to 3 burns of up to 2.6 cm/s in the first 9 nodes) over 2 orbits.
-    Measured on 12 random plans: 4.4e-3 x range (one step), 5.6e-3 (one orbit)."""
+    Measured on 12 random plans: 1.25e-3 x range (one step), 2.9e-3 (one orbit) (a-only
+    map before: 4.4e-3, 5.6e-3)."""
     plan = {j: [r, t, n] for j, r, t, n in burns}
     ch = chief_at(ANOMALIES[k_anomaly])
     step, orbit = node_by_node_ratios(ch, x0, plan, orbits=2, drift_s=ch.period_s)
-    assert step <= TOL_REL_RANGE and orbit <= TOL_REL_RANGE, (step, orbit)
+    assert step <= TOL_REL_RANGE and orbit <= TOL_NODE_REL_RANGE, (step, orbit)

@@ -132,6 +132,12 @@ REASONERS: dict[str, ReasonerFactory] = {"heuristic": HeuristicReasoner}
 WAYPOINTERS: dict[str, WaypointerFactory] = {"heuristic": HeuristicWaypointer}
 """Waypoint stages by name; a factory takes the run's seed."""
 
+# The learned stages (shipped models under intentguide/assets/models); registering does not
+# import torch, loading happens when a factory is called.
+from ..learning.waypoints.predict import register as _register_neural_waypointer  # noqa: E402
+
+_register_neural_waypointer(WAYPOINTERS)
+
 
 def _lookup(registry: dict[str, Any], name: str, field: str) -> Any:
     if name not in registry:

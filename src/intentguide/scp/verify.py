@@ -27,7 +27,7 @@ from scipy.stats import norm
 from ..astro.elements import KeplerElements
 from ..astro.roe import eci_to_rtn_relative, oe_to_eci, roe_to_oe
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import mean_to_osculating_a, propagate_eci, propagate_relative
+from ..astro.truth import mean_to_osculating, propagate_eci, propagate_relative
 from ..errors import InputError
 from ..safety.covariance import PROCESS_NOISE_M2, exe_cov, nav_cov
 from ..safety.passive import N_DRIFT, DriftGrid
@@ -39,7 +39,12 @@ WAYPOINT_RESIDUAL_M = 1e-3
 FUEL_REL = 1e-9
 FINE_FACTOR = 10               # verification drift grid / optimizer drift grid
 FINE_C_TOL = 0.02              # c on the fine grid (between optimizer samples; ~1 % of range)
-TRUTH_STEP_ERR_M = 2.0         # truth vs linear one step from a node: mean/osculating offsets ~0.3-1.1 m
+# truth vs linear, one step from each node, with truth.mean_to_osculating (all elements):
+# measured worst 0.255 m on the first 10 solved heuristic cases (i = 1-11) of
+# sample_scenario(20261213, i), rng default_rng([20261213, i, 1]), scp.api.solve
+# (0.343 m over 46 solved cases i < 50, about 1e-3 x max range, ranges 210-400 m); 0.87 m
+# with the a-only map (mean_to_osculating_a) that the former limit of 2.0 m was set for.
+TRUTH_STEP_ERR_M = 0.75
 OPEN_LOOP_ERR_M = 15.0         # open loop, whole trajectory (J2 mean-da error of impulses)
 MC_CONFIDENCE_SIGMA = 3.0
 
@@ -102,7 +107,7 @@ def truth_drift_arcs(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     post[:-1] += np.einsum("jab,jb->ja", gam[:-1], u)
     chief_oe = chief.at(t_s)                                   # (J, 6) mean elements
     dep_oe = roe_to_oe(chief_oe, post)
-    both = mean_to_osculating_a(np.concatenate([chief_oe, dep_oe]))
+    both = mean_to_osculating(np.concatenate([chief_oe, dep_oe]))
     eci = oe_to_eci(both)
     T = chief.period_s
     tau = np.unique(np.concatenate([np.linspace(0.0, T, n_eval), [dt]]))

@@ -1,0 +1,82 @@
+"""The `neural` waypointer: deterministic mean predictions of a trained waypoint model.
+
+`NeuralWaypointer(model_dir=None)` loads a model directory (default: the shipped
+`intentguide/assets/models/waypointer-weighted`, found with importlib.resources) and
+implements the pipeline's Waypointer protocol: `.waypoints(scenario, plan) -> Waypoints`
+with source "neural". Every waypoint lies in its target domain by construction and the
+durations lie in their windows and sum to N (`encoding.decode`).
+
+torch is imported when a model is loaded, not when this module is imported, so
+`register` can be called by the pipeline at import time for free.
+"""
+
+from __future__ import annotations
+
+from collections.abc import MutableMapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...errors import InputError
+from ...schemas import Plan, Scenario, Waypoints
+from .encoding import decode, encode_inputs, plan_slots
+
+SHIPPED_MODELS = ("waypointer-weighted", "waypointer-unweighted")
+DEFAULT_MODEL = "waypointer-weighted"
+
+
+def shipped_model_dir(name: str = DEFAULT_MODEL) -> Path:
+    """Directory of a model shipped in the package (intentguide/assets/models/NAME)."""
+    if name not in SHIPPED_MODELS:
+        raise InputError("model", f"unknown shipped model {name!r} (expected one of "
+                         f"{', '.join(SHIPPED_MODELS)})")
+    return Path(str(resources.files("intentguide") / "assets" / "models" / name))
+
+
+class NeuralWaypointer:
+    """Waypoints from the learned model's mean prediction (module docstring)."""
+
+    name = "neural"
+
+    def __init__(self, model_dir: str | Path | None = None, threads: int | None = None
+                 ) -> None:
+        from .artefacts import load_model
+
+        d = shipped_model_dir() if model_dir is None else Path(model_dir)
+        self.loaded = load_model(d)
+        self.model_dir = d
+        self.threads = threads
+
+    @property
+    def card(self) -> dict[str, Any]:
+        return self.loaded.card
+
+    def predict_raw(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (B, K_MAX, 3), sign logits (B, K_MAX)) for inputs X (B, INPUT_DIM)."""
+        import torch
+
+        if self.threads is not None:
+            torch.set_num_threads(self.threads)
+        with torch.no_grad():
+            out = self.loaded.model(torch.from_numpy(np.asarray(x, np.float32)))
+        return out.mean.numpy().astype(float), out.sign_logit.numpy().astype(float)
+
+    def waypoints(self, scenario: Scenario, plan: Plan) -> Waypoints:
+        slots = plan_slots(scenario, plan)  # InputError for an inadmissible plan
+        mean, sign = self.predict_raw(encode_inputs(scenario, plan, slots)[None, :])
+        return decode(slots, mean[0], sign[0], scenario.dt_s)
+
+
+def neural_waypointer(seed: int = 0) -> NeuralWaypointer:
+    """Pipeline factory (WaypointerFactory): the shipped default model. The prediction is
+    deterministic, so the run's seed is not used."""
+    del seed
+    return NeuralWaypointer()
+
+
+def register(waypointers: MutableMapping[str, Any]) -> None:
+    """Register the `neural` waypointer in a pipeline registry
+    (`pipeline.stages.WAYPOINTERS`); the model is loaded when the factory is called."""
+    waypointers["neural"] = neural_waypointer
