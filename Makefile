@@ -5,7 +5,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/demo
 
-.PHONY: demo test test-slow bench lint schemas clean
+.PHONY: demo test test-slow bench lint schemas clean train-waypointer evaluate-waypoints \
+        train-reasoner evaluate-reasoner evaluate-e2e
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "python3.11 is required (set PY=...)"; exit 1; }
@@ -35,6 +36,36 @@ lint: $(STAMP)
 
 schemas: $(STAMP)
 	$(BIN)/python -c "from intentguide.schemas import export_json_schemas; export_json_schemas('docs/schemas')"
+
+# --- learned stages: regenerate data and retrain the shipped models (see docs/RESULTS.md) ---
+MODELS := src/intentguide/assets/models
+WORKERS ?= 2
+
+train-waypointer: $(STAMP)
+	$(BIN)/intentguide datagen --count 50000 --seed 1 --out data/rollouts --workers $(WORKERS)
+	$(BIN)/intentguide train-waypointer --data data/rollouts --out $(MODELS)/waypointer-weighted \
+	  --weighted --seed 0 --threads 1 & p1=$$!; \
+	$(BIN)/intentguide train-waypointer --data data/rollouts --out $(MODELS)/waypointer-unweighted \
+	  --unweighted --seed 0 --threads 1 & p2=$$!; \
+	wait $$p1; r1=$$?; wait $$p2; r2=$$?; [ $$r1 -eq 0 ] && [ $$r2 -eq 0 ]
+
+evaluate-waypoints: $(STAMP)
+	$(BIN)/intentguide evaluate waypoints --cases 500 --seed 777 --out out/eval-waypoints \
+	  --workers $(WORKERS)
+
+# The reasoning dataset is solved through the frozen, shipped neural waypointer.
+train-reasoner: $(STAMP)
+	$(BIN)/intentguide reasoning-data --scenarios 1250 --seed 2 --out data/reasoning \
+	  --waypointer neural --workers $(WORKERS)
+	$(BIN)/intentguide train-reasoner --data data/reasoning --out $(MODELS)/reasoner \
+	  --threads 1 --time-budget-min 25 --seed 0
+
+evaluate-reasoner: $(STAMP)
+	$(BIN)/intentguide evaluate reasoner --data data/reasoning --model $(MODELS)/reasoner \
+	  --out out/eval-reasoner
+
+evaluate-e2e: $(STAMP)
+	$(BIN)/intentguide evaluate e2e --cases 500 --seed 8 --out out/eval-e2e --workers $(WORKERS)
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

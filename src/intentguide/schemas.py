@@ -11,7 +11,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Final, Literal, TypeVar
 
 from pydantic import (
     AfterValidator,
@@ -26,10 +26,10 @@ from .astro.constants import R_E_M
 from .errors import InputError
 from .vocab import BEHAVIORS, DOMAINS, METRICS, MISSIONS, STATUSES
 
-SCENARIO_SCHEMA = "intentguide.scenario/1"
-PLAN_SCHEMA = "intentguide.plan/1"
-WAYPOINTS_SCHEMA = "intentguide.waypoints/1"
-TRAJECTORY_SCHEMA = "intentguide.trajectory/1"
+SCENARIO_SCHEMA: Final = "intentguide.scenario/1"
+PLAN_SCHEMA: Final = "intentguide.plan/1"
+WAYPOINTS_SCHEMA: Final = "intentguide.waypoints/1"
+TRAJECTORY_SCHEMA: Final = "intentguide.trajectory/1"
 
 
 def _finite(v: float) -> float:

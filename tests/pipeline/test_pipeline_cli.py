@@ -51,7 +51,7 @@ def test_plan_default_writes_everything(tmp_path):
     assert "<svg" in (out / "trajectory.html").read_text()
     run = json.loads((out / "run.json").read_text())
     assert run["seed"] == 3 and run["intent"] == default_scenario().intent
-    assert run["stages"] == {"reasoner": "heuristic", "waypointer": "heuristic",
+    assert run["stages"] == {"reasoner": "neural", "waypointer": "neural",
                              "solver": "scp"}
     assert run["overrides"] == {"behaviors": None, "plan": None, "waypoints": None}
     assert run["code_version"].startswith("intentguide ")
@@ -122,8 +122,8 @@ def files(tmp_path):
     (["--waypoints", "{wps}", "--seed", "1"], "waypoints.waypoints",
      "give --behaviors or --plan matching the waypoints"),
     (["--intent", "fuel,fuel,time,observation"], "--intent", "permutation"),
-    (["--reasoning", "neural"], "--reasoning", "expected one of heuristic"),
-    (["--waypointer", "neural"], "--waypointer", "expected one of heuristic"),
+    (["--reasoning", "oracle"], "--reasoning", "expected one of heuristic, neural"),
+    (["--waypointer", "magic"], "--waypointer", "expected one of heuristic, neural"),
     (["--seed", "-1"], "--seed", "non-negative"),
     (["--waypoints", "{missing}"], "waypoints", "cannot read file"),
 ])

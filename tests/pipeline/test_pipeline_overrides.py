@@ -49,10 +49,10 @@ def test_stages_satisfy_protocols():
 
 
 def test_unknown_stage_names_list_the_choices():
-    msg = _error(make_reasoner, "neural", 0)
-    assert msg == "--reasoning: unknown stage 'neural' (expected one of heuristic)"
-    msg = _error(make_waypointer, "neural", 0)
-    assert msg == "--waypointer: unknown stage 'neural' (expected one of heuristic)"
+    msg = _error(make_reasoner, "oracle", 0)
+    assert msg == "--reasoning: unknown stage 'oracle' (expected one of heuristic, neural)"
+    msg = _error(make_waypointer, "magic", 0)
+    assert msg == "--waypointer: unknown stage 'magic' (expected one of heuristic, neural)"
 
 
 def test_registering_a_stage_plugs_it_in(scenario, monkeypatch):

@@ -42,7 +42,7 @@ def test_sigma_matches_covariance_propagation(grid, state):
     x, u = state
     ev = grid.evaluate(x, u)
     j = 4
-    rho = np.linalg.norm((rtn_map(CHIEF, T[j])[:3] @ x[j]))
+    rho = np.linalg.norm(rtn_map(CHIEF, T[j])[:3] @ x[j])
     G = control_matrix(CHIEF, T[j])
     Sig = nav_cov(rho, 1.25) + G @ exe_cov(u[j]) @ G.T
     post = x[j] + G @ u[j]

@@ -8,8 +8,8 @@ from functools import wraps
 from typing import Any, TypeVar
 
 import typer
-from typer._click import exceptions as click_exc  # typer vendors its own click
 from rich.console import Console
+from typer._click import exceptions as click_exc  # typer vendors its own click
 
 from ..errors import InputError
 

@@ -77,8 +77,10 @@ def plan_cmd(
     intent: str | None = typer.Option(None, "--intent", help="priorities, most important "
                                       "first, e.g. fuel,time,observation,safety_margin "
                                       "(default: the scenario's intent)"),
-    reasoning: str = typer.Option("heuristic", "--reasoning", help="reasoning stage"),
-    waypointer: str = typer.Option("heuristic", "--waypointer", help="waypoint stage"),
+    reasoning: str = typer.Option("neural", "--reasoning",
+                                  help="reasoning stage: neural (shipped model) | heuristic"),
+    waypointer: str = typer.Option("neural", "--waypointer",
+                                   help="waypoint stage: neural (shipped model) | heuristic"),
     behaviors: str | None = typer.Option(None, "--behaviors", help="operator override of "
                                          "the reasoner: b1,b2,... (t_f at the midpoint of "
                                          "the admissible range)"),
@@ -113,6 +115,8 @@ def plan_cmd(
         raise InputError("--out", f"{str(out)!r} is a file, expected a directory")
     sc = load_scenario(scenario)
     prio = parse_intent(intent, sc)
+    if seed < 0:
+        raise InputError("--seed", f"must be a non-negative integer (got {seed})")
     reasoner = make_reasoner(reasoning, seed)
     wpt = make_waypointer(waypointer, seed)
     if behaviors is not None and plan is not None:

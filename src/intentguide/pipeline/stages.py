@@ -75,9 +75,11 @@ class HeuristicReasoner:
     def plan(self, scenario: Scenario, intent: list[str]) -> Plan:
         from ..scenario.heuristics import heuristic_plan
 
+        # The intent is deliberately not echoed: naming its metrics in the reason would
+        # count as intent-reasoning agreement in the end-to-end evaluation.
         plan = heuristic_plan(scenario, stage_rng(self.seed, REASONER_STREAM))
-        note = f" Intent {', '.join(intent)} is not used by this baseline." if intent else ""
-        return plan.model_copy(update={"reasoning": plan.reasoning + note})
+        return plan.model_copy(update={"reasoning": plan.reasoning
+                                       + " The intent is not used by this baseline."})
 
 
 class HeuristicWaypointer:
@@ -134,8 +136,10 @@ WAYPOINTERS: dict[str, WaypointerFactory] = {"heuristic": HeuristicWaypointer}
 
 # The learned stages (shipped models under intentguide/assets/models); registering does not
 # import torch, loading happens when a factory is called.
+from ..learning.reasoning.reasoner import register as _register_neural_reasoner  # noqa: E402
 from ..learning.waypoints.predict import register as _register_neural_waypointer  # noqa: E402
 
+_register_neural_reasoner(REASONERS)
 _register_neural_waypointer(WAYPOINTERS)
 
 

@@ -5,7 +5,8 @@ tau_i = i T / n_drift (i = 1..n_drift, T the chief period), the constraint is
     c_ji = 1 - f_ji + q sigma_ji <= 0,    f_ji = x_j0^T S_ji x_j0,
     S_ji = (Psi_ji Phi_ji)^T P (Psi_ji Phi_ji),  P = diag(1/r^2 I_3, 0),
     sigma_ji^2 = g^T Sigma_ji g,  g = grad_y f = 2 Psi^T P Psi y, y = Phi_ji x_j0,
-    Sigma_ji = Phi_ji Sigma_j0 Phi_ji^T + Qacc_i,  Sigma_j0 = Sigma_nav(x_j) + Gamma Sigma_exe(u_j) Gamma^T,
+    Sigma_ji = Phi_ji Sigma_j0 Phi_ji^T + Qacc_i,
+    Sigma_j0 = Sigma_nav(x_j) + Gamma Sigma_exe(u_j) Gamma^T,
 with Qacc_i the process noise accumulated over i drift samples. Node N (the final,
 pinned state) drifts from x_N without an impulse, so it has no execution term.
 Everything is batched over (node, sample) with numpy einsum; no Python loop over samples
@@ -66,7 +67,7 @@ class DriftGrid:
     psi_pos: np.ndarray     # (J, 3, 6)  position rows of Psi at the node epoch
     phi: np.ndarray         # (J, I, 6, 6)  Phi(t_j + tau_i, t_j)
     S: np.ndarray           # (J, I, 6, 6)
-    H: np.ndarray           # (J, I, 6, 6)  Phi^T M Qacc_i M Phi  (process-noise part of sigma^2 / 4)
+    H: np.ndarray           # (J, I, 6, 6)  Phi^T M Qacc_i M Phi (process part of sigma^2 / 4)
     s2: np.ndarray          # (6,)  nav std coefficients squared
     exe_mask: np.ndarray    # (J,)  1 where node j has an impulse (j < N)
     r_koz_m: float
@@ -103,7 +104,7 @@ class DriftGrid:
         x0 = x + np.einsum("jab,jb->ja", self.gamma, uu)          # post-impulse states
         pos = np.einsum("jab,jb->ja", self.psi_pos, x)
         rho2 = np.sum(pos * pos, axis=-1)                          # (J,)
-        S, H, phi = self.S, self.H, self.phi
+        S, H = self.S, self.H
         if select is not None:
             idx = select
             S = np.take_along_axis(S, idx[..., None, None], axis=1)

@@ -10,6 +10,7 @@ Two modes, same interface (set_safety / set_trust / set_weight / solve):
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import cvxpy as cp
 import numpy as np
@@ -56,7 +57,7 @@ class CvxpySubproblem:
             self._build(params=True)
 
     def _build(self, params: bool) -> None:
-        N, J, K = self.N, self.N + 1, self.K
+        N, J = self.N, self.N + 1
         X = cp.Variable((N, 6))
         U = cp.Variable((N, 3))
         S = cp.Variable(N)
@@ -66,17 +67,17 @@ class CvxpySubproblem:
             cons.append(X[jk - 1] == wk)
         cons.append(cp.norm(U, 2, axis=1) <= S)
         obj = U_SCALE * cp.sum(S)
-        self._vars = (X, U, S, None)
+        self._vars: tuple[Any, ...] = (X, U, S, None)
         if self.safety:
             Nu = cp.Variable(J)
-            mk = (lambda shape, v: cp.Parameter(shape, value=v)) if params else (
+            mk: Any = (lambda shape, v: cp.Parameter(shape, value=v)) if params else (
                 lambda shape, v: v)
             self._p_ax = mk(self.ax.shape, self.ax)
             self._p_au = mk(self.au.shape, self.au * U_SCALE)
             self._p_rhs = mk(self.rhs.shape, self.rhs)
             self._p_xbar = mk(self.xbar.shape, self.xbar)
-            self._p_r = mk((), self.r) if params else self.r
-            self._p_w = cp.Parameter(nonneg=True, value=self.w) if params else self.w
+            self._p_r: Any = mk((), self.r) if params else self.r
+            self._p_w: Any = cp.Parameter(nonneg=True, value=self.w) if params else self.w
             Xf = cp.vstack([np.zeros((1, 6)), X])        # x_0 term is in rhs
             Uf = cp.vstack([U, np.zeros((1, 3))])
             rows = (cp.sum(cp.multiply(self._p_ax, Xf[self._rep]), axis=1)

@@ -4,7 +4,8 @@ Variables z = [x_1..x_N (6N) | u~_0..u~_{N-1} (3N) | s_0..s_{N-1} (N) | nu_0..nu
 u = U_SCALE * u~ (mm/s internally, for conditioning). Rows (Clarabel: A z + s = b, s in K):
   zero cone   x_{j+1} - Phi_j x_j - Phi_j Gamma_j u_j = 0      (paper eq. 1b; x_0 fixed)
               x_{j_k} = w_k                                   (eq. 1c)
-  nonneg      a_x . x_j + a_u . u_j - nu_j <= a_x . xbar_j + a_u . ubar_j - cbar   (linearised eq. 1d)
+  nonneg      a_x . x_j + a_u . u_j - nu_j <= a_x . xbar_j + a_u . ubar_j - cbar  (eq. 1d,
+              linearised)
               nu >= 0
               |x_j - xbar_j|_inf <= r                          (trust region, metres)
   SOC(4)      ||u_j|| <= s_j
@@ -53,7 +54,8 @@ class ConvexSubproblem:
         V: list[np.ndarray] = []
         count = [0]
 
-        def add(rr: np.ndarray, cc: np.ndarray, vv: np.ndarray) -> np.ndarray:
+        def add(rr: np.ndarray | int, cc: np.ndarray | int, vv: np.ndarray | float
+                ) -> np.ndarray:
             """Append entries; return their positions in the value vector (shape of rr)."""
             rr, cc = np.broadcast_arrays(rr, cc)
             vv = np.broadcast_to(vv, rr.shape)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -129,6 +130,8 @@ class SCPSolver:
         self.grid = DriftGrid.build(prob.chief, t, prob.r_koz_m, prob.beta, self.cfg.n_drift)
         self.phi = stm_j2(prob.chief, t[:-1], t[1:])
         args = (self.phi, self.grid.gamma, prob.x0_m, prob.wp_nodes, prob.wp_states_m)
+        self.sub: Any
+        self.warm: Any
         if self.cfg.backend == "clarabel":
             self.sub = ConvexSubproblem(*args, self.cfg.k_worst, safety=True,
                                         settings=self.cfg.clarabel)

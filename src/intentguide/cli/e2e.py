@@ -1,0 +1,49 @@
+"""`intentguide evaluate e2e`: the paper's end-to-end table (four pipelines + oracle and
+random reference rows), resumable like datagen."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import typer
+
+from .common import console
+from .evaluate import evaluate_command
+
+
+@evaluate_command("e2e")
+def evaluate_e2e_cmd(
+    cases: int = typer.Option(500, "--cases", help="Number of test inputs."),
+    seed: int = typer.Option(8, "--seed", help="Seed of the test inputs (not a training seed)."),
+    out: Path = typer.Option(..., "--out", help="Output directory (resumable)."),
+    workers: int = typer.Option(1, "--workers", help="Worker processes."),
+    backend: str = typer.Option("local", "--backend", help="local | dask"),
+    reasoner_dir: str | None = typer.Option(None, "--reasoner-model",
+                                            help="Reasoner model dir (default: shipped)."),
+    waypointer_dir: str | None = typer.Option(None, "--waypointer-model",
+                                              help="Waypointer model dir (default: shipped)."),
+    shard_size: int = typer.Option(25, "--shard-size", help="Cases per shard."),
+    force: bool = typer.Option(False, "--force", help="Discard an existing evaluation."),
+) -> None:
+    """Feasibility, SCP success, intent-reasoning match and win rates of the four
+    reasoning x waypoint pipelines over independently sampled test inputs."""
+    from ..eval.e2e import evaluate_e2e, markdown
+
+    t0 = time.perf_counter()
+    last = [0.0]
+
+    def progress(done: int, total: int) -> None:
+        now = time.perf_counter()
+        if now - last[0] > 20 or done == total:
+            last[0] = now
+            rate = done / max(now - t0, 1e-9)
+            print(f"e2e: {done}/{total} cases, {rate:.2f} cases/s", file=sys.stderr, flush=True)
+
+    res = evaluate_e2e(cases, seed, out, workers=workers, backend=backend,
+                       model_dirs={"reasoner": reasoner_dir, "waypointer": waypointer_dir},
+                       shard_size=shard_size, force=force, progress=progress)
+    console.print(markdown(res["rows"], res["meta"]))
+    console.print(f"wrote {out}/e2e_eval.md, e2e_eval.json, per_case.parquet, e2e_wins.png "
+                  f"in {time.perf_counter() - t0:.0f} s")

@@ -1,0 +1,531 @@
+"""Rollouts for the reasoning dataset (paper, "Reasoning model": M = 4 candidate decisions
+per input, each run through the frozen waypoint generator and the SCP).
+
+Scenario i of seed is `sampling.sample_scenario(seed, i, mission)`. Its M distinct
+candidates (b_seq, t_f) come from `np.random.default_rng(SeedSequence([seed, i, 3]))`:
+the sequence uniform over `admissible_sequences(mission, domain of x0)`, then N uniform
+over the integers of that sequence's t_f range (`tf_range_s`, in steps of dt), redrawn
+until the pair is new (the same sequence with another t_f is allowed: some domains have
+only two sequences). Each candidate is `Plan(source="heuristic", reasoning="candidate k")`
+-> waypointer -> `scp.api.solve`, giving its status and the four intent metrics. The
+`heuristic` waypointer draws candidate k's waypoints from SeedSequence([seed, i, 4, k]);
+`neural` is the frozen learned model (`learning.waypoints.NeuralWaypointer`, its weights'
+hash part of the config).
+
+The rollouts do not depend on the intent, so one row per scenario holds all M
+candidates; `learning.reasoning.examples` derives the (input, target) pairs of every
+intent ordering from them without solving again.
+
+Storage reuses the datagen layout (`store`: shard files written whole and atomically,
+shard names, combined hashes, manifest I/O; `backends`: local pool or Dask; provenance).
+The datagen generator itself is tied to its own columns and config, so this module adds
+a thin generic layer, `TableSpec` + `generate_shards`: the same resumable algorithm
+(verify kept shards by row count and content hash, run the rest, write each shard and
+then the manifest) for any Arrow schema and task function.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, fields
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Final, Literal
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from ..errors import InputError
+from ..scenario.domains import domain_of
+from ..scenario.heuristics import heuristic_waypoints
+from ..scenario.missions import SequenceSpec, admissible_sequences, chief_period_s, tf_range_s
+from ..scenario.sampling import sample_scenario
+from ..schemas import DEFAULT_CHIEF, SCENARIO_SCHEMA, Mission, Plan, Scenario, Waypoints
+from ..scp.solver import SCPSettings
+from ..vocab import STATUSES
+from .backends import make_backend
+from .config import default_scp_settings
+from .provenance import code_version, utc_now
+from .store import (
+    MANIFEST,
+    SHARD_GLOB,
+    combined_hash,
+    read_manifest,
+    remove_temporaries,
+    shard_name,
+    write_manifest,
+    write_shard,
+)
+
+ROLLOUTS_SCHEMA: Final = "intentguide.reasoning-rollouts/1"
+M_CANDIDATES = 4
+CANDIDATE_STREAM = 3
+WAYPOINT_STREAM = 4
+DEFAULT_SHARD_SIZE = 50
+WAYPOINTER_NAMES = ("neural", "heuristic")
+_MAX_DRAWS = 1000
+"""Bound on candidate draws; every start domain has at least 29 distinct pairs."""
+
+
+# --- generic sharded tables ----------------------------------------------------------
+def _canonical(v: Any) -> Any:
+    if isinstance(v, float):
+        return v if math.isfinite(v) else ("nan" if math.isnan(v) else
+                                           ("inf" if v > 0 else "-inf"))
+    if isinstance(v, list):
+        return [_canonical(x) for x in v]
+    return v
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """An Arrow schema with an integer `index` column and the names of the columns that
+    are a deterministic function of the config (hashed); the others are timings."""
+
+    schema: pa.Schema
+    deterministic: tuple[str, ...]
+
+    def table(self, rows: Sequence[dict[str, Any]]) -> pa.Table:
+        return pa.Table.from_pylist(sorted(rows, key=lambda r: r["index"]), schema=self.schema)
+
+    def read(self, path: Path) -> pa.Table:
+        return pq.read_table(path, schema=self.schema)
+
+    def content_hash(self, table: pa.Table) -> str:
+        """sha256 of the canonical JSON of the deterministic columns (as `store`)."""
+        cols = table.select(list(self.deterministic)).to_pydict()
+        canon = {k: [_canonical(v) for v in vals] for k, vals in cols.items()}
+        text = json.dumps(canon, sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass
+class ShardedReport:
+    out_dir: Path
+    manifest: dict[str, Any]
+    kept_shards: list[int] = field(default_factory=list)
+    new_shards: list[int] = field(default_factory=list)
+    new_items: int = 0
+    wall_s: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.manifest.get("complete"))
+
+
+def _shard_ranges(count: int, shard_size: int) -> list[range]:
+    return [range(a, min(a + shard_size, count)) for a in range(0, count, shard_size)]
+
+
+def prepare_out_dir(out_dir: Path, config_json: dict[str, Any], force: bool,
+                    field_name: str = "--out") -> dict[str, Any] | None:
+    """The old manifest of out_dir if its config equals config_json; None for a new or
+    forced directory (force deletes shards and manifest); InputError otherwise."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(field_name, f"{str(out_dir)!r} is a file, expected a directory")
+    if not out_dir.exists():
+        return None
+    try:
+        old = read_manifest(out_dir, field_name)
+    except InputError:
+        if not force:
+            raise
+        old = None
+    if force:
+        for p in out_dir.glob(SHARD_GLOB):
+            p.unlink()
+        (out_dir / MANIFEST).unlink(missing_ok=True)
+        remove_temporaries(out_dir)
+        return None
+    if old is not None and old.get("config") != config_json:
+        diff = sorted(k for k in set(old.get("config") or {}) | set(config_json)
+                      if (old.get("config") or {}).get(k) != config_json.get(k))
+        raise InputError(field_name, f"{str(out_dir)!r} holds a dataset with a different "
+                         f"config ({', '.join(diff)}); use a new DIR or --force")
+    return old
+
+
+def verified_shards(out_dir: Path, spec: TableSpec, ranges: Sequence[range],
+                    old: dict[str, Any] | None) -> dict[int, tuple[dict[str, Any], pa.Table]]:
+    """{k: (manifest entry, table)} of the listed shards whose file reads back with the
+    expected indices and content hash."""
+    kept: dict[int, tuple[dict[str, Any], pa.Table]] = {}
+    for entry in (old or {}).get("shards", []):
+        k = int(entry.get("shard", -1))
+        if not 0 <= k < len(ranges) or entry.get("file") != shard_name(k):
+            continue
+        try:
+            table = spec.read(out_dir / shard_name(k))
+        except (OSError, pa.ArrowException):
+            continue
+        if (table.column("index").to_pylist() != list(ranges[k])
+                or spec.content_hash(table) != entry.get("sha256")):
+            continue
+        kept[k] = (entry, table)
+    return kept
+
+
+def generate_shards(out_dir: str | Path, *, schema_name: str, config_json: dict[str, Any],
+                    count: int, shard_size: int, spec: TableSpec,
+                    task_fn: Callable[..., list[dict[str, Any]]],
+                    task_args: Callable[[list[int]], tuple[Any, ...]],
+                    summarize: Callable[[pa.Table], dict[str, Any]],
+                    backend: str = "local", workers: int = 1, address: str | None = None,
+                    force: bool = False, chunk_size: int = 1,
+                    progress: Callable[[int, int], None] | None = None,
+                    extra: dict[str, Any] | None = None) -> ShardedReport:
+    """Resumable sharded generation of `count` rows (index 0..count-1) into out_dir.
+
+    task_fn(*task_args(indices)) returns the rows of `indices`; it runs on the backend.
+    summarize(table) gives a shard's statistics, kept in its manifest entry. The manifest
+    (schema_name) holds the config, the shard entries, the summed statistics and, once
+    complete, the combined content hash. `extra` is merged into the manifest."""
+    be = make_backend(backend, workers, address)
+    out = Path(out_dir)
+    old = prepare_out_dir(out, config_json, force)
+    out.mkdir(parents=True, exist_ok=True)
+    remove_temporaries(out)
+    ranges = _shard_ranges(count, shard_size)
+    kept = verified_shards(out, spec, ranges, old)
+    entries: dict[int, dict[str, Any]] = {k: e for k, (e, _) in kept.items()}
+    run = {"started": utc_now(), "backend": backend, "workers": workers, "address": address,
+           "code_version": code_version(), "kept_shards": len(kept)}
+    runs = list((old or {}).get("runs", [])) + [run]
+    created = (old or {}).get("created") or utc_now()
+
+    def manifest() -> dict[str, Any]:
+        order = sorted(entries)
+        complete = len(order) == len(ranges)
+        stats: dict[str, Any] = {}
+        for k in order:
+            for key, v in entries[k]["summary"].items():
+                stats[key] = stats.get(key, 0) + v
+        m = {"schema": schema_name, "config": config_json, "code_version": code_version(),
+             "created": created, "updated": utc_now(), "complete": complete, "count": count,
+             "shards_total": len(ranges), "shards_done": len(order),
+             "columns": {"deterministic": list(spec.deterministic),
+                         "nondeterministic": [n for n in spec.schema.names
+                                              if n not in spec.deterministic]},
+             "shards": [entries[k] for k in order], "stats": stats,
+             "content_hash": (combined_hash(entries[k]["sha256"] for k in order)
+                              if complete else None),
+             "runs": runs}
+        m.update(extra or {})
+        write_manifest(out, m)
+        return m
+
+    todo = [k for k in range(len(ranges)) if k not in kept]
+    report = ShardedReport(out, manifest(), kept_shards=sorted(kept))
+    done = count - sum(len(ranges[k]) for k in todo)
+    if progress:
+        progress(done, count)
+    pending: dict[int, list[dict[str, Any]]] = {k: [] for k in todo}
+    tasks = [task_args(list(ranges[k])[a:a + chunk_size]) for k in todo
+             for a in range(0, len(ranges[k]), chunk_size)]
+    t0 = time.perf_counter()
+    try:
+        if tasks:
+            with be:
+                for rows in be.run(task_fn, tasks):
+                    k = rows[0]["index"] // shard_size
+                    pending[k].extend(rows)
+                    done += len(rows)
+                    report.new_items += len(rows)
+                    if progress:
+                        progress(done, count)
+                    if len(pending[k]) == len(ranges[k]):
+                        table = spec.table(pending.pop(k))
+                        write_shard(out / shard_name(k), table)
+                        entries[k] = {"shard": k, "file": shard_name(k),
+                                      "start": ranges[k].start, "stop": ranges[k].stop,
+                                      "rows": table.num_rows,
+                                      "sha256": spec.content_hash(table),
+                                      "code_version": code_version(),
+                                      "summary": summarize(table)}
+                        report.new_shards.append(k)
+                        manifest()
+    finally:
+        report.wall_s = time.perf_counter() - t0
+        run.update({"finished": utc_now(), "new_items": report.new_items,
+                    "new_shards": len(report.new_shards), "wall_s": round(report.wall_s, 3),
+                    "interrupted": bool(pending)})
+        report.manifest = manifest()
+    return report
+
+
+def read_sharded(out_dir: str | Path, spec: TableSpec, field_name: str = "--data",
+                 require_complete: bool = True) -> tuple[pa.Table, dict[str, Any]]:
+    """(all shards in index order, manifest) of a generated directory."""
+    d = Path(out_dir)
+    m = read_manifest(d, field_name) if d.is_dir() else None
+    if m is None:
+        raise InputError(field_name, f"{str(d)!r} holds no manifest.json")
+    if require_complete and not m.get("complete"):
+        raise InputError(field_name, f"{str(d)!r} is incomplete ({m.get('shards_done')} of "
+                         f"{m.get('shards_total')} shards); rerun the command to finish it")
+    try:
+        tables = [spec.read(d / e["file"]) for e in sorted(m["shards"],
+                                                             key=lambda e: e["shard"])]
+    except (OSError, pa.ArrowException) as exc:
+        raise InputError(field_name, f"cannot read a shard of {str(d)!r} ({exc})") from None
+    if not tables:
+        raise InputError(field_name, f"{str(d)!r} holds no finished shard")
+    return pa.concat_tables(tables), m
+
+
+# --- config --------------------------------------------------------------------------
+class RolloutsConfig(BaseModel):
+    """What the rollouts depend on: scenarios, seed, shard size, mission, M, waypointer
+    (and its weights' hash), all SCP settings. Workers and backend are not part of it."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+    schema_: Literal["intentguide.reasoning-rollouts/1"] = Field(ROLLOUTS_SCHEMA,
+                                                                 alias="schema")
+    scenarios: int = Field(ge=1)
+    seed: int = Field(ge=0)
+    shard_size: int = Field(DEFAULT_SHARD_SIZE, ge=1)
+    mission: Mission | None = None
+    candidates: int = Field(M_CANDIDATES, ge=1)
+    waypointer: Literal["neural", "heuristic"] = "neural"
+    waypointer_sha256: str | None = Field(None, description="hash of the neural "
+                                          "waypointer's files (None for heuristic)")
+    scp: dict[str, Any] = Field(default_factory=default_scp_settings)
+
+    @field_validator("scp", mode="before")
+    @classmethod
+    def _full_settings(cls, v: Any) -> dict[str, Any]:
+        if not isinstance(v, dict):
+            raise ValueError("expected a mapping of SCPSettings fields")
+        names = {f.name for f in fields(SCPSettings)}
+        unknown = sorted(set(v) - names)
+        if unknown:
+            raise ValueError(f"unknown SCP setting(s) {', '.join(unknown)}")
+        full = default_scp_settings()
+        full.update({k: list(x) if isinstance(x, tuple) else x for k, x in v.items()})
+        return full
+
+    def settings(self) -> SCPSettings:
+        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                              for k, v in self.scp.items()}
+        return SCPSettings(**kw)
+
+    def to_json(self) -> dict[str, Any]:
+        return self.model_dump(mode="json", by_alias=True)
+
+
+# --- columns -------------------------------------------------------------------------
+_F, _I, _S = pa.float64(), pa.int64(), pa.string()
+ROLLOUT_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
+    ("index", _I), ("seed", _I), ("mission", _S), ("chief_mean_anomaly_deg", _F),
+    ("r_koz_m", _F), ("beta", _F), ("dt_s", _F), ("x0_roe_m", pa.list_(_F)), ("domain", _S),
+    ("cand_b_seq", pa.list_(pa.list_(_S))), ("cand_tf_s", pa.list_(_F)),
+    ("cand_status", pa.list_(_S)), ("cand_iterations", pa.list_(_I)),
+    ("cand_fuel_mps", pa.list_(_F)), ("cand_time_s", pa.list_(_F)),
+    ("cand_observation", pa.list_(_F)), ("cand_observation_steps", pa.list_(_I)),
+    ("cand_safety_margin_m", pa.list_(_F)), ("cand_diagnosis", pa.list_(_S)),
+)
+ROLLOUT_TIMING_FIELDS: tuple[tuple[str, pa.DataType], ...] = (("cand_wall_s", pa.list_(_F)),)
+ROLLOUTS_SPEC = TableSpec(
+    pa.schema([pa.field(n, t) for n, t in ROLLOUT_FIELDS + ROLLOUT_TIMING_FIELDS],
+              metadata={"schema": ROLLOUTS_SCHEMA}),
+    tuple(n for n, _ in ROLLOUT_FIELDS))
+CANDIDATE_METRICS = ("fuel_mps", "time_s", "observation", "observation_steps",
+                     "safety_margin_m")
+
+
+# --- candidates and rollouts ---------------------------------------------------------
+def candidate_rng(seed: int, index: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(index),
+                                                         CANDIDATE_STREAM]))
+
+
+def x0_domain(scenario: Scenario) -> str:
+    name, nearest, dist = domain_of(np.asarray(scenario.x0_roe_m, float))
+    if name is None:
+        raise InputError("scenario.x0_roe_m", f"lies in no domain of Table 1 (nearest "
+                         f"{nearest!r} at {dist:.3g} m)")
+    return name
+
+
+def sample_candidates(scenario: Scenario, rng: np.random.Generator, m: int = M_CANDIDATES
+                      ) -> list[tuple[SequenceSpec, int]]:
+    """m distinct (sequence, N steps) pairs, admissible from x0 (module docstring)."""
+    period, dt = chief_period_s(scenario.chief), scenario.dt_s
+    specs = admissible_sequences(scenario.mission, x0_domain(scenario), period_s=period,
+                                 dt_s=dt)
+    if not specs:
+        raise InputError("scenario.x0_roe_m", "no admissible sequence starts in its domain")
+    ranges = [tuple(round(v / dt) for v in tf_range_s(s, period, dt)) for s in specs]
+    if sum(hi - lo + 1 for lo, hi in ranges) < m:
+        raise InputError("--candidates", f"only {sum(hi - lo + 1 for lo, hi in ranges)} "
+                         f"distinct candidates exist for this scenario, {m} asked")
+    out: list[tuple[SequenceSpec, int]] = []
+    seen: set[tuple[tuple[str, ...], int]] = set()
+    for _ in range(_MAX_DRAWS):
+        j = int(rng.integers(len(specs)))
+        lo, hi = ranges[j]
+        n = int(rng.integers(lo, hi + 1))
+        if (specs[j].b_seq, n) not in seen:
+            seen.add((specs[j].b_seq, n))
+            out.append((specs[j], n))
+            if len(out) == m:
+                return out
+    raise RuntimeError("candidate sampling did not find distinct pairs")  # unreachable
+
+
+CandidateWaypointer = Callable[[Scenario, Plan, int], Waypoints]
+"""waypoints(scenario, plan, k) of candidate k."""
+
+
+def heuristic_candidate_waypointer(seed: int, index: int) -> CandidateWaypointer:
+    def wp(scenario: Scenario, plan: Plan, k: int) -> Waypoints:
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(index),
+                                                            WAYPOINT_STREAM, int(k)]))
+        return heuristic_waypoints(scenario, plan, rng)
+    return wp
+
+
+@lru_cache(maxsize=4)
+def _neural_waypointer(model_dir: str | None) -> Any:
+    """The frozen learned waypointer, loaded once per process."""
+    try:
+        from ..learning.waypoints import NeuralWaypointer
+    except ImportError as exc:
+        raise InputError("--waypointer", f"neural needs intentguide.learning.waypoints "
+                         f"({exc})") from None
+    return NeuralWaypointer(model_dir)
+
+
+def waypointer_sha256(model_dir: str | Path | None) -> str:
+    """sha256 over the (name, content) of the files of the neural waypointer's directory
+    (InputError if it cannot be loaded)."""
+    d = Path(_neural_waypointer(None if model_dir is None else str(model_dir)).model_dir)
+    h = hashlib.sha256()
+    for p in sorted(d.iterdir()):
+        if p.is_file():
+            h.update(p.name.encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()
+
+
+def rollout_scenario(seed: int, index: int, config: RolloutsConfig,
+                     waypointer: CandidateWaypointer) -> dict[str, Any]:
+    """The row of scenario `index`: its fields and its M candidates with their outcomes.
+
+    A candidate whose waypointer or solve raises is recorded as `solver_error` with the
+    exception in its diagnosis (as datagen does: it would raise on every rerun, and
+    dropping it would bias the choice toward easy candidates)."""
+    from ..scp.api import solve
+
+    scenario = sample_scenario(seed, index, config.mission)
+    dt = scenario.dt_s
+    cands = sample_candidates(scenario, candidate_rng(seed, index), config.candidates)
+    settings = config.settings()
+    cols: dict[str, list[Any]] = {k: [] for k in (
+        "b_seq", "tf_s", "status", "iterations", *CANDIDATE_METRICS, "diagnosis", "wall_s")}
+    for k, (spec, n) in enumerate(cands):
+        plan = Plan.model_validate({"schema": "intentguide.plan/1", "tf_s": n * dt,
+                                    "b_seq": list(spec.b_seq), "source": "heuristic",
+                                    "reasoning": f"candidate {k}"})
+        cols["b_seq"].append(list(spec.b_seq))
+        cols["tf_s"].append(float(n * dt))
+        t0 = time.perf_counter()
+        try:
+            traj, res = solve(scenario, waypointer(scenario, plan, k), plan, settings)
+        except Exception as exc:  # recorded, not dropped: see the docstring
+            for c in ("iterations", *CANDIDATE_METRICS):
+                cols[c].append(None)
+            cols["status"].append("solver_error")
+            cols["diagnosis"].append(f"exception: {type(exc).__name__}: {exc}"[:300])
+            cols["wall_s"].append(time.perf_counter() - t0)
+            continue
+        m = traj.get("metrics") or {}
+        cols["status"].append(res.status)
+        cols["iterations"].append(int(res.iterations))
+        for c in CANDIDATE_METRICS:
+            v = m.get(c)
+            cols[c].append(None if v is None else (int(v) if c == "observation_steps"
+                                                   else float(v)))
+        cols["diagnosis"].append(res.diagnosis)
+        cols["wall_s"].append(float(res.wall_s))
+    return {"index": int(index), "seed": int(seed), "mission": scenario.mission,
+            "chief_mean_anomaly_deg": float(scenario.chief.mean_anomaly_deg),
+            "r_koz_m": float(scenario.r_koz_m), "beta": float(scenario.beta), "dt_s": dt,
+            "x0_roe_m": [float(v) for v in scenario.x0_roe_m], "domain": x0_domain(scenario),
+            **{f"cand_{k}": v for k, v in cols.items()}}
+
+
+def run_rollout_chunk(seed: int, indices: list[int], config_json: dict[str, Any],
+                      model_dir: str | None) -> list[dict[str, Any]]:
+    """Task function of the backends (top level, picklable, JSON-ready arguments)."""
+    config = RolloutsConfig.model_validate(config_json)
+    rows = []
+    for i in indices:
+        if config.waypointer == "heuristic":
+            wp = heuristic_candidate_waypointer(seed, i)
+        else:
+            net = _neural_waypointer(model_dir)
+
+            def wp(scenario: Scenario, plan: Plan, k: int, net: Any = net) -> Waypoints:
+                return net.waypoints(scenario, plan)
+        rows.append(rollout_scenario(seed, i, config, wp))
+    return rows
+
+
+def rollout_summary(table: pa.Table) -> dict[str, Any]:
+    """Statistics of a shard: candidates by status, scenarios with no converged one."""
+    status = table.column("cand_status").to_pylist()
+    out: dict[str, Any] = {f"candidates_{s}": sum(r.count(s) for r in status)
+                           for s in STATUSES}
+    out["scenarios"] = table.num_rows
+    out["scenarios_without_converged"] = sum("converged" not in r for r in status)
+    return out
+
+
+def generate_rollouts(out_dir: str | Path, config: RolloutsConfig, *,
+                      waypointer_model: str | Path | None = None, backend: str = "local",
+                      workers: int = 1, address: str | None = None, force: bool = False,
+                      progress: Callable[[int, int], None] | None = None) -> ShardedReport:
+    """Generate (or finish) the rollouts of `config` in out_dir (module docstring)."""
+    if config.waypointer == "neural" and config.waypointer_sha256 is None:
+        raise InputError("config.waypointer_sha256", "is required for the neural waypointer "
+                         "(use `waypointer_sha256(model_dir)`)")
+    md = None if waypointer_model is None else str(waypointer_model)
+    cfg = config.to_json()
+    return generate_shards(
+        out_dir, schema_name=ROLLOUTS_SCHEMA, config_json=cfg, count=config.scenarios,
+        shard_size=config.shard_size, spec=ROLLOUTS_SPEC, task_fn=run_rollout_chunk,
+        task_args=lambda idx: (config.seed, idx, cfg, md), summarize=rollout_summary,
+        backend=backend, workers=workers, address=address, force=force, progress=progress)
+
+
+# --- reading back --------------------------------------------------------------------
+def read_rollouts(out_dir: str | Path, field_name: str = "--data"
+                  ) -> tuple[pa.Table, dict[str, Any]]:
+    return read_sharded(out_dir, ROLLOUTS_SPEC, field_name)
+
+
+def candidates_of(row: dict[str, Any]) -> list[dict[str, Any]]:
+    """The M candidates of a rollout row as ranking dicts {b_seq, tf_s, status, metrics}."""
+    out = []
+    for k in range(len(row["cand_status"])):
+        metrics = {c: row[f"cand_{c}"][k] for c in CANDIDATE_METRICS}
+        ok = all(metrics[c] is not None for c in CANDIDATE_METRICS)
+        out.append({"b_seq": list(row["cand_b_seq"][k]), "tf_s": row["cand_tf_s"][k],
+                    "status": row["cand_status"][k], "metrics": metrics if ok else None})
+    return out
+
+
+def scenario_from_row(row: dict[str, Any], intent: Iterable[str] | None = None) -> Scenario:
+    chief = dict(DEFAULT_CHIEF)
+    chief["mean_anomaly_deg"] = row["chief_mean_anomaly_deg"]
+    return Scenario.model_validate({
+        "schema": SCENARIO_SCHEMA, "chief": chief, "x0_roe_m": list(row["x0_roe_m"]),
+        "r_koz_m": row["r_koz_m"], "beta": row["beta"], "dt_s": row["dt_s"],
+        "mission": row["mission"], "intent": list(intent) if intent is not None else None})

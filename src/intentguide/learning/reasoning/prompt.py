@@ -1,0 +1,174 @@
+"""Prompt and answer text of the reasoning model (paper supplement, "LLM prompts":
+"Generation of behavior sequence with reasoning" and "Structured output").
+
+The user message is the paper's, with one documented addition: a line
+`mission = <mission>` when the scenario states one, because the admissible sequences
+depend on it (interfaces.md, "Domains and behaviours"). x0 is written rounded to 0.1 m.
+
+The answer is exactly
+
+    <|think|>\n{reason}\n<|answer|>\n{json}\n<|end|>
+
+with json = {"reasoning": reason, "tf": int seconds, "b_seq": [...]} in compact separators
+(as printed in the paper). Rendering through a tokenizer's chat template is done by
+`chat_prompt` / `training_text`; a from-scratch tokenizer carries `QWEN_CHAT_TEMPLATE`.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ...errors import InputError
+from ...vocab import BEHAVIORS, METRICS, MISSIONS
+
+THINK, ANSWER, END = "<|think|>", "<|answer|>", "<|end|>"
+IM_START, IM_END, PAD = "<|im_start|>", "<|im_end|>", "<|pad|>"
+SPECIAL_TOKENS: tuple[str, ...] = (PAD, IM_START, IM_END, THINK, ANSWER, END)
+
+SYSTEM_PROMPT = (
+    "You are an assistant that selects trajectory-level decisions from structured mission "
+    "context.\nFollow intent priority and constraints, reason briefly, and return a strict "
+    "JSON answer.")
+USER_HEAD = (
+    "You're an expert spacecraft operator for rendezvous missions.\n"
+    "Task: choose (b_seq, tf) based on mission context and intent priority.\n"
+    "Then provide one-line reasoning and justification.")
+USER_TAIL = "Return JSON with keys: reasoning, tf, b_seq."
+INTENT_SEP = " > "
+
+QWEN_CHAT_TEMPLATE = (
+    "{%- for message in messages %}"
+    "{{ '<|im_start|>' + message['role'] + '\\n' + message['content'] + '<|im_end|>' + '\\n' }}"
+    "{%- endfor %}"
+    "{%- if add_generation_prompt %}{{ '<|im_start|>assistant\\n' }}{%- endif %}")
+"""Qwen2.5's chat layout (<|im_start|>role\\n...<|im_end|>\\n), without its default system
+message: the prompt always has one."""
+
+ANSWER_PREFIX = f"{THINK}\n"
+
+
+@dataclass(frozen=True)
+class PromptInputs:
+    """What the prompt states: x0 [m] (rounded to 0.1), r_koz [m], beta, mission, intent."""
+
+    x0_roe_m: tuple[float, ...]
+    r_koz_m: float
+    beta: float
+    mission: str | None
+    intent: tuple[str, ...]
+
+
+def _num(v: float) -> str:
+    return f"{v:g}"
+
+
+def format_x0(x0_roe_m: Sequence[float]) -> str:
+    """'[0.0, 180.3, ...]': each component rounded to 0.1 m (no negative zero)."""
+    return "[" + ", ".join(f"{round(float(v), 1) + 0.0:.1f}" for v in x0_roe_m) + "]"
+
+
+def user_message(x0_roe_m: Sequence[float], r_koz_m: float, beta: float,
+                 mission: str | None, intent: Sequence[str]) -> str:
+    lines = [f"x0_roe_m = {format_x0(x0_roe_m)}", f"r_koz = {_num(r_koz_m)}",
+             f"beta = {_num(beta)}"]
+    if mission is not None:
+        lines.append(f"mission = {mission}")
+    lines.append(f"intent_priority = {INTENT_SEP.join(intent)}")
+    return f"{USER_HEAD}\n\n" + "\n".join(lines) + f"\n\n{USER_TAIL}"
+
+
+def messages(user: str) -> list[dict[str, str]]:
+    return [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": user}]
+
+
+_LINE = {k: re.compile(rf"^{k} = (.+)$", re.MULTILINE)
+         for k in ("x0_roe_m", "r_koz", "beta", "mission", "intent_priority")}
+
+
+def parse_user_message(text: str) -> PromptInputs:
+    """Inverse of `user_message` (InputError `prompt.<line>` for a missing or bad line)."""
+    got: dict[str, str] = {}
+    for k, rx in _LINE.items():
+        m = rx.search(text)
+        if m is None and k != "mission":
+            raise InputError(f"prompt.{k}", "line is missing")
+        if m is not None:
+            got[k] = m.group(1).strip()
+    try:
+        x0 = tuple(float(v) for v in json.loads(got["x0_roe_m"]))
+        r_koz, beta = float(got["r_koz"]), float(got["beta"])
+    except (ValueError, TypeError) as exc:
+        raise InputError("prompt", f"has a malformed number ({exc})") from None
+    if len(x0) != 6:
+        raise InputError("prompt.x0_roe_m", f"expected 6 numbers, got {len(x0)}")
+    mission = got.get("mission")
+    if mission is not None and mission not in MISSIONS:
+        raise InputError("prompt.mission", f"unknown mission {mission!r}")
+    intent = tuple(m.strip() for m in got["intent_priority"].split(INTENT_SEP.strip()))
+    if sorted(intent) != sorted(METRICS):
+        raise InputError("prompt.intent_priority", f"expected a permutation of "
+                         f"{', '.join(METRICS)}, got {got['intent_priority']!r}")
+    return PromptInputs(x0, r_koz, beta, mission, intent)
+
+
+# --- answer --------------------------------------------------------------------------
+def answer_json(reason: str, tf_s: float, b_seq: Sequence[str]) -> str:
+    """{"reasoning":...,"tf":...,"b_seq":[...]} with tf in whole seconds."""
+    return json.dumps({"reasoning": reason, "tf": int(round(tf_s)), "b_seq": list(b_seq)},
+                      separators=(",", ":"), ensure_ascii=False)
+
+
+def tail_string(tf_s: float, b_seq: Sequence[str]) -> str:
+    """The part of the answer after '"tf":' up to the end of the JSON line: the
+    decision, which the constrained decoder picks from a finite set."""
+    return (f"{int(round(tf_s))},\"b_seq\":"
+            + json.dumps(list(b_seq), separators=(",", ":")) + "}\n")
+
+
+def answer_text(reason: str, tf_s: float, b_seq: Sequence[str]) -> str:
+    return f"{THINK}\n{reason}\n{ANSWER}\n{answer_json(reason, tf_s, b_seq)}\n{END}"
+
+
+def json_head(reason: str) -> str:
+    """The forced part of the answer between the reason and the decision."""
+    return f"\n{ANSWER}\n" + '{"reasoning":' + json.dumps(reason, ensure_ascii=False) + ',"tf":'
+
+
+@dataclass(frozen=True)
+class ParsedAnswer:
+    reason: str
+    tf_s: float
+    b_seq: tuple[str, ...]
+
+
+_ANSWER_RE = re.compile(re.escape(THINK) + r"\n(.*?)\n" + re.escape(ANSWER) + r"\n(.*?)\n"
+                        + re.escape(END), re.DOTALL)
+
+
+def parse_answer(text: str, same_reason: bool = True) -> ParsedAnswer:
+    """Inverse of `answer_text`; InputError `answer` for text that is not well-formed
+    (markers, JSON, keys and types; behaviour names known; with same_reason, the JSON's
+    reasoning equal to the think text). Admissibility is not checked here."""
+    m = _ANSWER_RE.search(text)
+    if m is None:
+        raise InputError("answer", f"expected {THINK}\\n...\\n{ANSWER}\\n{{json}}\\n{END}")
+    think, body = m.group(1), m.group(2)
+    try:
+        obj: Any = json.loads(body)
+    except ValueError as exc:
+        raise InputError("answer.json", f"is not valid JSON ({exc})") from None
+    if not isinstance(obj, dict) or set(obj) != {"reasoning", "tf", "b_seq"}:
+        raise InputError("answer.json", "expected exactly the keys reasoning, tf, b_seq")
+    tf, seq, reason = obj["tf"], obj["b_seq"], obj["reasoning"]
+    if isinstance(tf, bool) or not isinstance(tf, (int, float)) or not tf > 0:
+        raise InputError("answer.json.tf", f"expected a positive number, got {tf!r}")
+    if not isinstance(seq, list) or not seq or not all(b in BEHAVIORS for b in seq):
+        raise InputError("answer.json.b_seq", f"expected a list of behaviour names, got "
+                         f"{seq!r}")
+    if same_reason and reason != think:
+        raise InputError("answer.json.reasoning", "differs from the think text")
+    return ParsedAnswer(think, float(tf), tuple(seq))
