@@ -273,6 +273,18 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     return p
 
 
+def json_safe(obj: Any) -> Any:
+    """obj with non-finite floats replaced by None (strict JSON, e.g. for the solver
+    history whose not-computed fields are NaN)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
 def write_json_atomic(path: str | Path, obj: Any) -> Path:
     if isinstance(obj, BaseModel):
         obj = dump(obj)

@@ -4,13 +4,13 @@ file, draw it. Also `read_trajectory`, the one reader of trajectory files for th
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import typer
 
 from ..errors import InputError
+from ..schemas import json_safe
 from .common import command, console
 
 
@@ -55,18 +55,6 @@ def _fmt(v: Any) -> str:
 
 
 # --- solve ---------------------------------------------------------------------------
-def json_safe(obj: Any) -> Any:
-    """obj with non-finite floats (e.g. NaN "not computed" fields of the solver history)
-    replaced by None, so that the file is strict JSON."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    return obj
-
-
 def check_waypoints_alone(scenario: Any, waypoints: Any) -> None:
     """Checks of waypoints without a plan: dt_s equal to the scenario's and each waypoint
     inside the domain it names (steps >= 1 is part of the schema)."""

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, fields
@@ -55,6 +54,7 @@ from .provenance import code_version, utc_now
 from .store import (
     MANIFEST,
     SHARD_GLOB,
+    _canonical,
     combined_hash,
     read_manifest,
     remove_temporaries,
@@ -74,15 +74,6 @@ _MAX_DRAWS = 1000
 
 
 # --- generic sharded tables ----------------------------------------------------------
-def _canonical(v: Any) -> Any:
-    if isinstance(v, float):
-        return v if math.isfinite(v) else ("nan" if math.isnan(v) else
-                                           ("inf" if v > 0 else "-inf"))
-    if isinstance(v, list):
-        return [_canonical(x) for x in v]
-    return v
-
-
 @dataclass(frozen=True)
 class TableSpec:
     """An Arrow schema with an integer `index` column and the names of the columns that

@@ -13,14 +13,13 @@ run.json by the CLI) is all it takes to reproduce a run.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from ..errors import InputError
-from ..schemas import Plan, Scenario, Waypoints
+from ..schemas import Plan, Scenario, Waypoints, json_safe
 from ..scp.solver import SCPSettings
 
 REASONER_STREAM = 1
@@ -96,17 +95,6 @@ class HeuristicWaypointer:
         from ..scenario.heuristics import heuristic_waypoints
 
         return heuristic_waypoints(scenario, plan, stage_rng(self.seed, WAYPOINTER_STREAM))
-
-
-def json_safe(obj: Any) -> Any:
-    """obj with non-finite floats replaced by None (strict JSON for the solver history)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    return obj
 
 
 class SCPStageSolver:
