@@ -31,6 +31,9 @@ class ReasonerTrainConfig(BaseModel):
     lora_targets: tuple[str, ...] = ("q_proj", "v_proj")
     # from-scratch architecture (Qwen2Config)
     vocab_size: int = Field(2048, ge=300)
+    split_quotes: bool = Field(True, description="tokenizer: double quotes are tokens of "
+                               "their own (the reason's tokens in the JSON string equal "
+                               "those of the think block)")
     hidden: int = Field(256, ge=8)
     layers: int = Field(4, ge=1)
     heads: int = Field(4, ge=1)

@@ -26,19 +26,20 @@ from typing import Any
 from .prompt import IM_END, PAD, QWEN_CHAT_TEMPLATE, SPECIAL_TOKENS
 
 DEFAULT_VOCAB_SIZE = 2048
-SPLIT_PATTERN = r'[0-9]+|\n|"'
-"""Pieces of their own in pre-tokenization: digit runs, newlines, double quotes."""
+SPLIT_PATTERNS: dict[bool, str] = {True: r'[0-9]+|\n|"', False: r"[0-9]+|\n"}
+"""Pieces of their own in pre-tokenization, with / without double quotes split off."""
 ROLES = ("system", "user", "assistant")
 
 
-def train_tokenizer(texts: Iterable[str], vocab_size: int = DEFAULT_VOCAB_SIZE) -> Any:
+def train_tokenizer(texts: Iterable[str], vocab_size: int = DEFAULT_VOCAB_SIZE,
+                    split_quotes: bool = True) -> Any:
     """A PreTrainedTokenizerFast trained on `texts` (see the module docstring)."""
     from tokenizers import Regex, Tokenizer, decoders, models, pre_tokenizers, trainers
     from transformers import PreTrainedTokenizerFast
 
     tok = Tokenizer(models.BPE())
     tok.pre_tokenizer = pre_tokenizers.Sequence([
-        pre_tokenizers.Split(Regex(SPLIT_PATTERN), behavior="isolated"),
+        pre_tokenizers.Split(Regex(SPLIT_PATTERNS[split_quotes]), behavior="isolated"),
         pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)])
     tok.decoder = decoders.ByteLevel()
     trainer = trainers.BpeTrainer(vocab_size=vocab_size, special_tokens=list(SPECIAL_TOKENS),

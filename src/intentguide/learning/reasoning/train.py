@@ -197,7 +197,7 @@ def train_on_rows(rows: Sequence[dict[str, Any]], out_dir: str | Path,
     device = _device(config)
     if config.scratch:
         texts = [t for r in train_rows for t in (r["system"], r["user"], r["answer"])]
-        tok = train_tokenizer(texts, config.vocab_size)
+        tok = train_tokenizer(texts, config.vocab_size, config.split_quotes)
         model = build_default_model(tok, config)
     else:
         model, tok = load_base(config)
