@@ -58,7 +58,7 @@ def pct(a, q):
 
 def summary(rows: list[dict]) -> dict:
     wall = [r["wall"] for r in rows]
-    it = [r["it"] for r in rows]
+    it = [r["it"] for r in rows if r["it"] > 0] or [0]   # cases that ran the SCP loop
     ok = [r for r in rows if r["status"] == "converged"]
     tot = sum(wall)
     return {"n": len(rows), "success": len(ok) / len(rows), "median_ms": 1e3 * pct(wall, 50),
@@ -91,10 +91,11 @@ def main() -> None:
     S = {b: summary(r) for b, r in results.items()}
     base = "clarabel"
     lines = [f"Command: `OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_scp.py --cases "
-             f"{args.cases}{' --verify' if args.verify else ''} --record` "
+             f"{args.cases}{' --verify' if args.verify else ''}"
+             f"{f' --mc {args.mc}' if args.verify else ''} --record` "
              f"(seed {args.seed}, heuristic plans and waypoints, all three missions)",
              f"Machine: {machine()}. Date: {today()}.", "",
-             "| backend | success | median ms | p10-p90 ms | max ms | iterations median / p90 "
+             "| backend | success | median ms | p10-p90 ms | max ms | SCP iterations median / p90 "
              "| median fuel m/s | linearise share | conic share |",
              "|---|---|---|---|---|---|---|---|---|"]
     for b, s in S.items():
@@ -104,7 +105,8 @@ def main() -> None:
                      f"{100 * s['lin_share']:.0f} % | {100 * s['conic_share']:.0f} % |")
     lines.append("")
     lines.append(f"Solved at the convex warm start (no SCP iteration): "
-                 f"{100 * S[base]['warm_safe']:.0f} % of cases.")
+                 f"{100 * S[base]['warm_safe']:.0f} % of cases; iterations are counted over "
+                 f"the cases that ran the SCP loop.")
     for b in results:
         if b == base:
             continue
@@ -120,12 +122,22 @@ def main() -> None:
                      f"{speed:.1f}x, p90 ratio {S[b]['p90_ms'] / S[base]['p90_ms']:.1f}x.")
     fails = [r for r in results[base] if r["status"] != "converged"]
     kinds = collections.Counter(
-        "pinned (structural certificate)" if r["diag"].startswith("structurally") else
-        "pinned (3-sigma margin)" if "pinned" in r["diag"] or "final waypoint" in r["diag"] else
+        ("proven infeasible: a pinned state's drift enters the KOZ"
+         if "< r_koz" in r["diag"] else
+         "proven infeasible: pinned state inside r_koz + 3 sigma at the smallest covariance")
+        if r["diag"].startswith("structurally") else
         r["status"] + ": " + r["diag"][:60] for r in fails)
+    proven = sum(r["diag"].startswith("structurally") for r in fails)
     lines.append("")
     lines.append(f"Failures of {base} ({len(fails)}), by diagnosis: "
                  + ("; ".join(f"{k}: {v}" for k, v in kinds.most_common()) or "none") + ".")
+    n_conv = len(results[base]) - len(fails)
+    lines.append(f"Cases without a proof of infeasibility: {len(results[base]) - proven}; "
+                 f"converged: {n_conv} ({100 * n_conv / max(len(results[base]) - proven, 1):.1f}"
+                 " %). The proof (`SCPSolver.pinned_certificate`): the post-impulse state one "
+                 "step before a waypoint is pinned, an impulse does not move the position that "
+                 "scales the navigation covariance, and the execution covariance is smallest at "
+                 "zero impulse, so c(z, u = 0) > 0 means no solver can satisfy the constraint.")
     by_m = collections.defaultdict(list)
     for r in results[base]:
         by_m[r["mission"]].append(r["status"] == "converged")

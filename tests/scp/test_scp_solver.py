@@ -70,10 +70,30 @@ def test_pinned_waypoint_inside_koz_is_infeasible_status_not_exception():
 
 
 def test_three_sigma_margin_failure_is_diagnosed():
-    # 32 m separation clears r_koz = 30 m deterministically but not with the 3-sigma margin
-    res = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]])).solve()
-    assert res.status == "infeasible"
-    assert "node 25" in res.diagnosis or "pinned" in res.diagnosis
+    # 31 m separation clears r_koz = 30 m deterministically but not with the 3-sigma margin
+    s = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]]))
+    res = s.solve()
+    assert res.status == "infeasible" and res.iterations == 0   # proven before any solve
+    assert "smallest covariance any impulse allows" in res.diagnosis
+    assert "node 24" in res.diagnosis
+
+
+def test_pinned_certificate_is_sound_no_impulse_lowers_the_constraint():
+    """The certificate's claim, checked by brute force: with the post-impulse state z of
+    node j pinned, no impulse u_j (x_j = z - Gamma u_j) gives a smaller c_j than u_j = 0."""
+    s = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]]))
+    p, j = s.prob, 24
+    z = np.linalg.solve(s.phi[j], p.wp_states_m[0])
+    rng = np.random.default_rng(0)
+    us = np.vstack([np.zeros(3), rng.normal(0, 0.05, (200, 3)), rng.normal(0, 1e-3, (50, 3))])
+    cs = []
+    for uj in us:
+        x = np.zeros((p.N + 1, 6))
+        u = np.zeros((p.N, 3))
+        u[j] = uj
+        x[j] = z - s.grid.gamma[j] @ uj
+        cs.append(s.grid.evaluate(x, u)["c"][j].max())
+    assert cs[0] > 0 and min(cs) >= cs[0] - 1e-12
 
 
 def test_iteration_cap_is_a_status():

@@ -230,6 +230,7 @@ def generate_dataset(out_dir: str | Path, config: DatagenConfig, *, backend: str
                         if on_shard:
                             on_shard(k)
     finally:
+        report.new_shards.sort()  # workers finish shards in any order; report them by index
         report.wall_s = time.perf_counter() - t0
         run.update({"finished": utc_now(), "new_samples": report.new_samples,
                     "new_shards": len(report.new_shards), "wall_s": round(report.wall_s, 3),

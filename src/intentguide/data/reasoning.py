@@ -242,6 +242,7 @@ def generate_shards(out_dir: str | Path, *, schema_name: str, config_json: dict[
                         report.new_shards.append(k)
                         manifest()
     finally:
+        report.new_shards.sort()  # workers finish shards in any order; report them by index
         report.wall_s = time.perf_counter() - t0
         run.update({"finished": utc_now(), "new_items": report.new_items,
                     "new_shards": len(report.new_shards), "wall_s": round(report.wall_s, 3),

@@ -10,6 +10,7 @@ Two modes, same interface (set_safety / set_trust / set_weight / solve):
 from __future__ import annotations
 
 import time
+import warnings
 from typing import Any
 
 import cvxpy as cp
@@ -110,7 +111,9 @@ class CvxpySubproblem:
             self._p_r.value, self._p_w.value = self.r, self.w
         assert self._prob is not None
         try:
-            self._prob.solve(solver=cp.CLARABEL, **self.solver_opts)
+            with warnings.catch_warnings():   # OPTIMAL_INACCURATE is a status we handle
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                self._prob.solve(solver=cp.CLARABEL, **self.solver_opts)
             status = self._prob.status
         except cp.error.SolverError as exc:
             status = f"solver_error: {exc}"

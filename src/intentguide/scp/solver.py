@@ -50,7 +50,14 @@ class SCPSettings:
     n_drift: int = 50
     # Clarabel settings. Iterative refinement of the KKT solves is off: measured 2x faster
     # per conic solve on this problem with identical statuses and fuel (benchmarks/).
-    clarabel: dict | None = field(default_factory=lambda: {"iterative_refinement_enable": False})
+    # Gap and feasibility tolerances 1e-10 instead of Clarabel's 1e-8: a sum of norms often
+    # has a flat optimal face; at 1e-8 the direct and the cvxpy formulation stop at
+    # different points of it and the SCP then reaches different local optima (4 of 177
+    # bench cases differed by 0.2-1 % in fuel); at 1e-10 both land on its centre (0 of 177)
+    # for about 10 % more conic time.
+    clarabel: dict | None = field(default_factory=lambda: {
+        "iterative_refinement_enable": False, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10,
+        "tol_feas": 1e-10})
     backend: str = "clarabel"           # clarabel (direct sparse) | cvxpy-dpp | cvxpy-rebuild
 
 
@@ -150,23 +157,37 @@ class SCPSolver:
         return {int(j) - 1 for j in self.prob.wp_nodes} | {self.prob.N}
 
     def pinned_certificate(self) -> str:
-        """A proof of infeasibility that needs no solve: the free drift of a pinned
-        post-impulse state z = Phi^-1 w_k (or of the final waypoint) enters the keep-out
-        sphere even without uncertainty. Empty string if there is none."""
+        """A proof of infeasibility that needs no solve. Empty string if there is none.
+
+        The post-impulse state one step before waypoint k is pinned, z = Phi^-1 w_k (and so
+        is the final waypoint itself). Its constraint c = 1 - f(z) + q sigma depends on the
+        free variables only through sigma: an impulse does not move the position, so the
+        range that scales the navigation covariance is z's, and Sigma_exe(u) >= Sigma_exe(0)
+        = (0.3 mm/s)^2 I for every u (Gates: both stds are at least 0.3 mm/s). sigma is
+        therefore smallest at u = 0, and c(z, u = 0) > 0 proves that no solver can satisfy
+        the chance constraint there (c > 1 - f alone: the deterministic drift enters the
+        keep-out sphere)."""
         p = self.prob
-        msgs = []
+        J = p.N + 1
+        x = np.zeros((J, 6))
+        nodes: dict[int, str] = {}
         for k, jk in enumerate(p.wp_nodes):
-            w = p.wp_states_m[k]
-            z = np.linalg.solve(self.phi[jk - 1], w)
-            for j, state, what in ((jk - 1, z, f"post-impulse state pinned by waypoint {k + 1}"),
-                                   (jk, w, f"waypoint {k + 1}")):
-                if what.startswith("waypoint") and jk != p.N:
-                    continue
-                f = np.einsum("ia,iab,ib->i", np.broadcast_to(state, (self.grid.tau_s.size, 6)),
-                              self.grid.S[j], np.broadcast_to(state, (self.grid.tau_s.size, 6)))
-                if f.min() < 1.0:
-                    msgs.append(f"{what} (node {j}) drifts to {p.r_koz_m * np.sqrt(f.min()):.1f} m"
-                                f" < r_koz = {p.r_koz_m:g} m")
+            x[jk - 1] = np.linalg.solve(self.phi[jk - 1], p.wp_states_m[k])
+            nodes[jk - 1] = f"post-impulse state pinned by waypoint {k + 1}"
+        x[p.N] = p.wp_states_m[-1]
+        nodes[p.N] = f"waypoint {len(p.wp_nodes)} (final)"
+        ev = self.grid.evaluate(x, np.zeros((p.N, 3)))
+        msgs = []
+        for j, what in sorted(nodes.items()):
+            f_min = float(ev["f"][j].min())
+            c_max = float(ev["c"][j].max())
+            if f_min < 1.0:
+                rng = p.r_koz_m * np.sqrt(max(f_min, 0.0))
+                msgs.append(f"{what} (node {j}) drifts to {rng:.1f} m < r_koz = {p.r_koz_m:g} m")
+            elif c_max > self.cfg.violation_tol:
+                msgs.append(f"{what} (node {j}) drifts to {p.r_koz_m * np.sqrt(f_min):.1f} m,"
+                            f" inside r_koz + 3 sigma even at the smallest covariance any "
+                            f"impulse allows (c = {c_max:.3g} > 0)")
         return ("structurally infeasible: " + "; ".join(msgs)) if msgs else ""
 
     def violation(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
