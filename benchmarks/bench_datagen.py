@@ -24,24 +24,17 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from intentguide.data import DatagenConfig, generate_dataset
-from intentguide.data.provenance import code_version
+sys.path.insert(0, os.path.dirname(__file__))
+from _record import cpu_model  # noqa: E402
+
+from intentguide.data import DatagenConfig, generate_dataset  # noqa: E402
+from intentguide.data.provenance import code_version  # noqa: E402
 
 TARGET_SAMPLES = 50_000
 GOAL_H = 2.0
 RUNS = (("local", 1), ("local", 2), ("dask", 2))
 START, END = "<!-- bench_datagen:start -->", "<!-- bench_datagen:end -->"
 DOC = Path(__file__).resolve().parent.parent / "docs" / "BENCHMARKS.md"
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def run(count: int, seed: int, shard_size: int) -> list[dict]:
@@ -87,7 +80,7 @@ def section(rows: list[dict], args: argparse.Namespace, load: tuple[float, ...])
         "## Dataset generation (`benchmarks/bench_datagen.py`)",
         "",
         f"- Date: {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}; machine: "
-        f"{_cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
         f"{platform.system()} {platform.release()}; {code_version()}",
         f"- Command: `.venv/bin/python benchmarks/bench_datagen.py --count {args.count} "
         f"--seed {args.seed} --record` (default SCP settings, shards of "

@@ -24,13 +24,17 @@ import datetime as dt
 import math
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from intentguide.astro import roe, stm, truth
-from intentguide.astro.elements import KeplerElements
+sys.path.insert(0, os.path.dirname(__file__))
+from _record import cpu_model  # noqa: E402
+
+from intentguide.astro import roe, stm, truth  # noqa: E402
+from intentguide.astro.elements import KeplerElements  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT_MD = ROOT / "docs" / "VALIDATION.md"
@@ -195,16 +199,6 @@ def map_cost(k: int, repeats: int = 7) -> dict[str, float]:
 
 
 # --- report ---------------------------------------------------------------------------
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def fmt(v: list[float]) -> str:
     return " / ".join(f"{x:.2f}" for x in v)
 

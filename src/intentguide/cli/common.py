@@ -26,6 +26,27 @@ def fail(field: str, expected: str) -> None:
     raise InputError(field, expected)
 
 
+def positive(name: str, v: int, zero_ok: bool = False) -> None:
+    """InputError unless v >= 1 (or >= 0 with zero_ok)."""
+    if v < (0 if zero_ok else 1):
+        raise InputError(name, f"must be a {'non-negative' if zero_ok else 'positive'} "
+                         f"integer (got {v})")
+
+
+def mission_and_scp(mission: str | None, max_iterations: int | None) -> dict[str, Any]:
+    """Check --mission and --max-iterations of a dataset command; the SCP overrides."""
+    from ..vocab import MISSIONS
+
+    if mission is not None and mission not in MISSIONS:
+        raise InputError("--mission", f"unknown mission {mission!r} (expected one of "
+                         f"{', '.join(MISSIONS)})")
+    scp: dict[str, Any] = {}
+    if max_iterations is not None:
+        positive("--max-iterations", max_iterations)
+        scp["max_iterations"] = max_iterations
+    return scp
+
+
 def guarded(fn: F) -> F:
     """Map InputError to one line on stderr and exit code 2."""
 

@@ -10,8 +10,7 @@ from typing import Any
 
 import typer
 
-from ..errors import InputError
-from .common import command, console, err_console
+from .common import command, console, err_console, mission_and_scp, positive
 
 _NON_TTY_EVERY_S = 30.0
 
@@ -80,12 +79,6 @@ def _terminate(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def _positive(name: str, v: int, zero_ok: bool = False) -> None:
-    if v < (0 if zero_ok else 1):
-        raise InputError(name, f"must be a {'non-negative' if zero_ok else 'positive'} "
-                         f"integer (got {v})")
-
-
 def _cpus() -> int:
     import os
 
@@ -122,21 +115,14 @@ def datagen_cmd(
     from ..data import DatagenConfig, generate_dataset
     from ..data.backends import check_backend
     from ..schemas import error_line
-    from ..vocab import MISSIONS
 
-    _positive("--count", count)
-    _positive("--seed", seed, zero_ok=True)
-    _positive("--shard-size", shard_size)
+    positive("--count", count)
+    positive("--seed", seed, zero_ok=True)
+    positive("--shard-size", shard_size)
     w = _cpus() if workers is None else workers
-    _positive("--workers", w)
+    positive("--workers", w)
     check_backend(backend, address, w)
-    if mission is not None and mission not in MISSIONS:
-        raise InputError("--mission", f"unknown mission {mission!r} (expected one of "
-                         f"{', '.join(MISSIONS)})")
-    scp: dict[str, Any] = {}
-    if max_iterations is not None:
-        _positive("--max-iterations", max_iterations)
-        scp["max_iterations"] = max_iterations
+    scp = mission_and_scp(mission, max_iterations)
     try:
         config = DatagenConfig.model_validate({"count": count, "seed": seed,
                                                "shard_size": shard_size, "mission": mission,

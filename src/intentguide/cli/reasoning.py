@@ -12,7 +12,7 @@ from typing import Any
 import typer
 
 from ..errors import InputError
-from .common import command, console
+from .common import command, console, mission_and_scp, positive
 from .evaluate import evaluate_command
 
 _EVERY_S = 20.0
@@ -33,12 +33,6 @@ class _Lines:
         self.last = now
         print(f"{self.what}: {done}/{total} {self.unit}, {now - self.t0:.0f} s", file=sys.stderr,
               flush=True)
-
-
-def _positive(name: str, v: int, zero_ok: bool = False) -> None:
-    if v < (0 if zero_ok else 1):
-        raise InputError(name, f"must be {'non-negative' if zero_ok else 'positive'} "
-                         f"(got {v})")
 
 
 @command("reasoning-data")
@@ -79,17 +73,13 @@ def reasoning_data_cmd(
     from ..data.reasoning import RolloutsConfig, generate_rollouts, waypointer_sha256
     from ..learning.reasoning.examples import ExamplesConfig, derive_examples
     from ..schemas import error_line
-    from ..vocab import MISSIONS
 
-    _positive("--scenarios", scenarios)
-    _positive("--seed", seed, zero_ok=True)
-    _positive("--shard-size", shard_size)
+    positive("--scenarios", scenarios)
+    positive("--seed", seed, zero_ok=True)
+    positive("--shard-size", shard_size)
     check_backend(backend, address, workers)
     if waypointer not in ("neural", "heuristic"):
         raise InputError("--waypointer", f"expected neural or heuristic, got {waypointer!r}")
-    if mission is not None and mission not in MISSIONS:
-        raise InputError("--mission", f"unknown mission {mission!r} (expected one of "
-                         f"{', '.join(MISSIONS)})")
     if annotator not in ("rule", "openai"):
         raise InputError("--annotator", f"expected rule or openai, got {annotator!r}")
     if annotator == "openai" and (not base_url or not model):
@@ -97,10 +87,7 @@ def reasoning_data_cmd(
     if not 1 <= intents_per_scenario <= 24:
         raise InputError("--intents-per-scenario", f"must lie in 1..24 (got "
                          f"{intents_per_scenario})")
-    scp: dict[str, Any] = {}
-    if max_iterations is not None:
-        _positive("--max-iterations", max_iterations)
-        scp["max_iterations"] = max_iterations
+    scp = mission_and_scp(mission, max_iterations)
     sha = waypointer_sha256(waypointer_model) if waypointer == "neural" else None
     try:
         rcfg = RolloutsConfig.model_validate({
@@ -226,8 +213,8 @@ def evaluate_reasoner_cmd(
     from ..learning.reasoning.examples import read_examples
     from ..schemas import write_json_atomic
 
-    _positive("--limit", limit)
-    _positive("--threads", threads)
+    positive("--limit", limit)
+    positive("--threads", threads)
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{str(out)!r} is a file, expected a directory")
     all_rows, manifest = read_examples(data)

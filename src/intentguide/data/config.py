@@ -39,6 +39,27 @@ def default_scp_settings() -> dict[str, Any]:
     return {k: _json_value(v) for k, v in asdict(SCPSettings()).items()}
 
 
+def full_scp_settings(v: Any) -> dict[str, Any]:
+    """Validator of a config's `scp` field: overrides merged into the full default set, so
+    the recorded config names every setting the content depends on."""
+    if not isinstance(v, dict):
+        raise ValueError("expected a mapping of SCPSettings fields")
+    names = {f.name for f in fields(SCPSettings)}
+    unknown = sorted(set(v) - names)
+    if unknown:
+        raise ValueError(f"unknown SCP setting(s) {', '.join(unknown)} (expected some of "
+                         f"{', '.join(sorted(names))})")
+    full = default_scp_settings()
+    full.update({k: _json_value(val) for k, val in v.items()})
+    return full
+
+
+def scp_settings(scp: dict[str, Any]) -> SCPSettings:
+    """The SCPSettings of a recorded `scp` dict (lists back to tuples)."""
+    kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in scp.items()}
+    return SCPSettings(**kw)
+
+
 class DatagenConfig(BaseModel):
     """What a dataset's content depends on (see the module docstring)."""
 
@@ -54,19 +75,7 @@ class DatagenConfig(BaseModel):
                                 description="all SCPSettings fields (overrides merged in)")
     reward_lambda: Finite = Field(REWARD_LAMBDA, ge=0.0)
 
-    @field_validator("scp", mode="before")
-    @classmethod
-    def _full_settings(cls, v: Any) -> dict[str, Any]:
-        if not isinstance(v, dict):
-            raise ValueError("expected a mapping of SCPSettings fields")
-        names = {f.name for f in fields(SCPSettings)}
-        unknown = sorted(set(v) - names)
-        if unknown:
-            raise ValueError(f"unknown SCP setting(s) {', '.join(unknown)} (expected some of "
-                             f"{', '.join(sorted(names))})")
-        full = default_scp_settings()
-        full.update({k: _json_value(val) for k, val in v.items()})
-        return full
+    _full_settings = field_validator("scp", mode="before")(full_scp_settings)
 
     @property
     def n_shards(self) -> int:
@@ -77,9 +86,7 @@ class DatagenConfig(BaseModel):
         return range(k * self.shard_size, min((k + 1) * self.shard_size, self.count))
 
     def settings(self) -> SCPSettings:
-        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
-                              for k, v in self.scp.items()}
-        return SCPSettings(**kw)
+        return scp_settings(self.scp)
 
     def to_json(self) -> dict[str, Any]:
         return self.model_dump(mode="json", by_alias=True)

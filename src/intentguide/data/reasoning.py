@@ -30,7 +30,7 @@ import hashlib
 import json
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Final, Literal
@@ -49,7 +49,7 @@ from ..schemas import DEFAULT_CHIEF, SCENARIO_SCHEMA, Mission, Plan, Scenario, W
 from ..scp.solver import SCPSettings
 from ..vocab import STATUSES
 from .backends import make_backend
-from .config import default_scp_settings
+from .config import default_scp_settings, full_scp_settings, scp_settings
 from .provenance import code_version, utc_now
 from .store import (
     MANIFEST,
@@ -290,23 +290,10 @@ class RolloutsConfig(BaseModel):
                                           "waypointer's files (None for heuristic)")
     scp: dict[str, Any] = Field(default_factory=default_scp_settings)
 
-    @field_validator("scp", mode="before")
-    @classmethod
-    def _full_settings(cls, v: Any) -> dict[str, Any]:
-        if not isinstance(v, dict):
-            raise ValueError("expected a mapping of SCPSettings fields")
-        names = {f.name for f in fields(SCPSettings)}
-        unknown = sorted(set(v) - names)
-        if unknown:
-            raise ValueError(f"unknown SCP setting(s) {', '.join(unknown)}")
-        full = default_scp_settings()
-        full.update({k: list(x) if isinstance(x, tuple) else x for k, x in v.items()})
-        return full
+    _full_settings = field_validator("scp", mode="before")(full_scp_settings)
 
     def settings(self) -> SCPSettings:
-        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
-                              for k, v in self.scp.items()}
-        return SCPSettings(**kw)
+        return scp_settings(self.scp)
 
     def to_json(self) -> dict[str, Any]:
         return self.model_dump(mode="json", by_alias=True)
