@@ -220,9 +220,12 @@ def card_markdown(card: dict[str, Any]) -> str:
         lines += ["", f"Held-out ({ev.get('examples')} examples): b_seq exact match "
                   f"{ev.get('exact_match_b_seq'):.3f}, mean |t_f error| "
                   f"{ev.get('tf_abs_err_mean_s'):.0f} s, admissible "
-                  f"{ev.get('admissible_constrained'):.3f} (constrained) / "
-                  f"{ev.get('admissible_unconstrained', float('nan')):.3f} (unconstrained), "
-                  f"median latency {ev.get('latency_median_s'):.3f} s."]
+                  f"{ev.get('admissible_constrained'):.3f} (constrained); unconstrained: "
+                  f"admissible decision "
+                  f"{ev.get('decision_admissible_unconstrained', float('nan')):.3f}, whole "
+                  f"answer well-formed "
+                  f"{ev.get('admissible_unconstrained', float('nan')):.3f}; median latency "
+                  f"{ev.get('latency_median_s'):.3f} s."]
     lines += ["", "Files: model.safetensors or adapter_model.safetensors (weights), "
               "config.json, tokenizer files, train_config.json (the typed training config), "
               "model_card.json (all of the above and the weights' sha256, checked on load).",
