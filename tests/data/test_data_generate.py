@@ -208,3 +208,18 @@ def test_dask_cluster_given_by_address(reference, tmp_path):
                                address=cluster.scheduler_address)
     assert rep.manifest["content_hash"] == reference[1]["content_hash"]
     assert rep.manifest["runs"][-1]["address"] == cluster.scheduler_address
+
+
+def test_shards_finished_out_of_order_give_the_same_dataset(reference, tmp_path, monkeypatch):
+    """Workers finish tasks in any order (the CI flake of a 2-worker resume): results
+    arriving last-first give the same content, and the report lists shards by index."""
+    from intentguide.data import backends
+
+    def reversed_run(self, fn, tasks):
+        yield from reversed([fn(*t) for t in tasks])
+
+    monkeypatch.setattr(backends.LocalBackend, "run", reversed_run)
+    rep = generate_dataset(tmp_path / "ds", CONFIG)
+    assert rep.complete and rep.new_shards == [0, 1, 2]
+    assert rep.manifest["content_hash"] == reference[1]["content_hash"]
+    assert _det(tmp_path / "ds") == _det(reference[0])

@@ -129,6 +129,22 @@ def test_interrupted_rollouts_resume_to_the_same_content(tmp_path, cli_runs):
     assert rep.manifest["content_hash"] == ref["content_hash"]
 
 
+def test_rollouts_finished_out_of_order_give_the_same_content(tmp_path, cli_runs,
+                                                               monkeypatch):
+    from intentguide.data import backends
+
+    def reversed_run(self, fn, tasks):
+        yield from reversed([fn(*t) for t in tasks])
+
+    monkeypatch.setattr(backends.LocalBackend, "run", reversed_run)
+    a, _, _ = cli_runs
+    cfg = RolloutsConfig(scenarios=3, seed=3, shard_size=2, waypointer="heuristic", scp=SCP)
+    rep = generate_rollouts(tmp_path / "r", cfg)
+    assert rep.new_shards == [0, 1]
+    ref = json.loads((a / "rollouts" / "manifest.json").read_text())
+    assert rep.manifest["content_hash"] == ref["content_hash"]
+
+
 def test_intent_subsets_are_seeded():
     picks = intent_indices(0, 5, 6)
     assert picks == intent_indices(0, 5, 6) and len(set(picks)) == 6
