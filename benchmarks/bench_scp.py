@@ -23,6 +23,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from _record import machine, record, today  # noqa: E402
 
+from intentguide.eval.e2e import wilson  # noqa: E402
 from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints  # noqa: E402
 from intentguide.scenario.sampling import sample_scenario  # noqa: E402
 from intentguide.scp.api import solve, transfer_problem  # noqa: E402
@@ -132,6 +133,11 @@ def main() -> None:
     lines.append(f"Failures of {base} ({len(fails)}), by diagnosis: "
                  + ("; ".join(f"{k}: {v}" for k, v in kinds.most_common()) or "none") + ".")
     n_conv = len(results[base]) - len(fails)
+    lo, hi = wilson(n_conv, len(results[base]))
+    lines.append(f"Success of {base}: {n_conv}/{len(results[base])} = "
+                 f"{100 * n_conv / len(results[base]):.1f} %, 95 % Wilson interval "
+                 f"[{lo:.1f}, {hi:.1f}] % (the target 90 % is a rate of the "
+                 "heuristic's distribution; 200 cases measure it to about +-4.5 points).")
     lines.append(f"Cases without a proof of infeasibility: {len(results[base]) - proven}; "
                  f"converged: {n_conv} ({100 * n_conv / max(len(results[base]) - proven, 1):.1f}"
                  " %). The proof (`SCPSolver.pinned_certificate`): the post-impulse state one "
