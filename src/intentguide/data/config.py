@@ -9,7 +9,7 @@ workers or the backend is deliberately not part of it (the content does not depe
 from __future__ import annotations
 
 from dataclasses import asdict, fields
-from typing import Any, Final, Literal
+from typing import TYPE_CHECKING, Any, Final, Literal
 
 import pyarrow as pa
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -54,13 +54,27 @@ def full_scp_settings(v: Any) -> dict[str, Any]:
     return full
 
 
-def scp_settings(scp: dict[str, Any]) -> SCPSettings:
-    """The SCPSettings of a recorded `scp` dict (lists back to tuples)."""
-    kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in scp.items()}
-    return SCPSettings(**kw)
+class ScpConfig(BaseModel):
+    """Base of the dataset configs: their `scp` field (declared by each subclass, so it
+    keeps its place in the recorded config) holds every SCPSettings field, overrides merged
+    into the defaults; settings() rebuilds the SCPSettings."""
+
+    if TYPE_CHECKING:
+        scp: dict[str, Any]
+
+    _full_settings = field_validator("scp", mode="before", check_fields=False)(
+        full_scp_settings)
+
+    def settings(self) -> SCPSettings:
+        kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                              for k, v in self.scp.items()}
+        return SCPSettings(**kw)
+
+    def to_json(self) -> dict[str, Any]:
+        return self.model_dump(mode="json", by_alias=True)
 
 
-class DatagenConfig(BaseModel):
+class DatagenConfig(ScpConfig):
     """What a dataset's content depends on (see the module docstring)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True,
@@ -75,8 +89,6 @@ class DatagenConfig(BaseModel):
                                 description="all SCPSettings fields (overrides merged in)")
     reward_lambda: Finite = Field(REWARD_LAMBDA, ge=0.0)
 
-    _full_settings = field_validator("scp", mode="before")(full_scp_settings)
-
     @property
     def n_shards(self) -> int:
         return -(-self.count // self.shard_size)
@@ -84,12 +96,6 @@ class DatagenConfig(BaseModel):
     def shard_range(self, k: int) -> range:
         """Indices of shard k: [k S, min((k + 1) S, count))."""
         return range(k * self.shard_size, min((k + 1) * self.shard_size, self.count))
-
-    def settings(self) -> SCPSettings:
-        return scp_settings(self.scp)
-
-    def to_json(self) -> dict[str, Any]:
-        return self.model_dump(mode="json", by_alias=True)
 
 
 # --- columns -------------------------------------------------------------------------

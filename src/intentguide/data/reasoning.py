@@ -38,7 +38,7 @@ from typing import Any, Final, Literal
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field
 
 from ..errors import InputError
 from ..scenario.domains import domain_of
@@ -46,10 +46,9 @@ from ..scenario.heuristics import heuristic_waypoints
 from ..scenario.missions import SequenceSpec, admissible_sequences, chief_period_s, tf_range_s
 from ..scenario.sampling import sample_scenario
 from ..schemas import DEFAULT_CHIEF, SCENARIO_SCHEMA, Mission, Plan, Scenario, Waypoints
-from ..scp.solver import SCPSettings
 from ..vocab import STATUSES
 from .backends import make_backend
-from .config import default_scp_settings, full_scp_settings, scp_settings
+from .config import ScpConfig, default_scp_settings
 from .provenance import code_version, utc_now
 from .store import (
     MANIFEST,
@@ -143,9 +142,11 @@ def prepare_out_dir(out_dir: Path, config_json: dict[str, Any], force: bool,
 
 
 def verified_shards(out_dir: Path, spec: TableSpec, ranges: Sequence[range],
-                    old: dict[str, Any] | None) -> dict[int, tuple[dict[str, Any], pa.Table]]:
+                    old: dict[str, Any] | None, exact_indices: bool = True
+                    ) -> dict[int, tuple[dict[str, Any], pa.Table]]:
     """{k: (manifest entry, table)} of the listed shards whose file reads back with the
-    expected indices and content hash."""
+    listed content hash and with exactly the indices of ranges[k] (exact_indices) or only
+    indices inside it (tables whose shards hold a subset of their range)."""
     kept: dict[int, tuple[dict[str, Any], pa.Table]] = {}
     for entry in (old or {}).get("shards", []):
         k = int(entry.get("shard", -1))
@@ -155,8 +156,10 @@ def verified_shards(out_dir: Path, spec: TableSpec, ranges: Sequence[range],
             table = spec.read(out_dir / shard_name(k))
         except (OSError, pa.ArrowException):
             continue
-        if (table.column("index").to_pylist() != list(ranges[k])
-                or spec.content_hash(table) != entry.get("sha256")):
+        idx = table.column("index").to_pylist()
+        if not (idx == list(ranges[k]) if exact_indices else all(i in ranges[k] for i in idx)):
+            continue
+        if spec.content_hash(table) != entry.get("sha256"):
             continue
         kept[k] = (entry, table)
     return kept
@@ -272,7 +275,7 @@ def read_sharded(out_dir: str | Path, spec: TableSpec, field_name: str = "--data
 
 
 # --- config --------------------------------------------------------------------------
-class RolloutsConfig(BaseModel):
+class RolloutsConfig(ScpConfig):
     """What the rollouts depend on: scenarios, seed, shard size, mission, M, waypointer
     (and its weights' hash), all SCP settings. Workers and backend are not part of it."""
 
@@ -289,14 +292,6 @@ class RolloutsConfig(BaseModel):
     waypointer_sha256: str | None = Field(None, description="hash of the neural "
                                           "waypointer's files (None for heuristic)")
     scp: dict[str, Any] = Field(default_factory=default_scp_settings)
-
-    _full_settings = field_validator("scp", mode="before")(full_scp_settings)
-
-    def settings(self) -> SCPSettings:
-        return scp_settings(self.scp)
-
-    def to_json(self) -> dict[str, Any]:
-        return self.model_dump(mode="json", by_alias=True)
 
 
 # --- columns -------------------------------------------------------------------------

@@ -33,6 +33,7 @@ from ...data.reasoning import (
     candidates_of,
     prepare_out_dir,
     read_sharded,
+    verified_shards,
 )
 from ...data.store import read_manifest, remove_temporaries, shard_name, write_manifest, write_shard
 from ...errors import InputError
@@ -173,7 +174,8 @@ def derive_examples(rollouts_dir: str | Path, out_dir: str | Path, config: Examp
     sources = sorted(rman["shards"], key=lambda e: e["shard"])
     ranges = [range(e["start"] * len(INTENT_ORDERS), e["stop"] * len(INTENT_ORDERS))
               for e in sources]
-    kept = {k: e for k, (e, _) in _verified(out, ranges, old).items()
+    found = verified_shards(out, EXAMPLES_SPEC, ranges, old, exact_indices=False)
+    kept = {k: e for k, (e, _) in found.items()
             if e.get("source_sha256") == sources[k]["sha256"]}
     ann = annotator if annotator is not None else make_annotator(config)
     entries = dict(kept)
@@ -215,25 +217,6 @@ def derive_examples(rollouts_dir: str | Path, out_dir: str | Path, config: Examp
     if progress:
         progress(len(sources), len(sources))
     return manifest()
-
-
-def _verified(out: Path, ranges: list[range], old: dict[str, Any] | None
-              ) -> dict[int, tuple[dict[str, Any], pa.Table]]:
-    """Kept example shards: readable, hash as listed, indices inside their range."""
-    kept = {}
-    for entry in (old or {}).get("shards", []):
-        k = int(entry.get("shard", -1))
-        if not 0 <= k < len(ranges) or entry.get("file") != shard_name(k):
-            continue
-        try:
-            table = EXAMPLES_SPEC.read(out / shard_name(k))
-        except (OSError, pa.ArrowException):
-            continue
-        idx = table.column("index").to_pylist()
-        if (EXAMPLES_SPEC.content_hash(table) == entry.get("sha256")
-                and all(i in ranges[k] for i in idx)):
-            kept[k] = (entry, table)
-    return kept
 
 
 
