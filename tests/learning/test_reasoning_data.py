@@ -36,7 +36,7 @@ from intentguide.schemas import Plan
 
 SCP = {"max_iterations": 15}
 ARGS = ["reasoning-data", "--scenarios", "3", "--seed", "3", "--waypointer", "heuristic",
-        "--max-iterations", "15", "--shard-size", "2"]
+        "--max-iterations", "15", "--shard-size", "2", "--labels", "paper"]
 
 
 def run(*args):
@@ -198,6 +198,11 @@ def test_bad_options_exit_2(tmp_path):
     res = CliRunner().invoke(app, [str(x) for x in ARGS] + ["--out", str(tmp_path / "x"),
                                                              "--intents-per-scenario", "25"])
     assert res.exit_code == 2 and "--intents-per-scenario" in res.stderr
+    for flag, value in (("--labels", "best"), ("--tf-grid", "0")):
+        res = CliRunner().invoke(app, [str(x) for x in ARGS] + ["--out", str(tmp_path / "x"),
+                                                                 flag, value])
+        assert res.exit_code == 2 and flag in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "x").exists()
     with pytest.raises(InputError, match="waypointer_sha256"):
         generate_rollouts(tmp_path / "y", RolloutsConfig(scenarios=1, seed=0))
 
@@ -214,3 +219,66 @@ def test_new_intent_subset_rederives_examples_only(tmp_path, cli_runs):
     m = json.loads((d / "examples" / "manifest.json").read_text())
     assert m["config"]["intents_per_scenario"] == 5
     assert m["stats"]["examples"] + m["stats"]["dropped_no_converged"] == 3 * 5
+
+
+def _strict_reference(cands, intent):
+    """Brute force: the converged candidate whose oriented metric tuple (intent order,
+    zero observation steps worst) is largest, ties to the lowest index."""
+    sense = {"fuel": ("fuel_mps", -1), "time": ("time_s", -1),
+             "observation": ("observation", 1), "safety_margin": ("safety_margin_m", 1)}
+
+    def key(i):
+        m = cands[i]["metrics"]
+        out = []
+        for name in intent:
+            k, s = sense[name]
+            out.append(-float("inf") if name == "observation" and m["observation_steps"] == 0
+                       else s * m[k])
+        return (*out, -i)
+    ok = [i for i, c in enumerate(cands) if c["status"] == "converged"]
+    return max(ok, key=key) if ok else None
+
+
+def test_grid_labels_are_the_strict_best_of_the_whole_grid(tmp_path):
+    from intentguide.data.reasoning import candidates_of
+    from intentguide.scenario.admissibility import tf_grid
+
+    args = [a for a in ARGS if a not in ("--labels", "paper")]
+    res = run(*args[:2], "2", *args[3:], "--tf-grid", "4", "--out", tmp_path / "g")
+    assert res.exit_code == 0, res.stderr
+    table, m = read_rollouts(tmp_path / "g" / "rollouts")
+    assert m["config"]["candidate_set"] == "grid" and m["config"]["tf_grid"] == 4
+    rollouts = {r["index"]: r for r in table.to_pylist()}
+    for r in rollouts.values():
+        grid = tf_grid(scenario_from_row(r), 4)
+        assert [(tuple(b), t) for b, t in zip(r["cand_b_seq"], r["cand_tf_s"], strict=True)] \
+            == [(s.b_seq, n * r["dt_s"]) for s, n in grid]
+        assert len({b for b, _ in grid}) == len({s.b_seq for s, _ in grid}) >= 2
+    rows, em = read_examples(tmp_path / "g")
+    assert em["config"]["selection"] == "strict" and len(rows) == 2 * 24
+    for r in rows:
+        cands = candidates_of(rollouts[r["scenario_index"]])
+        assert r["choice"] == _strict_reference(cands, r["intent"]) == r["rule_choice"]
+        assert (r["b_seq"], r["tf_s"]) == (cands[r["choice"]]["b_seq"],
+                                           cands[r["choice"]]["tf_s"])
+
+
+@pytest.mark.parametrize("i", range(10))
+def test_tf_grid_spans_each_sequence_and_is_admissible(i):
+    from intentguide.learning.reasoning.propose import admissible_answers
+    from intentguide.scenario.admissibility import tf_grid
+
+    sc = sample_scenario(12, i)
+    answers = admissible_answers(sc)
+    for per in (1, 2, 6, 200):
+        grid = tf_grid(sc, per)
+        assert len(set(grid)) == len(grid)
+        for spec in {a.spec for a in answers}:
+            ns = [a.n_steps for a in answers if a.spec == spec]
+            got = [n for s, n in grid if s == spec]
+            assert got == sorted(got) and len(got) == min(per, len(ns))
+            assert set(got) <= set(ns)
+            if per >= 2:
+                assert (got[0], got[-1]) == (min(ns), max(ns))
+    with pytest.raises(InputError, match="tf_grid"):
+        tf_grid(sc, 0)

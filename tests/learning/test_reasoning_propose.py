@@ -7,6 +7,12 @@ from __future__ import annotations
 
 import pytest
 
+from intentguide.learning.reasoning.propose import (
+    Answer,
+    admissible_answers,
+    diverse_order,
+    propose,
+)
 from intentguide.scenario.admissibility import check_plan
 from intentguide.scenario.sampling import sample_scenario
 from intentguide.schemas import Plan, default_scenario
@@ -80,13 +86,13 @@ def test_scores_are_log_likelihoods(reasoner):
 
 
 @pytest.mark.parametrize("i", range(4))
-def test_rank0_is_the_greedy_answer_and_ranks_follow_scores(reasoner, i):
+def test_rank0_is_the_greedy_answer_and_likelihood_ranks_follow_scores(reasoner, i):
     sc = sample_scenario(3, i)
     intent = ["safety_margin", "fuel", "observation", "time"] if i % 2 else list(METRICS)
     plan = reasoner.plan(sc, intent)
     one = reasoner.propose(sc, intent, 1).proposals
     assert len(one) == 1 and one[0].plan == plan and one[0].rank == 0
-    got = reasoner.propose(sc, intent, 10**6)
+    got = propose(reasoner.decoder, sc, intent, 10**6, order="likelihood")
     ps = got.proposals
     assert len(ps) == got.answers  # K larger than the set: every answer once
     assert ps[0].plan == plan
@@ -116,3 +122,67 @@ def test_padded_batch_scores_equal_tree_scores():
     tree = score_tails_tree(dec, pre.logits, pre.past, tails)
     batch = score_tails(dec, pre.logits, pre.past, tails)
     assert max(abs(a - b) for a, b in zip(tree, batch, strict=True)) < SCORE_TOL
+
+
+def _check_diverse(answers, scores, first, k, picked):
+    """Independent statement of the diverse order (propose.py, "Ranking")."""
+    import math
+
+    from intentguide.learning.reasoning.propose import SPREAD
+
+    assert picked[0] == first and len(picked) == min(k, len(answers))
+    assert len(set(picked)) == len(picked)
+    seqs = list(dict.fromkeys(a.spec.b_seq for a in answers))
+    covered = {answers[i].spec.b_seq for i in picked}
+    assert len(covered) == min(len(seqs), k) or covered == set(seqs)
+    ns = {s: [a.n_steps for a in answers if a.spec.b_seq == s] for s in seqs}
+    gap = {s: max(1, math.ceil(SPREAD * (max(v) - min(v)))) for s, v in ns.items()}
+    # no near-copy while an unsuppressed answer was left out
+    near = [(i, j) for x, i in enumerate(picked) for j in picked[:x]
+            if answers[i].spec.b_seq == answers[j].spec.b_seq
+            and abs(answers[i].n_steps - answers[j].n_steps) < gap[answers[i].spec.b_seq]]
+    if near:
+        left = [i for i in range(len(answers)) if i not in picked]
+        for i in left:
+            assert any(answers[i].spec.b_seq == answers[j].spec.b_seq and
+                       abs(answers[i].n_steps - answers[j].n_steps) < gap[answers[i].spec.b_seq]
+                       for j in picked)
+
+
+def test_diverse_order_covers_sequences_and_spreads_tf():
+    import numpy as np
+
+    rng = np.random.default_rng(4)
+    for trial in range(200):
+        sc = sample_scenario(5, trial % 40)
+        answers = admissible_answers(sc)
+        scores = list(rng.normal(size=len(answers)))
+        if trial % 3 == 0:  # peaked: one sequence and t_f band far more likely
+            j = int(rng.integers(len(answers)))
+            scores = [-abs(a.n_steps - answers[j].n_steps) - 50.0 * (a.spec != answers[j].spec)
+                      for a in answers]
+        first = int(rng.integers(len(answers)))
+        k = int(rng.integers(1, 12))
+        picked = diverse_order(answers, scores, first, k)
+        _check_diverse(answers, scores, first, k, picked)
+    # a hand case: two sequences, the likelihood peaks on one t_f of the first
+    specs = list(dict.fromkeys(x.spec for x in admissible_answers(sample_scenario(5, 0))))[:2]
+    answers = [Answer(specs[0], n) for n in range(20, 41)] + [Answer(specs[1], 30)]
+    scores = [-abs(x.n_steps - 30) if x.spec == specs[0] else -100.0 for x in answers]
+    picked = diverse_order(answers, scores, 10, 4)  # first: N = 30 of specs[0]
+    assert [answers[i].n_steps for i in picked[:2]] == [30, 30]   # then the other sequence
+    assert {answers[i].n_steps for i in picked[2:]} == {28, 32}   # gap ceil(0.1 * 20) = 2
+
+
+def test_diverse_proposals_of_the_model(reasoner):
+    sc = sample_scenario(3, 1)
+    intent = list(METRICS)
+    got = reasoner.propose(sc, intent, 8)
+    answers = admissible_answers(sc)
+    index = {(a.spec.b_seq, a.n_steps): i for i, a in enumerate(answers)}
+    picked = [index[(tuple(p.plan.b_seq), round(p.plan.tf_s / sc.dt_s))] for p in got.proposals]
+    full = propose(reasoner.decoder, sc, intent, 10**6, order="likelihood").proposals
+    score = {(tuple(p.plan.b_seq), p.plan.tf_s): p.score for p in full}
+    scores = [score.get((a.spec.b_seq, a.n_steps * sc.dt_s)) or 0.0 for a in answers]
+    assert picked == diverse_order(answers, scores, picked[0], 8)
+    _check_diverse(answers, scores, picked[0], 8, picked)

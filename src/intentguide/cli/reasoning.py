@@ -12,6 +12,7 @@ from typing import Any
 import typer
 
 from ..errors import InputError
+from ..vocab import STATUSES
 from .common import check_out_dir, command, console, mission_and_scp, positive
 from .evaluate import evaluate_command
 
@@ -38,7 +39,14 @@ class _Lines:
 @command("reasoning-data")
 def reasoning_data_cmd(
     scenarios: int = typer.Option(..., "--scenarios", help="number of scenarios (each gives "
-                                  "M = 4 rollouts and up to 24 examples)"),
+                                  "its candidates' rollouts and up to 24 examples)"),
+    labels: str = typer.Option("grid", "--labels", help="grid: candidates = every "
+                               "admissible sequence x --tf-grid t_f values, label = the "
+                               "strict lexicographic best (the decision stage's rule); "
+                               "paper: M = 4 random candidates, tolerance lexicographic "
+                               "label (the paper's table)"),
+    tf_grid_n: int = typer.Option(6, "--tf-grid", help="t_f values per sequence of the "
+                                  "grid labels"),
     seed: int = typer.Option(0, "--seed", help="dataset seed"),
     out: Path = typer.Option(..., "--out", help="dataset directory: rollouts/ and examples/"),
     waypointer: str = typer.Option("neural", "--waypointer", help="neural (the frozen "
@@ -64,9 +72,10 @@ def reasoning_data_cmd(
     force: bool = typer.Option(False, "--force", help="replace a dataset with another "
                                "config in --out"),
 ) -> None:
-    """Reasoning dataset: M = 4 admissible candidates per scenario through the waypointer
-    and the SCP (intent-free, resumable), then annotated (input, target) examples for
-    every intent ordering. Rerunning the same command resumes."""
+    """Reasoning dataset: admissible candidates per scenario (the admissible grid, or the
+    paper's M = 4 random ones) through the waypointer and the SCP (intent-free,
+    resumable), then annotated (input, target) examples for every intent ordering.
+    Rerunning the same command resumes."""
     from functools import partial
 
     from pydantic import ValidationError
@@ -84,6 +93,9 @@ def reasoning_data_cmd(
     check_backend(backend, address, workers)
     if waypointer not in ("neural", "heuristic"):
         raise InputError("--waypointer", f"expected neural or heuristic, got {waypointer!r}")
+    if labels not in ("grid", "paper"):
+        raise InputError("--labels", f"expected grid or paper, got {labels!r}")
+    positive("--tf-grid", tf_grid_n)
     if annotator not in ("rule", "openai"):
         raise InputError("--annotator", f"expected rule or openai, got {annotator!r}")
     if annotator == "openai" and (not base_url or not model):
@@ -97,9 +109,11 @@ def reasoning_data_cmd(
         rcfg = RolloutsConfig.model_validate({
             "scenarios": scenarios, "seed": seed, "shard_size": shard_size,
             "mission": mission, "waypointer": waypointer, "waypointer_sha256": sha,
-            "scp": scp})
+            "candidate_set": "grid" if labels == "grid" else "random",
+            "tf_grid": tf_grid_n, "scp": scp})
         ecfg = ExamplesConfig.model_validate({
             "seed": seed, "intents_per_scenario": intents_per_scenario,
+            "selection": "strict" if labels == "grid" else "tolerance",
             "annotator": annotator, "openai_base_url": base_url, "openai_model": model})
     except ValidationError as err:
         raise error_line("config", err) from None
@@ -114,7 +128,7 @@ def reasoning_data_cmd(
               file=sys.stderr)
         raise typer.Exit(code=130) from None
     st = rep.manifest["stats"]
-    n_cand = st.get("scenarios", 0) * rcfg.candidates
+    n_cand = sum(st.get(f"candidates_{k}", 0) for k in STATUSES)
     console.print(f"rollouts: {st.get('scenarios', 0)} scenarios ({rep.new_items} new) in "
                   f"{rep.wall_s:.1f} s; {st.get('candidates_converged', 0)} of {n_cand} "
                   f"candidates converged; content {str(rep.manifest['content_hash'])[:16]}",

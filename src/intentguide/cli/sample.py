@@ -7,7 +7,6 @@ from pathlib import Path
 
 import typer
 
-from ..data.cases import INDEX_FILE, prepare_cases_dir, sample_cases
 from ..errors import InputError
 from .common import check_out_dir, check_size, command, console
 
@@ -38,6 +37,7 @@ def sample_cmd(
 ) -> None:
     """Seeded random scenarios (paper Table 4): DIR/NNNNN.scenario.json and DIR/index.jsonl;
     case i depends only on (seed, i)."""
+    from ..data.cases import INDEX_FILE, prepare_cases_dir, sample_cases  # pyarrow: lazy
     from ..vocab import MISSIONS
 
     if seed < 0:

@@ -1,8 +1,15 @@
-"""Rollouts for the reasoning dataset (paper, "Reasoning model": M = 4 candidate decisions
-per input, each run through the frozen waypoint generator and the SCP).
+"""Rollouts for the reasoning dataset: candidate decisions per input, each run through the
+frozen waypoint generator and the SCP.
+
+Two candidate sets (`RolloutsConfig.candidate_set`):
+- "grid" (the default, issue 13 "Better supervision"): the scenario's admissible grid,
+  every admissible sequence x `tf_grid` N values spread evenly over its N range
+  (`scenario.admissibility.tf_grid`; median 12 candidates), so the label of an intent is
+  the best over the whole admissible set, not over a random draw the model never sees;
+- "random" (the paper, "Reasoning model": M = 4 random candidates), described next.
 
 Scenario i of seed is `sampling.sample_scenario(seed, i, mission)`. Its M distinct
-candidates (b_seq, t_f) come from `seeds.stream_rng(seed, i, seeds.CANDIDATES)`:
+random candidates (b_seq, t_f) come from `seeds.stream_rng(seed, i, seeds.CANDIDATES)`:
 the sequence uniform over `admissible_sequences(mission, domain of x0)`, then N uniform
 over the integers of that sequence's t_f range (`tf_range_s`, in steps of dt), redrawn
 until the pair is new (the same sequence with another t_f is allowed: some domains have
@@ -33,7 +40,7 @@ from pydantic import ConfigDict, Field
 
 from .. import seeds
 from ..errors import InputError
-from ..scenario.admissibility import start_sequences, x0_domain
+from ..scenario.admissibility import start_sequences, tf_grid, x0_domain
 from ..scenario.context import ScenarioContext
 from ..scenario.heuristics import heuristic_waypoints
 from ..scenario.missions import SequenceSpec
@@ -48,6 +55,10 @@ from .shards import ShardedReport, TableSpec, generate_shards, read_sharded
 ROLLOUTS_SCHEMA: Final = "intentguide.reasoning-rollouts/1"
 M_CANDIDATES = 4
 DEFAULT_SHARD_SIZE = 50
+TF_GRID = 6
+"""N values per sequence of the "grid" candidate set (a finer grid changes the label
+rarely: `benchmarks/label_grid.py`, docs/RESULTS.md)."""
+CANDIDATE_SETS = ("grid", "random")
 WAYPOINTER_NAMES = ("neural", "heuristic")
 _MAX_DRAWS = 1000
 """Bound on candidate draws; every start domain has at least 29 distinct pairs."""
@@ -55,8 +66,9 @@ _MAX_DRAWS = 1000
 
 # --- config --------------------------------------------------------------------------
 class RolloutsConfig(ScpConfig):
-    """What the rollouts depend on: scenarios, seed, shard size, mission, M, waypointer
-    (and its weights' hash), all SCP settings. Workers and backend are not part of it."""
+    """What the rollouts depend on: scenarios, seed, shard size, mission, the candidate
+    set (grid with its N values per sequence, or M random), waypointer (and its weights'
+    hash), all SCP settings. Workers and backend are not part of it."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
@@ -66,7 +78,9 @@ class RolloutsConfig(ScpConfig):
     seed: int = Field(ge=0)
     shard_size: int = Field(DEFAULT_SHARD_SIZE, ge=1)
     mission: Mission | None = None
-    candidates: int = Field(M_CANDIDATES, ge=1)
+    candidate_set: Literal["grid", "random"] = "random"
+    candidates: int = Field(M_CANDIDATES, ge=1, description="M of the random set")
+    tf_grid: int = Field(TF_GRID, ge=1, description="N values per sequence of the grid")
     waypointer: Literal["neural", "heuristic"] = "neural"
     waypointer_sha256: str | None = Field(None, description="hash of the neural "
                                           "waypointer's files (None for heuristic)")
@@ -153,7 +167,8 @@ def _rollout(seed: int, index: int, config: RolloutsConfig, waypointer: Candidat
     """(row, number of candidates that raised an unexpected exception)."""
     scenario = sample_scenario(seed, index, config.mission)
     dt = scenario.dt_s
-    cands = sample_candidates(scenario, candidate_rng(seed, index), config.candidates)
+    cands = (tf_grid(scenario, config.tf_grid) if config.candidate_set == "grid" else
+             sample_candidates(scenario, candidate_rng(seed, index), config.candidates))
     settings = config.settings()
     cols: dict[str, list[Any]] = {k: [] for k in (
         "b_seq", "tf_s", "status", "iterations", *CANDIDATE_METRICS, "diagnosis", "wall_s")}

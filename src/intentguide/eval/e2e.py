@@ -71,11 +71,10 @@ from ..data.case import UNEXPECTED_ERRORS_KEY, solve_case
 from ..data.reasoning import candidate_rng, sample_candidates
 from ..data.shards import TableSpec, generate_shards, read_sharded
 from ..errors import InputError
-from ..learning.reasoning.propose import admissible_answers
 from ..metrics.ranking import converged, wins_metric
 from ..pipeline.decision import DecisionEngine, decide
 from ..pipeline.selection import oriented, strict_best
-from ..scenario.admissibility import check_plan
+from ..scenario.admissibility import check_plan, tf_grid
 from ..scenario.sampling import sample_scenario
 from ..schemas import (
     PLAN_SCHEMA,
@@ -194,16 +193,9 @@ class _CaseCache:
 
 def grid_answers(scenario: Scenario, per_sequence: int = GRID_TF_VALUES) -> list[Key]:
     """The exhaustive row's grid: every admissible sequence x `per_sequence` N values
-    spread evenly (rounded, distinct) over the sequence's admissible N range."""
-    by_seq: dict[tuple[str, ...], list[int]] = {}
-    for a in admissible_answers(scenario):
-        by_seq.setdefault(tuple(a.spec.b_seq), []).append(a.n_steps)
-    out: list[Key] = []
-    for seq, ns in by_seq.items():
-        lo, hi = min(ns), max(ns)
-        picks = np.unique(np.round(np.linspace(lo, hi, per_sequence)).astype(int))
-        out.extend((seq, int(n)) for n in picks)
-    return out
+    spread evenly (rounded, distinct) over the sequence's admissible N range
+    (`scenario.admissibility.tf_grid`, the grid of the reasoning labels)."""
+    return [(tuple(spec.b_seq), n) for spec, n in tf_grid(scenario, per_sequence)]
 
 
 def _metric_fields(res: dict[str, Any]) -> dict[str, Any]:

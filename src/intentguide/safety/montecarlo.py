@@ -11,7 +11,7 @@ intervals: Clopper-Pearson (exact, valid at zero counts).
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import beta as beta_dist
+from scipy.special import betaincinv  # = scipy.stats.beta.ppf (same Boost routine), light import
 
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
@@ -28,8 +28,8 @@ def clopper_pearson(k: np.ndarray | int, n: int, level: float = CONFIDENCE
     """Exact binomial interval (Clopper & Pearson 1934) for k successes in n trials."""
     k = np.asarray(k, float)
     a = 0.5 * (1.0 - level)
-    lo = np.where(k > 0, beta_dist.ppf(a, np.maximum(k, 1e-300), n - k + 1), 0.0)
-    hi = np.where(k < n, beta_dist.ppf(1 - a, k + 1, np.maximum(n - k, 1e-300)), 1.0)
+    lo = np.where(k > 0, betaincinv(np.maximum(k, 1e-300), n - k + 1, a), 0.0)
+    hi = np.where(k < n, betaincinv(k + 1, np.maximum(n - k, 1e-300), 1 - a), 1.0)
     return lo, hi
 
 

@@ -23,7 +23,7 @@ import time
 from typing import Any
 
 import numpy as np
-from scipy.stats import norm
+from scipy.special import ndtr  # norm.sf(q) = ndtr(-q); scipy.stats costs ~1 s to import
 
 from ..astro.elements import KeplerElements
 from ..astro.roe import eci_to_rtn_relative, oe_to_eci, roe_to_oe
@@ -63,7 +63,7 @@ def guarantee_sentence(drift_orbits: float, p_mc: float | None = None,
 
 def design_risk(q: float = Q_SIGMA) -> float:
     """Delta = P(N(0,1) > q): the per-sample risk of the q-sigma chance constraint."""
-    return float(norm.sf(q))
+    return float(ndtr(-q))
 
 
 def _truth_arcs(chief: KeplerElements, t_start_s: np.ndarray, starts: np.ndarray,

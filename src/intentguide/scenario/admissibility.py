@@ -133,3 +133,22 @@ def check_waypoints_alone(scenario: Scenario, waypoints: Waypoints) -> None:
         if dist > DOMAIN_TOL_M:
             raise InputError(f"waypoints.waypoints[{k}].roe_m", f"lies {dist:.3g} m from "
                              f"domain {wp.domain!r} (tolerance {DOMAIN_TOL_M:g} m)")
+
+
+def tf_grid(scenario: Scenario, per_sequence: int, tol_m: float = X0_TOL_M
+            ) -> list[tuple[SequenceSpec, int]]:
+    """The admissible grid of a scenario: every admissible sequence from x0's domain (in
+    Table-3 order) x `per_sequence` N values spread evenly over its admissible N range
+    (`ScenarioContext.n_range`), rounded to whole steps, distinct, increasing. The
+    reasoning labels (`data.reasoning`, candidate set "grid") and the e2e exhaustive row
+    choose from it."""
+    if per_sequence < 1:
+        raise InputError("tf_grid", f"must be >= 1 (got {per_sequence})")
+    _, specs = start_sequences(scenario, tol_m)
+    ctx = ScenarioContext.of(scenario)
+    out: list[tuple[SequenceSpec, int]] = []
+    for spec in specs:
+        lo, hi = ctx.n_range(spec)
+        picks = np.unique(np.round(np.linspace(lo, hi, per_sequence)).astype(int))
+        out.extend((spec, int(n)) for n in picks)
+    return out

@@ -1,8 +1,13 @@
 """The rule annotator: which candidate serves the intent, and a one-sentence reason.
 
-Choice (paper, "Reasoning model": the candidate that best serves the ordered intent):
-`metrics.ranking.lexicographic_best` over the converged candidates with the tolerances of
-docs/CONCEPTS.md; None when no candidate converged (the example is dropped and counted).
+Choice (paper, "Reasoning model": the candidate that best serves the ordered intent), by
+one of two selections over the converged candidates (None when none converged: the
+example is dropped and counted):
+- "strict" (with the grid candidate set, issue 13): `metrics.selection.strict_best`, the
+  decision stage's own rule (no tolerance, observation in the operator reading), so the
+  label is what `plan` would choose had it solved the whole grid;
+- "tolerance" (the paper's M = 4 labelling): `metrics.ranking.lexicographic_best` with
+  the tolerances of docs/CONCEPTS.md.
 
 Reason: a sentence built from templates that names the top-1 intent metric and, with
 probability `P_SECOND` (seeded), the top-2 one, in intent order, each through a keyword
@@ -22,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ...metrics.ranking import lexicographic_best
+from ...metrics.selection import strict_best
 
 P_SECOND = 0.75
 """Probability that the reason also names the second intent metric."""
@@ -63,6 +69,7 @@ PHRASES: dict[str, tuple[tuple[str, str], ...]] = {
         ("keep ample clearance around the target", "keeping ample clearance around the target"),
         ("favour safety", "favouring safety")),
 }
+SELECTIONS = ("strict", "tolerance")
 TWO_METRIC_FORMS = 4
 """Forms of a two-metric sentence (see `compose`)."""
 
@@ -129,21 +136,27 @@ def rule_reason(intent: Sequence[str], rng: np.random.Generator,
     return sentence, metrics
 
 
-def rule_choice(candidates: Sequence[dict[str, Any]], intent: Sequence[str]) -> int | None:
-    """Index of the lexicographically best converged candidate, None if none converged."""
+def rule_choice(candidates: Sequence[dict[str, Any]], intent: Sequence[str],
+                selection: str = "tolerance") -> int | None:
+    """Index of the lexicographically best converged candidate by `selection` (module
+    docstring), None if none converged."""
+    if selection == "strict":
+        return strict_best(candidates, intent, "operator")
     return lexicographic_best(candidates, intent)
 
 
 class RuleAnnotator:
-    """Deterministic annotator: lexicographic choice and a templated reason."""
+    """Deterministic annotator: lexicographic choice (by `selection`) and a templated
+    reason."""
 
     name = "rule"
 
-    def __init__(self, p_second: float = P_SECOND) -> None:
+    def __init__(self, p_second: float = P_SECOND, selection: str = "tolerance") -> None:
         self.p_second = p_second
+        self.selection = selection
 
     def annotate(self, candidates: Sequence[dict[str, Any]], intent: Sequence[str],
                  rng: np.random.Generator) -> Annotation:
-        choice = rule_choice(candidates, intent)
+        choice = rule_choice(candidates, intent, self.selection)
         reason, _ = rule_reason(intent, rng, self.p_second)
         return Annotation(choice, reason, "rule", 0)

@@ -9,7 +9,10 @@ On the test split (scenarios never seen in training), for each example:
   (malformed text or an inadmissible plan); `admissible_unconstrained` asks for the whole
   answer (well-formed, the JSON's reasoning equal to the think text, admissible decision),
   `decision_admissible_unconstrained` only for a parsable JSON with an admissible
-  (b_seq, t_f).
+  (b_seq, t_f);
+- proposals (`propose.propose`, the decision stage's order): recall@K, how often the
+  label (b_seq, t_f) is among the model's first K proposals, K in RECALL_K (with grid
+  labels, issue 13: is the grid-best among what `plan --search K` would solve?).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from .decode import Decoder, check_answer
 from .style import extract_metrics
 
 EVAL_SAMPLE_SEED = 0
+RECALL_K = (1, 2, 4, 8)
 
 
 def sample_rows(rows: Sequence[dict[str, Any]], limit: int, seed: int = EVAL_SAMPLE_SEED
@@ -44,9 +48,11 @@ def _pct(values: Sequence[float], q: float) -> float | None:
 
 
 def evaluate_decoder(decoder: Decoder, rows: Sequence[dict[str, Any]], *,
-                     unconstrained: bool = True,
+                     unconstrained: bool = True, recall_k: Sequence[int] = RECALL_K,
                      progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """{"summary": ..., "rows": [...]} over example rows (module docstring)."""
+    from .propose import propose
+
     out_rows = []
     for k, r in enumerate(rows):
         sc = scenario_from_row(r, r["intent"])
@@ -67,6 +73,11 @@ def evaluate_decoder(decoder: Decoder, rows: Sequence[dict[str, Any]], *,
             "reason_metrics": got,
             "reason_match": len(set(got) & set(r["intent"][:2]))}
         rec["exact_decision"] = rec["exact_b_seq"] and rec["tf_abs_err_s"] < 1e-6
+        if recall_k:
+            props = propose(decoder, sc, r["intent"], max(recall_k)).proposals
+            target = (tuple(r["b_seq"]), round(r["tf_s"] / sc.dt_s))
+            rec["label_rank"] = next((p.rank for p in props if (
+                tuple(p.plan.b_seq), round(p.plan.tf_s / sc.dt_s)) == target), None)
         if unconstrained:
             f = decoder.decode_free(sc, r["intent"])
             rec.update({"free_admissible": f.problem is None, "free_problem": f.problem,
@@ -102,12 +113,17 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "reason_match_1of2": sum(r["reason_match"] == 1 for r in rows) / n,
         "reason_match_0of2": sum(r["reason_match"] == 0 for r in rows) / n,
     }
+    if "label_rank" in rows[0]:
+        for k in RECALL_K:
+            out[f"recall_at_{k}"] = sum(r["label_rank"] is not None and r["label_rank"] < k
+                                        for r in rows) / n
     out["by_top_priority"] = {}
     for m in sorted({r["intent"][0] for r in rows}):
         sub = [r for r in rows if r["intent"][0] == m]
         out["by_top_priority"][m] = {
             "examples": len(sub),
             "exact_match_b_seq": sum(r["exact_b_seq"] for r in sub) / len(sub),
+            "exact_match_decision": sum(r["exact_decision"] for r in sub) / len(sub),
             "tf_abs_err_mean_s": statistics.fmean(r["tf_abs_err_s"] for r in sub)}
     if "free_admissible" in rows[0]:
         probs = [r["free_problem"] or "" for r in rows]

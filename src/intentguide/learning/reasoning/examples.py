@@ -56,6 +56,9 @@ class ExamplesConfig(BaseModel):
     openai_base_url: str | None = None
     openai_model: str | None = None
     p_second: float = Field(P_SECOND, ge=0.0, le=1.0)
+    selection: Literal["strict", "tolerance"] = Field(
+        "tolerance", description="label rule (annotate.py): strict for the grid "
+        "candidate set, tolerance for the paper's M = 4")
     val_fraction: float = Field(0.05, ge=0.0, lt=1.0)
     test_fraction: float = Field(0.10, ge=0.0, lt=1.0)
     rollouts_content_hash: str | None = None
@@ -95,13 +98,13 @@ def intent_indices(seed: int, scenario_index: int, per_scenario: int) -> list[in
 
 def make_annotator(config: ExamplesConfig) -> Any:
     if config.annotator == "rule":
-        return RuleAnnotator(config.p_second)
+        return RuleAnnotator(config.p_second, config.selection)
     from .openai_annotator import OpenAIAnnotator
 
     if not config.openai_base_url or not config.openai_model:
         raise InputError("annotator", "openai needs `openai_base_url` and `openai_model`")
     return OpenAIAnnotator(config.openai_base_url, config.openai_model,
-                           fallback=RuleAnnotator(config.p_second))
+                           fallback=RuleAnnotator(config.p_second, config.selection))
 
 
 def derive_row(row: dict[str, Any], config: ExamplesConfig, annotator: Any
@@ -127,7 +130,7 @@ def derive_row(row: dict[str, Any], config: ExamplesConfig, annotator: Any
             "domain": row["domain"], "chief_mean_anomaly_deg": row["chief_mean_anomaly_deg"],
             "x0_roe_m": list(row["x0_roe_m"]), "r_koz_m": row["r_koz_m"],
             "beta": row["beta"], "dt_s": row["dt_s"], "choice": ann.choice,
-            "rule_choice": rule_choice(cands, intent), "b_seq": c["b_seq"],
+            "rule_choice": rule_choice(cands, intent, config.selection), "b_seq": c["b_seq"],
             "tf_s": c["tf_s"], "reason": ann.reason, "annotator": ann.source,
             "system": SYSTEM_PROMPT, "user": user,
             "answer": answer_text(ann.reason, c["tf_s"], c["b_seq"]),

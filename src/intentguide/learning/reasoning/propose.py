@@ -14,9 +14,18 @@ right-padded batch that shares the prefix's KV cache (a causal mask keeps the pa
 invisible to real tokens).
 
 Ranking: rank 0 is the constrained greedy answer (`Decoder.decode`), so K = 1 is exactly
-the paper's single answer (and nothing is scored: its score is None); ranks 1.. are the
-other answers by decreasing log-likelihood (ties by enumeration order). Every proposal
-carries its score and the model's reason as its rationale.
+the paper's single answer (and nothing is scored: its score is None). Ranks 1.. cover the
+admissible set before they refine it (measured: the plain likelihood order proposed one
+sequence and near-copies of the greedy t_f, docs/RESULTS.md), in `diverse_order`:
+1. coverage: for each admissible sequence without a proposal yet, its most likely
+   answer (sequences by decreasing best score);
+2. spread: the rest by decreasing log-likelihood, skipping an answer within `gap` steps
+   of a proposal of the same sequence, gap = ceil(SPREAD * (N range of the sequence)),
+   SPREAD half the spacing of the label grid (`data.reasoning.TF_GRID`), so neighbouring
+   grid points may both be proposed but near-copies may not;
+3. fill: if fewer than K remain after that, the skipped ones by likelihood.
+Ties by enumeration order. `order="likelihood"` keeps the plain likelihood order (for
+comparison). Every proposal carries its score and the model's reason as its rationale.
 
 Backends: the numpy model (`lean_numpy`) and the plain-torch one (`lean_torch`) score
 with tree attention (`score_tails_tree`); a transformers model with the padded batch
@@ -26,6 +35,7 @@ with tree attention (`score_tails_tree`); a transformers model with the padded b
 from __future__ import annotations
 
 import copy
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from ...data.reasoning import TF_GRID
 from ...scenario.context import ScenarioContext
 from ...scenario.missions import SequenceSpec, tf_range_s
 from ...schemas import Plan, Scenario
@@ -190,10 +201,51 @@ class Proposals:
     score_s: float
 
 
-def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int) -> Proposals:
+SPREAD = 0.5 / (TF_GRID - 1)
+"""Suppression gap of the spread step as a fraction of a sequence's N range."""
+ORDERS = ("diverse", "likelihood")
+
+
+def diverse_order(answers: Sequence[Answer], scores: Sequence[float], first: int, k: int,
+                  spread: float = SPREAD) -> list[int]:
+    """Indices of the k proposals, `first` (the greedy answer) at rank 0 (module docstring,
+    "Ranking")."""
+    by_score = sorted(range(len(answers)), key=lambda i: (-scores[i], i))
+    span: dict[tuple[str, ...], tuple[int, int]] = {}
+    for a in answers:
+        lo, hi = span.get(a.spec.b_seq, (a.n_steps, a.n_steps))
+        span[a.spec.b_seq] = (min(lo, a.n_steps), max(hi, a.n_steps))
+    gap = {s: max(1, math.ceil(spread * (hi - lo))) for s, (lo, hi) in span.items()}
+    out = [first]
+    covered = {answers[first].spec.b_seq}
+    for i in by_score:  # 1. coverage: each sequence's most likely answer
+        if len(out) >= k:
+            return out
+        if answers[i].spec.b_seq not in covered:
+            covered.add(answers[i].spec.b_seq)
+            out.append(i)
+    skipped: list[int] = []
+    for i in by_score:  # 2. spread
+        if len(out) >= k:
+            return out
+        if i in out:
+            continue
+        a = answers[i]
+        if any(answers[j].spec.b_seq == a.spec.b_seq
+               and abs(answers[j].n_steps - a.n_steps) < gap[a.spec.b_seq] for j in out):
+            skipped.append(i)
+        else:
+            out.append(i)
+    return (out + skipped)[:k]  # 3. fill
+
+
+def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
+            order: str = "diverse") -> Proposals:
     """The top k answers (module docstring); k >= 1."""
     if k < 1:
         raise ValueError("k must be >= 1")
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {ORDERS}")
     answers = admissible_answers(scenario)
     dt = scenario.dt_s
     t0 = time.perf_counter()
@@ -213,11 +265,14 @@ def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int) -> 
     t_score = t2 - t1
     key0 = (tuple(greedy.b_seq or ()), round((greedy.tf_s or 0.0) / dt))
     i0 = next(i for i, a in enumerate(answers) if (a.spec.b_seq, a.n_steps) == key0)
-    rest = sorted((i for i in range(len(answers)) if i != i0),
-                  key=lambda i: (-(scores[i] or 0.0), i))
-    order = [i0, *rest][:k]
+    sc = [s or 0.0 for s in scores]
+    if order == "diverse":
+        picked = diverse_order(answers, sc, i0, k)
+    else:
+        picked = [i0, *sorted((i for i in range(len(answers)) if i != i0),
+                              key=lambda i: (-sc[i], i))][:k]
     reason = greedy.reason.strip()
-    out = [Proposal(_plan(answers[i], dt, reason), r, scores[i]) for r, i in enumerate(order)]
+    out = [Proposal(_plan(answers[i], dt, reason), r, scores[i]) for r, i in enumerate(picked)]
     return Proposals(out, len(answers), t_dec, t_score)
 
 
