@@ -1,7 +1,8 @@
 """Trajectory metrics, reward and intent ranking (paper supplement, "Reward model",
 "Reasoning model"; end-to-end section). Every metric is recomputable from a trajectory
-JSON alone (`metrics_from_trajectory`). `trajectory`: a solution (or a propagation) as the
-trajectory JSON with its metrics, the one place where arrays become the file."""
+JSON alone (`metrics_from_trajectory`). `trajectory`: a solution with its metrics in memory
+(`MeasuredSolution`) and a solution (or a propagation) as the trajectory JSON, the one place
+where arrays become the file."""
 
 from .compute import (
     DELTA_R_OBS_M,

@@ -4,5 +4,7 @@
   baselines). `solver`: the SCP loop and its settings.
 - `api`: from Scenario / Waypoints / Plan to a solve; `solve` returns the typed in-memory
   `Solution` (JSON is made above, in `metrics.trajectory`).
-- `verify`: independent checks of a trajectory file.
+- `verify`: independent checks of a solution (`verify_solution`) or of a trajectory file
+  (`verify_trajectory`). `certify`: its passive-safety report (`solution_safety`,
+  `trajectory_safety`).
 """

@@ -1,6 +1,6 @@
 """From file-level objects (Scenario, Waypoints, Plan) to a solve: the typed, in-memory
-`Solution` (arrays). JSON is made only at the file boundary
-(`metrics.trajectory.solution_json`)."""
+`Solution` (arrays). Its metrics and its JSON are made above, in `metrics.trajectory`
+(`measure`; `MeasuredSolution.to_json` only at the file or HTTP boundary)."""
 
 from __future__ import annotations
 

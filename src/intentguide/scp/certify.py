@@ -1,11 +1,12 @@
-"""Passive-safety certification of a trajectory JSON: the safety report (safety/report.py)
-and its figure, from the file-level objects; what `plan` and `verify` write as
-safety.json and safety.png."""
+"""Passive-safety certification of a solution: the safety report (safety/report.py) and its
+figure; what `plan` and `verify` write as safety.json and safety.png. `solution_safety`
+reads an in-memory `scp.api.Solution`, `trajectory_safety` a trajectory JSON dict (the
+file boundary: `intentguide verify FILE`, a posted trajectory)."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,7 +18,11 @@ from ..safety.report import report_json, safety_report
 from ..safety.start import koz_of
 from ..schemas import Scenario, Trajectory, parse_model, write_json_atomic
 
-__all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "trajectory_safety", "write_safety"]
+if TYPE_CHECKING:  # api imports the solver; verify imports this module
+    from .api import Solution
+
+__all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety",
+           "trajectory_safety", "write_safety"]
 
 
 def _chief(sc: Scenario) -> KeplerElements:
@@ -42,13 +47,27 @@ def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int
                          f"impulses, got {x.shape} and {u.shape}")
     if not np.allclose(ts, np.arange(ts.size) * sc.dt_s):
         raise InputError("trajectory.t_s", "expected nodes j*dt_s, j = 0..N")
+    return _safety(sc, ts, x, u, str(t.status), mc, seed, truth, drift_orbits)
+
+
+def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
+                    truth: bool = True, drift_orbits: float | None = None
+                    ) -> dict[str, Any]:
+    """Safety report of an in-memory solution, over its scenario's horizon unless
+    drift_orbits is given (as `trajectory_safety`)."""
+    return _safety(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, sol.status, mc, seed,
+                   truth, drift_orbits)
+
+
+def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: str, mc: int,
+            seed: int, truth: bool, drift_orbits: float | None) -> dict[str, Any]:
     h = sc.drift_orbits if drift_orbits is None else float(drift_orbits)
     if not 0.0 < h <= 10.0:
         raise InputError("drift_orbits", f"must lie in (0, 10] orbits (got {h!r})")
     if mc < 0:
         raise InputError("mc", f"must be >= 0 draws (got {mc})")
     return safety_report(_chief(sc), ts, x, u, koz_of(sc), sc.beta, h, mc=mc, seed=seed,
-                         truth=truth, status=str(t.status))
+                         truth=truth, status=status)
 
 
 def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True

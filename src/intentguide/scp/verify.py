@@ -1,4 +1,8 @@
-"""Independent verification of a trajectory JSON: recompute, never trust the solver.
+"""Independent verification of a solution: recompute, never trust the solver.
+
+`verify_solution` checks an in-memory `scp.api.Solution` (its arrays); `verify_trajectory`
+is its file boundary: a trajectory JSON dict (`intentguide verify FILE`, a posted
+trajectory) parsed into the same arrays.
 
 Checks (each with its limit; the report passes only if all pass):
 - dynamics residual: x_{j+1} - Phi(t_{j+1}, t_j)(x_j + Gamma_j u_j), recomputed;
@@ -21,7 +25,7 @@ Checks (each with its limit; the report passes only if all pass):
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.special import ndtr  # standard normal CDF; scipy.stats costs ~1 s to import
@@ -36,6 +40,9 @@ from ..safety.passive import DENSE_FACTOR, SAMPLES_PER_ORBIT, DriftGrid
 from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model
 from .certify import koz_of
+
+if TYPE_CHECKING:  # api imports the solver: `intentguide verify FILE` does not need it
+    from .api import Solution
 
 # Limits, each with the reason for its size.
 DYN_RESIDUAL_M = 1e-3          # conic solver accuracy (~1e-8 relative) on states of ~100 m
@@ -124,7 +131,29 @@ def truth_drift_arcs(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
 
 def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
                       truth: bool = True) -> VerifyReport:
+    """The checks (module docstring) of a trajectory JSON dict: its arrays, its waypoints
+    and its stored fuel metric (InputError naming the field on a malformed one)."""
     sc, t_s, x, u = _arrays(traj)
+    wps = [(w["steps"], w["roe_m"])
+           for w in (traj.get("waypoints") or {}).get("waypoints") or []]
+    stored = (traj.get("metrics") or {}).get("fuel_mps")
+    return _verify(sc, t_s, x, u, wps, stored, str(traj.get("status")), mc, seed, truth)
+
+
+def verify_solution(sol: Solution, mc: int = 0, seed: int = 0, truth: bool = True,
+                    fuel_mps: float | None = None) -> VerifyReport:
+    """The checks (module docstring) of an in-memory solution; fuel_mps: the fuel metric
+    to recompute from the impulses (the solution's measured metric; None: no such check)."""
+    wps = [(w.steps, w.roe_m) for w in sol.waypoints.waypoints]
+    return _verify(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, wps, fuel_mps,
+                   sol.status, mc, seed, truth)
+
+
+def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
+            wps: list[tuple[int, Any]], stored: float | None, status: str, mc: int,
+            seed: int, truth: bool) -> VerifyReport:
+    """The checks of the arrays (t_s (N+1,), pre-impulse qnsROE x (N+1, 6) [m], impulses
+    u (N, 3) [m/s]), the waypoints (steps, roe_m) and the stored fuel metric."""
     chief = _chief(sc)
     koz = koz_of(sc)
     H = sc.drift_orbits
@@ -139,18 +168,16 @@ def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
     r0 = float(np.max(np.abs(x[0] - np.asarray(sc.x0_roe_m))))
     checks.append(Check("initial state residual [m]", r0 <= WAYPOINT_RESIDUAL_M, r0,
                         WAYPOINT_RESIDUAL_M))
-    wps = (traj.get("waypoints") or {}).get("waypoints") or []
     if wps:
-        nodes = np.cumsum([w["steps"] for w in wps])
+        nodes = np.cumsum([steps for steps, _ in wps])
         if nodes[-1] != J - 1:
             raise InputError("trajectory.waypoints", f"steps sum to {nodes[-1]}, but the "
                              f"trajectory has N = {J - 1}")
-        wres = float(max(np.max(np.abs(x[j] - np.asarray(w["roe_m"])))
-                         for j, w in zip(nodes, wps, strict=True)))
+        wres = float(max(np.max(np.abs(x[j] - np.asarray(roe_m)))
+                         for j, (_, roe_m) in zip(nodes, wps, strict=True)))
         checks.append(Check("waypoint residual [m]", wres <= WAYPOINT_RESIDUAL_M, wres,
                             WAYPOINT_RESIDUAL_M))
     fuel = float(np.sum(np.linalg.norm(u, axis=1)))
-    stored = (traj.get("metrics") or {}).get("fuel_mps")
     if stored is not None:
         rel = abs(fuel - stored) / max(fuel, 1e-12)
         checks.append(Check("fuel recomputed (relative)", rel <= FUEL_REL, rel, FUEL_REL,
@@ -200,5 +227,4 @@ def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
                             bool(p.max() <= limit), float(p.max()), float(limit),
                             f"{mc} draws per node, seed {seed}, design risk {delta:.2e}, "
                             f"worst node {int(np.argmax(p))}, mean {p.mean():.2e}"))
-    status = str(traj.get("status"))
     return VerifyReport(all(c.passed for c in checks), status, checks)
