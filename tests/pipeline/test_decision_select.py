@@ -159,3 +159,45 @@ def test_the_checker_catches_false_claims():
         assert check_reason(lie, cands, i, intent) != [], lie
     other = next(j for j, c in enumerate(cands) if j != i and c["status"] == "converged")
     assert check_reason(reason, cands, other, intent) != []
+
+
+def test_typed_outcomes_select_and_explain_as_their_records():
+    """The decision stage selects on typed outcomes (`selection.Outcome`: status, metrics,
+    diagnosis, max_violation); each choice, best attempt and reason equals the one made on
+    the same candidates as records (dicts)."""
+    from dataclasses import dataclass
+
+    from intentguide.data.case import CaseResult
+
+    @dataclass(frozen=True)
+    class Typed:
+        status: str
+        metrics: dict | None
+        diagnosis: str
+        max_violation: float
+
+    def typed(c: dict) -> Typed:
+        return Typed(c["status"], c["metrics"], c["solver"]["diagnosis"],
+                     c["solver"]["max_violation"])
+
+    compared = 0
+    for seed, n in CASES[::4]:
+        cands = synthetic_candidates(np.random.default_rng(3000 + seed), n)
+        outs = [typed(c) for c in cands]
+        assert best_attempt(outs) == best_attempt(cands)
+        for intent in INTENTS[::5]:
+            for obs in ("operator", "paper"):
+                assert strict_best(outs, intent, obs) == strict_best(cands, intent, obs)
+            i = strict_best(outs, intent)
+            if i is not None:
+                reason = explain(outs, i, intent)
+                assert reason == explain(cands, i, intent)
+                assert check_reason(reason, outs, i, intent) == []
+                compared += 1
+    assert compared > 50
+    # the case runner's CaseResult is such an outcome; a NaN violation counts as worst
+    err = CaseResult("solver_error", None, None, None, None, math.nan, "exception: x", 0.0,
+                     math.nan, math.nan)
+    ok = typed({"status": "max_iterations", "metrics": None,
+                "solver": {"max_violation": 3.0, "diagnosis": "d"}})
+    assert best_attempt([err, ok]) == 1

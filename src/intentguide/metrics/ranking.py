@@ -1,8 +1,10 @@
 """Lexicographic ranking by intent and the win counts of the paper's end-to-end table
 (paper, "End-to-end evaluation", Table "End-to-end performance"; docs/CONCEPTS.md, "Intent").
 
-A candidate is a dict with keys "status" and "metrics" (a trajectory JSON dict will do);
-only status "converged" counts. A candidate beats another on a metric only by more than
+A candidate is a typed solve outcome with attributes `status` and `metrics`
+(`metrics.trajectory.MeasuredSolution`, `data.case.CaseResult`) or its record, a dict with
+keys "status" and "metrics" (a candidates.json entry, a trajectory JSON dict); only status
+"converged" counts. A candidate beats another on a metric only by more than
 that metric's tolerance.
 
 Win counts: the chosen trajectory of a scenario is compared with the alternatives from
@@ -37,8 +39,26 @@ METRIC_KEYS: dict[str, tuple[str, int]] = {
 """metric name -> (key in the metrics dict, sense: +1 higher is better, -1 lower)."""
 
 
+def is_outcome(c: Any) -> bool:
+    """True for a typed solve outcome (attributes status and metrics), not a record."""
+    return not isinstance(c, Mapping) and hasattr(c, "status") and hasattr(c, "metrics")
+
+
+def status_of(c: Any) -> str | None:
+    """The status of a candidate (module docstring)."""
+    return c.status if is_outcome(c) else c.get("status")
+
+
+def metrics_of(c: Any) -> Any:
+    """The metrics of a candidate (module docstring); None when it has none."""
+    return c.metrics if is_outcome(c) else c.get("metrics")
+
+
 def _metrics(c: Any) -> Mapping[str, Any]:
-    """The metrics mapping of a candidate dict, a metrics dict, or a pydantic model."""
+    """The metrics mapping of a candidate (module docstring), a metrics dict, or a
+    pydantic model."""
+    if is_outcome(c) and not hasattr(c, "model_dump"):
+        c = {"metrics": c.metrics}
     if hasattr(c, "model_dump"):
         c = c.model_dump()
     if isinstance(c, Mapping) and "metrics" in c:
@@ -51,12 +71,12 @@ def _metrics(c: Any) -> Mapping[str, Any]:
 
 
 def converged(c: Any) -> bool:
-    """True for a candidate dict whose status is "converged" and that has metrics."""
+    """True for a candidate whose status is "converged" and that has metrics."""
     if c is None:
         return False
     if hasattr(c, "model_dump"):
         c = c.model_dump()
-    return c.get("status") == "converged" and c.get("metrics") is not None
+    return status_of(c) == "converged" and metrics_of(c) is not None
 
 
 def score(c: Any, metric: str) -> float:

@@ -25,7 +25,8 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from .selection import oriented, strict_best
+from ..metrics.ranking import converged, metrics_of, status_of
+from .selection import Candidate, oriented, strict_best
 
 VALUE_DIGITS = 4
 DIFF_DIGITS = 3
@@ -83,16 +84,15 @@ def _cmp_time(diff: float) -> str:
     return f", {abs(diff):.0f} s {'more' if diff > 0 else 'less'} than {NEXT}"
 
 
-def explain(candidates: Sequence[Mapping[str, Any]], chosen: int, intent: Sequence[str]
-            ) -> str:
-    """The reason for choosing candidates[chosen] (module docstring). Candidates: dicts
-    with "status" and "metrics" (candidates.json entries or trajectory dicts)."""
+def explain(candidates: Sequence[Candidate], chosen: int, intent: Sequence[str]) -> str:
+    """The reason for choosing candidates[chosen] (module docstring). Candidates: typed
+    outcomes or their records (`selection`: candidates.json entries, trajectory dicts)."""
     m1, m2 = intent[0], intent[1]
-    met = candidates[chosen]["metrics"]
+    met = metrics_of(candidates[chosen])
     others = sum(1 for i, c in enumerate(candidates) if i != chosen
-                 and c.get("status") == "converged" and c.get("metrics") is not None)
+                 and converged(c))
     nxt = strict_best(candidates, intent, exclude=chosen)
-    alt = candidates[nxt]["metrics"] if nxt is not None else None
+    alt = metrics_of(candidates[nxt]) if nxt is not None else None
     head = f"Chosen for {LABELS[m1]} then {LABELS[m2]}"
     if alt is None:
         head += f", the only converged plan of {len(candidates)} evaluated"
@@ -127,14 +127,14 @@ _KEYS = {"fuel": ("fuel_mps", "more", "less"), "time": ("time_s", "more", "less"
          "observation": ("observation", "higher", "lower")}
 
 
-def _independent_next(candidates: Sequence[Mapping[str, Any]], chosen: int,
+def _independent_next(candidates: Sequence[Candidate], chosen: int,
                       intent: Sequence[str]) -> int | None:
     """The best other converged candidate by a sort on the oriented metric tuple."""
     rest = [i for i, c in enumerate(candidates) if i != chosen
-            and c.get("status") == "converged" and c.get("metrics") is not None]
+            and converged(c)]
     if not rest:
         return None
-    return sorted(rest, key=lambda i: (tuple(-oriented(candidates[i]["metrics"], m)
+    return sorted(rest, key=lambda i: (tuple(-oriented(metrics_of(candidates[i]), m)
                                              for m in intent), i))[0]
 
 
@@ -156,7 +156,7 @@ def _check_diff(metric: str, text_num: str | None, word: str | None, same: bool,
                         f"{diff:g}")
 
 
-def check_reason(reason: str, candidates: Sequence[Mapping[str, Any]], chosen: int,
+def check_reason(reason: str, candidates: Sequence[Candidate], chosen: int,
                  intent: Sequence[str]) -> list[str]:
     """The false or unparsable claims of `reason` (module docstring); [] when all true."""
     problems: list[str] = []
@@ -166,14 +166,14 @@ def check_reason(reason: str, candidates: Sequence[Mapping[str, Any]], chosen: i
     named = [_METRIC_OF[h.group(1)], _METRIC_OF[h.group(2)]]
     if named != list(intent[:2]):
         problems.append(f"names {named}, the intent's top two are {list(intent[:2])}")
-    met = candidates[chosen]["metrics"]
-    if candidates[chosen].get("status") != "converged" or met is None:
+    met = metrics_of(candidates[chosen])
+    if status_of(candidates[chosen]) != "converged" or met is None:
         problems.append("the chosen plan did not converge")
         return problems
     nxt = _independent_next(candidates, chosen, intent)
-    alt = candidates[nxt]["metrics"] if nxt is not None else None
+    alt = metrics_of(candidates[nxt]) if nxt is not None else None
     others = sum(1 for i, c in enumerate(candidates) if i != chosen
-                 and c.get("status") == "converged" and c.get("metrics") is not None)
+                 and converged(c))
     if h.group(3) is not None:
         if alt is None or int(h.group(3)) != others:
             problems.append(f"says {h.group(3)} other converged plans, there are {others}")

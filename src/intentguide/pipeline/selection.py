@@ -8,17 +8,39 @@ Two readings of the observation metric R_o (interfaces.md, "Metrics"):
 - "operator": the same, except that a plan with zero observation steps has the WORST
   observation (-inf), so the operator-facing choice never prefers not observing.
 The decision stage chooses with "operator" and reports the "paper" choice beside it.
+
+A candidate is a typed solve outcome (`Outcome`: what the decision stage evaluates) or its
+record, a dict with "status", "metrics" and "solver" (candidates.json entries, the
+evaluation tables' rows; `metrics.ranking`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 from ..errors import InputError
-from ..metrics.ranking import METRIC_KEYS
+from ..metrics.ranking import METRIC_KEYS, converged, metrics_of
 from ..vocab import METRICS
+
+
+class Outcome(Protocol):
+    """A typed solve outcome: `metrics.trajectory.MeasuredSolution` (the SCP stage),
+    `data.case.CaseResult` (the one case runner)."""
+
+    @property
+    def status(self) -> str: ...
+
+    @property
+    def metrics(self) -> Mapping[str, Any] | None: ...
+
+    @property
+    def diagnosis(self) -> str: ...
+
+    @property
+    def max_violation(self) -> float: ...
+
 
 OBSERVATION_READINGS = ("operator", "paper")
 
@@ -37,35 +59,37 @@ def oriented(metrics: Mapping[str, Any], metric: str, observation: str = "operat
     return sense * float(metrics[key])
 
 
-def _converged(c: Mapping[str, Any]) -> bool:
-    return c.get("status") == "converged" and c.get("metrics") is not None
+Candidate = Outcome | Mapping[str, Any]
+"""A typed outcome or its record (module docstring)."""
 
 
-def strict_best(candidates: Sequence[Mapping[str, Any]], intent: Sequence[str],
+def strict_best(candidates: Sequence[Candidate], intent: Sequence[str],
                 observation: str = "operator", exclude: int | None = None) -> int | None:
-    """Index of the strict lexicographic best converged candidate (dicts with "status"
-    and "metrics"), ties after every metric to the lowest index; None if none converged.
-    `exclude`: an index left out (the runner-up is the best without the chosen)."""
+    """Index of the strict lexicographic best converged candidate, ties after every
+    metric to the lowest index; None if none converged. `exclude`: an index left out (the
+    runner-up is the best without the chosen)."""
     if sorted(intent) != sorted(METRICS):
         raise InputError("intent", f"expected a permutation of {', '.join(METRICS)}")
-    alive = [i for i, c in enumerate(candidates) if _converged(c) and i != exclude]
+    alive = [i for i, c in enumerate(candidates) if converged(c) and i != exclude]
     for m in intent:
         if len(alive) <= 1:
             break
-        best = max(oriented(candidates[i]["metrics"], m, observation) for i in alive)
-        alive = [i for i in alive if oriented(candidates[i]["metrics"], m, observation) == best]
+        best = max(oriented(metrics_of(candidates[i]), m, observation) for i in alive)
+        alive = [i for i in alive if oriented(metrics_of(candidates[i]), m, observation) == best]
     return alive[0] if alive else None
 
 
-def best_attempt(candidates: Sequence[Mapping[str, Any]]) -> int | None:
+def max_violation_of(c: Candidate) -> float:
+    """The solver's final constraint violation of a candidate; missing or non-finite: inf."""
+    v = (c.get("solver") or {}).get("max_violation") if isinstance(c, Mapping) else c.max_violation
+    return float(v) if isinstance(v, (int, float)) and math.isfinite(v) else math.inf
+
+
+def best_attempt(candidates: Sequence[Candidate]) -> int | None:
     """When none converged: the attempt with the smallest final constraint violation
     (solver's max_violation; missing or non-finite counts as worst), ties to the lowest
     index; None for no candidates."""
     if not candidates:
         return None
 
-    def violation(c: Mapping[str, Any]) -> float:
-        v = (c.get("solver") or {}).get("max_violation")
-        return float(v) if isinstance(v, (int, float)) and math.isfinite(v) else math.inf
-
-    return min(range(len(candidates)), key=lambda i: (violation(candidates[i]), i))
+    return min(range(len(candidates)), key=lambda i: (max_violation_of(candidates[i]), i))
