@@ -30,7 +30,7 @@ import numpy as np
 
 from benchmarks._record import machine, record, today
 from intentguide.eval.e2e import wilson
-from intentguide.metrics.trajectory import solution_json
+from intentguide.metrics.trajectory import measure
 from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints
 from intentguide.scenario.sampling import sample_scenario
 from intentguide.scp.api import solve, transfer_problem
@@ -194,7 +194,7 @@ def main() -> None:
     lines.append("Success by mission: " + ", ".join(
         f"{m} {100 * np.mean(v):.1f} % (n={len(v)})" for m, v in sorted(by_m.items())) + ".")
     if args.verify:
-        from intentguide.scp.verify import verify_trajectory
+        from intentguide.pipeline.run import verify_measured
         n_ok = n_pass = 0
         worst_mc = 0.0
         failed = collections.Counter()
@@ -202,8 +202,7 @@ def main() -> None:
         for (i, sc, pl, wp), r in zip(items, results[base], strict=True):
             if r["status"] != "converged":
                 continue
-            traj = solution_json(solve(sc, wp, pl))
-            rep = verify_trajectory(traj, mc=args.mc, seed=i)
+            rep = verify_measured(measure(solve(sc, wp, pl)), mc=args.mc, seed=i)
             n_ok += 1
             n_pass += rep.passed
             for c in rep.checks:
@@ -272,19 +271,19 @@ def horizon_table(items, horizons: list[float], args) -> None:
 
 def mc_timing(items, args) -> None:
     """Safety report time per plan: linear arcs, truth arcs, Monte Carlo for N draws."""
-    from intentguide.scp.certify import trajectory_safety
+    from intentguide.scp.certify import solution_safety
     trajs = []
     for _i, sc, pl, wp in items:
-        traj, res = solve(sc, wp, pl)
-        if res.status == "converged":
-            trajs.append(traj)
-    trajectory_safety(trajs[0], mc=10)            # imports, caches
+        sol = solve(sc, wp, pl)
+        if sol.status == "converged":
+            trajs.append(sol)
+    solution_safety(trajs[0], mc=10)              # imports, caches
     ns = (0, 100, 200, 500, 1000, 2000)
     rows = {n: [] for n in ns}
     truth_s, lin_s, burns = [], [], []
     for traj in trajs:
         for n in ns:
-            rep = trajectory_safety(traj, mc=n, seed=1, truth=(n == 0))
+            rep = solution_safety(traj, mc=n, seed=1, truth=(n == 0))
             rows[n].append(rep["timing_s"]["monte_carlo"])
             if n == 0:
                 truth_s.append(rep["timing_s"]["truth"])

@@ -77,7 +77,7 @@ def run_perturbed(n: int, seed: int, sigma_m: float, search: int) -> dict:
                 refusals[stage].append(f"case {i}: {err}")
                 continue
             counts[stage][res.status] += 1
-            if res.trajectory["roe_m"][0] != sc.x0_roe_m:
+            if res.trajectory.roe_m[0].tolist() != sc.x0_roe_m:
                 not_exact[stage] += 1
         if (i + 1) % 50 == 0:
             print(f"{i + 1}/{n} cases, {time.perf_counter() - t0:.0f} s", flush=True)
@@ -104,7 +104,7 @@ def run_offsets(n: int, seed: int, offsets: tuple[float, ...]) -> dict:
                 x0 = np.asarray(sc.x0_roe_m, float) + d * u
                 moved = sc.model_copy(update={"x0_roe_m": [float(v) for v in x0]})
                 try:
-                    status = solver.solve(moved, wps, plan)["status"]
+                    status = solver.solve(moved, wps, plan).status
                 except InputError:
                     status = "refused"
                 runs[stage][d] += 1

@@ -21,6 +21,7 @@ from collections import Counter
 from typing import Any
 
 from benchmarks._record import DOC, machine, record, today
+from intentguide.metrics.trajectory import MeasuredSolution
 from intentguide.pipeline import SCPStageSolver, make_reasoner, make_waypointer
 from intentguide.pipeline.decision import DecisionEngine, StageEvaluator, decide
 from intentguide.pipeline.explain import check_reason
@@ -38,9 +39,9 @@ class CachedEvaluator:
 
     def __init__(self, inner: StageEvaluator) -> None:
         self.inner = inner
-        self.cache: dict[Any, dict[str, Any]] = {}
+        self.cache: dict[Any, MeasuredSolution] = {}
 
-    def __call__(self, scenario: Scenario, plan: Plan) -> dict[str, Any]:
+    def __call__(self, scenario: Scenario, plan: Plan) -> MeasuredSolution:
         key = (scenario.model_copy(update={"intent": None}).model_dump_json(),
                tuple(plan.b_seq), plan.tf_s)
         if key not in self.cache:
@@ -49,10 +50,10 @@ class CachedEvaluator:
 
 
 def strict_ok(dec: Any) -> bool:
-    conv = [i for i, t in enumerate(dec.trajectories) if t["status"] == "converged"]
+    conv = [i for i, t in enumerate(dec.trajectories) if t.status == "converged"]
     if not conv:
         return dec.chosen is None
-    key = {i: tuple(oriented(dec.trajectories[i]["metrics"], m) for m in dec.intent)
+    key = {i: tuple(oriented(dec.trajectories[i].metrics, m) for m in dec.intent)
            for i in conv}
     return dec.chosen in conv and all(key[dec.chosen] >= v for v in key.values())
 

@@ -119,15 +119,15 @@ def test_plan_not_converged_exits_3_without_fake_results(cli, tmp_path, monkeypa
 def test_plan_failed_verification_exits_3(cli, tmp_path, monkeypatch):
     import intentguide.pipeline.run as run
 
-    real = run.verify_dict
+    real = run.verify_measured
 
     def failing(*a, **k):
         rep = real(*a, **k)
-        rep["passed"] = False
-        rep["checks"][0]["passed"] = False
+        rep.passed = False
+        rep.checks[0].passed = False
         return rep
 
-    monkeypatch.setattr(run, "verify_dict", failing)
+    monkeypatch.setattr(run, "verify_measured", failing)
     out = tmp_path / "run"
     args = [a for a in FAST if a != "--no-verify"]
     res = cli("plan", "--scenario", "default", "--out", out, *args)

@@ -7,10 +7,15 @@ decision as one process."""
 from __future__ import annotations
 
 import itertools
+import pickle
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from intentguide.errors import InputError
+from intentguide.metrics.compute import compute_metrics
+from intentguide.metrics.trajectory import MeasuredSolution, solution_json
 from intentguide.pipeline import SCPStageSolver, make_reasoner, make_waypointer, prepare
 from intentguide.pipeline.decision import (
     DecisionEngine,
@@ -38,11 +43,11 @@ def engine():
 
 
 def _assert_strict_best(trajs, chosen, intent):
-    conv = [i for i, t in enumerate(trajs) if t["status"] == "converged"]
+    conv = [i for i, t in enumerate(trajs) if t.status == "converged"]
     if not conv:
         assert chosen is None
         return
-    key = {i: tuple(oriented(trajs[i]["metrics"], m) for m in intent) for i in conv}
+    key = {i: tuple(oriented(trajs[i].metrics, m) for m in intent) for i in conv}
     assert chosen in conv
     assert all(key[chosen] >= key[i] for i in conv)
     assert all(key[chosen] > key[i] for i in conv if i < chosen)
@@ -59,7 +64,7 @@ def test_choices_are_strict_best_and_reasons_true_over_scenarios_and_intents(eng
             chosen, _, attempt, reason = select(props, trajs, intent)
             _assert_strict_best(trajs, chosen, intent)
             if chosen is not None:
-                cands = [{"status": t["status"], "metrics": t["metrics"]} for t in trajs]
+                cands = [{"status": t.status, "metrics": t.metrics} for t in trajs]
                 assert check_reason(reason, cands, chosen, intent) == [], reason
                 plans += 1
     assert plans >= 200
@@ -92,7 +97,7 @@ def test_search_1_is_the_paper_pipeline(reasoning):
     traj = solver.solve(sc2, wps, plan)
     assert (res.plan.b_seq, res.plan.tf_s) == (plan.b_seq, plan.tf_s)
     assert res.waypoints == wps
-    assert res.trajectory["metrics"] == traj["metrics"]
+    assert res.trajectory.metrics == traj.metrics
     assert len(res.decision.proposals) == 1
 
 
@@ -120,10 +125,11 @@ class _NeverConverges:
         self.inner = inner
 
     def __call__(self, scenario, plan):
-        t = dict(self.inner(scenario, plan))
+        t = self.inner(scenario, plan)
         v = 0.001 * plan.tf_s / scenario.dt_s
-        return {**t, "status": "max_iterations", "metrics": None,
-                "solver": {**t["solver"], "max_violation": v, "diagnosis": f"violation {v:g}"}}
+        res = replace(t.solution.result, status="max_iterations", max_violation=v,
+                      diagnosis=f"violation {v:g}")
+        return MeasuredSolution(replace(t.solution, result=res), None)
 
 
 def test_none_converged_is_a_status_with_the_best_attempt(engine):
@@ -146,4 +152,30 @@ def test_two_workers_decide_as_one():
     with DecisionEngine(ev, 1) as one, DecisionEngine(ev, 2) as two:
         a, b = decide(sc, intent, reasoner, one, 6), decide(sc, intent, reasoner, two, 6)
     assert a.chosen == b.chosen and a.reason == b.reason
-    assert [t["metrics"] for t in a.trajectories] == [t["metrics"] for t in b.trajectories]
+    assert [t.metrics for t in a.trajectories] == [t.metrics for t in b.trajectories]
+    assert [t.to_json()["roe_m"] for t in a.trajectories] == \
+        [t.to_json()["roe_m"] for t in b.trajectories]
+
+
+def test_the_scp_stage_returns_the_typed_solution_with_its_metrics_recomputed(engine):
+    """The SCP stage's MeasuredSolution: its metrics are the trajectory's, recomputed from
+    its arrays (`compute_metrics`); its JSON is the file's (`solution_json` with the
+    strict-JSON solver info); it survives the pool's pickling unchanged."""
+    sc = default_scenario()
+    plan = make_reasoner("heuristic", 1).plan(sc, list(METRICS))
+    ms = engine.evaluator(sc, plan)
+    assert isinstance(ms, MeasuredSolution) and ms.status == "converged"
+    from intentguide.scenario.context import chief_elements
+
+    again = compute_metrics(chief_elements(sc.chief), ms.t_s, ms.roe_m, ms.dv_rtn_mps,
+                            sc.r_koz_m)
+    assert ms.metrics == again
+    assert np.array_equal(ms.roe_m, ms.solution.result.x) and ms.waypoints.waypoints
+    doc = ms.to_json()
+    ref = solution_json(ms.solution)
+    assert {k: v for k, v in doc.items() if k != "solver"} == \
+        {k: v for k, v in ref.items() if k != "solver"}
+    assert doc["metrics"]["fuel_mps"] == float(np.linalg.norm(ms.dv_rtn_mps, axis=1).sum())
+    back = pickle.loads(pickle.dumps(ms))
+    assert back.metrics == ms.metrics and np.array_equal(back.roe_m, ms.roe_m)
+    assert back.to_json()["roe_m"] == doc["roe_m"]

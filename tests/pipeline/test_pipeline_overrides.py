@@ -197,8 +197,9 @@ def test_run_pipeline_with_overrides(scenario):
                        SCPStageSolver(), plan_override=plan, waypoints_override=wps,
                        verify=False)
     assert (res.plan_source, res.waypoints_source) == ("override", "override")
-    assert res.trajectory["plan"] == dump(plan)
-    assert res.trajectory["waypoints"] == dump(wps)
-    assert res.trajectory["scenario"]["intent"] == INTENT
+    doc = res.trajectory.to_json()
+    assert res.trajectory.plan == plan and doc["plan"] == dump(plan)
+    assert res.trajectory.waypoints == wps and doc["waypoints"] == dump(wps)
+    assert res.trajectory.scenario.intent == INTENT and doc["scenario"]["intent"] == INTENT
     assert res.status in ("converged", "max_iterations", "infeasible", "solver_error")
     assert res.verification is None

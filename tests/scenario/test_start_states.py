@@ -240,8 +240,8 @@ def _plan_perturbed(i: int, stage: str, seed: int = 12):
                        SCPStageSolver(), verify=False)
     assert res.status in STATUSES
     # the SCP starts from the exact x0, not from its domain's nearest point
-    assert res.trajectory["roe_m"][0] == sc.x0_roe_m
-    assert res.trajectory["scenario"]["x0_roe_m"] == sc.x0_roe_m
+    assert res.trajectory.roe_m[0].tolist() == sc.x0_roe_m
+    assert res.trajectory.scenario.x0_roe_m == sc.x0_roe_m
     return res
 
 
@@ -272,7 +272,7 @@ def test_each_start_domain_perturbed_plans(name):
     res = run_pipeline(sc, list(METRICS), make_reasoner("heuristic", 3),
                        make_waypointer("heuristic", 3), SCPStageSolver(), verify=False)
     assert res.status in STATUSES
-    assert res.trajectory["roe_m"][0] == sc.x0_roe_m
+    assert res.trajectory.roe_m[0].tolist() == sc.x0_roe_m
     assert res.plan.b_seq and res.decision is not None
 
 

@@ -43,31 +43,28 @@ def metric_rows(m: dict[str, Any], converged: bool) -> list[tuple[str, str]]:
 
 def summary_rows(result: Any) -> list[tuple[str, str]]:
     """(label, value) rows of the summary table of a PipelineResult."""
-    plan, wps, traj = result.plan, result.waypoints, result.trajectory
-    m = traj.get("metrics") or {}
-    solver = traj.get("solver") or {}
+    plan, wps, sol = result.plan, result.waypoints, result.trajectory
+    m = sol.metrics or {}
     ver = result.verification
     wp_text = "; ".join(f"{w.behavior} -> {w.domain} ({w.steps} steps)"
                         for w in wps.waypoints)
     if ver is None:
         ver_text = "skipped"
-    elif ver["passed"]:
-        ver_text = f"PASSED ({len(ver['checks'])} checks)"
+    elif ver.passed:
+        ver_text = f"PASSED ({len(ver.checks)} checks)"
     else:
-        bad = [c["name"] for c in ver["checks"] if not c["passed"]]
+        bad = [c.name for c in ver.checks if not c.passed]
         ver_text = f"FAILED: {', '.join(bad)}"
-    status = str(traj["status"])
-    if solver.get("iterations") is not None:
-        status += f" ({solver['iterations']} iterations, {_fmt(solver.get('wall_s'), '.2f')} s)"
-    if traj["status"] != "converged" and solver.get("diagnosis"):
-        status += f": {solver['diagnosis']}"
+    status = f"{sol.status} ({sol.iterations} iterations, {_fmt(sol.wall_s, '.2f')} s)"
+    if sol.status != "converged" and sol.diagnosis:
+        status += f": {sol.diagnosis}"
     return [
         ("behaviours", f"{', '.join(plan.b_seq)}  [{plan.source}]"),
         ("t_f", f"{plan.tf_s:g} s ({plan.tf_s / 3600:.2f} h, N = "
-                f"{round(plan.tf_s / result.trajectory['scenario']['dt_s'])})"),
+                f"{round(plan.tf_s / sol.scenario.dt_s)})"),
         ("reason", plan.reasoning or "-"),
         ("waypoints", f"{wp_text}  [{wps.source}]"),
-        *metric_rows(m, traj["status"] == "converged"),
+        *metric_rows(m, sol.status == "converged"),
         ("status", status),
         ("verification", ver_text),
     ]
@@ -159,7 +156,7 @@ def plan_exit_code(result: Any) -> int:
     from .common import EXIT_NOT_CONVERGED, EXIT_OK
 
     ver = result.verification
-    ok = result.status == "converged" and (ver is None or bool(ver["passed"]))
+    ok = result.status == "converged" and (ver is None or ver.passed)
     return EXIT_OK if ok else EXIT_NOT_CONVERGED
 
 
@@ -219,7 +216,7 @@ def plan_cmd(
     from ..pipeline.record import run_record
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
-    from ..scp.certify import trajectory_safety, write_safety
+    from ..scp.certify import solution_safety, write_safety
 
     check_plan_out(out, force)
     sc = with_drift_orbits(load_scenario(scenario), drift_orbits)
@@ -245,7 +242,7 @@ def plan_cmd(
 
     result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(), plan_override,
                           wps_override, verify=verify, search=search, workers=workers)
-    safety = trajectory_safety(result.trajectory, mc=mc, seed=seed)
+    safety = solution_safety(result.trajectory.solution, mc=mc, seed=seed)
 
     rows = summary_rows(result)
     rows.append(("guarantee", str(safety["guarantee"])))
@@ -256,9 +253,9 @@ def plan_cmd(
     if html:
         files["html"] = out / "trajectory.html"
     files["run"] = out / "run.json"
-    traj = dict(result.trajectory)
+    traj = result.trajectory.to_json()  # the file's JSON, made here only
     if result.verification is not None:
-        traj["verification"] = result.verification
+        traj["verification"] = result.verification.to_dict()
     page = None
     if html:
         from ..pipeline.html import trajectory_html

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import typer
 
-from ..schemas import json_safe
 from .common import (
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
@@ -19,18 +18,20 @@ from .common import (
     with_drift_orbits,
 )
 
+if TYPE_CHECKING:  # the solver stack is imported by the verb, not at CLI start
+    from ..metrics.trajectory import MeasuredSolution
 
-def _summary(traj: dict[str, Any]) -> None:
+
+def _summary(sol: MeasuredSolution) -> None:
     from rich.table import Table
 
-    solver = traj.get("solver") or {}
-    m = traj.get("metrics") or {}
+    m = sol.metrics or {}
     table = Table(title="solve", show_header=False)
     table.add_column("key")
     table.add_column("value", justify="right")
-    converged = traj["status"] == "converged"
-    rows = [("status", traj["status"]), ("iterations", solver.get("iterations")),
-            ("wall time (s)", solver.get("wall_s"))]
+    converged = sol.status == "converged"
+    rows = [("status", sol.status), ("iterations", sol.iterations),
+            ("wall time (s)", sol.wall_s)]
     rows += [(k, m.get(key) if converged else NOT_CONVERGED) for k, key in (
         ("fuel (m/s)", "fuel_mps"), ("safety margin (m)", "safety_margin_m"),
         ("observation", "observation"), ("observation steps", "observation_steps"))]
@@ -59,7 +60,7 @@ def solve_cmd(
     """Chance-constrained safe SCP through the waypoints; writes a trajectory JSON.
 
     A run that does not converge still writes its file (with its status) and exits 3."""
-    from ..metrics.trajectory import solution_json
+    from ..metrics.trajectory import measure
     from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
@@ -75,16 +76,15 @@ def solve_cmd(
         check_waypoints(sc, pl, wps)
     else:
         check_waypoints_alone(sc, wps)
-    traj = solution_json(solve(sc, wps, pl))
-    traj["solver"] = json_safe(traj.get("solver"))
+    sol = measure(solve(sc, wps, pl))
+    traj = sol.to_json()  # the file's JSON, made here only
     write_json_atomic(out, traj)
-    _summary(traj)
-    if traj["status"] != "converged":
-        diag = (traj.get("solver") or {}).get("diagnosis") or ""
-        console.print(f"status {traj['status']}: {diag}", markup=False)
+    _summary(sol)
+    if sol.status != "converged":
+        console.print(f"status {sol.status}: {sol.diagnosis}", markup=False)
     if plot is not None:
         from ..plotting import plot_trajectory
 
         plot_trajectory(traj, plot)
     console.print(f"wrote {out}", markup=False)
-    raise typer.Exit(code=EXIT_OK if traj["status"] == "converged" else EXIT_NOT_CONVERGED)
+    raise typer.Exit(code=EXIT_OK if sol.status == "converged" else EXIT_NOT_CONVERGED)

@@ -67,7 +67,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import VERSION_STRING, seeds
-from ..data.case import UNEXPECTED_ERRORS_KEY, solve_case
+from ..data.case import UNEXPECTED_ERRORS_KEY, CaseResult, solve_case
 from ..data.reasoning import candidate_rng, sample_candidates
 from ..data.shards import TableSpec, generate_shards, read_sharded
 from ..errors import InputError
@@ -174,22 +174,26 @@ class _CaseCache:
     def __init__(self, waypointer: Any, dt_s: float) -> None:
         self.waypointer, self.dt_s = waypointer, dt_s
         self.solved: dict[Key, dict[str, Any]] = {}
+        self.outcomes: dict[Key, CaseResult] = {}
 
     def key(self, plan: Plan) -> Key:
         return tuple(plan.b_seq), int(round(plan.tf_s / self.dt_s))
 
-    def __call__(self, scenario: Scenario, plan: Plan) -> dict[str, Any]:
+    def __call__(self, scenario: Scenario, plan: Plan) -> CaseResult:
         k = self.key(plan)
         if k not in self.solved:
             res = solve_case(scenario, plan, self.waypointer.waypoints)
+            self.outcomes[k] = res
             self.solved[k] = {"status": res.status, "metrics": json_safe(res.metrics),
                               "solver": {"diagnosis": res.diagnosis,
                                          "max_violation": res.max_violation},
                               "unexpected": res.unexpected}
-        return self.solved[k]
+        return self.outcomes[k]
 
     def get(self, scenario: Scenario, key: Key) -> dict[str, Any]:
-        return self(scenario, _plan(key[0], key[1], self.dt_s, ""))
+        plan = _plan(key[0], key[1], self.dt_s, "")
+        self(scenario, plan)
+        return self.solved[self.key(plan)]
 
 
 def grid_answers(scenario: Scenario, per_sequence: int = GRID_TF_VALUES) -> list[Key]:

@@ -165,7 +165,7 @@ def _failed(status: str) -> dict[str, Any]:
 
 def _solve(scenario: Scenario, plan: Plan, wps: Any, verify: bool) -> dict[str, Any]:
     from ..pipeline.overrides import check_waypoints_override
-    from ..pipeline.run import verify_dict
+    from ..pipeline.run import verify_measured
 
     try:
         if callable(wps):
@@ -173,11 +173,11 @@ def _solve(scenario: Scenario, plan: Plan, wps: Any, verify: bool) -> dict[str, 
         check_waypoints_override(scenario, plan, wps)
     except InputError:
         return _failed("inadmissible")
-    traj = dict(_solver().solve(scenario, wps, plan))
+    sol = _solver().solve(scenario, wps, plan)
     ok = None
-    if verify and traj["status"] == "converged":
-        ok = bool(verify_dict(traj)["passed"])
-    return {"status": traj["status"], "metrics": traj.get("metrics"), "verified": ok}
+    if verify and sol.status == "converged":
+        ok = verify_measured(sol).passed
+    return {"status": sol.status, "metrics": sol.metrics, "verified": ok}
 
 
 def _plan(b_seq: Sequence[str], n: int, dt: float) -> Plan:

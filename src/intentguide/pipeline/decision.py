@@ -7,10 +7,12 @@ choose the strict lexicographic best for the intent, explain the choice.
    any other reasoner its single plan (K = 1). Rank 0 is always the reasoner's `plan`,
    so K = 1 is exactly the paper's single-answer pipeline.
 2. Evaluate (`DecisionEngine`): each proposal through a case evaluator, a picklable
-   callable (scenario, plan) -> trajectory JSON dict (`StageEvaluator`: the registered
-   waypointer, the checks of `prepare`, the SCP stage), serially for one worker, else in
-   a process pool whose workers build the evaluator's stages (loaded models, solver
-   settings) once and keep them for every later case.
+   callable (scenario, plan) -> typed outcome (`selection.Outcome`; `StageEvaluator`: the
+   registered waypointer, the checks of `prepare`, the SCP stage, whose
+   `metrics.trajectory.MeasuredSolution` is the solve with its metrics), serially for one
+   worker, else in a process pool whose workers build the evaluator's stages (loaded
+   models, solver settings) once and keep them for every later case; the outcomes come
+   back pickled.
 3. Select (`selection.strict_best`): the strict lexicographic best of the converged
    proposals, observation in the operator reading (zero observation steps is the worst
    observation); the paper-formula choice is reported beside it. None converged: no
@@ -26,20 +28,24 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from ..errors import InputError
 from ..learning.reasoning.propose import Proposal
+from ..metrics.trajectory import MeasuredSolution
 from ..schemas import CANDIDATES_SCHEMA, Candidates, Plan, Scenario
 from ..seeds import REASONER_STAGE
 from .explain import explain
 from .overrides import check_plan_override, check_waypoints_override
-from .selection import best_attempt, strict_best
-from .stages import HeuristicReasoner, stage_rng
+from .selection import Outcome, best_attempt, strict_best
+from .stages import HeuristicReasoner, Solver, Waypointer, stage_rng
 
-CaseEvaluator = Callable[[Scenario, Plan], dict[str, Any]]
-"""(scenario with intent, admissible plan) -> trajectory JSON dict with "status",
-"metrics", "solver" (its "diagnosis", "max_violation") and "waypoints"."""
+OutcomeT = TypeVar("OutcomeT", bound=Outcome)
+"""The evaluator's outcome type (`MeasuredSolution` for the pipeline's stages)."""
+
+CaseEvaluator = Callable[[Scenario, Plan], OutcomeT]
+"""(scenario with intent, admissible plan) -> its typed outcome (status, metrics,
+diagnosis, max_violation; the pipeline's: a `MeasuredSolution`)."""
 
 HEURISTIC_DRAWS_PER_PROPOSAL = 20
 """Draws of the heuristic stream tried per wanted proposal before it stops looking for
@@ -101,27 +107,27 @@ class StageEvaluator:
     `prepare`, `solver.solve`. Picklable when its stages are (the shipped ones are): a
     pool worker receives it once, with its loaded model, and keeps it."""
 
-    def __init__(self, waypointer: Any, solver: Any) -> None:
+    def __init__(self, waypointer: Waypointer, solver: Solver) -> None:
         self.waypointer = waypointer
         self.solver = solver
 
-    def __call__(self, scenario: Scenario, plan: Plan) -> dict[str, Any]:
+    def __call__(self, scenario: Scenario, plan: Plan) -> MeasuredSolution:
         wps = self.waypointer.waypoints(scenario, plan)
         check_waypoints_override(scenario, plan, wps)
-        return dict(self.solver.solve(scenario, wps, plan))
+        return self.solver.solve(scenario, wps, plan)
 
 
-_worker_evaluator: list[CaseEvaluator] = []
+_worker_evaluator: list[CaseEvaluator[Any]] = []
 """The evaluator of this pool worker process (set once by `_init_worker`, one per process)."""
 
 
-def _init_worker(evaluator: CaseEvaluator) -> None:
+def _init_worker(evaluator: CaseEvaluator[Any]) -> None:
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
     _worker_evaluator.append(evaluator)
 
 
-def _run_case(scenario: Scenario, plan: Plan) -> dict[str, Any]:
+def _run_case(scenario: Scenario, plan: Plan) -> Any:
     return _worker_evaluator[-1](scenario, plan)
 
 
@@ -129,12 +135,12 @@ def _ready() -> bool:
     return bool(_worker_evaluator)
 
 
-class DecisionEngine:
+class DecisionEngine(Generic[OutcomeT]):
     """Evaluates plans with one case evaluator, serially (workers = 1) or in a process
     pool of `workers` processes started once (spawn) and reused by every call. A context
     manager: `close` shuts the pool down."""
 
-    def __init__(self, evaluator: CaseEvaluator, workers: int = 1) -> None:
+    def __init__(self, evaluator: CaseEvaluator[OutcomeT], workers: int = 1) -> None:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise InputError("workers", f"must be a positive integer (got {workers!r})")
         self.evaluator = evaluator
@@ -147,7 +153,7 @@ class DecisionEngine:
             for f in [self._pool.submit(_ready) for _ in range(workers)]:
                 f.result()  # start (and build) every worker now, not inside a decision
 
-    def evaluate(self, scenario: Scenario, plans: Sequence[Plan]) -> list[dict[str, Any]]:
+    def evaluate(self, scenario: Scenario, plans: Sequence[Plan]) -> list[OutcomeT]:
         if self._pool is None or len(plans) <= 1:
             return [self.evaluator(scenario, p) for p in plans]
         futures = [self._pool.submit(_run_case, scenario, p) for p in plans]
@@ -158,7 +164,7 @@ class DecisionEngine:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
-    def __enter__(self) -> DecisionEngine:
+    def __enter__(self) -> DecisionEngine[OutcomeT]:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -167,12 +173,13 @@ class DecisionEngine:
 
 # --- select + explain ----------------------------------------------------------------------
 @dataclass
-class Decision:
-    """The decision for one scenario and intent (module docstring)."""
+class Decision(Generic[OutcomeT]):
+    """The decision for one scenario and intent (module docstring); `trajectories`: the
+    proposals' typed outcomes (the evaluator's, `MeasuredSolution` in the pipeline)."""
 
     intent: list[str]
     proposals: list[Proposal]
-    trajectories: list[dict[str, Any]]
+    trajectories: list[OutcomeT]
     chosen: int | None            # operator reading; None: none converged
     chosen_paper: int | None      # the paper's R_o formula
     attempt: int                  # chosen, else the best attempt
@@ -182,14 +189,15 @@ class Decision:
 
     @property
     def status(self) -> str:
-        return str(self.trajectories[self.attempt]["status"])
+        return str(self.trajectories[self.attempt].status)
 
     @property
     def diagnosis(self) -> str:
         return _diagnosis(self.trajectories[self.attempt])
 
     @property
-    def trajectory(self) -> dict[str, Any]:
+    def trajectory(self) -> OutcomeT:
+        """The outcome of the chosen plan (else of the best attempt)."""
         return self.trajectories[self.attempt]
 
     @property
@@ -205,7 +213,7 @@ class Decision:
     def candidates(self) -> list[dict[str, Any]]:
         """The candidates.json entries, in proposal-rank order."""
         return [{"b_seq": list(p.plan.b_seq), "tf_s": p.plan.tf_s, "rank": p.rank,
-                 "score": p.score, "status": t["status"], "metrics": t.get("metrics"),
+                 "score": p.score, "status": t.status, "metrics": t.metrics,
                  "diagnosis": _diagnosis(t)}
                 for p, t in zip(self.proposals, self.trajectories, strict=True)]
 
@@ -215,13 +223,13 @@ class Decision:
                                           "candidates": self.candidates()})
 
 
-def _diagnosis(traj: dict[str, Any]) -> str:
-    if traj["status"] == "converged":
+def _diagnosis(outcome: Outcome) -> str:
+    if outcome.status == "converged":
         return ""
-    return str((traj.get("solver") or {}).get("diagnosis") or traj["status"])
+    return str(outcome.diagnosis or outcome.status)
 
 
-def select(proposals_: Sequence[Proposal], trajectories: Sequence[dict[str, Any]],
+def select(proposals_: Sequence[Proposal], trajectories: Sequence[Outcome],
            intent: Sequence[str]) -> tuple[int | None, int | None, int, str]:
     """(chosen, chosen_paper, attempt, reason) of evaluated proposals (module docstring)."""
     cands = list(trajectories)
@@ -231,22 +239,22 @@ def select(proposals_: Sequence[Proposal], trajectories: Sequence[dict[str, Any]
         attempt = best_attempt(cands)
         assert attempt is not None
         reason = (f"None of the {len(cands)} evaluated plans converged; the best attempt "
-                  f"(rank {proposals_[attempt].rank}) ended {cands[attempt]['status']}: "
+                  f"(rank {proposals_[attempt].rank}) ended {cands[attempt].status}: "
                   f"{_diagnosis(cands[attempt])}")
         return None, paper, attempt, reason
     return chosen, paper, chosen, explain(cands, chosen, intent)
 
 
-def single_decision(plan: Plan, trajectory: dict[str, Any], intent: Sequence[str]
-                    ) -> Decision:
+def single_decision(plan: Plan, trajectory: OutcomeT, intent: Sequence[str]
+                    ) -> Decision[OutcomeT]:
     """The Decision of one plan evaluated elsewhere (an operator's plan or waypoints)."""
     prop = [Proposal(plan, 0, None)]
     chosen, paper, attempt, reason = select(prop, [trajectory], intent)
     return Decision(list(intent), prop, [trajectory], chosen, paper, attempt, reason)
 
 
-def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any, engine: DecisionEngine,
-           k: int) -> Decision:
+def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any,
+           engine: DecisionEngine[OutcomeT], k: int) -> Decision[OutcomeT]:
     """Propose k, evaluate, select, explain (module docstring); the scenario's intent is
     set to `intent`. Non-convergence is a status of the Decision, not an error."""
     intent = list(intent)

@@ -97,5 +97,6 @@ def run_record(*, argv: Sequence[str], scenario: str, intent: Sequence[str], see
                       "waypoints": str(waypoints_file) if waypoints_file is not None else None},
         "status": result.status,
         "out_of_distribution": [o.to_dict() for o in result.ood],
-        "verification_passed": (result.verification or {}).get("passed"),
+        "verification_passed": (result.verification.passed
+                                if result.verification is not None else None),
         "files": {k: p.name for k, p in files.items()}}

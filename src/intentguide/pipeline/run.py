@@ -1,7 +1,9 @@
 """The product's main job: intent -> plan -> waypoints -> safe trajectory, with the
 operator's interception points (a plan in place of the reasoner's, waypoints in place of
 the waypointer's). Every plan, whatever its source, is checked for admissibility and
-every waypoint set against its plan before the solver runs."""
+every waypoint set against its plan before the solver runs. The result is typed (the
+solve and its metrics, `metrics.trajectory.MeasuredSolution`; the verification report);
+JSON is made by the front ends where they write a file or an HTTP answer."""
 
 from __future__ import annotations
 
@@ -9,7 +11,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError
+from ..metrics.trajectory import MeasuredSolution
 from ..schemas import Plan, Scenario, Waypoints
+from ..scp.verify import VerifyReport
 from ..vocab import METRICS
 from .overrides import check_plan_override, check_waypoints_override
 from .stages import Reasoner, Solver, Waypointer
@@ -19,8 +23,8 @@ from .stages import Reasoner, Solver, Waypointer
 class PipelineResult:
     plan: Plan
     waypoints: Waypoints
-    trajectory: dict[str, Any]
-    verification: dict[str, Any] | None
+    trajectory: MeasuredSolution
+    verification: VerifyReport | None
     plan_source: str        # "reasoner" | "override"
     waypoints_source: str   # "waypointer" | "override"
     decision: Any = None    # decision.Decision: every evaluated candidate, the choice
@@ -33,7 +37,7 @@ class PipelineResult:
 
     @property
     def status(self) -> str:
-        return str(self.trajectory["status"])
+        return self.trajectory.status
 
 
 def parse_intent(text: str | None, scenario: Scenario) -> list[str]:
@@ -85,11 +89,13 @@ def prepare(scenario: Scenario, intent: list[str], reasoner: Reasoner, waypointe
     return scenario, plan, wps
 
 
-def verify_dict(trajectory: dict[str, Any], mc: int = 0, seed: int = 0) -> dict[str, Any]:
-    """Independent verification (`scp.verify.verify_trajectory`) as a dict."""
-    from ..scp.verify import verify_trajectory
+def verify_measured(solution: MeasuredSolution, mc: int = 0, seed: int = 0) -> VerifyReport:
+    """Independent verification of a solve (`scp.verify.verify_solution`), its fuel metric
+    recomputed from the impulses."""
+    from ..scp.verify import verify_solution
 
-    return verify_trajectory(trajectory, mc=mc, seed=seed).to_dict()
+    fuel = (solution.metrics or {}).get("fuel_mps")
+    return verify_solution(solution.solution, mc=mc, seed=seed, fuel_mps=fuel)
 
 
 def learned_out_of_distribution(scenario: Scenario, reasoner: Any, waypointer: Any,
@@ -124,15 +130,14 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
         with DecisionEngine(StageEvaluator(waypointer, solver), workers) as engine:
             dec = decide(scenario, intent, reasoner, engine, search)
         traj = dec.trajectory
-        wps = Waypoints.model_validate(traj["waypoints"])
-        ver = verify_dict(traj) if verify else None
-        return PipelineResult(dec.plan, wps, traj, ver, "reasoner", "waypointer", dec,
+        ver = verify_measured(traj) if verify else None
+        return PipelineResult(dec.plan, traj.waypoints, traj, ver, "reasoner", "waypointer", dec,
                               learned_out_of_distribution(scenario, reasoner, waypointer,
                                                           None, None))
     scenario, plan, wps = prepare(scenario, intent, reasoner, waypointer, plan_override,
                                   waypoints_override)
     traj = solver.solve(scenario, wps, plan)
-    ver = verify_dict(traj) if verify else None
+    ver = verify_measured(traj) if verify else None
     return PipelineResult(plan, wps, traj, ver,
                           "override" if plan_override is not None else "reasoner",
                           "override" if waypoints_override is not None else "waypointer",

@@ -1,7 +1,9 @@
 """The three stage interfaces of the pipeline and their heuristic implementations.
 
 reasoner (scenario, intent) -> plan; waypointer (scenario, plan) -> waypoints;
-solver (scenario, waypoints, plan) -> trajectory dict. The stages are registered by name
+solver (scenario, waypoints, plan) -> the typed solve with its metrics
+(`metrics.trajectory.MeasuredSolution`; its JSON is made only where a file or an HTTP
+answer is written). The stages are registered by name
 in one place, the `REASONERS` and `WAYPOINTERS` literals below (heuristic and the learned
 `neural` ones; a caller may add its own); the pipeline and the CLI only see the protocols
 and the registry.
@@ -23,7 +25,8 @@ from .. import seeds
 from ..errors import InputError
 from ..learning.reasoning.reasoner import neural_reasoner
 from ..learning.waypoints.predict import neural_waypointer
-from ..schemas import Plan, Scenario, Waypoints, json_safe
+from ..metrics.trajectory import MeasuredSolution
+from ..schemas import Plan, Scenario, Waypoints
 from ..scp.solver import SCPSettings
 from ..seeds import stream_rng
 
@@ -48,12 +51,12 @@ class Waypointer(Protocol):
 
 @runtime_checkable
 class Solver(Protocol):
-    """Trajectory stage: a trajectory JSON dict (intentguide.trajectory/1) with its status."""
+    """Trajectory stage: the solve through the waypoints with its status and metrics."""
 
     name: str
 
     def solve(self, scenario: Scenario, waypoints: Waypoints, plan: Plan | None
-              ) -> dict[str, Any]: ...
+              ) -> MeasuredSolution: ...
 
 
 def stage_rng(seed: int, stream: int) -> np.random.Generator:
@@ -100,8 +103,9 @@ class HeuristicWaypointer:
 
 
 class SCPStageSolver:
-    """The chance-constrained safe SCP (`scp.api.solve`); never raises on non-convergence,
-    the status is in the returned dict."""
+    """The chance-constrained safe SCP (`scp.api.solve`) and its metrics
+    (`metrics.trajectory.measure`); never raises on non-convergence, the status is the
+    solution's."""
 
     name = "scp"
 
@@ -109,11 +113,11 @@ class SCPStageSolver:
         self.settings = settings
 
     def solve(self, scenario: Scenario, waypoints: Waypoints, plan: Plan | None
-              ) -> dict[str, Any]:
-        from ..metrics.trajectory import solution_json
+              ) -> MeasuredSolution:
+        from ..metrics.trajectory import measure
         from ..scp.api import solve
 
-        return json_safe(solution_json(solve(scenario, waypoints, plan, self.settings)))
+        return measure(solve(scenario, waypoints, plan, self.settings))
 
 
 ReasonerFactory = Callable[[int], Reasoner]

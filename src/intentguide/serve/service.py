@@ -19,9 +19,12 @@ import time
 from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
+
+if TYPE_CHECKING:  # the solver stack is imported by the handlers that solve
+    from ..metrics.trajectory import MeasuredSolution
 
 DEFAULT_STAGE = "neural"
 MAX_SEARCH = 16
@@ -256,15 +259,29 @@ def drift_fan(report: dict[str, Any]) -> dict[str, Any]:
             "rtn_m": np.round(rtn[:, idx], FAN_DECIMALS).tolist()}
 
 
-def safety_of(traj: dict[str, Any], mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(intentguide.safety/1 report, its drift fan) of a trajectory dict over the scenario's
-    drift horizon (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws)."""
+def safety_answer(report: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(intentguide.safety/1 report as strict JSON, its drift fan) of a safety report."""
     from ..safety.report import report_json
     from ..schemas import json_safe
+
+    return json_safe(report_json(report)), drift_fan(report)
+
+
+def solution_safety_of(sol: MeasuredSolution, mc: int, seed: int
+                       ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """`safety_answer` of a solve over its scenario's drift horizon
+    (`scp.certify.solution_safety`, seeded Monte Carlo of mc draws)."""
+    from ..scp.certify import solution_safety
+
+    return safety_answer(solution_safety(sol.solution, mc=mc, seed=seed))
+
+
+def safety_of(traj: dict[str, Any], mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """`safety_answer` of a posted trajectory dict over its scenario's drift horizon
+    (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws)."""
     from ..scp.certify import trajectory_safety
 
-    rep = trajectory_safety(traj, mc=mc, seed=seed)
-    return json_safe(report_json(rep)), drift_fan(rep)
+    return safety_answer(trajectory_safety(traj, mc=mc, seed=seed))
 
 
 def views_of(traj: dict[str, Any]) -> dict[str, Any]:
@@ -316,14 +333,16 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     reasoner, waypointer = _reasoner(rname, seed), _waypointer(wname, seed)  # cached
     res = run_pipeline(sc, intent, reasoner, waypointer, SCPStageSolver(), plan_override,
                        wps_override, verify=verify, search=search, workers=1)
-    traj = json_safe(res.trajectory)
+    traj = res.trajectory.to_json()  # the HTTP answer's JSON, made here only
     t1 = time.perf_counter()
-    safety, fan = safety_of(traj, mc, seed) if want_safety else (None, None)
+    safety, fan = (solution_safety_of(res.trajectory, mc, seed) if want_safety
+                   else (None, None))
     overridden = plan_override is not None or wps_override is not None
     return {"plan": _dump(res.plan), "waypoints": _dump(res.waypoints), "trajectory": traj,
             "candidates": json_safe(_dump(res.decision.candidates_json())),
             "decision": json_safe(decision_of(res.decision)),
-            "verification": json_safe(res.verification) if res.verification else None,
+            "verification": (json_safe(res.verification.to_dict())
+                             if res.verification is not None else None),
             "safety": safety, "views": {**views_of(traj), "drift_fan": fan},
             "stages": {"reasoner": "operator" if plan_override is not None else rname,
                        "waypointer": "operator" if wps_override is not None else wname,
@@ -337,7 +356,8 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     """The SCP through given waypoints (the CLI's `solve`: checked against the plan when one
     is given, else each waypoint against the domain it names); with `safety` true also the
     safety report (`mc` draws, `seed`)."""
-    from ..metrics.trajectory import solution_json
+    from ..metrics.trajectory import measure
+    from ..pipeline import verify_measured
     from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
     from ..schemas import Plan, Waypoints, json_safe
     from ..scp.api import solve as scp_solve
@@ -358,21 +378,24 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
         check_waypoints(sc, pl, wps)
     else:
         check_waypoints_alone(sc, wps)
-    traj = json_safe(solution_json(scp_solve(sc, wps, pl)))
+    sol = measure(scp_solve(sc, wps, pl))
     solve_s = time.perf_counter() - t0
-    safety, fan = safety_of(traj, mc, seed) if want_safety else (None, None)
+    traj = sol.to_json()  # the HTTP answer's JSON, made here only
+    safety, fan = solution_safety_of(sol, mc, seed) if want_safety else (None, None)
     return {"trajectory": traj, "views": {**views_of(traj), "drift_fan": fan},
-            "verification": verification(traj, 0, 0) if verify else None,
+            "verification": (json_safe(verify_measured(sol).to_dict()) if verify
+                             else None),
             "safety": safety, "mc": mc if want_safety else 0, "seed": seed,
             "solve_s": solve_s, "wall_s": time.perf_counter() - t0}
 
 
 def verification(traj: dict[str, Any], mc: int, seed: int) -> dict[str, Any]:
-    """`pipeline.verify_dict` (scp.verify), strict JSON."""
-    from ..pipeline import verify_dict
+    """The independent verification of a posted trajectory dict
+    (`scp.verify.verify_trajectory`), strict JSON."""
     from ..schemas import json_safe
+    from ..scp.verify import verify_trajectory
 
-    return json_safe(verify_dict(traj, mc=mc, seed=seed))
+    return json_safe(verify_trajectory(traj, mc=mc, seed=seed).to_dict())
 
 
 def trajectory_of(body: dict[str, Any], work_dir: Path) -> dict[str, Any]:
