@@ -9,17 +9,39 @@ Two readings of the observation metric R_o (interfaces.md, "Metrics"):
 - "operator": the same, except that a plan with zero observation steps has the WORST
   observation (-inf), so the operator-facing choice never prefers not observing.
 The decision stage chooses with "operator" and reports the "paper" choice beside it.
+
+A candidate is a typed solve outcome (`Outcome`: what the decision stage evaluates) or its
+record, a dict with "status", "metrics" and "solver" (candidates.json entries, the
+evaluation tables' rows, the reasoning rollouts' candidates; `metrics.ranking`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 from ..errors import InputError
 from ..vocab import METRICS
-from .ranking import METRIC_KEYS
+from .ranking import METRIC_KEYS, converged, metrics_of
+
+
+class Outcome(Protocol):
+    """A typed solve outcome: `metrics.trajectory.MeasuredSolution` (the SCP stage),
+    `data.case.CaseResult` (the one case runner)."""
+
+    @property
+    def status(self) -> str: ...
+
+    @property
+    def metrics(self) -> Mapping[str, Any] | None: ...
+
+    @property
+    def diagnosis(self) -> str: ...
+
+    @property
+    def max_violation(self) -> float: ...
+
 
 OBSERVATION_READINGS = ("operator", "paper")
 
@@ -38,21 +60,21 @@ def oriented(metrics: Mapping[str, Any], metric: str, observation: str = "operat
     return sense * float(metrics[key])
 
 
-def _converged(c: Mapping[str, Any]) -> bool:
-    return c.get("status") == "converged" and c.get("metrics") is not None
+Candidate = Outcome | Mapping[str, Any]
+"""A typed outcome or its record (module docstring)."""
 
 
-def strict_best(candidates: Sequence[Mapping[str, Any]], intent: Sequence[str],
+def strict_best(candidates: Sequence[Candidate], intent: Sequence[str],
                 observation: str = "operator", exclude: int | None = None) -> int | None:
-    """Index of the strict lexicographic best converged candidate (dicts with "status"
-    and "metrics"), ties after every metric to the lowest index; None if none converged.
-    `exclude`: an index left out (the runner-up is the best without the chosen)."""
+    """Index of the strict lexicographic best converged candidate, ties after every
+    metric to the lowest index; None if none converged. `exclude`: an index left out (the
+    runner-up is the best without the chosen)."""
     if sorted(intent) != sorted(METRICS):
         raise InputError("intent", f"expected a permutation of {', '.join(METRICS)}")
-    alive = [i for i, c in enumerate(candidates) if _converged(c) and i != exclude]
+    alive = [i for i, c in enumerate(candidates) if converged(c) and i != exclude]
     for m in intent:
         if len(alive) <= 1:
             break
-        best = max(oriented(candidates[i]["metrics"], m, observation) for i in alive)
-        alive = [i for i in alive if oriented(candidates[i]["metrics"], m, observation) == best]
+        best = max(oriented(metrics_of(candidates[i]), m, observation) for i in alive)
+        alive = [i for i in alive if oriented(metrics_of(candidates[i]), m, observation) == best]
     return alive[0] if alive else None
