@@ -13,7 +13,8 @@ tolerance readings, the search / exhaustive rows, P's outcomes in the per-case f
 changed the e2e schema and content hash; every old cell is unchanged in the tolerance
 reading (re-pinned, e2e entry only); the diverse proposal order of the decision stage
 (issue 13: every sequence covered, near-copies of a proposed t_f suppressed) changed the
-neural+search row's choices only (re-pinned, e2e entry only).
+neural+search row's choices only (re-pinned, e2e entry only); the reasoner retrained on
+grid labels (issue 13) changed the neural rows' choices (re-pinned, e2e entry only).
 
 Regenerate (only for an intended change of outputs, and say so in the commit):
 `python tests/test_pinned_outputs.py > tests/fixtures/pinned_outputs.json`.

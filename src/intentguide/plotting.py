@@ -199,7 +199,9 @@ def trajectory_figure(traj: dict[str, Any]) -> Any:
 
     fig.suptitle(_title(traj, status, n_steps))
     n_rows = -(-len(labels) // 3)
-    fig.tight_layout(rect=(0.0, 0.02 + 0.022 * n_rows, 1.0, 1.0))
+    # fixed margins, room for the legend rows (tight_layout measured about 0.25 s of `plan`)
+    fig.subplots_adjust(left=0.07, right=0.985, top=0.935, bottom=0.075 + 0.022 * n_rows,
+                        hspace=0.22, wspace=0.2)
     return fig
 
 

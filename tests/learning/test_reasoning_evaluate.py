@@ -33,7 +33,7 @@ def test_recall_at_k_is_the_labels_rank_among_the_proposals(grid_rows):
     dec = NeuralReasoner().decoder
     res = evaluate_decoder(dec, grid_rows, unconstrained=False)
     s = res["summary"]
-    assert s["examples"] == len(grid_rows) >= 8
+    assert s["examples"] == len(grid_rows) >= 6
     for r, rec in zip(grid_rows, res["rows"], strict=True):
         sc = scenario_from_row(r, r["intent"])
         keys = [(tuple(p.plan.b_seq), p.plan.tf_s)

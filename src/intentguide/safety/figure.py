@@ -16,10 +16,8 @@ _PANELS = (("R-T plane (along-track, radial)", 1, 0), ("R-N plane (cross-track, 
 
 def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
     """Write the figure of a `safety_report` dict (with its "_arcs") atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
     from matplotlib.patches import Ellipse
 
     from ..schemas import write_bytes_atomic
@@ -34,7 +32,9 @@ def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
     d = np.sqrt(np.sum(rtn * rtn * w, axis=-1))                       # (k, T)
     guaranteed = [i for i, k in enumerate(kinds) if k != "missed_burn"]
     worst = min(guaranteed, key=lambda i: d[i].min())
-    fig, ax = plt.subplots(1, 3, figsize=(16, 5.2))
+    fig = Figure(figsize=(16, 5.2))
+    FigureCanvasAgg(fig)  # no pyplot: no global figure state, a lighter import
+    ax = fig.subplots(1, 3)
     for a, (title, ix, iy) in zip(ax[:2], _PANELS, strict=True):
         for i, k in enumerate(kinds):
             if k == "missed_burn":
@@ -75,9 +75,9 @@ def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
     fig.suptitle(f"Passive safety, {report['drift_orbits']:g} orbit(s) of free drift after "
                  f"{report['n_burns']} burns, {src}; max c (dense) = "
                  f"{report['max_c_dense']:.3g}{sub}", fontsize=10)
-    fig.tight_layout()
+    # fixed margins (tight_layout measured about 0.2 s of a `plan` run)
+    fig.subplots_adjust(left=0.045, right=0.99, bottom=0.11, top=0.87, wspace=0.22)
     buf = BytesIO()
     p = Path(path)
     fig.savefig(buf, format=p.suffix.lstrip(".").lower() or "png", dpi=110)
-    plt.close(fig)
     return write_bytes_atomic(p, buf.getvalue())

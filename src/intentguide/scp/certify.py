@@ -10,12 +10,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..astro.elements import KeplerElements
 from ..errors import InputError
 from ..safety.draws import MC_DRAWS_PLAN, MC_DRAWS_VERIFY
 from ..safety.figure import plot_safety
 from ..safety.report import report_json, safety_report
 from ..safety.start import koz_of
+from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model, write_json_atomic
 
 if TYPE_CHECKING:  # api imports the solver; verify imports this module
@@ -23,12 +23,6 @@ if TYPE_CHECKING:  # api imports the solver; verify imports this module
 
 __all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety",
            "trajectory_safety", "write_safety"]
-
-
-def _chief(sc: Scenario) -> KeplerElements:
-    c = sc.chief
-    return KeplerElements.from_degrees(c.a_m, c.e, c.i_deg, c.raan_deg, c.argp_deg,
-                                       c.mean_anomaly_deg)
 
 
 def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int = 0,
@@ -66,8 +60,8 @@ def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: 
         raise InputError("drift_orbits", f"must lie in (0, 10] orbits (got {h!r})")
     if mc < 0:
         raise InputError("mc", f"must be >= 0 draws (got {mc})")
-    return safety_report(_chief(sc), ts, x, u, koz_of(sc), sc.beta, h, mc=mc, seed=seed,
-                         truth=truth, status=status)
+    return safety_report(chief_elements(sc.chief), ts, x, u, koz_of(sc), sc.beta, h, mc=mc,
+                         seed=seed, truth=truth, status=status)
 
 
 def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True

@@ -84,10 +84,6 @@ class VerifyReport:
                 + (f"  {c.detail}" if c.detail else "") for c in self.checks]
 
 
-def _chief(sc: Scenario) -> KeplerElements:
-    return chief_elements(sc.chief)
-
-
 def _arrays(traj: dict[str, Any]) -> tuple[Scenario, np.ndarray, np.ndarray, np.ndarray]:
     t = parse_model(traj, Trajectory, "trajectory")
     sc = parse_model(t.scenario, Scenario, "trajectory.scenario")
@@ -154,7 +150,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
             seed: int, truth: bool) -> VerifyReport:
     """The checks of the arrays (t_s (N+1,), pre-impulse qnsROE x (N+1, 6) [m], impulses
     u (N, 3) [m/s]), the waypoints (steps, roe_m) and the stored fuel metric."""
-    chief = _chief(sc)
+    chief = chief_elements(sc.chief)
     koz = koz_of(sc)
     H = sc.drift_orbits
     checks: list[Check] = []
