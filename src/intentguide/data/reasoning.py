@@ -40,7 +40,7 @@ from pydantic import ConfigDict, Field
 
 from .. import seeds
 from ..errors import InputError
-from ..scenario.admissibility import start_sequences, tf_grid, x0_domain
+from ..scenario.admissibility import TF_GRID, start_sequences, tf_grid, x0_domain
 from ..scenario.context import ScenarioContext
 from ..scenario.heuristics import heuristic_waypoints
 from ..scenario.missions import SequenceSpec
@@ -55,9 +55,6 @@ from .shards import ShardedReport, TableSpec, generate_shards, read_sharded
 ROLLOUTS_SCHEMA: Final = "intentguide.reasoning-rollouts/1"
 M_CANDIDATES = 4
 DEFAULT_SHARD_SIZE = 50
-TF_GRID = 6
-"""N values per sequence of the "grid" candidate set (a finer grid changes the label
-rarely: `benchmarks/label_grid.py`, docs/RESULTS.md)."""
 CANDIDATE_SETS = ("grid", "random")
 WAYPOINTER_NAMES = ("neural", "heuristic")
 _MAX_DRAWS = 1000

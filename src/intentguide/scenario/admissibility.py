@@ -135,7 +135,12 @@ def check_waypoints_alone(scenario: Scenario, waypoints: Waypoints) -> None:
                              f"domain {wp.domain!r} (tolerance {DOMAIN_TOL_M:g} m)")
 
 
-def tf_grid(scenario: Scenario, per_sequence: int, tol_m: float = X0_TOL_M
+TF_GRID = 6
+"""N values per sequence of the reasoning labels' grid (`data.reasoning`, a finer grid
+changes the label rarely: `benchmarks/label_grid.py`, docs/RESULTS.md)."""
+
+
+def tf_grid(scenario: Scenario, per_sequence: int = TF_GRID, tol_m: float = X0_TOL_M
             ) -> list[tuple[SequenceSpec, int]]:
     """The admissible grid of a scenario: every admissible sequence from x0's domain (in
     Table-3 order) x `per_sequence` N values spread evenly over its admissible N range

@@ -21,7 +21,7 @@ sequence and near-copies of the greedy t_f, docs/RESULTS.md), in `diverse_order`
    answer (sequences by decreasing best score);
 2. spread: the rest by decreasing log-likelihood, skipping an answer within `gap` steps
    of a proposal of the same sequence, gap = ceil(SPREAD * (N range of the sequence)),
-   SPREAD half the spacing of the label grid (`data.reasoning.TF_GRID`), so neighbouring
+   SPREAD half the spacing of the label grid (`scenario.admissibility.TF_GRID`), so neighbouring
    grid points may both be proposed but near-copies may not;
 3. fill: if fewer than K remain after that, the skipped ones by likelihood.
 Ties by enumeration order. `order="likelihood"` keeps the plain likelihood order (for
@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from ...data.reasoning import TF_GRID
+from ...scenario.admissibility import TF_GRID
 from ...scenario.context import ScenarioContext
 from ...scenario.missions import SequenceSpec, tf_range_s
 from ...schemas import Plan, Scenario
