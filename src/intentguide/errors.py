@@ -10,3 +10,7 @@ class InputError(ValueError):
         self.field = field
         self.expected = expected
         super().__init__(f"{field}: {expected}")
+
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str]]:
+        """Picklable (a worker process's InputError reaches the parent intact)."""
+        return (type(self), (self.field, self.expected))

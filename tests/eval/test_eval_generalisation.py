@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from intentguide.astro.constants import MU_M3PS2, N_MAX, R_E_M
+from intentguide.errors import InputError
 from intentguide.eval.generalisation import (
     ROWS,
     SHIFTS,
@@ -141,3 +142,36 @@ def test_cli_bad_rows_is_one_line(tmp_path):
 
 def test_all_rows_are_known():
     assert len(ROWS) == 14 and ROWS[0] == "paper"
+
+
+def test_unsafe_starts_are_counted_and_left_out_of_the_rates():
+    from intentguide.eval.generalisation import START_UNSAFE, evaluate_case, shifted_scenario
+    from intentguide.safety.start import check_start_clear
+    from intentguide.scenario.context import chief_elements
+
+    # a case of the r_koz = 100 m row whose start drift is inside the sphere (found by search)
+    unsafe = None
+    for i in range(40):
+        sc = shifted_scenario(SEED, i, "rkoz_100m")
+        try:
+            check_start_clear(sc, chief_elements(sc.chief))
+        except InputError:
+            unsafe = i
+            break
+    assert unsafe is not None
+    out = evaluate_case(SEED, "rkoz_100m", unsafe, 2)
+    assert {out[k] for k in out if k.endswith("__status")} == {START_UNSAFE}
+    rows = [_row("r", 0, "converged", "converged", 0.1, 0.2, True, False),
+            {**_row("r", 1, START_UNSAFE, START_UNSAFE, 0.1, 0.2, False, False),
+             "dec_heuristic__status": START_UNSAFE, "dec_neural__status": START_UNSAFE}]
+    s = summarize(pa.Table.from_pylist(rows, schema=SPEC.schema))["r"]
+    assert (s["cases"], s["start_unsafe"]) == (1, 1)
+    assert s["wp_neural_scp_success"]["n"] == 1 and s["wp_neural_scp_success"]["k"] == 1
+
+
+def test_input_errors_survive_a_process_boundary():
+    import pickle
+
+    err = pickle.loads(pickle.dumps(InputError("scenario.x0_roe_m", "is unsafe")))
+    assert isinstance(err, InputError) and (err.field, err.expected, str(err)) == (
+        "scenario.x0_roe_m", "is unsafe", "scenario.x0_roe_m: is unsafe")

@@ -21,7 +21,11 @@ Per case:
   it (`data.reasoning.sample_candidates`, stream 3 of (S, i), solved on the neural
   waypointer): "top-metric win" is `metrics.ranking.wins_metric`.
 A plan or decision the scenario rules out (InputError, e.g. x0 in no domain) is a failed
-case with status "inadmissible".
+case with status "inadmissible". A case whose start is not clear of the keep-out zone
+(x0 or its one-orbit free drift inside it, `safety.start.check_start_clear`: `plan`
+refuses such a start, issue 12; the r_koz rows shift r_koz under a drawn x0) is not a
+planning problem: every status is "start_unsafe" and the rates leave it out (counted per
+row as `start_unsafe`).
 
 Columns per row: SCP success per waypointer (over all cases), the fraction of converged
 trajectories passing verify, the neural/heuristic fuel ratio (median) and the reward
@@ -159,6 +163,10 @@ def _solver() -> Any:
     return SCPStageSolver()
 
 
+START_UNSAFE = "start_unsafe"
+"""Status of every column of a case whose start is not clear (module docstring)."""
+
+
 def _failed(status: str) -> dict[str, Any]:
     return {"status": status, "metrics": None, "verified": None}
 
@@ -196,11 +204,22 @@ def evaluate_case(seed: int, row: str, case: int, search: int) -> dict[str, Any]
     """The table row of case `case` of shift `row` (module docstring)."""
     from ..pipeline.decision import DecisionEngine, StageEvaluator, decide
     from ..pipeline.stages import HeuristicReasoner
+    from ..safety.start import check_start_clear
+    from ..scenario.context import chief_elements
 
     sc = shifted_scenario(seed, case, row)
     intent = list(sc.intent or [])
     out: dict[str, Any] = {"row": row, "case": case, "mission": sc.mission, "intent": intent,
                            "ood": sorted({o.feature for o in out_of_distribution(sc)})}
+    try:
+        check_start_clear(sc, chief_elements(sc.chief))
+    except InputError:
+        for w in WAYPOINTERS:
+            out.update({f"wp_{w}__status": START_UNSAFE, f"wp_{w}__verified": None,
+                        f"wp_{w}__fuel_mps": None, f"wp_{w}__reward": None})
+        for r in REASONERS:
+            out.update({f"dec_{r}__status": START_UNSAFE, f"dec_{r}__top1": False})
+        return out
     try:
         plan = heuristic_plan(sc, stream_rng(seed, case, seeds.EVAL_PLAN))
     except InputError:
@@ -279,8 +298,10 @@ def summarize(table: pa.Table) -> dict[str, Any]:
     d = table.to_pylist()
     out: dict[str, Any] = {}
     for row in dict.fromkeys(r["row"] for r in d):
-        g = [r for r in d if r["row"] == row]
-        s: dict[str, Any] = {"cases": len(g), "ood": sorted({f for r in g for f in r["ood"]}),
+        g_all = [r for r in d if r["row"] == row]
+        g = [r for r in g_all if r["wp_heuristic__status"] != START_UNSAFE]
+        s: dict[str, Any] = {"cases": len(g), "start_unsafe": len(g_all) - len(g),
+                             "ood": sorted({f for r in g_all for f in r["ood"]}),
                              "inadmissible": sum(r["wp_heuristic__status"] == "inadmissible"
                                                  for r in g)}
         for w in WAYPOINTERS:
@@ -308,6 +329,8 @@ def summarize(table: pa.Table) -> dict[str, Any]:
 def degradation(s: dict[str, Any]) -> list[str]:
     """Which learned stage degrades on a row (issue 15 thresholds); a row whose every case
     is inadmissible (no plan can be formed) is no stage's degradation."""
+    if s["cases"] == 0:
+        return ["no clear start"]
     if s["inadmissible"] == s["cases"]:
         return ["all inadmissible"]
     out = []
@@ -338,11 +361,13 @@ def markdown(summary: dict[str, Any], meta: dict[str, Any]) -> str:
              "cases both converge; top-1 win: the decision's chosen trajectory beats the "
              "three pool alternatives on the intent's top metric (H/N reasoner, search "
              "on the neural waypointer).", "",
-             "| row | OOD features | WP H SCP | WP N SCP | WP H verified | WP N verified "
-             "| fuel N/H | reward N-H | top-1 win H | top-1 win N | degrades |",
-             "|" + "---|" * 11]
+             "| row | cases (unsafe starts left out) | OOD features | WP H SCP | WP N SCP "
+             "| WP H verified | WP N verified | fuel N/H | reward N-H | top-1 win H "
+             "| top-1 win N | degrades |",
+             "|" + "---|" * 12]
     for row, s in summary.items():
-        cells = [row, ", ".join(s["ood"]) or "-",
+        n = f"{s['cases']}" + (f" (+{s['start_unsafe']})" if s.get("start_unsafe") else "")
+        cells = [row, n, ", ".join(s["ood"]) or "-",
                  _fmt(s["wp_heuristic_scp_success"]), _fmt(s["wp_neural_scp_success"]),
                  _fmt(s["wp_heuristic_verified"]), _fmt(s["wp_neural_verified"]),
                  _num(s["fuel_ratio_median"], ".2f"), _num(s["reward_diff_mean"], "+.2f"),
