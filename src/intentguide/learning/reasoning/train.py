@@ -17,10 +17,12 @@ seeded shuffling. The time budget makes the number of steps machine-dependent; w
 
 Early stopping: every `eval_every` steps and at the end, the loss on `val_examples`
 validation examples (scenarios never trained on) is measured and the trained weights of
-the lowest one are kept and restored at the end. The targets are noisy (the annotator's
-choice depends on candidates the model never sees), so past the point where the model has
-learnt what the inputs predict it starts to memorise the training scenarios' outcomes:
-held-out loss rises while training loss keeps falling (measured: docs/RESULTS.md).
+the lowest one are kept and restored at the end. With the paper's labels the targets are
+noisy (the annotator's choice depends on four random candidates the model never sees) and
+held-out loss rises once the model memorises the training scenarios' outcomes; with the
+grid labels (the default data) the target is a function of the input, but its decision
+part still stops improving on held-out scenarios before the training one does
+(docs/RESULTS.md, "Reasoning model").
 """
 
 from __future__ import annotations
