@@ -19,6 +19,15 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
 LOGIT_TOL = 1e-4
+LOGIT_REL_TOL = 2e-5
+"""float32 forwards in another operation order agree to a few 1e-6 of the logit scale; a
+threaded BLAS under load reorders its sums (measured: 0 to 7e-6 at |logit| 17 on an idle
+machine, one failure at 1e-4 absolute in a loaded fresh-clone run), so the bound scales
+with the largest logit; bf16 or a wrong kernel would be off by about 1e-2 of it."""
+
+
+def _tol(ref: np.ndarray) -> float:
+    return max(LOGIT_TOL, LOGIT_REL_TOL * float(np.abs(ref).max()))
 
 
 @pytest.fixture(scope="module", params=["torch", "numpy"])
@@ -74,12 +83,12 @@ def test_logits_match_transformers(both):
         with torch.inference_mode():
             a = ref.model(input_ids=ids).logits.numpy()
             b = _np(lean.model(input_ids=x).logits)
-            assert np.abs(a - b).max() < LOGIT_TOL
+            assert np.abs(a - b).max() < _tol(a)
             # incremental: a cached prefix, then the rest
             cut = ids.shape[1] - 5
             out = lean.model(input_ids=x[:, :cut], use_cache=True)
             inc = lean.model(input_ids=x[:, cut:], past_key_values=out.past_key_values)
-            assert np.abs(_np(inc.logits) - a[:, cut:]).max() < LOGIT_TOL
+            assert np.abs(_np(inc.logits) - a[:, cut:]).max() < _tol(a)
 
 
 @pytest.mark.slow
