@@ -48,7 +48,7 @@ def _pct(values: Sequence[float], q: float) -> float | None:
 
 
 def evaluate_decoder(decoder: Decoder, rows: Sequence[dict[str, Any]], *,
-                     unconstrained: bool = True, recall_k: Sequence[int] = RECALL_K,
+                     unconstrained: bool = True, recall: bool = True,
                      progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """{"summary": ..., "rows": [...]} over example rows (module docstring)."""
     from .propose import propose
@@ -73,8 +73,8 @@ def evaluate_decoder(decoder: Decoder, rows: Sequence[dict[str, Any]], *,
             "reason_metrics": got,
             "reason_match": len(set(got) & set(r["intent"][:2]))}
         rec["exact_decision"] = rec["exact_b_seq"] and rec["tf_abs_err_s"] < 1e-6
-        if recall_k:
-            props = propose(decoder, sc, r["intent"], max(recall_k)).proposals
+        if recall:  # the label's rank among the first max(RECALL_K) proposals
+            props = propose(decoder, sc, r["intent"], max(RECALL_K)).proposals
             target = (tuple(r["b_seq"]), round(r["tf_s"] / sc.dt_s))
             rec["label_rank"] = next((p.rank for p in props if (
                 tuple(p.plan.b_seq), round(p.plan.tf_s / sc.dt_s)) == target), None)

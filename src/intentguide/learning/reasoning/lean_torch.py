@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .lean_output import LeanOutput
+from .lean_output import LeanOutput, Qwen2Dims
 
 
 def _rms_norm(x: Any, w: Any, eps: float) -> Any:
@@ -38,20 +38,10 @@ class LeanQwen2(_module_base()):  # type: ignore[misc]
         import torch
 
         super().__init__()
-        self.hidden = int(config["hidden_size"])
-        self.n_layers = int(config["num_hidden_layers"])
-        self.n_heads = int(config["num_attention_heads"])
-        self.n_kv = int(config["num_key_value_heads"])
-        self.head_dim = int(config.get("head_dim") or self.hidden // self.n_heads)
-        self.eps = float(config["rms_norm_eps"])
-        rope = config.get("rope_parameters") or {}
-        theta = float(rope.get("rope_theta", config.get("rope_theta", 10000.0)))
-        if rope.get("rope_type", "default") != "default":
-            raise ValueError(f"rope_type {rope.get('rope_type')!r} is not supported")
-        if config.get("hidden_act", "silu") != "silu":
-            raise ValueError(f"hidden_act {config.get('hidden_act')!r} is not supported")
-        if config.get("use_sliding_window"):
-            raise ValueError("sliding-window attention is not supported")
+        dims = Qwen2Dims.from_config(config)
+        self.hidden, self.n_layers, self.n_heads = dims.hidden, dims.n_layers, dims.n_heads
+        self.n_kv, self.head_dim, self.eps = dims.n_kv, dims.head_dim, dims.eps
+        theta = dims.rope_theta
         # inv_freq = theta^(-2i/d) (RoFormer, Su et al. 2021; modeling_rope_utils default)
         inv = 1.0 / theta ** (torch.arange(0, self.head_dim, 2, dtype=torch.float32)
                               / self.head_dim)
