@@ -102,6 +102,10 @@ def test_rank0_is_the_greedy_answer_and_likelihood_ranks_follow_scores(reasoner,
     assert scores == sorted(scores, reverse=True)
     for p in ps[:5]:
         check_plan(sc, p.plan)
+    # a caller's own greedy answer (the reasoner evaluation's) gives the same proposals
+    d = reasoner.decoder.decode(sc, intent)
+    assert propose(reasoner.decoder, sc, intent, 8, greedy=d).proposals == propose(
+        reasoner.decoder, sc, intent, 8).proposals
 
 
 @pytest.mark.slow

@@ -79,15 +79,9 @@ DEFAULT_SEARCH = 8
 def candidate_rows(decision: Any, top: int = TOP_CANDIDATES) -> list[list[str]]:
     """Rows of the candidates table: the chosen one first, then the others in the order
     of the selection (`pipeline.selection`), non-converged ones last by rank."""
-    from ..pipeline.selection import oriented
-
     cands = decision.candidates()
-    conv = [i for i, c in enumerate(cands) if c["status"] == "converged" and c["metrics"]]
-    order = sorted(conv, key=lambda i: (i != decision.chosen, tuple(
-        -oriented(cands[i]["metrics"], m) for m in decision.intent), i))
-    order += [i for i in range(len(cands)) if i not in conv]
     rows = []
-    for i in order[:top]:
+    for i in decision.display_order()[:top]:
         c = cands[i]
         m = (c["metrics"] or {}) if c["status"] == "converged" else {}  # no fake results
         rows.append(["*" if i == decision.chosen else "", str(c["rank"]),

@@ -231,16 +231,9 @@ def decision_of(decision: Any) -> dict[str, Any]:
     in both observation readings and the order of the page's table (the chosen first, then
     the strict lexicographic order of the intent, non-converged last by rank; as the
     CLI's table)."""
-    from ..pipeline.selection import oriented
-
-    cands = decision.candidates()
-    conv = [i for i, c in enumerate(cands) if c["status"] == "converged" and c["metrics"]]
-    order = sorted(conv, key=lambda i: (i != decision.chosen, tuple(
-        -oriented(cands[i]["metrics"], m) for m in decision.intent), i))
-    order += [i for i in range(len(cands)) if i not in conv]
     return {"reason": decision.reason, "chosen": decision.chosen,
             "chosen_paper": decision.chosen_paper, "attempt": decision.attempt,
-            "answers": decision.answers, "order": order,
+            "answers": decision.answers, "order": decision.display_order(),
             "timings_s": dict(decision.timings_s)}
 
 

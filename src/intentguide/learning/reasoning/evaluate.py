@@ -74,7 +74,7 @@ def evaluate_decoder(decoder: Decoder, rows: Sequence[dict[str, Any]], *,
             "reason_match": len(set(got) & set(r["intent"][:2]))}
         rec["exact_decision"] = rec["exact_b_seq"] and rec["tf_abs_err_s"] < 1e-6
         if recall:  # the label's rank among the first max(RECALL_K) proposals
-            props = propose(decoder, sc, r["intent"], max(RECALL_K)).proposals
+            props = propose(decoder, sc, r["intent"], max(RECALL_K), greedy=d).proposals
             target = (tuple(r["b_seq"]), round(r["tf_s"] / sc.dt_s))
             rec["label_rank"] = next((p.rank for p in props if (
                 tuple(p.plan.b_seq), round(p.plan.tf_s / sc.dt_s)) == target), None)

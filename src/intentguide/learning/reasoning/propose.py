@@ -240,8 +240,10 @@ def diverse_order(answers: Sequence[Answer], scores: Sequence[float], first: int
 
 
 def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
-            order: str = "diverse") -> Proposals:
-    """The top k answers (module docstring); k >= 1."""
+            order: str = "diverse", greedy: Any = None) -> Proposals:
+    """The top k answers (module docstring); k >= 1. `greedy`: the decoder's constrained
+    greedy answer for this scenario and intent when the caller already has it (it is not
+    decoded again; the evaluation of the reasoner passes its own)."""
     if k < 1:
         raise ValueError("k must be >= 1")
     if order not in ORDERS:
@@ -260,7 +262,8 @@ def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
         scores = list((score_tails_tree if lean else score_tails)(decoder, pre.logits,
                                                                   pre.past, tails))
     t2 = time.perf_counter()
-    greedy = decoder.decode(scenario, list(intent), prefix=pre)
+    if greedy is None:
+        greedy = decoder.decode(scenario, list(intent), prefix=pre)
     t_dec = (t1 - t0) + (time.perf_counter() - t2)
     t_score = t2 - t1
     key0 = (tuple(greedy.b_seq or ()), round((greedy.tf_s or 0.0) / dt))
