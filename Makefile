@@ -60,12 +60,16 @@ schemas: $(STAMP)
 MODELS := src/intentguide/assets/models
 WORKERS ?= 2
 
+# The waypointer learns from the paper's distribution and a broad one (issue 15: chief orbit,
+# r_koz and beta over wider ranges; scenario.sampling).
 train-waypointer: $(STAMP)
 	$(BIN)/intentguide datagen --count 50000 --seed 1 --out data/rollouts --workers $(WORKERS)
-	$(BIN)/intentguide train-waypointer --data data/rollouts --out $(MODELS)/waypointer-weighted \
-	  --weighted --seed 0 --threads 1 & p1=$$!; \
-	$(BIN)/intentguide train-waypointer --data data/rollouts --out $(MODELS)/waypointer-unweighted \
-	  --unweighted --seed 0 --threads 1 & p2=$$!; \
+	$(BIN)/intentguide datagen --count 25000 --seed 3 --distribution broad \
+	  --out data/rollouts-broad --workers $(WORKERS)
+	$(BIN)/intentguide train-waypointer --data data/rollouts --data data/rollouts-broad \
+	  --out $(MODELS)/waypointer-weighted --weighted --seed 0 --threads 1 & p1=$$!; \
+	$(BIN)/intentguide train-waypointer --data data/rollouts --data data/rollouts-broad \
+	  --out $(MODELS)/waypointer-unweighted --unweighted --seed 0 --threads 1 & p2=$$!; \
 	wait $$p1; r1=$$?; wait $$p2; r2=$$?; [ $$r1 -eq 0 ] && [ $$r2 -eq 0 ]
 
 evaluate-waypoints: $(STAMP)

@@ -14,7 +14,11 @@ changed the e2e schema and content hash; every old cell is unchanged in the tole
 reading (re-pinned, e2e entry only); the diverse proposal order of the decision stage
 (issue 13: every sequence covered, near-copies of a proposed t_f suppressed) changed the
 neural+search row's choices only (re-pinned, e2e entry only); the reasoner retrained on
-grid labels (issue 13) changed the neural rows' choices (re-pinned, e2e entry only).
+grid labels (issue 13) changed the neural rows' choices (re-pinned, e2e entry only); the
+waypointer retrained on the paper's and the broad distribution (issue 15) changed the
+neural waypointer's outputs: the rollouts (neural waypointer), waypoint-eval (neural
+methods) and e2e entries were re-pinned; datagen (heuristic waypoints) and the examples
+are unchanged.
 
 Regenerate (only for an intended change of outputs, and say so in the commit):
 `python tests/test_pinned_outputs.py > tests/fixtures/pinned_outputs.json`.

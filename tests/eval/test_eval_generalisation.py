@@ -18,6 +18,7 @@ from intentguide.eval.generalisation import (
     SHIFTS,
     SPEC,
     START_OFFSET_M,
+    _ood_cell,
     evaluate_generalisation,
     shifted_scenario,
     summarize,
@@ -51,6 +52,8 @@ def test_other_rows_change_only_their_feature():
     for i in range(3):
         base = sample_scenario(SEED, i)
         for row, s in SHIFTS.items():
+            if s.distribution != "paper":
+                continue
             sc = shifted_scenario(SEED, i, row)
             assert sc.mission == base.mission and sc.intent == base.intent
             assert sc.r_koz_m == (s.r_koz_m or base.r_koz_m)
@@ -67,14 +70,24 @@ def test_other_rows_change_only_their_feature():
 
 
 def test_rows_name_their_out_of_distribution_feature():
+    # the reasoner was trained on the paper's distribution only; the waypointer on the
+    # paper's and the broad one, which covers every orbit, r_koz and beta row
     want = {"paper": set(), "inc_51.6deg": set(), "alt_400km": {"chief_altitude"},
             "alt_1200km": {"chief_altitude"}, "inc_0.5deg": {"chief_inclination"},
             "ecc_0.001": {"chief_eccentricity"}, "ecc_0.01": {"chief_eccentricity"},
             "rkoz_10m": {"r_koz"}, "rkoz_100m": {"r_koz"}, "beta_3": {"beta"},
             "x0_off_5m": {"x0_distance_to_domain"}}
     for row, feats in want.items():
-        got = {o.feature for o in out_of_distribution(shifted_scenario(SEED, 0, row))}
-        assert got == feats, row
+        sc = shifted_scenario(SEED, 0, row)
+        assert {o.feature for o in out_of_distribution(sc, ("reasoner",))} == feats, row
+        wp = {o.feature for o in out_of_distribution(sc, ("waypointer",))}
+        assert wp == (feats & {"x0_distance_to_domain"}), row
+
+
+def test_ood_cell_groups_by_stage():
+    assert _ood_cell([]) == "-"
+    assert _ood_cell(["reasoner:beta", "reasoner:r_koz", "waypointer:r_koz"]) == (
+        "W: r_koz; R: beta, r_koz")
 
 
 def _row(row, case, wh, wn, fh, fn, th, tn):
@@ -118,8 +131,10 @@ def test_run_resumes_and_extends(tmp_path):
     assert json_safe(summarize(table)) == stored
     assert set(res["rows"]) == set(rows)
     off = res["rows"]["x0_off_5m"]  # main has no start-state tolerance: x0 in no domain
-    assert off["wp_neural_scp_success"]["k"] == 0 and "x0_distance_to_domain" in off["ood"]
-    assert "| rkoz_100m | r_koz |" in (tmp_path / "generalisation.md").read_text()
+    assert off["wp_neural_scp_success"]["k"] == 0
+    assert "waypointer:x0_distance_to_domain" in off["ood"]
+    md = (tmp_path / "generalisation.md").read_text().splitlines()
+    assert "| R: r_koz |" in next(ln for ln in md if ln.startswith("| rkoz_100m |"))
     first = (tmp_path / "cases" / "shard-00000.parquet").read_bytes()
     res2 = evaluate_generalisation(2, SEED, tmp_path, rows=rows, search=2, shard_cases=1)
     assert res2["rows"]["paper"]["cases"] == 2
@@ -141,7 +156,13 @@ def test_cli_bad_rows_is_one_line(tmp_path):
 
 
 def test_all_rows_are_known():
-    assert len(ROWS) == 14 and ROWS[0] == "paper"
+    assert len(ROWS) == 15 and ROWS[0] == "paper" and ROWS[-1] == "broad"
+
+
+def test_broad_row_is_the_broad_sampler():
+    for i in range(3):
+        assert shifted_scenario(SEED, i, "broad") == sample_scenario(SEED, i,
+                                                                     distribution="broad")
 
 
 def test_unsafe_starts_are_counted_and_left_out_of_the_rates():

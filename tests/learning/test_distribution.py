@@ -1,5 +1,7 @@
 """Out-of-distribution detection: the training ranges are those of the sampler the shipped
-models were trained on, every feature outside is named, and `plan` warns and records it."""
+models were trained on (the reasoner: the paper's distribution; the waypointer: the
+paper's and the broad one, as its model card says), every feature outside is named, and
+`plan` warns and records it."""
 
 from __future__ import annotations
 
@@ -11,10 +13,12 @@ from typer.testing import CliRunner
 
 from intentguide.cli import app
 from intentguide.learning.distribution import (
+    TRAINING_DISTRIBUTIONS,
     TRAINING_RANGES,
     out_of_distribution,
     scenario_features,
 )
+from intentguide.learning.waypoints import shipped_model_dir
 from intentguide.pipeline.run import learned_out_of_distribution
 from intentguide.scenario.sampling import sample_scenario
 from intentguide.schemas import default_scenario
@@ -28,11 +32,32 @@ def test_training_cases_are_in_distribution():
 
 
 def test_ranges_are_the_samplers():
-    rng = {r.name: (r.lo, r.hi) for r in TRAINING_RANGES["waypointer"]}
+    rng = {r.name: (r.lo, r.hi) for r in TRAINING_RANGES["reasoner"]}
     seen = [scenario_features(sample_scenario(3, i)) for i in range(60)]
     assert rng["r_koz"] == (min(f["r_koz"] for f in seen), max(f["r_koz"] for f in seen))
     assert rng["beta"] == (min(f["beta"] for f in seen), max(f["beta"] for f in seen))
-    assert TRAINING_RANGES["reasoner"] == TRAINING_RANGES["waypointer"]
+    wide = {r.name: (r.lo, r.hi) for r in TRAINING_RANGES["waypointer"]}
+    broad = [scenario_features(sample_scenario(3, i, distribution="broad"))
+             for i in range(200)]
+    for name in ("chief_altitude", "chief_inclination", "chief_eccentricity", "r_koz",
+                 "beta", "steps_per_orbit"):
+        lo, hi = wide[name]
+        assert lo <= rng[name][0] and rng[name][1] <= hi, name  # the hull holds the paper's
+        v = [f[name] for f in broad]
+        assert lo <= min(v) and max(v) <= hi, name
+        if name != "steps_per_orbit":  # the draws reach both ends of the range
+            assert min(v) < lo + 0.1 * (hi - lo) and max(v) > hi - 0.1 * (hi - lo), name
+    assert out_of_distribution(sample_scenario(3, 0, distribution="broad"),
+                               ("waypointer",)) == []
+
+
+@pytest.mark.parametrize("name", ["waypointer-weighted", "waypointer-unweighted"])
+def test_waypointer_ranges_match_its_model_card(name):
+    card = json.loads((shipped_model_dir(name) / "model_card.json").read_text())
+    ds = card["dataset"]
+    dists = tuple((p["config"] or {}).get("distribution", "paper")
+                  for p in ds.get("parts") or [ds])
+    assert dists == TRAINING_DISTRIBUTIONS["waypointer"]
 
 
 @pytest.mark.parametrize(("update", "features"), [
@@ -42,9 +67,8 @@ def test_ranges_are_the_samplers():
 ])
 def test_every_feature_outside_is_named(update, features):
     sc = default_scenario().model_copy(update=update)
-    got = out_of_distribution(sc)
-    assert {(o.stage, o.feature) for o in got} == {(s, f) for s in ("waypointer", "reasoner")
-                                                   for f in features}
+    got = out_of_distribution(sc, ("reasoner",))
+    assert {(o.stage, o.feature) for o in got} == {("reasoner", f) for f in features}
     for o in got:
         assert not o.lo <= o.value <= o.hi
         assert o.feature in o.message() and f"{o.lo:.6g}" in o.message()
@@ -55,13 +79,19 @@ def test_chief_and_start_features():
     chief = sc.chief.model_copy(update={"a_m": sc.chief.a_m + 800e3, "i_deg": 97.8,
                                         "e": 0.01})
     x0 = np.asarray(sc.x0_roe_m) + np.array([3.0, 0, 0, 0, 4.0, 0])  # 5 m off domain b
-    got = out_of_distribution(sc.model_copy(update={"chief": chief,
-                                                    "x0_roe_m": x0.tolist()}),
-                              ("waypointer",))
+    moved = sc.model_copy(update={"chief": chief, "x0_roe_m": x0.tolist()})
+    got = out_of_distribution(moved, ("reasoner",))
     assert [o.feature for o in got] == ["chief_altitude", "chief_inclination",
                                         "chief_eccentricity", "steps_per_orbit",
                                         "x0_distance_to_domain"]
     assert got[-1].value == pytest.approx(5.0)
+    # the waypointer's broad training covers the orbit; dt kept at 900 s is outside
+    got = out_of_distribution(moved, ("waypointer",))
+    assert [o.feature for o in got] == ["steps_per_orbit", "x0_distance_to_domain"]
+    far = sc.model_copy(update={"chief": sc.chief.model_copy(update={
+        "a_m": sc.chief.a_m + 2000e3}), "r_koz_m": 150.0})
+    assert [o.feature for o in out_of_distribution(far, ("waypointer",))] == [
+        "chief_altitude", "steps_per_orbit", "r_koz"]
 
 
 class _Stage:
@@ -70,7 +100,7 @@ class _Stage:
 
 
 def test_only_used_learned_stages_warn():
-    sc = default_scenario().model_copy(update={"r_koz_m": 60.0})
+    sc = default_scenario().model_copy(update={"r_koz_m": 150.0})
     n, h = _Stage("neural"), _Stage("heuristic")
     assert {o.stage for o in learned_out_of_distribution(sc, n, n, None, None)} == {
         "reasoner", "waypointer"}
@@ -82,7 +112,7 @@ def test_only_used_learned_stages_warn():
 
 def test_plan_warns_and_records(tmp_path):
     sc = default_scenario().model_dump(mode="json", by_alias=True)
-    sc["r_koz_m"] = 60.0
+    sc["r_koz_m"] = 8.0
     path = tmp_path / "sc.json"
     path.write_text(json.dumps(sc))
     out = tmp_path / "out"
@@ -91,11 +121,11 @@ def test_plan_warns_and_records(tmp_path):
                                    "--search", "1", "--no-verify"], catch_exceptions=False)
     assert res.exit_code == 0, res.stderr
     warn = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
-    assert warn == ["warning: waypointer: r_koz = 60 m is outside the training range "
-                    "[20, 40] m; results may degrade (docs/RESULTS.md, generalisation)"]
+    assert warn == ["warning: waypointer: r_koz = 8 m is outside the training range "
+                    "[10, 100] m; results may degrade (docs/RESULTS.md, generalisation)"]
     run = json.loads((out / "run.json").read_text())
     assert run["out_of_distribution"] == [{"stage": "waypointer", "feature": "r_koz",
-                                           "value": 60.0, "range": [20.0, 40.0],
+                                           "value": 8.0, "range": [10.0, 100.0],
                                            "unit": "m"}]
     res = CliRunner().invoke(app, ["plan", "--scenario", "default", "--out",
                                    str(tmp_path / "o2"), "--reasoning", "heuristic",

@@ -132,3 +132,11 @@ def propagate_linear(chief: KeplerElements, x0_m: np.ndarray, t_s: np.ndarray,
     for j in range(N):  # sequential recursion; matrices are built batched above
         x[j + 1] = Phi[j] @ (x[j] + post[j])
     return x
+
+
+def free_drift_rtn(chief: KeplerElements, x0_m: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """RTN positions (T, 3) [m] of the free drift from qnsROE x0 at t = 0, sampled at t_s
+    (T,): Psi_pos(t) Phi(t, 0) x0 (the linear J2 model of the SCP)."""
+    t = np.asarray(t_s, float)
+    x = stm_j2(chief, 0.0, t) @ np.asarray(x0_m, float)                      # (T, 6)
+    return np.einsum("tab,tb->ta", rtn_map(chief, t)[:, :3, :], x)

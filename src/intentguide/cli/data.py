@@ -107,6 +107,11 @@ def datagen_cmd(
     shard_size: int = typer.Option(500, "--shard-size", help="samples per Parquet shard"),
     mission: str | None = typer.Option(None, "--mission", help="circumnavigation | flyby | "
                                        "ducking (default: drawn per sample)"),
+    distribution: str = typer.Option("paper", "--distribution", help="paper (Table 4: the "
+                                     "ISS-like chief, r_koz 20-40 m, beta 0.75-2) | broad "
+                                     "(chief altitude 350-1250 km, inclination 0.5-98 deg, "
+                                     "eccentricity 0-0.01, r_koz 10-100 m, beta 0.75-3; "
+                                     "scenario.sampling)"),
     max_iterations: int | None = typer.Option(None, "--max-iterations",
                                               help="SCP iteration limit (default: "
                                               "SCPSettings)"),
@@ -131,10 +136,13 @@ def datagen_cmd(
     positive("--workers", w)
     check_backend(backend, address, w)
     scp = mission_and_scp(mission, max_iterations)
+    from ..scenario.sampling import check_distribution
+
+    check_distribution(distribution)
     try:
         config = DatagenConfig.model_validate({"count": count, "seed": seed,
                                                "shard_size": shard_size, "mission": mission,
-                                               "scp": scp})
+                                               "distribution": distribution, "scp": scp})
     except ValidationError as err:
         raise error_line("config", err) from None
 

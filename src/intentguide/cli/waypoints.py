@@ -17,8 +17,9 @@ _LOG_EVERY_EPOCHS = 10
 
 @command("train-waypointer")
 def train_waypointer_cmd(
-    data: Path = typer.Option(..., "--data", help="rollout dataset directory (shards + "
-                              "manifest.json, from `intentguide datagen`)"),
+    data: list[Path] = typer.Option(..., "--data", help="rollout dataset directory (shards + "
+                                    "manifest.json, from `intentguide datagen`); repeat it to "
+                                    "train on several datasets concatenated"),
     out: Path = typer.Option(..., "--out", help="model directory to write (model.safetensors, "
                              "config.json, model_card.json)"),
     weighted: bool = typer.Option(True, "--weighted/--unweighted",
@@ -66,7 +67,7 @@ def train_waypointer_cmd(
                   f"  val {rec['val_loss']:.4f}  best epoch {rec['best_epoch']}  "
                   f"{rec['elapsed_s']:.1f} s", file=sys.stderr, flush=True)
 
-    rep = train_waypointer(data, out, config, log)
+    rep = train_waypointer(data if len(data) > 1 else data[0], out, config, log)
     c = rep.card
     tr, ds, mt = c["training"], c["dataset"], c["metrics"]
     skipped = sum(ds["skipped"].values())

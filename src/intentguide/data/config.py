@@ -1,7 +1,9 @@
 """The dataset's typed config and its columns (schema `intentguide.dataset/1`).
 
 The config is everything the content of the dataset depends on: count, seed, shard size,
-mission, the full SCP settings and the reward's lambda. It is saved in the manifest; a
+mission, the scenario distribution (`scenario.sampling.DISTRIBUTIONS`; recorded only when
+it is not the paper's, so the paper datasets' configs are those of before), the full SCP
+settings and the reward's lambda. It is saved in the manifest; a
 rerun into the same directory must present the same config (resume), and the number of
 workers or the backend is deliberately not part of it (the content does not depend on it).
 """
@@ -23,9 +25,20 @@ DATASET_SCHEMA: Final = "intentguide.dataset/1"
 DEFAULT_SHARD_SIZE = 500
 
 
-def fixed_parameters() -> dict[str, Any]:
+def fixed_parameters(distribution: str = "paper") -> dict[str, Any]:
     """Scenario parameters common to every sample, fixed by scenario.sampling (Table 4):
-    recorded in the manifest, not settable."""
+    recorded in the manifest, not settable. The broad distribution fixes only RAAN and the
+    argument of perigee (each row has its chief and dt: BROAD_FIELDS)."""
+    if distribution == "broad":
+        from ..scenario import sampling as sp
+
+        return {"distribution": "broad",
+                "chief": {k: DEFAULT_CHIEF[k] for k in ("raan_deg", "argp_deg")},
+                "ranges": {"altitude_km": list(sp.BROAD_ALTITUDE_KM),
+                           "i_deg": list(sp.BROAD_INCLINATION_DEG),
+                           "e": list(sp.BROAD_ECCENTRICITY),
+                           "r_koz_m": list(sp.BROAD_R_KOZ_M), "beta": list(sp.BROAD_BETA),
+                           "steps_per_orbit": sp.BROAD_STEPS_PER_ORBIT}}
     return {"dt_s": DT_S, "chief": {k: v for k, v in DEFAULT_CHIEF.items()
                                     if k != "mean_anomaly_deg"}}
 
@@ -85,9 +98,22 @@ class DatagenConfig(ScpConfig):
     seed: int = Field(ge=0)
     shard_size: int = Field(DEFAULT_SHARD_SIZE, ge=1)
     mission: Mission | None = Field(None, description="None: the mission is drawn per sample")
+    distribution: Literal["paper", "broad"] = Field(
+        "paper", description="scenario distribution (scenario.sampling.DISTRIBUTIONS)")
     scp: dict[str, Any] = Field(default_factory=default_scp_settings,
                                 description="all SCPSettings fields (overrides merged in)")
     reward_lambda: Finite = Field(REWARD_LAMBDA, ge=0.0)
+
+    def to_json(self) -> dict[str, Any]:
+        out = super().to_json()
+        if out.get("distribution") == "paper":  # configs of paper datasets as before
+            del out["distribution"]
+        return out
+
+    @property
+    def spec_fields(self) -> tuple[tuple[str, pa.DataType], ...]:
+        """The deterministic fields of this dataset's rows."""
+        return dataset_fields(self.distribution)
 
     @property
     def n_shards(self) -> int:
@@ -112,11 +138,38 @@ DETERMINISTIC_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
     ("observation", _F), ("observation_steps", _I), ("safety_margin_m", _F), ("reward", _F),
     ("max_violation", _F), ("diagnosis", _S),
 )
+BROAD_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
+    # the broad distribution's per-row chief (mean elements) and step (after the rest)
+    ("chief_a_m", _F), ("chief_e", _F), ("chief_i_deg", _F), ("chief_raan_deg", _F),
+    ("chief_argp_deg", _F), ("dt_s", _F),
+)
 NONDETERMINISTIC_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
     ("wall_s", _F), ("time_conic_s", _F), ("time_linearize_s", _F),
 )
 DETERMINISTIC_COLUMNS = tuple(n for n, _ in DETERMINISTIC_FIELDS)
 NONDETERMINISTIC_COLUMNS = tuple(n for n, _ in NONDETERMINISTIC_FIELDS)
-ARROW_SCHEMA = pa.schema([pa.field(n, t) for n, t in
-                          DETERMINISTIC_FIELDS + NONDETERMINISTIC_FIELDS],
-                         metadata={"schema": DATASET_SCHEMA})
+
+
+def dataset_fields(distribution: str = "paper") -> tuple[tuple[str, pa.DataType], ...]:
+    """Deterministic fields of a dataset of `distribution` (broad: BROAD_FIELDS added)."""
+    return DETERMINISTIC_FIELDS + (BROAD_FIELDS if distribution == "broad" else ())
+
+
+def deterministic_columns(distribution: str = "paper") -> tuple[str, ...]:
+    return tuple(n for n, _ in dataset_fields(distribution))
+
+
+def arrow_schema(distribution: str = "paper") -> pa.Schema:
+    """The Arrow schema of a dataset of `distribution`."""
+    return pa.schema([pa.field(n, t) for n, t in
+                      dataset_fields(distribution) + NONDETERMINISTIC_FIELDS],
+                     metadata={"schema": DATASET_SCHEMA})
+
+
+def manifest_distribution(manifest: dict[str, Any]) -> str:
+    """The distribution a dataset manifest's config names ("paper" when it names none)."""
+    cfg = manifest.get("config") or {}
+    return str(cfg.get("distribution", "paper")) if isinstance(cfg, dict) else "paper"
+
+
+ARROW_SCHEMA = arrow_schema("paper")

@@ -26,6 +26,8 @@ from .config import (
     DATASET_SCHEMA,
     DETERMINISTIC_COLUMNS,
     DatagenConfig,
+    arrow_schema,
+    deterministic_columns,
     fixed_parameters,
 )
 from .sample import run_chunk
@@ -37,6 +39,13 @@ ProgressFn = Callable[[int, int], None]
 
 DATASET_SPEC = TableSpec(ARROW_SCHEMA, DETERMINISTIC_COLUMNS)
 """The dataset's columns; the deterministic ones are hashed (`store.content_hash`)."""
+
+
+def dataset_spec(distribution: str = "paper") -> TableSpec:
+    """The columns of a dataset of `distribution` (broad: with its per-row chief)."""
+    if distribution == "paper":
+        return DATASET_SPEC
+    return TableSpec(arrow_schema(distribution), deterministic_columns(distribution))
 
 
 @dataclass
@@ -67,11 +76,11 @@ def generate_dataset(out_dir: str | Path, config: DatagenConfig, *, backend: str
     cfg = config.to_json()
     rep = generate_shards(
         out_dir, schema_name=DATASET_SCHEMA, config_json=cfg, count=config.count,
-        shard_size=config.shard_size, spec=DATASET_SPEC, task_fn=run_chunk,
+        shard_size=config.shard_size, spec=dataset_spec(config.distribution), task_fn=run_chunk,
         task_args=lambda idx: (config.seed, idx, cfg), summarize=shard_summary,
         backend=backend, workers=workers, address=address, force=force,
         chunk_size=chunk_size, progress=progress, on_shard=on_shard,
-        extra={"fixed": fixed_parameters()}, stats=dataset_stats,
+        extra={"fixed": fixed_parameters(config.distribution)}, stats=dataset_stats,
         summaries_in_entries=False, items="samples")
     return DatagenReport(rep.out_dir, config, rep.manifest, rep.kept_shards, rep.new_shards,
                          rep.new_items, rep.wall_s)

@@ -9,6 +9,7 @@ from typing import Any
 import pyarrow as pa
 
 from ..errors import InputError
+from .config import manifest_distribution
 from .store import (
     combined_hash,
     content_hash,
@@ -49,16 +50,17 @@ def dataset_info(out_dir: str | Path) -> DatasetInfo:
     manifest = read_manifest(d, "DIR")
     if manifest is None:
         raise InputError("DIR", f"{str(d)!r} holds no manifest.json (not a dataset)")
+    dist = manifest_distribution(manifest)
     problems: list[str] = []
     summaries, hashes = [], []
     for entry in sorted(manifest["shards"], key=lambda e: e.get("shard", 0)):
         name = entry.get("file", "?")
         try:
-            table = read_shard(d / name)
+            table = read_shard(d / name, dist)
         except (OSError, pa.ArrowException) as exc:
             problems.append(f"{name}: unreadable ({type(exc).__name__})")
             continue
-        h = content_hash(table)
+        h = content_hash(table, dist)
         if table.num_rows != entry.get("rows"):
             problems.append(f"{name}: {table.num_rows} rows, manifest says {entry.get('rows')}")
         if h != entry.get("sha256"):
@@ -84,7 +86,8 @@ def read_dataset(out_dir: str | Path, columns: list[str] | None = None,
         raise InputError("DIR", f"{str(d)!r} is incomplete ({manifest.get('shards_done')} of "
                          f"{manifest.get('shards_total')} shards); rerun datagen to finish it")
     entries = sorted(manifest["shards"], key=lambda e: e["shard"])
-    tables = [read_shard(d / e["file"]) for e in entries]
+    dist = manifest_distribution(manifest)
+    tables = [read_shard(d / e["file"], dist) for e in entries]
     table = pa.concat_tables(tables) if tables else None
     if table is None:
         raise InputError("DIR", f"{str(d)!r} holds no finished shard")

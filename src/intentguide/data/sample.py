@@ -26,7 +26,7 @@ from ..scenario.heuristics import heuristic_plan, heuristic_waypoints
 from ..scenario.sampling import sample_scenario
 from ..seeds import stream_rng
 from .case import UNEXPECTED_ERRORS_KEY, solve_case
-from .config import DETERMINISTIC_COLUMNS, NONDETERMINISTIC_COLUMNS, DatagenConfig
+from .config import NONDETERMINISTIC_COLUMNS, DatagenConfig, deterministic_columns
 
 _METRIC_COLUMNS = ("fuel_mps", "time_s", "observation", "observation_steps",
                    "safety_margin_m")
@@ -44,7 +44,7 @@ def generate_sample(seed: int, index: int, config: DatagenConfig) -> dict[str, A
 
 def _sample(seed: int, index: int, config: DatagenConfig) -> tuple[dict[str, Any], bool]:
     """(row, whether its solve raised an unexpected exception)."""
-    scenario = sample_scenario(seed, index, config.mission)
+    scenario = sample_scenario(seed, index, config.mission, config.distribution)
     rng = sample_rng(seed, index)
     plan = heuristic_plan(scenario, rng)
     wps = heuristic_waypoints(scenario, plan, rng)
@@ -59,6 +59,11 @@ def _sample(seed: int, index: int, config: DatagenConfig) -> tuple[dict[str, Any
         "wp_steps": [int(w.steps) for w in wps.waypoints],
         "wp_domains": [w.domain for w in wps.waypoints],
     }
+    if config.distribution == "broad":
+        c = scenario.chief
+        row.update({"chief_a_m": c.a_m, "chief_e": c.e, "chief_i_deg": c.i_deg,
+                    "chief_raan_deg": c.raan_deg, "chief_argp_deg": c.argp_deg,
+                    "dt_s": scenario.dt_s})
     res = solve_case(scenario, plan, lambda _s, _p: wps, config.settings())
     m = res.metrics or {}
     row.update({
@@ -69,11 +74,11 @@ def _sample(seed: int, index: int, config: DatagenConfig) -> tuple[dict[str, Any
         "max_violation": res.max_violation, "diagnosis": res.diagnosis,
         "wall_s": math.nan if res.raised else res.wall_s, "time_conic_s": res.time_conic_s,
         "time_linearize_s": res.time_linearize_s})
-    return _ordered(row), res.unexpected
+    return _ordered(row, config.distribution), res.unexpected
 
 
-def _ordered(row: dict[str, Any]) -> dict[str, Any]:
-    return {k: row[k] for k in DETERMINISTIC_COLUMNS + NONDETERMINISTIC_COLUMNS}
+def _ordered(row: dict[str, Any], distribution: str = "paper") -> dict[str, Any]:
+    return {k: row[k] for k in deterministic_columns(distribution) + NONDETERMINISTIC_COLUMNS}
 
 
 def run_chunk(seed: int, indices: list[int], config_json: dict[str, Any]

@@ -27,7 +27,7 @@ import pyarrow.parquet as pq
 from ..errors import InputError
 from ..schemas import read_json, write_bytes_atomic, write_json_atomic
 from ..vocab import STATUSES
-from .config import ARROW_SCHEMA, DETERMINISTIC_COLUMNS
+from .config import arrow_schema, deterministic_columns
 
 MANIFEST = "manifest.json"
 SHARD_GLOB = "shard-*.parquet"
@@ -38,10 +38,10 @@ def shard_name(k: int) -> str:
 
 
 # --- shards --------------------------------------------------------------------------
-def rows_to_table(rows: Sequence[dict[str, Any]]) -> pa.Table:
+def rows_to_table(rows: Sequence[dict[str, Any]], distribution: str = "paper") -> pa.Table:
     """Rows (any order) as a table in index order with the dataset's Arrow schema."""
     ordered = sorted(rows, key=lambda r: r["index"])
-    return pa.Table.from_pylist(ordered, schema=ARROW_SCHEMA)
+    return pa.Table.from_pylist(ordered, schema=arrow_schema(distribution))
 
 
 def write_shard(path: Path, table: pa.Table) -> None:
@@ -50,8 +50,8 @@ def write_shard(path: Path, table: pa.Table) -> None:
     write_bytes_atomic(path, buf.getvalue())
 
 
-def read_shard(path: Path) -> pa.Table:
-    return pq.read_table(path, schema=ARROW_SCHEMA)
+def read_shard(path: Path, distribution: str = "paper") -> pa.Table:
+    return pq.read_table(path, schema=arrow_schema(distribution))
 
 
 def _canonical(v: Any) -> Any:
@@ -63,10 +63,10 @@ def _canonical(v: Any) -> Any:
     return v
 
 
-def content_hash(table: pa.Table) -> str:
+def content_hash(table: pa.Table, distribution: str = "paper") -> str:
     """sha256 of the canonical JSON of the dataset's deterministic columns (module
     docstring)."""
-    return columns_hash(table, DETERMINISTIC_COLUMNS)
+    return columns_hash(table, deterministic_columns(distribution))
 
 
 def columns_hash(table: pa.Table, columns: Sequence[str]) -> str:

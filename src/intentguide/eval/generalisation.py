@@ -8,7 +8,10 @@ then derived from the chief period with the paper's steps per orbit,
 r_koz or beta, or x0 moved off its domain by the start-state tolerance (5 m along a
 random unit direction of (da, dex, dix), the directions orthogonal to every domain; main
 has no start-state tolerance yet, START_OFFSET_M). Inclination 0 is singular for qnsROE:
-that row is NEAR_EQUATORIAL_I_DEG. The "paper" row is the unshifted training distribution.
+that row is NEAR_EQUATORIAL_I_DEG. The "paper" row is the unshifted training distribution;
+the "broad" row draws its scenarios from the broadened sampler (`sample_scenario(S, i,
+distribution="broad")`: every orbit, r_koz and beta range at once, starts clear of the
+keep-out zone), the distribution the shipped waypointer was also trained on (other seeds).
 
 Per case:
 - waypointers on the same plan: the heuristic plan of stream EVAL_PLAN of (S, i) (as
@@ -103,6 +106,8 @@ class Shift:
     r_koz_m: float | None = None
     beta: float | None = None
     x0_offset_m: float | None = None
+    distribution: str = "paper"
+    """The sampler's distribution the row's scenarios come from (before the shift)."""
 
 
 SHIFTS: dict[str, Shift] = {s.label: s for s in (
@@ -116,6 +121,7 @@ SHIFTS: dict[str, Shift] = {s.label: s for s in (
     Shift("rkoz_100m", r_koz_m=100.0),
     Shift("beta_3", beta=3.0),
     Shift("x0_off_5m", x0_offset_m=START_OFFSET_M),
+    Shift("broad", distribution="broad"),
 )}
 ROWS = tuple(SHIFTS)
 
@@ -123,7 +129,7 @@ ROWS = tuple(SHIFTS)
 def shifted_scenario(seed: int, index: int, row: str) -> Scenario:
     """Case `index` of row `row` (module docstring)."""
     s = SHIFTS[row]
-    sc = sample_scenario(seed, index)
+    sc = sample_scenario(seed, index, distribution=s.distribution)
     upd: dict[str, Any] = {}
     chief = sc.chief.model_dump()
     if s.altitude_km is not None:
@@ -210,7 +216,8 @@ def evaluate_case(seed: int, row: str, case: int, search: int) -> dict[str, Any]
     sc = shifted_scenario(seed, case, row)
     intent = list(sc.intent or [])
     out: dict[str, Any] = {"row": row, "case": case, "mission": sc.mission, "intent": intent,
-                           "ood": sorted({o.feature for o in out_of_distribution(sc)})}
+                           "ood": sorted({f"{o.stage}:{o.feature}"
+                                          for o in out_of_distribution(sc)})}
     try:
         check_start_clear(sc, chief_elements(sc.chief))
     except InputError:
@@ -353,6 +360,16 @@ def _num(v: float, spec: str) -> str:
     return "n/a" if not math.isfinite(v) else format(v, spec)
 
 
+def _ood_cell(ood: Sequence[str]) -> str:
+    """"stage:feature" entries as "W: f1, f2; R: f3" (W waypointer, R reasoner)."""
+    by: dict[str, list[str]] = {}
+    for e in ood:
+        stage, _, feat = e.partition(":")
+        by.setdefault(stage, []).append(feat)
+    return "; ".join(f"{stage[0].upper()}: {', '.join(f)}" for stage, f in sorted(
+        by.items(), key=lambda kv: kv[0] != "waypointer")) or "-"
+
+
 def markdown(summary: dict[str, Any], meta: dict[str, Any]) -> str:
     lines = [f"Generalisation: {meta['cases']} cases per row, seed {meta['seed']}, search "
              f"{meta['search']}, {meta['version']}. Rates % [95 % Wilson interval]. WP: "
@@ -360,14 +377,15 @@ def markdown(summary: dict[str, Any], meta: dict[str, Any]) -> str:
              "converged; fuel N/H: median ratio, reward N-H: mean difference, both over the "
              "cases both converge; top-1 win: the decision's chosen trajectory beats the "
              "three pool alternatives on the intent's top metric (H/N reasoner, search "
-             "on the neural waypointer).", "",
+             "on the neural waypointer). OOD features: outside the training ranges of the "
+             "shipped waypointer (W) and reasoner (R), `learning.distribution`.", "",
              "| row | cases (unsafe starts left out) | OOD features | WP H SCP | WP N SCP "
              "| WP H verified | WP N verified | fuel N/H | reward N-H | top-1 win H "
              "| top-1 win N | degrades |",
              "|" + "---|" * 12]
     for row, s in summary.items():
         n = f"{s['cases']}" + (f" (+{s['start_unsafe']})" if s.get("start_unsafe") else "")
-        cells = [row, n, ", ".join(s["ood"]) or "-",
+        cells = [row, n, _ood_cell(s["ood"]),
                  _fmt(s["wp_heuristic_scp_success"]), _fmt(s["wp_neural_scp_success"]),
                  _fmt(s["wp_heuristic_verified"]), _fmt(s["wp_neural_verified"]),
                  _num(s["fuel_ratio_median"], ".2f"), _num(s["reward_diff_mean"], "+.2f"),

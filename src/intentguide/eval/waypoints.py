@@ -289,9 +289,11 @@ def _model_info(model_dirs: dict[str, str], seed: int) -> dict[str, Any]:
         lm = load_model(d)
         ds = lm.card.get("dataset") or {}
         ds_seed = (ds.get("config") or {}).get("seed")
-        if ds_seed is not None and int(ds_seed) == int(seed):
-            raise InputError("seed", f"{seed} is the seed of {name}'s training dataset; "
-                             "test cases must be independent, use another seed")
+        for part in ds.get("parts") or [ds]:
+            p_seed = (part.get("config") or {}).get("seed")
+            if p_seed is not None and int(p_seed) == int(seed):
+                raise InputError("seed", f"{seed} is the seed of one of {name}'s training "
+                                 "datasets; test cases must be independent, use another seed")
         info[name] = {"dir": str(d), "variant": lm.config.train.variant,
                       "dataset_manifest_sha256": ds.get("manifest_sha256"),
                       "dataset_seed": ds_seed, "dataset_rows": ds.get("rows"),

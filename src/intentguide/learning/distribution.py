@@ -1,13 +1,15 @@
 """The training distribution of the shipped learned stages, as data, and the check that
 names every feature of a scenario outside it (issue 15, 2.).
 
-Both shipped models were trained on scenarios of `scenario.sampling.sample_scenario`
-(their model cards: the waypointer's dataset `intentguide.dataset/1`, seed 1, 50000
-rollouts; the reasoner's examples from reasoning rollouts of the same sampler): the
-ISS-like chief `schemas.DEFAULT_CHIEF` with only its mean anomaly varied (over the whole
-circle), r_koz in R_KOZ_CHOICES_M, beta in BETA_CHOICES, dt = 900 s, x0 inside a Table-1
-domain. The chief is a single point of the training distribution: each of its features
-gets a named slack, so that a chief within the slack counts as the training chief. RAAN
+The shipped reasoner was trained on scenarios of the paper's distribution of
+`scenario.sampling.sample_scenario` (reasoning rollouts, seed 2): the ISS-like chief
+`schemas.DEFAULT_CHIEF` with only its mean anomaly varied (over the whole circle), r_koz
+in R_KOZ_CHOICES_M, beta in BETA_CHOICES, dt = 900 s, x0 inside a Table-1 domain. That
+chief is a single point: each of its features gets a named slack, so that a chief within
+the slack counts as the training chief. The shipped waypointer was trained on the paper's
+distribution and the broad one (`distribution="broad"`: chief altitude, inclination and
+eccentricity, r_koz and beta over wider ranges, dt from the period; its model card lists
+both datasets): its ranges are the hull of the two (TRAINING_DISTRIBUTIONS). RAAN
 and the argument of perigee are not features (the mean J2 dynamics do not depend on RAAN;
 the argument of perigee only shifts the argument of latitude, covered whole by the
 mean-anomaly draw).
@@ -22,6 +24,7 @@ import numpy as np
 
 from ..astro.constants import DT_S, R_E_M
 from ..astro.elements import KeplerElements
+from ..scenario import sampling as sp
 from ..scenario.domains import DOMAIN_TOL_M, distances
 from ..scenario.sampling import BETA_CHOICES, R_KOZ_CHOICES_M
 from ..schemas import DEFAULT_CHIEF, Scenario
@@ -74,7 +77,7 @@ def _training_chief() -> KeplerElements:
     return KeplerElements.from_degrees(**DEFAULT_CHIEF)
 
 
-def _ranges() -> tuple[FeatureRange, ...]:
+def _paper_ranges() -> tuple[FeatureRange, ...]:
     c = DEFAULT_CHIEF
     alt_km = (float(c["a_m"]) - R_E_M) / 1e3
     spo = _training_chief().period_s / DT_S
@@ -93,7 +96,36 @@ def _ranges() -> tuple[FeatureRange, ...]:
     )
 
 
-TRAINING_RANGES: dict[str, tuple[FeatureRange, ...]] = {s: _ranges() for s in LEARNED_STAGES}
+def _broad_ranges() -> tuple[FeatureRange, ...]:
+    spo = sp.BROAD_STEPS_PER_ORBIT
+    return (
+        FeatureRange("chief_altitude", *sp.BROAD_ALTITUDE_KM, "km"),
+        FeatureRange("chief_inclination", *sp.BROAD_INCLINATION_DEG, "deg"),
+        FeatureRange("chief_eccentricity", *sp.BROAD_ECCENTRICITY, ""),
+        FeatureRange("steps_per_orbit", spo * (1 - STEPS_PER_ORBIT_SLACK),
+                     spo * (1 + STEPS_PER_ORBIT_SLACK), "steps"),
+        FeatureRange("r_koz", *sp.BROAD_R_KOZ_M, "m"),
+        FeatureRange("beta", *sp.BROAD_BETA, ""),
+        FeatureRange("x0_distance_to_domain", 0.0, DOMAIN_TOL_M, "m"),
+    )
+
+
+def distribution_ranges(distributions: tuple[str, ...]) -> tuple[FeatureRange, ...]:
+    """Per feature, the hull of its ranges over the sampler's `distributions` (the broad
+    ranges contain the paper's, so the hull is their union)."""
+    by = {"paper": _paper_ranges, "broad": _broad_ranges}
+    sets = [by[d]() for d in distributions]
+    return tuple(FeatureRange(rs[0].name, min(r.lo for r in rs), max(r.hi for r in rs),
+                              rs[0].unit) for rs in zip(*sets, strict=True))
+
+
+TRAINING_DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
+    "waypointer": ("paper", "broad"), "reasoner": ("paper",)}
+"""Per learned stage, the sampler distributions its shipped model was trained on (the
+waypointer's model card lists its datasets' distributions; a test keeps the two equal)."""
+
+TRAINING_RANGES: dict[str, tuple[FeatureRange, ...]] = {
+    s: distribution_ranges(TRAINING_DISTRIBUTIONS[s]) for s in LEARNED_STAGES}
 """Per learned stage, the training range of each scenario feature (module docstring)."""
 
 

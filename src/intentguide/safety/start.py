@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..astro.elements import KeplerElements
-from ..astro.stm import rtn_map, stm_j2
+from ..astro.stm import free_drift_rtn
 from ..errors import InputError
 from ..schemas import Scenario
 from .koz import KeepOutZone
@@ -54,8 +54,7 @@ def start_clearance(chief: KeplerElements, x0_roe_m: np.ndarray, koz: KeepOutZon
     initial range, included)."""
     n = max(2, int(np.ceil(drift_orbits * samples_per_orbit)))
     t = np.linspace(0.0, drift_orbits * chief.period_s, n + 1)
-    x = (stm_j2(chief, 0.0, t) @ np.asarray(x0_roe_m, float))                  # (n+1, 6)
-    pos = np.einsum("tab,tb->ta", rtn_map(chief, t)[:, :3, :], x)
+    pos = free_drift_rtn(chief, x0_roe_m, t)
     ratio = koz.distance_ratio(pos)
     k = int(np.argmin(ratio))
     return StartClearance(float(ratio[k]), float(t[k]), float(np.linalg.norm(pos[k])))

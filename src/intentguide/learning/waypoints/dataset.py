@@ -2,10 +2,14 @@
 
 Every shard the manifest lists is read with pyarrow. Only rows with status `converged` and
 a finite reward are used (the paper trains on SCP solutions). Each row is rebuilt as a
-Scenario (the manifest's fixed chief with the row's mean anomaly, its dt) and a Plan, so
+Scenario (the manifest's fixed chief with the row's mean anomaly and the fixed dt; a
+dataset of the broad distribution has its chief and dt per row, `data.config.BROAD_FIELDS`)
+and a Plan, so
 training and prediction share one encoder (`encoding`). A row whose plan is not
 admissible or whose waypoints do not fit it (count, domains, windows, sum of steps, E/I
-sign) is skipped and counted by reason, never silently.
+sign) is skipped and counted by reason, never silently. Several datasets (for example the
+paper's and a broad one) are loaded one by one and concatenated; `parts` keeps each one's
+identity for the model card.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from __future__ import annotations
 import collections
 import hashlib
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -22,6 +27,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ...astro.constants import N_MAX
+from ...data.config import BROAD_FIELDS, manifest_distribution
 from ...errors import InputError
 from ...scenario.domains import DOMAIN_TOL_M, distance_to_domain, distances, ei_sign
 from ...schemas import DEFAULT_CHIEF, SCENARIO_SCHEMA, Plan, Scenario, read_json
@@ -51,6 +57,9 @@ class TrainingArrays:
     skipped: dict[str, int] = field(default_factory=dict)
     manifest_sha256: str = ""
     manifest: dict[str, Any] = field(default_factory=dict)
+    parts: list[dict[str, Any]] = field(default_factory=list)
+    """Per dataset: dir, manifest_sha256, content_hash, config, rows, converged, used,
+    skipped."""
 
     def __len__(self) -> int:
         return int(self.x.shape[0])
@@ -74,9 +83,13 @@ def _read_manifest(d: Path) -> tuple[dict[str, Any], str]:
 
 
 def read_rows(data_dir: str | Path) -> tuple[pa.Table, dict[str, Any], str]:
-    """(table of COLUMNS over all listed shards, manifest, sha256 of manifest.json)."""
+    """(table of COLUMNS (and a broad dataset's BROAD_FIELDS) over all listed shards,
+    manifest, sha256 of manifest.json)."""
     d = Path(data_dir)
     manifest, sha = _read_manifest(d)
+    columns = list(COLUMNS)
+    if manifest_distribution(manifest) == "broad":
+        columns += [n for n, _ in BROAD_FIELDS]
     files = [d / str(e.get("file", "")) for e in
              sorted(manifest["shards"], key=lambda e: e.get("shard", 0))]
     if not files:
@@ -84,7 +97,7 @@ def read_rows(data_dir: str | Path) -> tuple[pa.Table, dict[str, Any], str]:
     tables = []
     for f in files:
         try:
-            tables.append(pq.read_table(f, columns=list(COLUMNS)))
+            tables.append(pq.read_table(f, columns=columns))
         except (OSError, pa.ArrowException) as exc:
             raise InputError("data_dir", f"cannot read shard {str(f)!r} ({exc})") from None
     return pa.concat_tables(tables), manifest, sha
@@ -92,6 +105,10 @@ def read_rows(data_dir: str | Path) -> tuple[pa.Table, dict[str, Any], str]:
 
 def _row_case(row: dict[str, Any], chief: dict[str, Any], dt_s: float
               ) -> tuple[Scenario, Plan]:
+    if "chief_a_m" in row:  # broad: the row's own chief and dt
+        chief = {"a_m": row["chief_a_m"], "e": row["chief_e"], "i_deg": row["chief_i_deg"],
+                 "raan_deg": row["chief_raan_deg"], "argp_deg": row["chief_argp_deg"]}
+        dt_s = row["dt_s"]
     scenario = Scenario.model_validate({
         "schema": SCENARIO_SCHEMA, "chief": {**chief,
                                              "mean_anomaly_deg": row["chief_mean_anomaly_deg"]},
@@ -102,9 +119,29 @@ def _row_case(row: dict[str, Any], chief: dict[str, Any], dt_s: float
     return scenario, plan
 
 
-def load_training_arrays(data_dir: str | Path) -> TrainingArrays:
-    """Converged rows of a dataset as training arrays (module docstring). InputError if the
-    directory is not a dataset or holds no usable row."""
+def load_training_arrays(data_dir: str | Path | Sequence[str | Path]) -> TrainingArrays:
+    """Converged rows of one dataset, or of several concatenated in the order given, as
+    training arrays (module docstring). InputError if a directory is not a dataset or holds
+    no usable row."""
+    dirs = [data_dir] if isinstance(data_dir, str | Path) else list(data_dir)
+    if not dirs:
+        raise InputError("data_dir", "no dataset given")
+    loaded = [_load_one(d) for d in dirs]
+    if len(loaded) == 1:
+        return loaded[0]
+    cat = {k: np.concatenate([getattr(a, k) for a in loaded])
+           for k in ("x", "y", "mask", "sign", "sign_free", "reward", "index")}
+    skipped: collections.Counter[str] = collections.Counter()
+    for a in loaded:
+        skipped.update(a.skipped)
+    return TrainingArrays(**cat, rows_total=sum(a.rows_total for a in loaded),
+                          rows_converged=sum(a.rows_converged for a in loaded),
+                          skipped=dict(skipped), manifest_sha256=loaded[0].manifest_sha256,
+                          manifest=loaded[0].manifest,
+                          parts=[p for a in loaded for p in a.parts])
+
+
+def _load_one(data_dir: str | Path) -> TrainingArrays:
     table, manifest, sha = read_rows(data_dir)
     fixed = manifest.get("fixed") or {}
     chief = {k: v for k, v in {**DEFAULT_CHIEF, **(fixed.get("chief") or {})}.items()
@@ -147,12 +184,15 @@ def load_training_arrays(data_dir: str | Path) -> TrainingArrays:
         raise InputError("data_dir", f"{str(data_dir)!r} holds no usable converged row "
                          f"({len(rows)} rows, {n_conv} converged)")
     f32 = np.float32
+    part = {"dir": str(data_dir), "manifest_sha256": sha,
+            "content_hash": manifest.get("content_hash"), "config": manifest.get("config"),
+            "rows": len(rows), "converged": n_conv, "used": len(xs), "skipped": dict(skipped)}
     return TrainingArrays(
         np.stack(xs).astype(f32), np.stack(ys).astype(f32), np.stack(masks).astype(f32),
         np.stack(signs).astype(f32), np.stack(frees).astype(f32),
         np.asarray(rewards, dtype=f32), np.asarray(idx, dtype=np.int64),
         rows_total=len(rows), rows_converged=n_conv, skipped=dict(skipped),
-        manifest_sha256=sha, manifest=manifest)
+        manifest_sha256=sha, manifest=manifest, parts=[part])
 
 
 def _vec6(v: Any) -> list[float]:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -52,7 +52,7 @@ class FitResult:
     n_train: int
     n_val: int
     wall_s: float
-    val_metrics: dict[str, float] = field(default_factory=dict)
+    val_metrics: dict[str, float | None] = field(default_factory=dict)
 
 
 def _tensors(a: TrainingArrays) -> dict[str, torch.Tensor]:
@@ -82,7 +82,7 @@ def evaluate_loss(model: WaypointMLP, t: dict[str, torch.Tensor], batch_size: in
 
 
 @torch.no_grad()
-def _val_metrics(model: WaypointMLP, t: dict[str, torch.Tensor]) -> dict[str, float]:
+def _val_metrics(model: WaypointMLP, t: dict[str, torch.Tensor]) -> dict[str, float | None]:
     """Mean-prediction errors on the validation set: box parameters, shares, free signs."""
     model.eval()
     out = model(t["x"])
@@ -94,7 +94,7 @@ def _val_metrics(model: WaypointMLP, t: dict[str, torch.Tensor]) -> dict[str, fl
     return {"val_box_param_mae": float((p_err.mean(-1) * m).sum() / m.sum()),
             "val_share_mae": float((share_err * m).sum() / m.sum()),
             "val_free_sign_accuracy": (float((right * free).sum() / free.sum())
-                                       if float(free.sum()) > 0 else float("nan"))}
+                                       if float(free.sum()) > 0 else None)}
 
 
 def split_indices(n: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -183,8 +183,9 @@ class TrainReport:
 
 
 def model_card(arrays: TrainingArrays, config: TrainConfig, res: FitResult,
-               data_dir: str | Path, load_s: float) -> dict[str, Any]:
-    """The JSON model card: inputs, outputs, dataset identity, split, losses, timings."""
+               data_dir: Any, load_s: float) -> dict[str, Any]:
+    """The JSON model card: inputs, outputs, dataset identity (several datasets: the first
+    one's identity, the totals, and `parts` with each one's), split, losses, timings."""
     best = res.history[res.best_epoch - 1] if res.best_epoch else res.history[-1]
     m = arrays.manifest
     sl = feature_slices()
@@ -204,10 +205,12 @@ def model_card(arrays: TrainingArrays, config: TrainConfig, res: FitResult,
                                 "z), E/I sign); durations = integer projection of "
                                 "softmax(mean log-shares) * N onto the windows, sum N"},
         "parameters": count_parameters(res.model),
-        "dataset": {"dir": str(data_dir), "manifest_sha256": arrays.manifest_sha256,
+        "dataset": {"dir": str(arrays.parts[0]["dir"]) if arrays.parts else str(data_dir),
+                    "manifest_sha256": arrays.manifest_sha256,
                     "content_hash": m.get("content_hash"), "config": m.get("config"),
                     "rows": arrays.rows_total, "converged": arrays.rows_converged,
-                    "used": len(arrays), "skipped": arrays.skipped},
+                    "used": len(arrays), "skipped": arrays.skipped,
+                    **({"parts": arrays.parts} if len(arrays.parts) > 1 else {})},
         "split": {"train": res.n_train, "val": res.n_val, "val_fraction": config.val_fraction,
                   "seed": config.seed},
         "training": {"epochs_run": len(res.history), "best_epoch": res.best_epoch,
@@ -223,9 +226,9 @@ def model_card(arrays: TrainingArrays, config: TrainConfig, res: FitResult,
     }
 
 
-def train_waypointer(data_dir: str | Path, out_dir: str | Path, config: TrainConfig,
-                     log: LogFn | None = None) -> TrainReport:
-    """Load the dataset, fit, and write model.safetensors, config.json, model_card.json."""
+def train_waypointer(data_dir: str | Path | Sequence[str | Path], out_dir: str | Path,
+                     config: TrainConfig, log: LogFn | None = None) -> TrainReport:
+    """Load the dataset(s), fit, and write model.safetensors, config.json, model_card.json."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError("out_dir", f"{str(out)!r} is a file, expected a directory")
