@@ -68,3 +68,22 @@ def test_loader_uses_each_rows_chief(dirs):
     assert len(both) == len(load_training_arrays(p)) + len(a)
     assert [q["dir"] for q in both.parts] == [str(p), str(b)]
     assert both.parts[1]["config"]["distribution"] == "broad"
+
+
+def test_cli_broad_and_bad_distribution(tmp_path):
+    from typer.testing import CliRunner
+
+    from intentguide.cli import app
+
+    out = tmp_path / "ds"
+    res = CliRunner().invoke(app, ["datagen", "--count", "2", "--seed", "4", "--out",
+                                   str(out), "--workers", "1", "--distribution", "broad",
+                                   "--max-iterations", "15"])
+    assert res.exit_code == 0, res.stderr
+    assert dataset_info(out).manifest["config"]["distribution"] == "broad"
+    bad = tmp_path / "bad"
+    res = CliRunner().invoke(app, ["datagen", "--count", "2", "--out", str(bad),
+                                   "--distribution", "wide"])
+    assert res.exit_code == 2 and not bad.exists()
+    assert res.stderr.strip().splitlines() == [res.stderr.strip()]
+    assert res.stderr.startswith("error: --distribution") and "broad" in res.stderr

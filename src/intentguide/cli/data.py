@@ -10,6 +10,7 @@ from typing import Any
 
 import typer
 
+from ..errors import InputError
 from .common import (
     check_out_dir,
     command,
@@ -136,9 +137,11 @@ def datagen_cmd(
     positive("--workers", w)
     check_backend(backend, address, w)
     scp = mission_and_scp(mission, max_iterations)
-    from ..scenario.sampling import check_distribution
+    from ..scenario.sampling import DISTRIBUTIONS
 
-    check_distribution(distribution)
+    if distribution not in DISTRIBUTIONS:
+        raise InputError("--distribution", f"unknown distribution {distribution!r} (expected "
+                         f"one of {', '.join(DISTRIBUTIONS)})")
     try:
         config = DatagenConfig.model_validate({"count": count, "seed": seed,
                                                "shard_size": shard_size, "mission": mission,
