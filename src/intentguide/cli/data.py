@@ -10,7 +10,6 @@ from typing import Any
 
 import typer
 
-from ..errors import InputError
 from .common import (
     check_out_dir,
     command,
@@ -137,11 +136,9 @@ def datagen_cmd(
     positive("--workers", w)
     check_backend(backend, address, w)
     scp = mission_and_scp(mission, max_iterations)
-    from ..scenario.sampling import DISTRIBUTIONS
+    from ..scenario.sampling import check_distribution
 
-    if distribution not in DISTRIBUTIONS:
-        raise InputError("--distribution", f"unknown distribution {distribution!r} (expected "
-                         f"one of {', '.join(DISTRIBUTIONS)})")
+    check_distribution(distribution, "--distribution")
     try:
         config = DatagenConfig.model_validate({"count": count, "seed": seed,
                                                "shard_size": shard_size, "mission": mission,

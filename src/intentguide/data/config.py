@@ -111,11 +111,6 @@ class DatagenConfig(ScpConfig):
         return out
 
     @property
-    def spec_fields(self) -> tuple[tuple[str, pa.DataType], ...]:
-        """The deterministic fields of this dataset's rows."""
-        return dataset_fields(self.distribution)
-
-    @property
     def n_shards(self) -> int:
         return -(-self.count // self.shard_size)
 
@@ -138,10 +133,13 @@ DETERMINISTIC_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
     ("observation", _F), ("observation_steps", _I), ("safety_margin_m", _F), ("reward", _F),
     ("max_violation", _F), ("diagnosis", _S),
 )
+BROAD_CHIEF_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("chief_a_m", "a_m"), ("chief_e", "e"), ("chief_i_deg", "i_deg"),
+    ("chief_raan_deg", "raan_deg"), ("chief_argp_deg", "argp_deg"))
+"""(column, chief field) of the broad distribution's per-row chief (mean elements)."""
 BROAD_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
-    # the broad distribution's per-row chief (mean elements) and step (after the rest)
-    ("chief_a_m", _F), ("chief_e", _F), ("chief_i_deg", _F), ("chief_raan_deg", _F),
-    ("chief_argp_deg", _F), ("dt_s", _F),
+    # the broad distribution's per-row chief and step (after the rest)
+    *((c, _F) for c, _ in BROAD_CHIEF_COLUMNS), ("dt_s", _F),
 )
 NONDETERMINISTIC_FIELDS: tuple[tuple[str, pa.DataType], ...] = (
     ("wall_s", _F), ("time_conic_s", _F), ("time_linearize_s", _F),
@@ -164,6 +162,16 @@ def arrow_schema(distribution: str = "paper") -> pa.Schema:
     return pa.schema([pa.field(n, t) for n, t in
                       dataset_fields(distribution) + NONDETERMINISTIC_FIELDS],
                      metadata={"schema": DATASET_SCHEMA})
+
+
+def broad_columns(chief: dict[str, Any], dt_s: float) -> dict[str, Any]:
+    """The BROAD_FIELDS values of a row from its chief (mean elements) and dt."""
+    return {**{c: chief[f] for c, f in BROAD_CHIEF_COLUMNS}, "dt_s": dt_s}
+
+
+def broad_chief(row: dict[str, Any]) -> tuple[dict[str, Any], float]:
+    """(chief fields, dt_s) of a broad row: the inverse of `broad_columns`."""
+    return {f: row[c] for c, f in BROAD_CHIEF_COLUMNS}, row["dt_s"]
 
 
 def manifest_distribution(manifest: dict[str, Any]) -> str:

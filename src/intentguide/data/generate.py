@@ -22,9 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import (
-    ARROW_SCHEMA,
     DATASET_SCHEMA,
-    DETERMINISTIC_COLUMNS,
     DatagenConfig,
     arrow_schema,
     deterministic_columns,
@@ -37,14 +35,9 @@ from .store import dataset_stats, shard_summary
 ProgressFn = Callable[[int, int], None]
 """progress(done_samples, total_samples), called at the start and after each task."""
 
-DATASET_SPEC = TableSpec(ARROW_SCHEMA, DETERMINISTIC_COLUMNS)
-"""The dataset's columns; the deterministic ones are hashed (`store.content_hash`)."""
-
-
 def dataset_spec(distribution: str = "paper") -> TableSpec:
-    """The columns of a dataset of `distribution` (broad: with its per-row chief)."""
-    if distribution == "paper":
-        return DATASET_SPEC
+    """The columns of a dataset of `distribution` (broad: with its per-row chief); the
+    deterministic ones are hashed (`store.content_hash`)."""
     return TableSpec(arrow_schema(distribution), deterministic_columns(distribution))
 
 

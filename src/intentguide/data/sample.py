@@ -26,7 +26,12 @@ from ..scenario.heuristics import heuristic_plan, heuristic_waypoints
 from ..scenario.sampling import sample_scenario
 from ..seeds import stream_rng
 from .case import UNEXPECTED_ERRORS_KEY, solve_case
-from .config import NONDETERMINISTIC_COLUMNS, DatagenConfig, deterministic_columns
+from .config import (
+    NONDETERMINISTIC_COLUMNS,
+    DatagenConfig,
+    broad_columns,
+    deterministic_columns,
+)
 
 _METRIC_COLUMNS = ("fuel_mps", "time_s", "observation", "observation_steps",
                    "safety_margin_m")
@@ -60,10 +65,7 @@ def _sample(seed: int, index: int, config: DatagenConfig) -> tuple[dict[str, Any
         "wp_domains": [w.domain for w in wps.waypoints],
     }
     if config.distribution == "broad":
-        c = scenario.chief
-        row.update({"chief_a_m": c.a_m, "chief_e": c.e, "chief_i_deg": c.i_deg,
-                    "chief_raan_deg": c.raan_deg, "chief_argp_deg": c.argp_deg,
-                    "dt_s": scenario.dt_s})
+        row.update(broad_columns(scenario.chief.model_dump(), scenario.dt_s))
     res = solve_case(scenario, plan, lambda _s, _p: wps, config.settings())
     m = res.metrics or {}
     row.update({

@@ -70,9 +70,10 @@ def case_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
 
 
-def check_distribution(distribution: str) -> str:
+def check_distribution(distribution: str, field: str = "distribution") -> str:
+    """`distribution` if it is one of DISTRIBUTIONS, else an InputError naming `field`."""
     if distribution not in DISTRIBUTIONS:
-        raise InputError("distribution", f"unknown distribution {distribution!r} (expected "
+        raise InputError(field, f"unknown distribution {distribution!r} (expected "
                          f"one of {', '.join(DISTRIBUTIONS)})")
     return distribution
 

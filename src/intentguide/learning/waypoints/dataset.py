@@ -27,7 +27,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ...astro.constants import N_MAX
-from ...data.config import BROAD_FIELDS, manifest_distribution
+from ...data.config import BROAD_FIELDS, broad_chief, manifest_distribution
 from ...errors import InputError
 from ...scenario.domains import DOMAIN_TOL_M, distance_to_domain, distances, ei_sign
 from ...schemas import DEFAULT_CHIEF, SCENARIO_SCHEMA, Plan, Scenario, read_json
@@ -105,10 +105,8 @@ def read_rows(data_dir: str | Path) -> tuple[pa.Table, dict[str, Any], str]:
 
 def _row_case(row: dict[str, Any], chief: dict[str, Any], dt_s: float
               ) -> tuple[Scenario, Plan]:
-    if "chief_a_m" in row:  # broad: the row's own chief and dt
-        chief = {"a_m": row["chief_a_m"], "e": row["chief_e"], "i_deg": row["chief_i_deg"],
-                 "raan_deg": row["chief_raan_deg"], "argp_deg": row["chief_argp_deg"]}
-        dt_s = row["dt_s"]
+    if "dt_s" in row:  # broad: the row's own chief and dt
+        chief, dt_s = broad_chief(row)
     scenario = Scenario.model_validate({
         "schema": SCENARIO_SCHEMA, "chief": {**chief,
                                              "mean_anomaly_deg": row["chief_mean_anomaly_deg"]},
