@@ -78,7 +78,7 @@ evaluate-waypoints: $(STAMP)
 
 # The reasoning dataset is solved through the frozen, shipped neural waypointer.
 train-reasoner: $(STAMP)
-	$(BIN)/intentguide reasoning-data --scenarios 1250 --seed 2 --out data/reasoning \
+	$(BIN)/intentguide reasoning-data --scenarios 2500 --seed 2 --out data/reasoning \
 	  --waypointer neural --workers $(WORKERS)
 	$(BIN)/intentguide train-reasoner --data data/reasoning --out $(MODELS)/reasoner \
 	  --threads 1 --time-budget-min 25 --seed 0

@@ -58,15 +58,23 @@ def waypoint_rtn(traj: dict[str, Any]) -> tuple[list[int], np.ndarray, list[str]
     return nodes, pos, [str(w["behavior"]) for _, w in keep]
 
 
-def _save_atomic(fig: Any, path: Path) -> None:
-    """Render to memory, then write through the one atomic writer (temp file + rename)."""
+TRAJECTORY_DPI = 120
+
+
+def figure_bytes(fig: Any, fmt: str = "png", dpi: int = TRAJECTORY_DPI) -> bytes:
+    """The rendered file of a Figure, in memory."""
     from io import BytesIO
 
+    buf = BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi)
+    return buf.getvalue()
+
+
+def _save_atomic(fig: Any, path: Path) -> None:
+    """Render to memory, then write through the one atomic writer (temp file + rename)."""
     from .schemas import write_bytes_atomic
 
-    buf = BytesIO()
-    fig.savefig(buf, format=path.suffix.lstrip(".").lower() or "png", dpi=120)
-    write_bytes_atomic(path, buf.getvalue())
+    write_bytes_atomic(path, figure_bytes(fig, path.suffix.lstrip(".").lower() or "png"))
 
 
 # projections: (title, x axis index, y axis index); RTN = 0, 1, 2
@@ -231,3 +239,8 @@ def plot_trajectory(traj: dict[str, Any], path: str | Path) -> Path:
     path = Path(path)
     _save_atomic(trajectory_figure(traj), path)
     return path
+
+
+def trajectory_png(traj: dict[str, Any]) -> bytes:
+    """plot_trajectory's PNG, in memory (what `plan` renders in its figure process)."""
+    return figure_bytes(trajectory_figure(traj))

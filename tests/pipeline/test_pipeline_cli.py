@@ -123,6 +123,30 @@ def test_plan_with_operator_overrides(tmp_path):
     assert json.loads((out2 / "plan.json").read_text()) == dump(plan)
 
 
+def test_plan_figures_are_those_drawn_inline(tmp_path, monkeypatch):
+    """The figures `plan` renders in its forked worker (cli.background) are byte-equal to
+    the inline path's and to what plot_trajectory / plot_safety draw from the files."""
+    from intentguide.cli.background import INLINE_ENV
+    from intentguide.plotting import plot_trajectory
+    from intentguide.safety.figure import plot_safety
+    from intentguide.scp.certify import trajectory_safety
+
+    args = ("plan", "--scenario", "default", "--behaviors", SEQ, "--seed", 2, "--mc", 50)
+    assert _cli(*args, "--out", tmp_path / "fork").exit_code in (0, 3)
+    monkeypatch.setenv(INLINE_ENV, "1")
+    assert _cli(*args, "--out", tmp_path / "inline").exit_code in (0, 3)
+    for name in ("trajectory.png", "safety.png"):
+        got = (tmp_path / "fork" / name).read_bytes()
+        assert got[:8] == PNG_MAGIC
+        assert got == (tmp_path / "inline" / name).read_bytes(), name
+    traj = json.loads((tmp_path / "fork" / "trajectory.json").read_text())
+    ref = plot_trajectory(traj, tmp_path / "ref.png").read_bytes()
+    assert ref == (tmp_path / "fork" / "trajectory.png").read_bytes()
+    rep = trajectory_safety(traj, mc=50, seed=2)
+    ref = plot_safety(rep, tmp_path / "ref-safety.png").read_bytes()
+    assert ref == (tmp_path / "fork" / "safety.png").read_bytes()
+
+
 @pytest.fixture
 def files(tmp_path):
     sc = default_scenario()

@@ -50,7 +50,33 @@ def test_health(client):
     assert r.status_code == 200
     data = r.json()
     assert data["status"] == "ok" and data["workers"] == 1
+    assert data["ready"] is True  # no preload: nothing to wait for
     assert data["version"].startswith("intentguide ")
+
+
+def test_health_ready_follows_the_preload():
+    """`ready` is false while a preload no-op is pending, true once they are done; a real
+    preloading server becomes ready."""
+    import time
+    from concurrent.futures import Future
+
+    from starlette.testclient import TestClient
+
+    from intentguide.serve import ServeSettings, create_app
+    from intentguide.serve.app import Console
+
+    con = Console(ServeSettings(workers=1, preload=True))
+    con.pool = object()  # type: ignore[assignment]
+    pending: Future = Future()
+    con._warming = [pending]
+    assert con.ready is False
+    pending.set_result(None)
+    assert con.ready is True
+    with TestClient(create_app(ServeSettings(workers=1, preload=True))) as c:
+        t0 = time.monotonic()
+        while not c.get("/api/health").json()["ready"]:
+            assert time.monotonic() - t0 < 120, "the workers never became ready"
+            time.sleep(0.2)
 
 
 # --- describe --------------------------------------------------------------------------

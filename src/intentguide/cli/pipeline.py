@@ -234,12 +234,16 @@ def plan_cmd(
         plan_override = read_model(plan, Plan, "plan")
     wps_override = read_model(waypoints, Waypoints, "waypoints") if waypoints else None
 
-    result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(), plan_override,
-                          wps_override, verify=verify, search=search, workers=workers)
-    safety = solution_safety(result.trajectory.solution, mc=mc, seed=seed)
+    from dataclasses import replace
 
-    rows = summary_rows(result)
-    rows.append(("guarantee", str(safety["guarantee"])))
+    from ..pipeline.run import verify_measured
+    from ..plotting import trajectory_png
+    from ..safety.figure import safety_png
+    from ..schemas import write_bytes_atomic
+    from .background import Background
+
+    result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(), plan_override,
+                          wps_override, verify=False, search=search, workers=workers)
     files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",
              "trajectory": out / "trajectory.json", "candidates": out / "candidates.json",
              "safety": out / "safety.json", "safety_plot": out / "safety.png",
@@ -248,19 +252,26 @@ def plan_cmd(
         files["html"] = out / "trajectory.html"
     files["run"] = out / "run.json"
     traj = result.trajectory.to_json()  # the file's JSON, made here only
-    if result.verification is not None:
-        traj["verification"] = result.verification.to_dict()
-    page = None
-    if html:
-        from ..pipeline.html import trajectory_html
+    with Background() as figures:  # drawn in a forked process beside the checks below
+        traj_png = figures.submit(trajectory_png, traj)  # the figure needs no verification
+        if verify:
+            result = replace(result, verification=verify_measured(result.trajectory))
+        safety = solution_safety(result.trajectory.solution, mc=mc, seed=seed)
+        safety_fig = figures.submit(safety_png, safety)
+        if result.verification is not None:
+            traj = {**traj, "verification": result.verification.to_dict()}
+        rows = summary_rows(result)
+        rows.append(("guarantee", str(safety["guarantee"])))
+        page = None
+        if html:
+            from ..pipeline.html import trajectory_html
 
-        page = trajectory_html(traj, rows)
-    from ..plotting import plot_trajectory
-    from ..schemas import write_bytes_atomic
+            page = trajectory_html(traj, rows)
+        pngs = traj_png.result(), safety_fig.result()  # a failed figure fails before writing
 
     clear_run_files(out)
-    plot_trajectory(traj, files["plot"])  # the figure first: the step most likely to fail
-    write_safety(safety, out)
+    write_bytes_atomic(files["plot"], pngs[0])
+    write_safety(safety, out, png=pngs[1])
     if page is not None:
         write_bytes_atomic(files["html"], page.encode())
     write_json_atomic(files["plan"], result.plan)

@@ -14,13 +14,34 @@ _PANELS = (("R-T plane (along-track, radial)", 1, 0), ("R-N plane (cross-track, 
                                                         2, 0))
 
 
+SAFETY_DPI = 110
+
+
 def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
     """Write the figure of a `safety_report` dict (with its "_arcs") atomically."""
+    from ..schemas import write_bytes_atomic
+
+    p = Path(path)
+    return write_bytes_atomic(p, _render(safety_figure(report),
+                                         p.suffix.lstrip(".").lower() or "png"))
+
+
+def safety_png(report: dict[str, Any]) -> bytes:
+    """plot_safety's PNG, in memory (what `plan` renders in its figure process)."""
+    return _render(safety_figure(report), "png")
+
+
+def _render(fig: Any, fmt: str) -> bytes:
+    buf = BytesIO()
+    fig.savefig(buf, format=fmt, dpi=SAFETY_DPI)
+    return buf.getvalue()
+
+
+def safety_figure(report: dict[str, Any]) -> Any:
+    """The matplotlib Figure of plot_safety (pyplot-free)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Ellipse
-
-    from ..schemas import write_bytes_atomic
 
     arcs = report["_arcs"]
     rtn = arcs["truth_rtn_m"] if arcs["truth_rtn_m"] is not None else arcs["linear_rtn_m"]
@@ -77,7 +98,4 @@ def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
                  f"{report['max_c_dense']:.3g}{sub}", fontsize=10)
     # fixed margins (tight_layout measured about 0.2 s of a `plan` run)
     fig.subplots_adjust(left=0.045, right=0.99, bottom=0.11, top=0.87, wspace=0.22)
-    buf = BytesIO()
-    p = Path(path)
-    fig.savefig(buf, format=p.suffix.lstrip(".").lower() or "png", dpi=110)
-    return write_bytes_atomic(p, buf.getvalue())
+    return fig

@@ -16,7 +16,7 @@ from ..safety.figure import plot_safety
 from ..safety.report import report_json, safety_report
 from ..safety.start import koz_of
 from ..scenario.context import chief_elements
-from ..schemas import Scenario, Trajectory, parse_model, write_json_atomic
+from ..schemas import Scenario, Trajectory, parse_model, write_bytes_atomic, write_json_atomic
 
 if TYPE_CHECKING:  # api imports the solver; verify imports this module
     from .api import Solution
@@ -64,11 +64,14 @@ def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: 
                          seed=seed, truth=truth, status=status)
 
 
-def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True
-                 ) -> list[Path]:
-    """Write safety.json (and safety.png) into out_dir atomically; returns the paths."""
+def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True,
+                 png: bytes | None = None) -> list[Path]:
+    """Write safety.json (and safety.png: drawn here, or `png` when the caller rendered it,
+    `safety.figure.safety_png`) into out_dir atomically; returns the paths."""
     out = Path(out_dir)
     paths = [write_json_atomic(out / "safety.json", report_json(report))]
-    if figure:
+    if png is not None:
+        paths.append(write_bytes_atomic(out / "safety.png", png))
+    elif figure:
         paths.append(plot_safety(report, out / "safety.png"))
     return paths

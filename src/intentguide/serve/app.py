@@ -110,6 +110,7 @@ class Console:
         self.work_dir: Path | None = None
         self.pool: ProcessPoolExecutor | None = None
         self.in_flight = 0
+        self._warming: list[Any] = []  # the preload no-ops of the current pool
 
     def start(self) -> None:
         self.work_dir = Path(tempfile.mkdtemp(prefix="intentguide-serve-"))
@@ -125,10 +126,15 @@ class Console:
             max_workers=self.settings.workers, mp_context=get_context("spawn"),
             initializer=_init_worker,
             initargs=(str(self.work_dir / "cache"), self.settings.preload))
-        if self.settings.preload:
-            for _ in range(self.settings.workers):
-                pool.submit(_noop)
+        self._warming = ([pool.submit(_noop) for _ in range(self.settings.workers)]
+                         if self.settings.preload else [])
         return pool
+
+    @property
+    def ready(self) -> bool:
+        """Whether the pool answers without start-up delay: the preload no-ops are done (a
+        worker that ran one has loaded the stages); always true without preload."""
+        return self.pool is not None and all(f.done() for f in self._warming)
 
     def stop(self) -> None:
         if self.pool is not None:
@@ -191,7 +197,8 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         return Response(status_code=204)
 
     async def health(_: Request) -> Response:
-        return JSONResponse({"status": "ok", "version": VERSION_STRING,
+        return JSONResponse({"status": "ok", "ready": console.ready,
+                             "version": VERSION_STRING,
                              "workers": console.settings.workers,
                              "in_flight": console.in_flight})
 
