@@ -5,6 +5,7 @@ package but its version, so any layer may use it."""
 from __future__ import annotations
 
 import subprocess
+from datetime import UTC, datetime
 from functools import lru_cache
 from pathlib import Path
 
@@ -33,3 +34,8 @@ def git_describe() -> str:
 def code_version() -> str:
     """E.g. "intentguide 0.1.0 (a47cd51-dirty)": the package version plus the git state."""
     return f"intentguide {__version__} ({git_describe()})"
+
+
+def utc_now() -> str:
+    """Current UTC time, ISO 8601 to the second."""
+    return datetime.now(UTC).replace(microsecond=0).isoformat()

@@ -54,7 +54,8 @@ def server():
     deadline = time.monotonic() + START_TIMEOUT_S
     while True:
         try:
-            if httpx.get(base + "/api/health", timeout=2).status_code == 200:
+            h = httpx.get(base + "/api/health", timeout=2)
+            if h.status_code == 200 and h.json()["ready"]:  # the workers loaded the models
                 break
         except httpx.TransportError:
             pass
@@ -279,6 +280,8 @@ def test_console_session(server, browser):
     _wait(drv, "return document.body.dataset.ready === '1'", "the page to start", 60)
     assert drv.find_element("id", "x0-domain").text.startswith("x0 domain: b")
     assert drv.execute_script("return typeof Plotly") == "object"  # served locally
+    _wait(drv, "return document.getElementById('health').textContent"
+               ".startsWith('server ok')", "the health line (the server is ready)", 30)
 
     # 0. editing the scenario: x0's domain follows; a bad value is one line naming the field
     _type_and_describe(drv, "x0-1", 50.0)

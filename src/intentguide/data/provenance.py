@@ -1,14 +1,8 @@
-"""Where an artefact came from: the code version and the time, recorded next to it."""
+"""Where an artefact came from: the code version and the time, recorded next to it
+(`gitinfo`'s, here for the data and learning packages)."""
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
-
-from ..gitinfo import code_version, git_describe
+from ..gitinfo import code_version, git_describe, utc_now
 
 __all__ = ["code_version", "git_describe", "utc_now"]
-
-
-def utc_now() -> str:
-    """Current UTC time, ISO 8601 to the second."""
-    return datetime.now(UTC).replace(microsecond=0).isoformat()

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..data.provenance import code_version, git_describe, utc_now
+from ..gitinfo import code_version, git_describe, utc_now  # not ..data: no pyarrow
 from ..schemas import Plan, Waypoints
 from .run import PipelineResult
 

@@ -717,7 +717,8 @@ async function exportAs(fmtName, part) {
 async function pollHealth() {
   try {
     const h = await api("/api/health");
-    $("health").textContent = `server ok · ${h.version} · ${h.workers} worker(s) · ${h.in_flight} in flight`;
+    const state_ = h.ready ? "server ok" : "server starting (loading the models)";
+    $("health").textContent = `${state_} · ${h.version} · ${h.workers} worker(s) · ${h.in_flight} in flight`;
   } catch (e) { $("health").textContent = "server unreachable"; }
 }
 
