@@ -18,7 +18,8 @@ grid labels (issue 13) changed the neural rows' choices (re-pinned, e2e entry on
 waypointer retrained on the paper's and the broad distribution (issue 15) changed the
 neural waypointer's outputs: the rollouts (neural waypointer), waypoint-eval (neural
 methods) and e2e entries were re-pinned; datagen (heuristic waypoints) and the examples
-are unchanged.
+are unchanged; the reasoner retrained on 2,500 scenarios labelled through that waypointer
+changed the neural rows' choices (re-pinned, e2e entry only).
 
 Regenerate (only for an intended change of outputs, and say so in the commit):
 `python tests/test_pinned_outputs.py > tests/fixtures/pinned_outputs.json`.
