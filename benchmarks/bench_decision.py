@@ -116,10 +116,11 @@ def main() -> None:
     for r in rows:
         lines.append(f"| {r['k']} | {r['median']:.3f} | {r['p90']:.3f} | {r['propose']:.3f} "
                      f"| {r['evaluate']:.3f} | {r['answers']:.0f} |")
-    lines += ["", f"K meeting both targets here: {ok or 'none'}.", "",
-              f"`intentguide plan --scenario default` wall time ({args.cli_runs} runs, "
-              f"target <= {TARGET_CLI_S} s):", ""]
-    for name, ts in cli.items():
+    lines += ["", f"K meeting both targets here: {ok or 'none'}."]
+    if args.cli_runs > 0:  # --cli-runs 0: the decisions only
+        lines += ["", f"`intentguide plan --scenario default` wall time ({args.cli_runs} "
+                  f"runs, target <= {TARGET_CLI_S} s):", ""]
+    for name, ts in cli.items() if args.cli_runs > 0 else ():
         lines.append(f"- {name}: median {statistics.median(ts):.2f} s, min {min(ts):.2f} s "
                      f"(runs: {', '.join(f'{t:.2f}' for t in ts)})")
     text = "\n".join(lines)

@@ -156,8 +156,10 @@ class DecisionEngine(Generic[OutcomeT]):
     def evaluate(self, scenario: Scenario, plans: Sequence[Plan]) -> list[OutcomeT]:
         if self._pool is None or len(plans) <= 1:
             return [self.evaluator(scenario, p) for p in plans]
-        futures = [self._pool.submit(_run_case, scenario, p) for p in plans]
-        return [f.result() for f in futures]
+        # longest first (t_f: the problem's size), so the last case to start is a short one
+        order = sorted(range(len(plans)), key=lambda i: (-plans[i].tf_s, i))
+        futures = {i: self._pool.submit(_run_case, scenario, plans[i]) for i in order}
+        return [futures[i].result() for i in range(len(plans))]
 
     def close(self) -> None:
         if self._pool is not None:
