@@ -120,9 +120,8 @@ def main() -> None:
     if args.cli_runs > 0:  # --cli-runs 0: the decisions only
         lines += ["", f"`intentguide plan --scenario default` wall time ({args.cli_runs} "
                   f"runs, target <= {TARGET_CLI_S} s):", ""]
-    for name, ts in cli.items() if args.cli_runs > 0 else ():
-        lines.append(f"- {name}: median {statistics.median(ts):.2f} s, min {min(ts):.2f} s "
-                     f"(runs: {', '.join(f'{t:.2f}' for t in ts)})")
+        lines += [f"- {name}: median {statistics.median(ts):.2f} s, min {min(ts):.2f} s "
+                  f"(runs: {', '.join(f'{t:.2f}' for t in ts)})" for name, ts in cli.items()]
     text = "\n".join(lines)
     print(text)
     if args.record:

@@ -61,20 +61,13 @@ def waypoint_rtn(traj: dict[str, Any]) -> tuple[list[int], np.ndarray, list[str]
 TRAJECTORY_DPI = 120
 
 
-def figure_bytes(fig: Any, fmt: str = "png", dpi: int = TRAJECTORY_DPI) -> bytes:
-    """The rendered file of a Figure, in memory."""
-    from io import BytesIO
-
-    buf = BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi)
-    return buf.getvalue()
-
-
 def _save_atomic(fig: Any, path: Path) -> None:
     """Render to memory, then write through the one atomic writer (temp file + rename)."""
+    from .safety.figure import figure_bytes
     from .schemas import write_bytes_atomic
 
-    write_bytes_atomic(path, figure_bytes(fig, path.suffix.lstrip(".").lower() or "png"))
+    write_bytes_atomic(path, figure_bytes(fig, path.suffix.lstrip(".").lower() or "png",
+                                          TRAJECTORY_DPI))
 
 
 # projections: (title, x axis index, y axis index); RTN = 0, 1, 2
@@ -243,4 +236,6 @@ def plot_trajectory(traj: dict[str, Any], path: str | Path) -> Path:
 
 def trajectory_png(traj: dict[str, Any]) -> bytes:
     """plot_trajectory's PNG, in memory (what `plan` renders in its figure process)."""
-    return figure_bytes(trajectory_figure(traj))
+    from .safety.figure import figure_bytes
+
+    return figure_bytes(trajectory_figure(traj), "png", TRAJECTORY_DPI)

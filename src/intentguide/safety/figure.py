@@ -22,18 +22,19 @@ def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
     from ..schemas import write_bytes_atomic
 
     p = Path(path)
-    return write_bytes_atomic(p, _render(safety_figure(report),
-                                         p.suffix.lstrip(".").lower() or "png"))
+    return write_bytes_atomic(p, figure_bytes(safety_figure(report),
+                                              p.suffix.lstrip(".").lower() or "png"))
 
 
 def safety_png(report: dict[str, Any]) -> bytes:
     """plot_safety's PNG, in memory (what `plan` renders in its figure process)."""
-    return _render(safety_figure(report), "png")
+    return figure_bytes(safety_figure(report))
 
 
-def _render(fig: Any, fmt: str) -> bytes:
+def figure_bytes(fig: Any, fmt: str = "png", dpi: int = SAFETY_DPI) -> bytes:
+    """The rendered file of a Figure, in memory (also `plotting`'s renderer)."""
     buf = BytesIO()
-    fig.savefig(buf, format=fmt, dpi=SAFETY_DPI)
+    fig.savefig(buf, format=fmt, dpi=dpi)
     return buf.getvalue()
 
 
