@@ -19,7 +19,13 @@ waypointer retrained on the paper's and the broad distribution (issue 15) change
 neural waypointer's outputs: the rollouts (neural waypointer), waypoint-eval (neural
 methods) and e2e entries were re-pinned; datagen (heuristic waypoints) and the examples
 are unchanged; the reasoner retrained on 2,500 scenarios labelled through that waypointer
-changed the neural rows' choices (re-pinned, e2e entry only).
+changed the neural rows' choices (re-pinned, e2e entry only); the neural waypointer's
+inference moved to the numpy backend in float64 rounded to float32 for every caller (the
+torch float32 forward gave other last bits on an AMD machine than on the Intel one the pins
+were made on): rollout fuel moved in the 9th digit, the waypoint-eval rewards in the 9th,
+the e2e table is unchanged; rollouts, waypoints_eval and the e2e content hash re-pinned;
+datagen and the examples are unchanged. The domains scaled above r_koz = 40 m (issue 15)
+change nothing here (every pinned case has r_koz <= 40 m).
 
 Regenerate (only for an intended change of outputs, and say so in the commit):
 `python tests/test_pinned_outputs.py > tests/fixtures/pinned_outputs.json`.

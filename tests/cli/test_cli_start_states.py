@@ -73,8 +73,10 @@ def test_plan_perturbed_x0(cli, write_json, scenario_dict, tmp_path):
 @pytest.mark.parametrize("upd, field, words", [
     ({"x0_roe_m": [8.0, 180, 0, 50, 6.1, 50]}, "scenario.x0_roe_m",
      ["nearest: 'b' at 10.1 m", "tolerance 10 m"]),
+    ({"x0_roe_m": [0.0, 100, 0, 40, 0, 40], "koz_semi_axes_rtn_m": [50.0, 50.0, 50.0]},
+     "scenario.x0_roe_m", ["unsafe", "44.7 m"]),
     ({"x0_roe_m": [0.0, 100, 0, 40, 0, 40], "r_koz_m": 50.0}, "scenario.x0_roe_m",
-     ["unsafe", "r_koz_m = 50 m"]),
+     ["scaled x1.25 for the keep-out radius", "nearest: 'b' at 25 m"]),
     ({"dt_s": 60.0}, "scenario.dt_s", ["60 s is too short", "N_max = 100"]),
     ({"chief": {**default_scenario().chief.model_dump(), "a_m": 42164000.0}},
      "scenario.dt_s", ["chief period T = 86164 s", "N_max = 100"]),

@@ -165,22 +165,32 @@ def test_broad_row_is_the_broad_sampler():
                                                                      distribution="broad")
 
 
-def test_unsafe_starts_are_counted_and_left_out_of_the_rates():
+def test_unsafe_starts_are_counted_and_left_out_of_the_rates(monkeypatch):
+    from intentguide.eval import generalisation as gen
     from intentguide.eval.generalisation import START_UNSAFE, evaluate_case, shifted_scenario
     from intentguide.safety.start import check_start_clear
     from intentguide.scenario.context import chief_elements
+    from intentguide.scenario.sampling import sample_scenario
 
-    # a case of the r_koz = 100 m row whose start drift is inside the sphere (found by search)
-    unsafe = None
-    for i in range(40):
-        sc = shifted_scenario(SEED, i, "rkoz_100m")
+    def clear(sc):
         try:
             check_start_clear(sc, chief_elements(sc.chief))
         except InputError:
-            unsafe = i
+            return False
+        return True
+
+    # the r_koz = 100 m row scales x0 with the domains: its starts stay clear
+    assert all(clear(shifted_scenario(SEED, i, "rkoz_100m")) for i in range(40))
+    # without the scaling (r_koz 100 m under a Table-1 x0) a start drifts into the sphere
+    unsafe = None
+    for i in range(40):
+        sc = sample_scenario(SEED, i).model_copy(update={"r_koz_m": 100.0})
+        if not clear(sc):
+            unsafe = sc
             break
     assert unsafe is not None
-    out = evaluate_case(SEED, "rkoz_100m", unsafe, 2)
+    monkeypatch.setattr(gen, "shifted_scenario", lambda *_: unsafe)
+    out = evaluate_case(SEED, "rkoz_100m", 0, 2)
     assert {out[k] for k in out if k.endswith("__status")} == {START_UNSAFE}
     rows = [_row("r", 0, "converged", "converged", 0.1, 0.2, True, False),
             {**_row("r", 1, START_UNSAFE, START_UNSAFE, 0.1, 0.2, False, False),

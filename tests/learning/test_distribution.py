@@ -89,7 +89,8 @@ def test_chief_and_start_features():
     got = out_of_distribution(moved, ("waypointer",))
     assert [o.feature for o in got] == ["steps_per_orbit", "x0_distance_to_domain"]
     far = sc.model_copy(update={"chief": sc.chief.model_copy(update={
-        "a_m": sc.chief.a_m + 2000e3}), "r_koz_m": 150.0})
+        "a_m": sc.chief.a_m + 2000e3}), "r_koz_m": 150.0,
+        "x0_roe_m": [3.75 * v for v in sc.x0_roe_m]})  # in the domains scaled for 150 m
     assert [o.feature for o in out_of_distribution(far, ("waypointer",))] == [
         "chief_altitude", "steps_per_orbit", "r_koz"]
 

@@ -19,7 +19,7 @@ pytest.importorskip("torch")
 
 
 def test_numpy_backend_matches_torch():
-    a, b = NeuralWaypointer(), NeuralWaypointer(backend="numpy")
+    a, b = NeuralWaypointer(backend="torch"), NeuralWaypointer()
     x = np.random.default_rng(0).normal(size=(64, 51))
     for u, v in zip(a.predict_raw(x), b.predict_raw(x), strict=True):
         assert np.abs(u - v).max() < 1e-4
@@ -50,3 +50,26 @@ def test_numpy_loader_checks(tmp_path):
         NeuralWaypointer(d, backend="numpy")
     with pytest.raises(InputError, match="not a model directory"):
         NeuralWaypointer(tmp_path / "nope", backend="numpy")
+
+
+def test_numpy_backend_is_the_same_under_other_cpu_kernels():
+    """The waypoints must not depend on which BLAS kernel / SIMD exp numpy picks: a child
+    process forced onto the Haswell kernels without AVX-512 gives the same bits."""
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    code = ("import hashlib, numpy as np\n"
+            "from intentguide.learning.waypoints.predict import NeuralWaypointer\n"
+            "x = np.random.default_rng(4).normal(size=(256, 51))\n"
+            "m, s = NeuralWaypointer().predict_raw(x)\n"
+            "print(hashlib.sha256(m.tobytes() + s.tobytes()).hexdigest())\n")
+    m, s = NeuralWaypointer().predict_raw(np.random.default_rng(4).normal(size=(256, 51)))
+    here = hashlib.sha256(m.tobytes() + s.tobytes()).hexdigest()
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Haswell",
+           "NPY_DISABLE_CPU_FEATURES": "AVX512F AVX512CD AVX512_SKX AVX512_CLX AVX512_CNL "
+                                       "AVX512_ICL AVX512_SPR"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == here

@@ -179,3 +179,55 @@ def test_the_scp_stage_returns_the_typed_solution_with_its_metrics_recomputed(en
     back = pickle.loads(pickle.dumps(ms))
     assert back.metrics == ms.metrics and np.array_equal(back.roe_m, ms.roe_m)
     assert back.to_json()["roe_m"] == doc["roe_m"]
+
+
+class _EarlyEngine(DecisionEngine):
+    """A serial engine that says it is parallel: `submit` runs the case at once and logs
+    it, so the test sees when proposal 0 starts relative to the ranking of the rest."""
+
+    def __init__(self, evaluator, log):
+        super().__init__(evaluator, 1)
+        self.log = log
+
+    @property
+    def parallel(self):
+        return True
+
+    def submit(self, scenario, plan):
+        from concurrent.futures import Future
+
+        self.log.append(("submit", plan.b_seq, plan.tf_s))
+        f = Future()
+        f.set_result(self.evaluator(scenario, plan))
+        return f
+
+    def evaluate(self, scenario, plans, started=None):
+        self.log.append(("evaluate", sorted(started or {})))
+        out = [started[i].result() if i in (started or {}) else self.evaluator(scenario, p)
+               for i, p in enumerate(plans)]
+        return out
+
+
+def test_proposal_0_starts_before_the_others_are_ranked(engine):
+    from intentguide.learning.reasoning import propose as prop
+
+    sc, intent = sample_scenario(6, 1), ["time", "safety_margin", "fuel", "observation"]
+    reasoner = make_reasoner("neural")
+    log = []
+    real = prop.score_tails_tree
+
+    def scoring(*a, **kw):
+        log.append(("score",))
+        return real(*a, **kw)
+
+    prop.score_tails_tree = scoring
+    try:
+        early = decide(sc, intent, reasoner, _EarlyEngine(engine.evaluator, log), 4)
+    finally:
+        prop.score_tails_tree = real
+    p0 = early.proposals[0].plan
+    assert log[0] == ("submit", p0.b_seq, p0.tf_s) and log[1] == ("score",)
+    assert log[2] == ("evaluate", [0])
+    plain = decide(sc, intent, reasoner, engine, 4)
+    assert (early.chosen, early.reason) == (plain.chosen, plain.reason)
+    assert [t.metrics for t in early.trajectories] == [t.metrics for t in plain.trajectories]

@@ -15,7 +15,7 @@ from intentguide.errors import InputError
 from intentguide.safety.start import check_start_clear
 from intentguide.scenario import sampling as sp
 from intentguide.scenario.admissibility import check_plan
-from intentguide.scenario.domains import domain_of
+from intentguide.scenario.domains import domain_of, domain_scale
 from intentguide.scenario.heuristics import heuristic_plan
 from intentguide.scenario.inputs import STEPS_PER_ORBIT
 
@@ -48,7 +48,7 @@ def test_dt_from_period_and_plans_admissible(cases):
     for s, spec in cases[:60]:
         kep = KeplerElements.from_degrees(**s.chief.model_dump())
         assert math.isclose(kep.period_s / s.dt_s, STEPS_PER_ORBIT, rel_tol=1e-12)
-        assert domain_of(np.asarray(s.x0_roe_m))[0] == spec.start
+        assert domain_of(np.asarray(s.x0_roe_m), scale=domain_scale(s.r_koz_m))[0] == spec.start
         check_plan(s, heuristic_plan(s, np.random.default_rng(0)))
 
 

@@ -193,9 +193,11 @@ def _wps(sc):
 
 
 def test_unsafe_drift_refused_by_plan_and_solve():
+    # A start in Table 1 clears every r_koz (the domains grow above 40 m, `domains`), so the
+    # larger keep-out zone is an ellipsoid (which does not scale the domains)
     safe = _x0(default_scenario(), [0.0, 100.0, 0.0, 40.0, 0.0, 40.0])  # closest 44.7 m
     plan, wps = _wps(safe)
-    unsafe = _with(safe, r_koz_m=50.0)
+    unsafe = _with(safe, koz_semi_axes_rtn_m=[50.0, 50.0, 50.0])
     for call in (lambda: solve(unsafe, wps, plan),
                  lambda: prepare(unsafe, list(METRICS), make_reasoner("heuristic"),
                                  make_waypointer("heuristic")),
@@ -205,9 +207,10 @@ def test_unsafe_drift_refused_by_plan_and_solve():
         with pytest.raises(InputError) as e:
             call()
         assert e.value.field == "scenario.x0_roe_m"
-        assert "r_koz_m = 50 m" in e.value.expected and "44.7 m" in e.value.expected
+        assert "keep-out" in e.value.expected and "44.7 m" in e.value.expected
         assert "\n" not in str(e.value)
-    assert solve(_with(safe, r_koz_m=44.0), wps, plan).status in STATUSES
+    assert solve(_with(safe, koz_semi_axes_rtn_m=[44.0, 44.0, 44.0]), wps, plan
+                 ).status in STATUSES
 
 
 def test_unsafe_initial_range_and_ellipsoid():

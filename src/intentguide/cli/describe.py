@@ -19,7 +19,9 @@ def _print(rec: dict[str, Any], clearance: dict[str, Any]) -> None:
     from rich.table import Table
 
     x0 = rec["x0"]
-    dom = Table(title="domains (Table 1; da = dex = dix = 0, dey = diy = v)")
+    scaled = "" if rec["domain_scale"] == 1.0 else (
+        f", scaled x{rec['domain_scale']:.4g} for the keep-out radius")
+    dom = Table(title=f"domains (Table 1{scaled}; da = dex = dix = 0, dey = diy = v)")
     for col in ("domain", "dlambda (m)", "v = dey = diy (m)", "safe", "x0 distance (m)"):
         dom.add_column(col, justify="right" if "distance" in col else "left")
     for d in rec["domains"]:

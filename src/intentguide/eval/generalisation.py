@@ -26,7 +26,9 @@ Per case:
 A plan or decision the scenario rules out (InputError, e.g. x0 in no domain) is a failed
 case with status "inadmissible". A case whose start is not clear of the keep-out zone
 (x0 or its one-orbit free drift inside it, `safety.start.check_start_clear`: `plan`
-refuses such a start, issue 12; the r_koz rows shift r_koz under a drawn x0) is not a
+refuses such a start, issue 12; the r_koz rows shift r_koz under a drawn x0, scaled by
+the growth of the domains, `domains.domain_scale`: x0 keeps its place relative to its
+box) is not a
 planning problem: every status is "start_unsafe" and the rates leave it out (counted per
 row as `start_unsafe`).
 
@@ -62,6 +64,7 @@ from ..errors import InputError
 from ..learning.distribution import out_of_distribution
 from ..metrics.compute import REWARD_LAMBDA, reward
 from ..metrics.ranking import wins_metric
+from ..scenario.domains import domain_scale
 from ..scenario.heuristics import heuristic_plan, heuristic_waypoints
 from ..scenario.inputs import STEPS_PER_ORBIT
 from ..scenario.sampling import sample_scenario
@@ -142,8 +145,10 @@ def shifted_scenario(seed: int, index: int, row: str) -> Scenario:
         kep = KeplerElements.from_degrees(**chief)
         upd["chief"] = sc.chief.model_copy(update=chief)
         upd["dt_s"] = kep.period_s / STEPS_PER_ORBIT  # scenario.inputs: derived dt_s
-    if s.r_koz_m is not None:
+    if s.r_koz_m is not None:  # x0 moves with the domains (`domains.domain_scale`)
         upd["r_koz_m"] = s.r_koz_m
+        grow = domain_scale(s.r_koz_m) / domain_scale(sc.r_koz_m)
+        upd["x0_roe_m"] = [float(v) * grow for v in sc.x0_roe_m]
     if s.beta is not None:
         upd["beta"] = s.beta
     if s.x0_offset_m is not None:

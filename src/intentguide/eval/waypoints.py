@@ -37,7 +37,7 @@ from ..data.case import UNEXPECTED_ERRORS_KEY, ErrorRateGuard, solve_case
 from ..errors import InputError
 from ..metrics import REWARD_LAMBDA
 from ..scenario.admissibility import check_plan
-from ..scenario.domains import distance_to_domain
+from ..scenario.domains import distance_to_domain, domain_scale
 from ..scenario.heuristics import heuristic_plan, heuristic_waypoints
 from ..scenario.sampling import sample_scenario
 from ..schemas import Plan, Scenario, Waypoints, write_bytes_atomic, write_json_atomic
@@ -77,7 +77,8 @@ def case_plan(seed: int, index: int) -> tuple[Scenario, Plan]:
 def max_waypoint_error_m(scenario: Scenario, plan: Plan, wps: Waypoints) -> float:
     """Largest distance [m] of a waypoint to the target domain the plan assigns it."""
     spec = check_plan(scenario, plan)
-    return max(float(distance_to_domain(np.asarray(w.roe_m), spec.domains[k + 1]))
+    scale = domain_scale(scenario.r_koz_m)
+    return max(float(distance_to_domain(np.asarray(w.roe_m), spec.domains[k + 1], scale))
                for k, w in enumerate(wps.waypoints))
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..astro.constants import DT_S, R_E_M
 from ..astro.elements import KeplerElements
 from ..scenario import sampling as sp
-from ..scenario.domains import DOMAIN_TOL_M, distances
+from ..scenario.domains import DOMAIN_TOL_M, distances, domain_scale
 from ..scenario.sampling import BETA_CHOICES, R_KOZ_CHOICES_M
 from ..schemas import DEFAULT_CHIEF, Scenario
 
@@ -138,7 +138,8 @@ def scenario_features(scenario: Scenario) -> dict[str, float]:
     return {"chief_altitude": (ch.a_m - R_E_M) / 1e3, "chief_inclination": ch.i_deg,
             "chief_eccentricity": ch.e, "steps_per_orbit": kep.period_s / scenario.dt_s,
             "r_koz": scenario.r_koz_m, "beta": scenario.beta,
-            "x0_distance_to_domain": float(np.min(distances(x0)))}
+            "x0_distance_to_domain": float(np.min(distances(
+                x0, domain_scale(scenario.r_koz_m))))}
 
 
 def out_of_distribution(scenario: Scenario, stages: tuple[str, ...] = LEARNED_STAGES

@@ -22,11 +22,12 @@ choose the strict lexicographic best for the intent, explain the choice.
 
 from __future__ import annotations
 
+import inspect
 import multiprocessing
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
@@ -83,13 +84,18 @@ class Proposed:
     propose_s: float = 0.0
 
 
-def proposals(reasoner: Any, scenario: Scenario, intent: Sequence[str], k: int) -> Proposed:
-    """K ranked proposals of a reasoner (module docstring, 1.)."""
+def proposals(reasoner: Any, scenario: Scenario, intent: Sequence[str], k: int,
+              on_first: Callable[[Plan], None] | None = None) -> Proposed:
+    """K ranked proposals of a reasoner (module docstring, 1.). `on_first(plan)`: called
+    with proposal 0 before the others are ranked, by a reasoner whose `propose` takes it
+    (the neural one: its greedy answer is decoded before the admissible set is scored)."""
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise InputError("search", f"must be a positive integer (got {k!r})")
     t0 = time.perf_counter()
     if hasattr(reasoner, "propose"):
-        got = reasoner.propose(scenario, list(intent), k)
+        extra = ({"on_first": on_first} if on_first is not None
+                 and "on_first" in inspect.signature(reasoner.propose).parameters else {})
+        got = reasoner.propose(scenario, list(intent), k, **extra)
         return Proposed(list(got.proposals), got.answers, time.perf_counter() - t0)
     if isinstance(reasoner, HeuristicReasoner):
         ps = heuristic_proposals(reasoner, scenario, k)
@@ -153,12 +159,30 @@ class DecisionEngine(Generic[OutcomeT]):
             for f in [self._pool.submit(_ready) for _ in range(workers)]:
                 f.result()  # start (and build) every worker now, not inside a decision
 
-    def evaluate(self, scenario: Scenario, plans: Sequence[Plan]) -> list[OutcomeT]:
-        if self._pool is None or len(plans) <= 1:
+    @property
+    def parallel(self) -> bool:
+        """Whether cases run in the worker pool (workers > 1)."""
+        return self._pool is not None
+
+    def submit(self, scenario: Scenario, plan: Plan) -> Future[OutcomeT]:
+        """Start one case in the pool now (`evaluate(..., started=...)` collects it);
+        parallel engines only."""
+        if self._pool is None:
+            raise RuntimeError("submit needs a worker pool (workers > 1)")
+        return self._pool.submit(_run_case, scenario, plan)
+
+    def evaluate(self, scenario: Scenario, plans: Sequence[Plan],
+                 started: dict[int, Future[OutcomeT]] | None = None) -> list[OutcomeT]:
+        """The outcomes of `plans`, in order; `started`: cases already submitted (index ->
+        future of `submit` for the same plan)."""
+        started = dict(started or {})
+        if self._pool is None or (len(plans) <= 1 and not started):
             return [self.evaluator(scenario, p) for p in plans]
         # longest first (t_f: the problem's size), so the last case to start is a short one
-        order = sorted(range(len(plans)), key=lambda i: (-plans[i].tf_s, i))
-        futures = {i: self._pool.submit(_run_case, scenario, plans[i]) for i in order}
+        order = sorted((i for i in range(len(plans)) if i not in started),
+                       key=lambda i: (-plans[i].tf_s, i))
+        futures = {**started, **{i: self._pool.submit(_run_case, scenario, plans[i])
+                                 for i in order}}
         return [futures[i].result() for i in range(len(plans))]
 
     def close(self) -> None:
@@ -271,11 +295,27 @@ def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any,
     set to `intent`. Non-convergence is a status of the Decision, not an error."""
     intent = list(intent)
     scenario = scenario.model_copy(update={"intent": intent})
-    got = proposals(reasoner, scenario, intent, k)
-    for p in got.proposals:  # admissible by construction for the shipped reasoners
-        check_plan_override(scenario, p.plan)
+    started: dict[int, Future[OutcomeT]] = {}
+    early: list[Plan] = []
+
+    def first(plan: Plan) -> None:  # proposal 0 runs in a worker while the rest are ranked
+        check_plan_override(scenario, plan)
+        early.append(plan)
+        started[0] = engine.submit(scenario, plan)
+
+    try:
+        got = proposals(reasoner, scenario, intent, k,
+                        on_first=first if engine.parallel and k > 1 else None)
+        for p in got.proposals:  # admissible by construction for the shipped reasoners
+            check_plan_override(scenario, p.plan)
+    except BaseException:
+        for f in started.values():
+            f.cancel()
+        raise
+    if early and early[0] != got.proposals[0].plan:  # not the reasoner's contract: redo
+        started.pop(0).cancel()
     t1 = time.perf_counter()
-    trajs = engine.evaluate(scenario, [p.plan for p in got.proposals])
+    trajs = engine.evaluate(scenario, [p.plan for p in got.proposals], started)
     t2 = time.perf_counter()
     chosen, paper, attempt, reason = select(got.proposals, trajs, intent)
     t3 = time.perf_counter()

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from ..errors import InputError
 from ..scenario.admissibility import check_plan, check_waypoints
 from ..scenario.context import ScenarioContext
+from ..scenario.domains import domain_scale
 from ..scenario.missions import check_sequence
 from ..schemas import PLAN_SCHEMA, Plan, Scenario, Waypoints
 
@@ -42,7 +43,8 @@ def plan_from_behaviors(scenario: Scenario, b_seq: Sequence[str],
     dt = ctx.dt_s
     try:
         spec = check_sequence(list(b_seq), scenario.x0_roe_m, scenario.mission,
-                              period_s=ctx.period_s, dt_s=dt)
+                              period_s=ctx.period_s, dt_s=dt,
+                              scale=domain_scale(scenario.r_koz_m))
     except InputError as err:
         raise _renamed(err, "plan.b_seq", field) from None
     lo, hi = ctx.n_range(spec)

@@ -17,11 +17,14 @@ from .context import ScenarioContext, chief_elements
 from .domains import (
     DOMAIN_BOXES,
     DOMAIN_TOL_M,
+    REFERENCE_R_KOZ_M,
     X0_TOL_M,
     DomainBox,
+    boxes,
     distance_to_domain,
     domain_of,
     domain_param_to_roe,
+    domain_scale,
     ei_sign,
     roe_to_domain_param,
     sample_in_domain,
@@ -46,7 +49,8 @@ from .sampling import sample_case, sample_scenario
 
 __all__ = [
     "BEHAVIOR_EDGES", "DOMAIN_BOXES", "DOMAIN_TOL_M", "X0_TOL_M", "MISSION_TABLE", "N_MAX",
-    "PHASE_WINDOWS_ORBITS", "DomainBox", "ScenarioContext", "SequenceSpec",
+    "PHASE_WINDOWS_ORBITS", "REFERENCE_R_KOZ_M", "DomainBox", "boxes", "domain_scale",
+    "ScenarioContext", "SequenceSpec",
     "admissible_sequences", "chief_elements", "start_sequences", "x0_domain",
     "check_plan", "check_sequence", "check_waypoints", "chief_period_s",
     "distance_to_domain", "domain_of", "domain_param_to_roe", "edge_behaviors", "ei_sign",

@@ -16,18 +16,18 @@ import numpy as np
 from ..errors import InputError
 from ..schemas import Plan, Scenario, Waypoints, parse_model
 from .context import ScenarioContext
-from .domains import DOMAIN_TOL_M, X0_TOL_M, distance_to_domain, domain_of
-from .missions import SequenceSpec, check_sequence, no_sequence_error
+from .domains import DOMAIN_TOL_M, X0_TOL_M, distance_to_domain, domain_of, domain_scale
+from .missions import SequenceSpec, check_sequence, no_domain_message, no_sequence_error
 
 
 def x0_domain(scenario: Scenario, tol_m: float = X0_TOL_M) -> str:
     """The Table-1 domain holding x0: the nearest domain when x0 is within tol_m of it
     (InputError `scenario.x0_roe_m` if none, with the nearest domain, its distance and
     the tolerance)."""
-    name, nearest, dist = domain_of(np.asarray(scenario.x0_roe_m, float), tol_m)
+    scale = domain_scale(scenario.r_koz_m)
+    name, nearest, dist = domain_of(np.asarray(scenario.x0_roe_m, float), tol_m, scale)
     if name is None:
-        raise InputError("scenario.x0_roe_m", f"lies in no domain of Table 1 (nearest: "
-                         f"{nearest!r} at {dist:.3g} m, tolerance {tol_m:g} m)")
+        raise InputError("scenario.x0_roe_m", no_domain_message(nearest, dist, tol_m, scale))
     return name
 
 
@@ -58,7 +58,8 @@ def check_plan(scenario: Scenario, plan: Plan, tol_m: float = X0_TOL_M) -> Seque
     ctx = ScenarioContext.of(scenario)
     dt = ctx.dt_s
     spec = check_sequence(plan.b_seq, scenario.x0_roe_m, scenario.mission, tol_m,
-                          period_s=ctx.period_s, dt_s=dt)
+                          period_s=ctx.period_s, dt_s=dt,
+                          scale=domain_scale(scenario.r_koz_m))
     lo, hi = ctx.n_range(spec)
     n = round(plan.tf_s / dt)
     if plan.source != "neural" and abs(plan.tf_s / dt - n) > WHOLE_STEPS_TOL:
@@ -104,7 +105,8 @@ def check_waypoints(scenario: Scenario, plan: Plan, waypoints: Waypoints | dict[
         if wp.domain != target:
             raise InputError(f"{f}.domain", f"expected {target!r}, the target domain of "
                              f"{wp.behavior!r} from {spec.domains[k]!r}, got {wp.domain!r}")
-        dist = float(distance_to_domain(np.asarray(wp.roe_m), target))
+        dist = float(distance_to_domain(np.asarray(wp.roe_m), target,
+                                        domain_scale(scenario.r_koz_m)))
         if dist > tol_m:
             raise InputError(f"{f}.roe_m", f"lies {dist:.3g} m from domain {target!r} "
                              f"(tolerance {tol_m:g} m)")
@@ -129,7 +131,8 @@ def check_waypoints_alone(scenario: Scenario, waypoints: Waypoints) -> None:
         raise InputError("waypoints.dt_s", f"must equal the scenario's dt_s {dt:g} "
                          f"(got {waypoints.dt_s:g})")
     for k, wp in enumerate(waypoints.waypoints):
-        dist = float(distance_to_domain(np.asarray(wp.roe_m, float), wp.domain))
+        dist = float(distance_to_domain(np.asarray(wp.roe_m, float), wp.domain,
+                                        domain_scale(scenario.r_koz_m)))
         if dist > DOMAIN_TOL_M:
             raise InputError(f"waypoints.waypoints[{k}].roe_m", f"lies {dist:.3g} m from "
                              f"domain {wp.domain!r} (tolerance {DOMAIN_TOL_M:g} m)")

@@ -14,13 +14,14 @@ from ..errors import InputError
 from ..schemas import Scenario
 from .admissibility import start_sequences
 from .context import ScenarioContext
-from .domains import DOMAIN_BOXES, DOMAIN_TOL_M, X0_TOL_M, distances, domain_of, ei_sign
+from .domains import DOMAIN_TOL_M, X0_TOL_M, boxes, distances, domain_of, domain_scale, ei_sign
 from .missions import N_MAX
 
 
-def _v_ranges(name: str) -> list[list[float]]:
-    """The allowed ranges of v = dey = diy [m] of a domain (both E/I signs if safe)."""
-    box = DOMAIN_BOXES[name]
+def _v_ranges(name: str, scale: float) -> list[list[float]]:
+    """The allowed ranges of v = dey = diy [m] of a domain at `scale` (both E/I signs if
+    safe)."""
+    box = boxes(scale)[name]
     if not box.safe:
         return [list(box.ei_m)]
     return [list(box.v_range(1)), list(box.v_range(-1))]
@@ -31,8 +32,9 @@ def describe_scenario(scenario: Scenario, tol_m: float = X0_TOL_M) -> dict[str, 
     Scenario: a start state with no admissible sequence gets `sequences` [] and
     `no_sequence` the one-line cause."""
     x0 = np.asarray(scenario.x0_roe_m, float)
-    d = distances(x0)
-    name, nearest, dist = domain_of(x0, tol_m)
+    scale = domain_scale(scenario.r_koz_m)
+    d = distances(x0, scale)
+    name, nearest, dist = domain_of(x0, tol_m, scale)
     ctx = ScenarioContext.of(scenario)
     seqs: list[dict[str, Any]] = []
     cause = None
@@ -48,12 +50,13 @@ def describe_scenario(scenario: Scenario, tol_m: float = X0_TOL_M) -> dict[str, 
                      "steps": [lo, hi], "tf_min_s": lo * ctx.dt_s, "tf_max_s": hi * ctx.dt_s})
     return {
         "domains": [{"name": b.name, "safe": b.safe, "dlambda_m": list(b.dlambda_m),
-                     "dey_diy_m": _v_ranges(b.name), "da_dex_dix_m": 0.0,
+                     "dey_diy_m": _v_ranges(b.name, scale), "da_dex_dix_m": 0.0,
                      "x0_distance_m": float(d[k])}
-                    for k, b in enumerate(DOMAIN_BOXES.values())],
+                    for k, b in enumerate(boxes(scale).values())],
+        "domain_scale": scale,
         "x0": {"roe_m": [float(v) for v in x0], "domain": name, "nearest": nearest,
                "distance_m": float(dist), "tol_m": float(tol_m),
-               "waypoint_tol_m": DOMAIN_TOL_M, "ei_sign": ei_sign(x0)},
+               "waypoint_tol_m": DOMAIN_TOL_M, "ei_sign": ei_sign(x0, scale)},
         "mission": scenario.mission, "chief_period_s": ctx.period_s, "dt_s": ctx.dt_s,
         "n_max": N_MAX, "sequences": seqs, "no_sequence": cause,
     }

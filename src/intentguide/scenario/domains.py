@@ -9,12 +9,24 @@ parallel or anti-parallel; the sign of v is the "E/I sign") and v in [-5, 5] for
 axis domains c, e (docs/CONCEPTS.md, "Domains a-e"). The paper writes only the
 positive range; the anti-parallel branch is the project's reading of Table 1.
 
-Everything else (behaviours, missions, sampling, waypoint checks) queries `DOMAIN_BOXES`.
+Keep-out scaling (this project's extension, docs/CONCEPTS.md "Domains a-e"): Table 1 is
+drawn for the paper's keep-out radii (20-40 m). A larger keep-out sphere would swallow the
+30-70 m E/I separations of the safe domains and the 100 m V-bar offsets, so no plan through
+them could be passively safe. For r_koz above REFERENCE_R_KOZ_M every range of the table
+(dlambda, v, the V-bar axis band) is multiplied by `domain_scale(r_koz) = r_koz /
+REFERENCE_R_KOZ_M`: the same geometry relative to the keep-out zone (the dynamics are
+linear, so a scaled plan is the scaled problem). At or below it the scale is 1 and the
+table is the paper's, exactly. Every function takes `scale` (default 1); the scenario's
+scale is `domain_scale(scenario.r_koz_m)`.
+
+Everything else (behaviours, missions, sampling, waypoint checks) queries `boxes(scale)`
+(`DOMAIN_BOXES` is the unscaled table).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -35,7 +47,11 @@ SCP converges as often from 15 m off as from the domain (benchmarks/bench_start_
 10 m stays below half the 25 sqrt(2) m gap between domains, so the domain is unique.
 Every x0 check takes `tol_m` to change it; the SCP always starts from the exact x0."""
 X0_TOL_MAX_M = 17.0
-"""Largest x0 tolerance [m] that keeps the start domain unique (half the domain gap)."""
+"""Largest x0 tolerance [m] that keeps the start domain unique (half the domain gap; the
+gap grows with the domain scale, so the bound holds at every scale)."""
+REFERENCE_R_KOZ_M = 40.0
+"""Largest keep-out radius [m] of the paper's sampler ({20, 30, 40} m): Table 1 holds as
+written up to it, and scales with r_koz above it (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -51,6 +67,13 @@ class DomainBox:
     dlambda_m: tuple[float, float]
     ei_m: tuple[float, float]
     safe: bool
+
+    def scaled(self, scale: float) -> DomainBox:
+        """The box with every range multiplied by `scale`."""
+        if scale == 1.0:
+            return self
+        return DomainBox(self.name, (self.dlambda_m[0] * scale, self.dlambda_m[1] * scale),
+                         (self.ei_m[0] * scale, self.ei_m[1] * scale), self.safe)
 
     def v_range(self, sign: int) -> tuple[float, float]:
         """Signed (lo, hi) range of v for E/I sign `sign` (sign ignored if not safe)."""
@@ -72,9 +95,23 @@ DOMAIN_BOXES: dict[str, DomainBox] = {
 assert tuple(DOMAIN_BOXES) == DOMAINS
 
 
-def _box(name: str) -> DomainBox:
+def domain_scale(r_koz_m: float) -> float:
+    """Scale of Table 1 for keep-out radius r_koz_m [m]: max(1, r_koz / REFERENCE_R_KOZ_M)
+    (module docstring)."""
+    return max(1.0, float(r_koz_m) / REFERENCE_R_KOZ_M)
+
+
+@lru_cache(maxsize=64)
+def boxes(scale: float = 1.0) -> dict[str, DomainBox]:
+    """The domain boxes at `scale` (>= 1), in `vocab.DOMAINS` order; do not mutate."""
+    if not scale >= 1.0:
+        raise ValueError(f"domain scale must be >= 1, got {scale!r}")
+    return {k: b.scaled(scale) for k, b in DOMAIN_BOXES.items()}
+
+
+def _box(name: str, scale: float = 1.0) -> DomainBox:
     try:
-        return DOMAIN_BOXES[name]
+        return boxes(scale)[name]
     except KeyError:
         raise ValueError(f"unknown domain {name!r} (expected one of {', '.join(DOMAINS)})"
                          ) from None
@@ -88,9 +125,9 @@ def _clip_v(box: DomainBox, v: np.ndarray) -> np.ndarray:
     return sign * np.clip(np.abs(v), *box.ei_m)
 
 
-def nearest_point(x_roe_m: np.ndarray, name: str) -> np.ndarray:
-    """Nearest point (..., 6) of domain `name` to each state x (..., 6) [m]."""
-    box = _box(name)
+def nearest_point(x_roe_m: np.ndarray, name: str, scale: float = 1.0) -> np.ndarray:
+    """Nearest point (..., 6) of domain `name` at `scale` to each state x (..., 6) [m]."""
+    box = _box(name, scale)
     x = np.asarray(x_roe_m, float)
     v = _clip_v(box, 0.5 * (x[..., 3] + x[..., 5]))
     out = np.zeros_like(x)
@@ -100,8 +137,9 @@ def nearest_point(x_roe_m: np.ndarray, name: str) -> np.ndarray:
     return out
 
 
-def distance_to_domain(x_roe_m: np.ndarray, name: str) -> np.ndarray:
-    """Euclidean distance [m] from x (..., 6) to the nearest point of domain `name`.
+def distance_to_domain(x_roe_m: np.ndarray, name: str, scale: float = 1.0) -> np.ndarray:
+    """Euclidean distance [m] from x (..., 6) to the nearest point of domain `name` at
+    `scale`.
 
     Minimising (dey - v)^2 + (diy - v)^2 over v gives v* = (dey + diy)/2, clipped into
     the allowed v set; dlambda is clipped into its range; da, dex, dix go to 0.
@@ -109,48 +147,53 @@ def distance_to_domain(x_roe_m: np.ndarray, name: str) -> np.ndarray:
     x = np.asarray(x_roe_m, float)
     if x.shape[-1] != 6:
         raise ValueError(f"expected a state of length 6, got shape {x.shape}")
-    return np.linalg.norm(x - nearest_point(x, name), axis=-1)
+    return np.linalg.norm(x - nearest_point(x, name, scale), axis=-1)
 
 
-def distances(x_roe_m: np.ndarray) -> np.ndarray:
-    """Distances (..., 5) [m] of x (..., 6) to the domains in `vocab.DOMAINS` order."""
-    return np.stack([distance_to_domain(x_roe_m, d) for d in DOMAINS], axis=-1)
+def distances(x_roe_m: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Distances (..., 5) [m] of x (..., 6) to the domains at `scale`, in `vocab.DOMAINS`
+    order."""
+    return np.stack([distance_to_domain(x_roe_m, d, scale) for d in DOMAINS], axis=-1)
 
 
-def domain_of(x_roe_m: np.ndarray, tol_m: float = DOMAIN_TOL_M
+def domain_of(x_roe_m: np.ndarray, tol_m: float = DOMAIN_TOL_M, scale: float = 1.0
               ) -> tuple[str | None, str, float]:
-    """(name or None, nearest domain name, distance to it [m]) of one state x (6,).
+    """(name or None, nearest domain name, distance to it [m]) of one state x (6,), the
+    domains at `scale`.
 
     `name` is the nearest domain when its distance is at most tol_m, else None. The
-    domains are at least 25*sqrt(2) m apart, so at most one holds x for tol_m < 17 m.
+    domains are at least 25*sqrt(2)*scale m apart, so at most one holds x for tol_m < 17 m.
     """
     x = np.asarray(x_roe_m, float)
     if x.shape != (6,):
         raise ValueError(f"expected a state of length 6, got shape {x.shape}")
-    d = distances(x)
+    d = distances(x, scale)
     k = int(np.argmin(d))
     nearest = DOMAINS[k]
     dist = float(d[k])
     return (nearest if dist <= tol_m else None), nearest, dist
 
 
-def ei_sign(x_roe_m: np.ndarray) -> int:
-    """E/I sign of x: +1 or -1 from dey + diy, 0 inside the V-bar axis band |v*| <= 5 m."""
+def ei_sign(x_roe_m: np.ndarray, scale: float = 1.0) -> int:
+    """E/I sign of x: +1 or -1 from dey + diy, 0 inside the V-bar axis band |v*| <= 5 m
+    (times `scale`)."""
     x = np.asarray(x_roe_m, float)
     v = 0.5 * (x[3] + x[5])
-    if abs(v) <= _AXIS_EI[1]:
+    if abs(v) <= _AXIS_EI[1] * scale:
         return 0
     return 1 if v > 0 else -1
 
 
-def domain_param_to_roe(name: str, p: np.ndarray, sign: int | np.ndarray = 1) -> np.ndarray:
-    """Map p (..., 2) in [0, 1]^2 to a state (..., 6) of domain `name` (bounded parametrisation).
+def domain_param_to_roe(name: str, p: np.ndarray, sign: int | np.ndarray = 1,
+                        scale: float = 1.0) -> np.ndarray:
+    """Map p (..., 2) in [0, 1]^2 to a state (..., 6) of domain `name` at `scale` (bounded
+    parametrisation).
 
     dlambda = lo + p0 (hi - lo); v = s (vlo + p1 (vhi - vlo)) with (vlo, vhi) = `ei_m`, so
     p in [0, 1]^2 lies in the domain by construction. For the V-bar axis domains c, e the
     sign is ignored (s = 1). `sign` broadcasts against p[..., 0]; 0 counts as +1.
     """
-    box = _box(name)
+    box = _box(name, scale)
     p = np.asarray(p, float)
     s = np.where(np.asarray(sign) < 0, -1.0, 1.0) if box.safe else 1.0
     lo, hi = box.dlambda_m
@@ -163,14 +206,15 @@ def domain_param_to_roe(name: str, p: np.ndarray, sign: int | np.ndarray = 1) ->
     return out
 
 
-def roe_to_domain_param(name: str, x_roe_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def roe_to_domain_param(name: str, x_roe_m: np.ndarray, scale: float = 1.0
+                        ) -> tuple[np.ndarray, np.ndarray]:
     """Inverse of `domain_param_to_roe`: (p (..., 2), sign (...)) of x (..., 6).
 
     Uses v* = (dey + diy)/2 (the projection on dey = diy); da, dex, dix are ignored. The
     sign is that of v* (+1 at 0; always +1 for c, e). p is not clipped: a state outside the
     domain gives p outside [0, 1]^2.
     """
-    box = _box(name)
+    box = _box(name, scale)
     x = np.asarray(x_roe_m, float)
     v = 0.5 * (x[..., 3] + x[..., 5])
     lo, hi = box.dlambda_m
@@ -185,14 +229,14 @@ def roe_to_domain_param(name: str, x_roe_m: np.ndarray) -> tuple[np.ndarray, np.
     return p, sign
 
 
-def sample_in_domain(rng: np.random.Generator, name: str, ei_sign: int | None = None
-                     ) -> np.ndarray:
+def sample_in_domain(rng: np.random.Generator, name: str, ei_sign: int | None = None,
+                     scale: float = 1.0) -> np.ndarray:
     """A state (6,) uniform in domain `name`: dlambda and v uniform in their ranges.
 
     For a safe domain, `ei_sign` = +1/-1 picks the branch of v; None draws the sign at
     random (so v is uniform on [30, 70] U [-70, -30]). Ignored for c and e.
     """
-    box = _box(name)
+    box = _box(name, scale)
     p = rng.uniform(0.0, 1.0, size=2)
     if box.safe and ei_sign is None:
         sign = 1 if rng.random() < 0.5 else -1
@@ -202,4 +246,4 @@ def sample_in_domain(rng: np.random.Generator, name: str, ei_sign: int | None = 
         sign = ei_sign
     else:
         sign = 1
-    return domain_param_to_roe(name, p, sign)
+    return domain_param_to_roe(name, p, sign, scale)

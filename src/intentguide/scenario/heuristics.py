@@ -26,7 +26,7 @@ from ..astro.constants import N_MAX
 from ..schemas import Plan, Scenario, Waypoints
 from .admissibility import check_plan, start_sequences
 from .context import ScenarioContext
-from .domains import DOMAIN_BOXES, ei_sign
+from .domains import DOMAIN_BOXES, domain_scale, ei_sign
 from .domains import sample_in_domain as _sample_in_domain
 
 
@@ -95,13 +95,15 @@ def heuristic_waypoints(scenario: Scenario, plan: Plan, rng: np.random.Generator
     ctx = ScenarioContext.of(scenario)
     dt = ctx.dt_s
     steps = sample_durations(rng, ctx.windows(spec), total=round(plan.tf_s / dt))
-    sign = ei_sign(np.asarray(scenario.x0_roe_m))
+    scale = domain_scale(scenario.r_koz_m)
+    sign = ei_sign(np.asarray(scenario.x0_roe_m), scale)
     wps = []
     for k, b in enumerate(spec.b_seq):
         if not DOMAIN_BOXES[spec.domains[k]].safe:
             sign = 1 if rng.random() < 0.5 else -1  # free after a V-bar axis domain
         target = spec.domains[k + 1]
-        roe = _sample_in_domain(rng, target, sign if DOMAIN_BOXES[target].safe else None)
+        roe = _sample_in_domain(rng, target, sign if DOMAIN_BOXES[target].safe else None,
+                                scale)
         wps.append({"behavior": b, "domain": target, "roe_m": [float(v) for v in roe],
                     "steps": steps[k]})
     return Waypoints.model_validate({"schema": "intentguide.waypoints/1", "dt_s": dt,

@@ -264,9 +264,16 @@ def no_sequence_error(mission: str | None, start: str, *, period_s: float, dt_s:
                       f"a period <= {N_MAX * dt_s / orbits:.0f} s)")
 
 
+def no_domain_message(nearest: str, dist: float, tol_m: float, scale: float) -> str:
+    """The text of the InputError for an x0 in no domain (at `scale`, `domains`)."""
+    table = "Table 1" if scale == 1.0 else f"Table 1 (scaled x{scale:.4g} for the keep-out radius)"
+    return (f"lies in no domain of {table} (nearest: {nearest!r} at {dist:.3g} m, "
+            f"tolerance {tol_m:g} m)")
+
+
 def check_sequence(b_seq: Sequence[str], x0_roe_m: Any, mission: str | None,
-                   tol_m: float = X0_TOL_M, *, period_s: float, dt_s: float
-                   ) -> SequenceSpec:
+                   tol_m: float = X0_TOL_M, *, period_s: float, dt_s: float,
+                   scale: float = 1.0) -> SequenceSpec:
     """The SequenceSpec of b_seq if it is admissible from x0 for `mission`, else InputError.
 
     The error explains the first violation: `scenario.x0_roe_m` when x0 lies in no domain
@@ -284,10 +291,9 @@ def check_sequence(b_seq: Sequence[str], x0_roe_m: Any, mission: str | None,
     if len(b_seq) == 0:
         raise InputError("plan.b_seq", "must not be empty")
     x0 = np.asarray(x0_roe_m, float)
-    name, nearest, dist = domain_of(x0, tol_m)
+    name, nearest, dist = domain_of(x0, tol_m, scale)
     if name is None:
-        raise InputError("scenario.x0_roe_m", f"lies in no domain of Table 1 (nearest: "
-                         f"{nearest!r} at {dist:.3g} m, tolerance {tol_m:g} m)")
+        raise InputError("scenario.x0_roe_m", no_domain_message(nearest, dist, tol_m, scale))
     specs = admissible_sequences(mission, name, period_s=period_s, dt_s=dt_s)
     if not specs:
         raise no_sequence_error(mission, name, period_s=period_s, dt_s=dt_s)

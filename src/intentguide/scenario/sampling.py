@@ -19,7 +19,8 @@ argument of perigee: DEFAULT_CHIEF's; the mean J2 dynamics do not depend on RAAN
 mean-anomaly draw covers the argument of latitude), dt = the chief period / the paper's
 steps per orbit (so the phase windows stay within N_max, as `scenario.inputs` derives
 it); then, up to MAX_START_DRAWS times, r_koz uniform in BROAD_R_KOZ_M, beta uniform in
-BROAD_BETA, the mission, the sequence and x0 as above, until the start is clear of the
+BROAD_BETA, the mission, the sequence and x0 as above (in the domains scaled for r_koz,
+`domains.domain_scale`: above 40 m they grow with it), until the start is clear of the
 keep-out zone (`safety.start`: x0 and its one-orbit free drift outside it; `plan`
 refuses any other start, so it is no training case); then the intent.
 """
@@ -36,7 +37,7 @@ from ..astro.stm import free_drift_rtn
 from ..errors import InputError
 from ..schemas import DEFAULT_CHIEF, SCENARIO_SCHEMA, Scenario
 from ..vocab import METRICS, MISSIONS
-from .domains import sample_in_domain
+from .domains import domain_scale, sample_in_domain
 from .missions import DEFAULT_PERIOD_S, SequenceSpec, admissible_sequences
 
 MEAN_ANOMALY_GRID_RAD = np.linspace(0.0, 2.0 * math.pi, 20)
@@ -96,7 +97,7 @@ def sample_case(seed: int, index: int, mission: str | None = None,
     period_s = KeplerElements.from_degrees(**chief).period_s
     specs = admissible_sequences(mission, None, period_s=period_s, dt_s=DT_S)
     spec = specs[int(rng.integers(len(specs)))]
-    x0 = sample_in_domain(rng, spec.start, None)
+    x0 = sample_in_domain(rng, spec.start, None, domain_scale(r_koz))
     intent = [str(m) for m in rng.permutation(np.array(METRICS))]
     scenario = Scenario.model_validate({
         "schema": SCENARIO_SCHEMA, "chief": chief, "x0_roe_m": [float(v) for v in x0],
@@ -127,7 +128,7 @@ def _sample_broad(rng: np.random.Generator, mission: str | None, seed: int, inde
         mis = drawn if mission is None else mission
         specs = admissible_sequences(mis, None, period_s=kep.period_s, dt_s=dt_s)
         spec = specs[int(rng.integers(len(specs)))]
-        x0 = sample_in_domain(rng, spec.start, None)
+        x0 = sample_in_domain(rng, spec.start, None, domain_scale(r_koz))
         if float(np.min(np.linalg.norm(free_drift_rtn(kep, x0, t), axis=1))) < r_koz:
             continue
         intent = [str(m) for m in rng.permutation(np.array(METRICS))]

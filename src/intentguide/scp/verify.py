@@ -13,7 +13,8 @@ Checks (each with its limit; the report passes only if all pass):
   every sample, no tolerance (the SCP's dense pass guarantees it for converged plans);
 - nonlinear J2 truth (astro.truth): from every node's planned post-impulse state, the
   free drift over the horizon; minimum keep-out distance (sphere r_koz_m or the RTN
-  ellipsoid koz_semi_axes_rtn_m), and the one-step node-to-node error;
+  ellipsoid koz_semi_axes_rtn_m), and the one-step node-to-node error (limit 0.75 m up to
+  node ranges of 400 m, in proportion to the largest node range beyond);
 - open-loop truth of the whole controlled trajectory (its own, looser tolerance, since an
   impulse leaves an O(J2) mean-da error that grows along-track; docs/VALIDATION.md);
 - optional Monte Carlo (mc > 0): per node, draws of the post-impulse state from
@@ -56,6 +57,12 @@ FINE_C_TOL = 0.0               # c on the fine grid: no tolerance (issue 14)
 # (0.343 m over 46 solved cases i < 50, about 1e-3 x max range, ranges 210-400 m); 0.87 m
 # with the a-only map (mean_to_osculating_a) that the former limit of 2.0 m was set for.
 TRUTH_STEP_ERR_M = 0.75
+# ... for node ranges up to TRUTH_STEP_REF_RANGE_M; beyond it the limit grows in proportion
+# to the largest node range (the linear model's one-step error does: 12 solved cases per row
+# of `eval.generalisation`, seed 1515, neural waypointer: 0.16-0.30 m at 176-360 m (paper),
+# 0.25-0.45 m at 271-539 m (r_koz 60 m), 0.45-0.74 m at 473-911 m (r_koz 100 m), about
+# 8.5e-4 x the range in each row; the domains grow with r_koz above 40 m, `domains`).
+TRUTH_STEP_REF_RANGE_M = 400.0
 OPEN_LOOP_ERR_M = 15.0         # open loop, whole trajectory (J2 mean-da error of impulses)
 MC_CONFIDENCE_SIGMA = 3.0
 
@@ -204,12 +211,15 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
             checks.append(Check("truth drift arcs: min keep-out distance ratio - 1",
                                 bool(d_min.min() >= 1.0), float(d_min.min() - 1.0), 0.0,
                                 f"node {jmin}, {J} arcs of {H:g} orbit(s); {koz.describe()}"))
-        lin_next = np.einsum("jab,jb->ja", rtn_map(chief, t_s[1:])[:, :3, :], x[1:])
-        step_err = float(np.max(np.linalg.norm(arcs["step_rtn_m"] - lin_next, axis=1)))
-        checks.append(Check("truth vs plan, one step from each node [m]",
-                            step_err <= TRUTH_STEP_ERR_M, step_err, TRUTH_STEP_ERR_M))
-        ol = propagate_relative(chief, x[0], t_s, impulses=[(t_s[j], u[j]) for j in range(J - 1)])
         lin = np.einsum("jab,jb->ja", rtn_map(chief, t_s)[:, :3, :], x)
+        step_err = float(np.max(np.linalg.norm(arcs["step_rtn_m"] - lin[1:], axis=1)))
+        range_max = float(np.max(np.linalg.norm(lin, axis=1)))
+        step_lim = TRUTH_STEP_ERR_M * max(1.0, range_max / TRUTH_STEP_REF_RANGE_M)
+        checks.append(Check("truth vs plan, one step from each node [m]",
+                            step_err <= step_lim, step_err, step_lim,
+                            f"largest node range {range_max:.0f} m" if step_lim > TRUTH_STEP_ERR_M
+                            else ""))
+        ol = propagate_relative(chief, x[0], t_s, impulses=[(t_s[j], u[j]) for j in range(J - 1)])
         ol_err = float(np.max(np.linalg.norm(ol.rtn_m - lin, axis=1)))
         checks.append(Check("open-loop truth vs plan, whole trajectory [m]",
                             ol_err <= OPEN_LOOP_ERR_M, ol_err, OPEN_LOOP_ERR_M))

@@ -137,14 +137,15 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
     x0's domain with their duration windows and t_f ranges (Table 3, phase windows), the
     stages and the export formats."""
     from ..scenario.context import ScenarioContext
-    from ..scenario.domains import DOMAIN_BOXES, X0_TOL_M, distances, domain_of
+    from ..scenario.domains import X0_TOL_M, boxes, distances, domain_of, domain_scale
     from ..schemas import dump
     from ..vocab import BEHAVIOR_IDS, METRICS, MISSIONS
 
     body = _obj(body, "body")
     _known_keys(body, ("scenario",))
     sc = scenario_of(body) if "scenario" in body else scenario_of({"scenario": "default"})
-    name, nearest, dist = domain_of(sc.x0_roe_m, X0_TOL_M)
+    scale = domain_scale(sc.r_koz_m)
+    name, nearest, dist = domain_of(sc.x0_roe_m, X0_TOL_M, scale)
     ctx = ScenarioContext.of(sc)
     seqs = []
     if name is not None:
@@ -158,10 +159,12 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
         "scenario": dump(sc),
         "x0": {"domain": name, "nearest": nearest, "distance_m": float(dist),
                "tol_m": X0_TOL_M,
-               "distances_m": dict(zip(DOMAIN_BOXES, map(float, distances(sc.x0_roe_m)),
+               "distances_m": dict(zip(boxes(scale),
+                                       map(float, distances(sc.x0_roe_m, scale)),
                                        strict=True))},
         "domains": [{"name": b.name, "dlambda_m": list(b.dlambda_m), "ei_m": list(b.ei_m),
-                     "safe": b.safe} for b in DOMAIN_BOXES.values()],
+                     "safe": b.safe} for b in boxes(scale).values()],
+        "domain_scale": scale,
         "behaviors": [{"name": k, "id": v} for k, v in BEHAVIOR_IDS.items()],
         "missions": list(MISSIONS), "metrics": list(METRICS),
         "chief_period_s": ctx.period_s, "sequences": seqs,

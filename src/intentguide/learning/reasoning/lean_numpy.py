@@ -149,16 +149,20 @@ class NumpyQwen2:
             qg = q.reshape(B, Hk, rep, T, d)
             if ancestors is not None or shared:
                 pk, pv = past_key_values[i]
-                s_p = np.einsum("bhrtd,hpd->bhrtp", qg, pk[0]) * scale
-                if ancestors is not None:
+                if ancestors is not None:  # batched matmuls (BLAS), not einsum's loops
                     idx, valid = ancestors
                     ka, va = k[0][:, idx], v[0][:, idx]                  # (Hk, T, D, d)
-                    s_a = np.einsum("hrtd,htkd->hrtk", qg[0], ka) * scale
+                    qt = qg[0].transpose(0, 2, 1, 3)                     # (Hk, T, rep, d)
+                    s_p = (np.matmul(qg[0], pk[0].transpose(0, 2, 1)[:, None])
+                           * scale)[None]                                # (1, Hk, rep, T, P)
+                    s_a = np.matmul(qt, ka.transpose(0, 1, 3, 2)).transpose(0, 2, 1, 3) * scale
                     s_a = np.where(valid, s_a, -np.inf)[None]
                     w_p, w_a = _softmax_parts(s_p, s_a)
-                    o = (np.einsum("bhrtp,hpd->bhrtd", w_p, pv[0])
-                         + np.einsum("hrtk,htkd->hrtd", w_a[0], va)[None])
+                    o = (np.matmul(w_p[0], pv[0][:, None])
+                         + np.matmul(w_a[0].transpose(0, 2, 1, 3), va).transpose(0, 2, 1, 3)
+                         )[None]
                 else:
+                    s_p = np.einsum("bhrtd,hpd->bhrtp", qg, pk[0]) * scale
                     s_t = np.einsum("bhrtd,bhsd->bhrts", qg, k) * scale
                     s_t = np.where(np.tril(np.ones((T, T), bool)), s_t, -np.inf)
                     w_p, w_t = _softmax_parts(s_p, s_t)

@@ -37,7 +37,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -240,10 +240,14 @@ def diverse_order(answers: Sequence[Answer], scores: Sequence[float], first: int
 
 
 def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
-            order: str = "diverse", greedy: Any = None) -> Proposals:
+            order: str = "diverse", greedy: Any = None,
+            on_first: Callable[[Plan], None] | None = None) -> Proposals:
     """The top k answers (module docstring); k >= 1. `greedy`: the decoder's constrained
     greedy answer for this scenario and intent when the caller already has it (it is not
-    decoded again; the evaluation of the reasoner passes its own)."""
+    decoded again; the evaluation of the reasoner passes its own). `on_first(plan)` is
+    called with the rank-0 plan (the greedy answer, always proposal 0) as soon as it is
+    decoded, before the other answers are scored, so that a caller can start evaluating
+    it meanwhile (`pipeline.decision.decide`); the result does not depend on it."""
     if k < 1:
         raise ValueError("k must be >= 1")
     if order not in ORDERS:
@@ -252,6 +256,13 @@ def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
     dt = scenario.dt_s
     t0 = time.perf_counter()
     pre = decoder.reason_prefix(scenario, list(intent))
+    if greedy is None:  # the greedy answer first: it is proposal 0 whatever the scores
+        greedy = decoder.decode(scenario, list(intent), prefix=pre)
+    key0 = (tuple(greedy.b_seq or ()), round((greedy.tf_s or 0.0) / dt))
+    i0 = next(i for i, a in enumerate(answers) if (a.spec.b_seq, a.n_steps) == key0)
+    reason = greedy.reason.strip()
+    if on_first is not None:
+        on_first(_plan(answers[i0], dt, reason))
     t1 = time.perf_counter()
     scores: list[float | None] = [None] * len(answers)
     if k > 1:  # K = 1 is the greedy answer alone: nothing to rank
@@ -262,19 +273,13 @@ def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
         scores = list((score_tails_tree if lean else score_tails)(decoder, pre.logits,
                                                                   pre.past, tails))
     t2 = time.perf_counter()
-    if greedy is None:
-        greedy = decoder.decode(scenario, list(intent), prefix=pre)
-    t_dec = (t1 - t0) + (time.perf_counter() - t2)
-    t_score = t2 - t1
-    key0 = (tuple(greedy.b_seq or ()), round((greedy.tf_s or 0.0) / dt))
-    i0 = next(i for i, a in enumerate(answers) if (a.spec.b_seq, a.n_steps) == key0)
+    t_dec, t_score = t1 - t0, t2 - t1
     sc = [s or 0.0 for s in scores]
     if order == "diverse":
         picked = diverse_order(answers, sc, i0, k)
     else:
         picked = [i0, *sorted((i for i in range(len(answers)) if i != i0),
                               key=lambda i: (-sc[i], i))][:k]
-    reason = greedy.reason.strip()
     out = [Proposal(_plan(answers[i], dt, reason), r, scores[i]) for r, i in enumerate(picked)]
     return Proposals(out, len(answers), t_dec, t_score)
 

@@ -63,13 +63,14 @@ class NeuralReasoner:
             self.last = self.decoder.decode(scenario, list(intent))
         return self.last.plan()
 
-    def propose(self, scenario: Scenario, intent: Sequence[str], k: int) -> Any:
+    def propose(self, scenario: Scenario, intent: Sequence[str], k: int,
+                on_first: Any = None) -> Any:
         """The top k admissible answers by the model's log-likelihood, rank 0 the greedy
-        answer of `plan` (`propose.propose`): a `propose.Proposals`."""
+        answer of `plan` (`propose.propose`, `on_first` as there): a `propose.Proposals`."""
         from .propose import propose
 
         with self._threads():
-            return propose(self.decoder, scenario, list(intent), k)
+            return propose(self.decoder, scenario, list(intent), k, on_first=on_first)
 
 
 RUNTIMES = ("auto", "numpy", "lean", "transformers")

@@ -29,7 +29,13 @@ import pyarrow.parquet as pq
 from ...astro.constants import N_MAX
 from ...data.config import BROAD_FIELDS, broad_chief, manifest_distribution
 from ...errors import InputError
-from ...scenario.domains import DOMAIN_TOL_M, distance_to_domain, distances, ei_sign
+from ...scenario.domains import (
+    DOMAIN_TOL_M,
+    distance_to_domain,
+    distances,
+    domain_scale,
+    ei_sign,
+)
 from ...schemas import DEFAULT_CHIEF, SCENARIO_SCHEMA, Plan, Scenario, read_json
 from ...vocab import DOMAINS
 from .encoding import PlanSlots, encode_inputs, encode_targets, plan_slots
@@ -197,12 +203,22 @@ def _vec6(v: Any) -> list[float]:
     return list(v) if v is not None and len(v) == 6 else [math.nan] * 6
 
 
+def _row_scales(rows: list[dict[str, Any]]) -> np.ndarray:
+    """The domain scale of each row (`domains.domain_scale` of its r_koz_m; 1 where it is
+    missing, a malformed row that `_row_case` then skips)."""
+    return np.array([1.0 if r.get("r_koz_m") is None else domain_scale(r["r_koz_m"])
+                     for r in rows], float)
+
+
 def _x0_domains(rows: list[dict[str, Any]]) -> list[str | None]:
     """Domain holding each row's x0 (None: none within DOMAIN_TOL_M), in one vectorised
-    pass (the same test as `domains.domain_of`)."""
+    pass (the same test as `domains.domain_of`, at the row's domain scale s: the boxes
+    scale about the origin, so the distance at s of x is s times the distance at 1 of
+    x / s)."""
     if not rows:
         return []
-    d = distances(np.array([_vec6(r["x0_roe_m"]) for r in rows], float))  # (n, 5)
+    s = _row_scales(rows)[:, None]
+    d = s * distances(np.array([_vec6(r["x0_roe_m"]) for r in rows], float) / s)  # (n, 5)
     k = np.argmin(np.where(np.isnan(d), np.inf, d), axis=1)
     best = d[np.arange(len(rows)), k]
     return [DOMAINS[int(j)] if b <= DOMAIN_TOL_M else None for j, b in zip(k, best, strict=True)]
@@ -212,6 +228,7 @@ def _waypoint_distances(rows: list[dict[str, Any]]) -> np.ndarray:
     """Largest distance [m] of each row's waypoints to the domains its wp_domains name
     (NaN for a malformed row), computed per domain in vectorised batches."""
     out = np.zeros(len(rows))
+    scales = _row_scales(rows)
     groups: dict[str, tuple[list[int], list[np.ndarray]]] = {}
     for i, r in enumerate(rows):
         roe, doms = r["wp_roe_m"] or [], r["wp_domains"] or []
@@ -222,9 +239,9 @@ def _waypoint_distances(rows: list[dict[str, Any]]) -> np.ndarray:
         for k, d in enumerate(doms):
             g = groups.setdefault(d, ([], []))
             g[0].append(i)
-            g[1].append(wp[k])
+            g[1].append(wp[k] / scales[i])
     for d, (ii, states) in groups.items():
-        dist = distance_to_domain(np.array(states), d)
+        dist = scales[np.array(ii)] * distance_to_domain(np.array(states), d)  # _x0_domains
         np.maximum.at(out, np.array(ii), dist)
     return out
 
@@ -236,8 +253,9 @@ def _cached_slots(cache: dict[tuple[Any, ...], PlanSlots], scenario: Scenario, p
     (period). N comes from t_f per row and is checked against the windows."""
     if x0_domain is None:
         return plan_slots(scenario, plan)  # raises the InputError naming x0
-    key = (x0_domain, ei_sign(np.asarray(scenario.x0_roe_m)), scenario.mission,
-           tuple(plan.b_seq), scenario.dt_s, scenario.chief.a_m)
+    scale = domain_scale(scenario.r_koz_m)
+    key = (x0_domain, ei_sign(np.asarray(scenario.x0_roe_m), scale), scenario.mission,
+           tuple(plan.b_seq), scenario.dt_s, scenario.chief.a_m, scale)
     if key not in cache:
         cache[key] = plan_slots(scenario, plan)
         return cache[key]

@@ -46,8 +46,10 @@ from ...scenario.context import ScenarioContext
 from ...scenario.domains import (
     DOMAIN_BOXES,
     DOMAIN_TOL_M,
+    boxes,
     distance_to_domain,
     domain_param_to_roe,
+    domain_scale,
     ei_sign,
     roe_to_domain_param,
 )
@@ -101,7 +103,9 @@ class PlanSlots:
     """What the plan fixes for each behaviour slot of an admissible plan.
 
     domains: target domain of each behaviour; windows: its duration window [steps];
-    sign_free: whether the E/I sign of its waypoint is a free choice; n: N = round(tf/dt).
+    sign_free: whether the E/I sign of its waypoint is a free choice; n: N = round(tf/dt);
+    scale: the scenario's domain scale (`domains.domain_scale` of r_koz), the boxes the
+    box parameters p refer to.
     """
 
     spec: SequenceSpec
@@ -110,6 +114,7 @@ class PlanSlots:
     sign_free: tuple[bool, ...]
     n: int
     x0_sign: int
+    scale: float = 1.0
 
     @property
     def k(self) -> int:
@@ -126,8 +131,9 @@ def plan_slots(scenario: Scenario, plan: Plan) -> PlanSlots:
     windows = tuple(windows_steps(spec, ScenarioContext.of(scenario).period_s, dt))
     free = tuple((not DOMAIN_BOXES[spec.domains[k]].safe) and DOMAIN_BOXES[d].safe
                  for k, d in enumerate(spec.domains[1:]))
+    scale = domain_scale(scenario.r_koz_m)
     return PlanSlots(spec, tuple(spec.domains[1:]), windows, free, round(plan.tf_s / dt),
-                     ei_sign(np.asarray(scenario.x0_roe_m)))
+                     ei_sign(np.asarray(scenario.x0_roe_m), scale), scale)
 
 
 def encode_inputs(scenario: Scenario, plan: Plan, slots: PlanSlots | None = None
@@ -193,12 +199,12 @@ def encode_targets(slots: PlanSlots, wp_roe_m: np.ndarray, wp_steps: Sequence[in
     mask, sign_t, free = np.zeros(K_MAX), np.zeros(K_MAX), np.zeros(K_MAX)
     carried = slots.x0_sign
     for k, dom in enumerate(slots.domains):
-        if check_domains and float(distance_to_domain(wp[k], dom)) > tol_m:
+        if check_domains and float(distance_to_domain(wp[k], dom, slots.scale)) > tol_m:
             raise ValueError(f"waypoint {k} lies outside its domain {dom!r}")
         lo, hi = slots.windows[k]
         if not lo <= steps[k] <= hi:
             raise ValueError(f"steps[{k}] = {steps[k]} outside the window [{lo}, {hi}]")
-        p, s = roe_to_domain_param(dom, wp[k])
+        p, s = roe_to_domain_param(dom, wp[k], slots.scale)
         if DOMAIN_BOXES[dom].safe:
             if not slots.sign_free[k] and int(s) != carried:
                 raise ValueError(f"waypoint {k} flips the E/I sign where the plan keeps it")
@@ -229,7 +235,7 @@ def decode(slots: PlanSlots, mean: np.ndarray, sign_logit: np.ndarray,
     carried = slots.x0_sign if slots.x0_sign != 0 else 1
     wps: list[dict[str, Any]] = []
     for k, dom in enumerate(slots.domains):
-        box = DOMAIN_BOXES[dom]
+        box = boxes(slots.scale)[dom]
         if box.safe:
             if slots.sign_free[k]:
                 carried = 1 if logits[k] >= 0.0 else -1
@@ -237,7 +243,7 @@ def decode(slots: PlanSlots, mean: np.ndarray, sign_logit: np.ndarray,
         else:
             sign = 1
         p = np.clip(_sigmoid(mean[k, :2]), 0.0, 1.0)
-        roe = domain_param_to_roe(dom, p, sign)
+        roe = domain_param_to_roe(dom, p, sign, slots.scale)
         roe[1] = np.clip(roe[1], *box.dlambda_m)
         v = np.clip(roe[3], *box.v_range(sign))
         roe[3] = roe[5] = v

@@ -6,7 +6,7 @@ its checks (config schema, encoding version and sizes, tensor names and shapes o
 config's network, finite values; one InputError line naming the file), and returns a
 `NumpyMLP` whose `forward(x)` gives (mean (B, K_MAX, TARGET_DIM), sign logit (B, K_MAX))
 of `model.WaypointMLP` (Linear + SiLU hidden layers, a linear head) within float32
-tolerance (tests/learning/test_waypoints_numpy.py).
+tolerance (tests/learning/test_waypoints_numpy.py), the same on every CPU (`forward`).
 """
 
 from __future__ import annotations
@@ -45,11 +45,17 @@ class NumpyMLP:
     k_max: int
 
     def forward(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        h = np.asarray(x, np.float32)
+        """Float64 arithmetic on the float32 weights, the outputs rounded to float32: the
+        BLAS kernels and the vectorised exp that numpy picks differ by CPU and differ in
+        the last bits; a float32 forward passed those bits on to the waypoints (measured: a
+        pinned rollout's fuel moved in the 9th digit between an Intel and an AMD machine),
+        the rounding of a float64 result to float32 absorbs them."""
+        h = np.asarray(x, np.float32).astype(np.float64)
         for wt, b in self.layers:
             h = h @ wt + b
             h = h / (1.0 + np.exp(-h))  # SiLU
-        out = (h @ self.head[0] + self.head[1]).reshape(-1, self.k_max, OUT_PER_SLOT)
+        out = (h @ self.head[0] + self.head[1]).astype(np.float32).reshape(
+            -1, self.k_max, OUT_PER_SLOT)
         return out[..., :TARGET_DIM].astype(float), out[..., -1].astype(float)
 
 
@@ -105,8 +111,9 @@ def load_numpy_model(model_dir: str | Path) -> LoadedNumpyModel:
     for k, v in t.items():
         if not np.isfinite(v).all():
             raise InputError(str(wp), f"tensor {k!r} holds non-finite values")
-    layers = [(np.ascontiguousarray(t[f"body.{2 * i}.weight"].T, np.float32),
-               t[f"body.{2 * i}.bias"].astype(np.float32)) for i in range(n)]
-    head = (np.ascontiguousarray(t["head.weight"].T, np.float32),
-            t["head.bias"].astype(np.float32))
+    f32, f64 = np.float32, np.float64  # float32 values held as float64 (NumpyMLP.forward)
+    layers = [(np.ascontiguousarray(t[f"body.{2 * i}.weight"].T.astype(f32), f64),
+               t[f"body.{2 * i}.bias"].astype(f32).astype(f64)) for i in range(n)]
+    head = (np.ascontiguousarray(t["head.weight"].T.astype(f32), f64),
+            t["head.bias"].astype(f32).astype(f64))
     return LoadedNumpyModel(NumpyMLP(layers, head, cfg.k_max), cfg, card, d)

@@ -6,8 +6,10 @@ implements the pipeline's Waypointer protocol: `.waypoints(scenario, plan) -> Wa
 with source "neural". Every waypoint lies in its target domain by construction and the
 durations lie in their windows and sum to N (`encoding.decode`).
 
-torch is imported when a model is loaded, not when this module is imported, so the
-pipeline's stage registry can name `neural_waypointer` at import time for free.
+Inference runs on the numpy backend by default (`numpy_model`: float64 arithmetic rounded
+to float32, the same waypoints on every CPU; torch's float32 kernels are not: the pinned
+rollouts moved in the 9th digit between an Intel and an AMD machine). `backend="torch"`
+keeps the training model's forward (torch imported when the model is loaded).
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ class NeuralWaypointer:
     name = "neural"
 
     def __init__(self, model_dir: str | Path | None = None, threads: int | None = None,
-                 backend: str = "torch") -> None:
+                 backend: str = "numpy") -> None:
         d = shipped_model_dir() if model_dir is None else Path(model_dir)
         if backend not in ("torch", "numpy"):
             raise InputError("backend", f"unknown backend {backend!r} (torch, numpy)")

@@ -514,6 +514,7 @@ function renderDomains() {
     }
   }
   const traces = [];
+  const scale = state.describe.domain_scale || 1;  // Table 1 grows above r_koz = 40 m
   const x0 = state.scenario.x0_roe_m;
   traces.push({x: [x0[1]], y: [0.5 * (x0[3] + x0[5])], mode: "markers+text", name: "x0",
                text: ["x0"], textposition: "bottom center",
@@ -532,8 +533,10 @@ function renderDomains() {
   }
   const layout = {title: {text: "waypoints in their domains (drag to move)", font: {size: 12}},
                   margin: {l: 50, r: 10, t: 30, b: 40}, shapes, annotations: ann,
-                  xaxis: {title: {text: "δλ [m]"}, range: [-270, 270], zeroline: false},
-                  yaxis: {title: {text: "δe_y = δi_y [m]"}, range: [-80, 80], zeroline: false},
+                  xaxis: {title: {text: "δλ [m]"}, range: [-270 * scale, 270 * scale],
+                          zeroline: false},
+                  yaxis: {title: {text: "δe_y = δi_y [m]"}, range: [-80 * scale, 80 * scale],
+                          zeroline: false},
                   showlegend: false};
   const el = $("plot-domains");
   Plotly.react(el, traces, layout, {displaylogo: false, responsive: true, displayModeBar: false,
