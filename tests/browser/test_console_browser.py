@@ -288,6 +288,17 @@ def test_console_session(server, browser):
     assert drv.find_element("id", "x0-domain").text.startswith("x0 lies in no domain")
     _type_and_describe(drv, "x0-1", 180.0)
     assert drv.find_element("id", "x0-domain").text.startswith("x0 domain: b")
+    # a 100 m keep-out radius scales Table 1 by 2.5 (`scenario.domains`): the boxes and the
+    # domain view grow with it, and the default x0 lies in none of them
+    _type_and_describe(drv, "r_koz_m", 100.0)
+    assert _state(drv, "describe")["domain_scale"] == 2.5
+    assert drv.find_element("id", "x0-domain").text.startswith("x0 lies in no domain")
+    assert drv.execute_script("return document.getElementById('plot-domains').layout"
+                              ".xaxis.range") == [-675, 675]
+    _shot(drv, "00-domains-scaled-rkoz-100m")
+    _type_and_describe(drv, "r_koz_m", 30.0)
+    assert _state(drv, "describe")["domain_scale"] == 1.0
+    assert drv.find_element("id", "x0-domain").text.startswith("x0 domain: b")
     _type_and_describe(drv, "chief-e", 1.5)
     assert _error(drv).startswith("scenario.chief.e: ")
     _type_and_describe(drv, "chief-e", 0.0005581)
