@@ -87,8 +87,9 @@ class Proposed:
 def proposals(reasoner: Any, scenario: Scenario, intent: Sequence[str], k: int,
               on_first: Callable[[Plan], None] | None = None) -> Proposed:
     """K ranked proposals of a reasoner (module docstring, 1.). `on_first(plan)`: called
-    with proposal 0 before the others are ranked, by a reasoner whose `propose` takes it
-    (the neural one: its greedy answer is decoded before the admissible set is scored)."""
+    with proposal 0 (exactly the plan it returns at rank 0) before the others are ranked,
+    by a reasoner whose `propose` takes it (the neural one: its greedy answer is decoded
+    before the admissible set is scored)."""
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise InputError("search", f"must be a positive integer (got {k!r})")
     t0 = time.perf_counter()
@@ -296,11 +297,9 @@ def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any,
     intent = list(intent)
     scenario = scenario.model_copy(update={"intent": intent})
     started: dict[int, Future[OutcomeT]] = {}
-    early: list[Plan] = []
 
     def first(plan: Plan) -> None:  # proposal 0 runs in a worker while the rest are ranked
         check_plan_override(scenario, plan)
-        early.append(plan)
         started[0] = engine.submit(scenario, plan)
 
     try:
@@ -312,8 +311,6 @@ def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any,
         for f in started.values():
             f.cancel()
         raise
-    if early and early[0] != got.proposals[0].plan:  # not the reasoner's contract: redo
-        started.pop(0).cancel()
     t1 = time.perf_counter()
     trajs = engine.evaluate(scenario, [p.plan for p in got.proposals], started)
     t2 = time.perf_counter()

@@ -96,6 +96,7 @@ def check_waypoints(scenario: Scenario, plan: Plan, waypoints: Waypoints | dict[
         raise InputError("waypoints.waypoints", f"expected {K} waypoints (one per behaviour "
                          f"of the plan), got {len(wps)}")
     windows = ScenarioContext.of(scenario).windows(spec)
+    scale = domain_scale(scenario.r_koz_m)
     for k, wp in enumerate(wps):
         f = f"waypoints.waypoints[{k}]"
         if wp.behavior != spec.b_seq[k]:
@@ -105,8 +106,7 @@ def check_waypoints(scenario: Scenario, plan: Plan, waypoints: Waypoints | dict[
         if wp.domain != target:
             raise InputError(f"{f}.domain", f"expected {target!r}, the target domain of "
                              f"{wp.behavior!r} from {spec.domains[k]!r}, got {wp.domain!r}")
-        dist = float(distance_to_domain(np.asarray(wp.roe_m), target,
-                                        domain_scale(scenario.r_koz_m)))
+        dist = float(distance_to_domain(np.asarray(wp.roe_m), target, scale))
         if dist > tol_m:
             raise InputError(f"{f}.roe_m", f"lies {dist:.3g} m from domain {target!r} "
                              f"(tolerance {tol_m:g} m)")
@@ -130,9 +130,9 @@ def check_waypoints_alone(scenario: Scenario, waypoints: Waypoints) -> None:
     if abs(waypoints.dt_s - dt) > 1e-9 * dt:
         raise InputError("waypoints.dt_s", f"must equal the scenario's dt_s {dt:g} "
                          f"(got {waypoints.dt_s:g})")
+    scale = domain_scale(scenario.r_koz_m)
     for k, wp in enumerate(waypoints.waypoints):
-        dist = float(distance_to_domain(np.asarray(wp.roe_m, float), wp.domain,
-                                        domain_scale(scenario.r_koz_m)))
+        dist = float(distance_to_domain(np.asarray(wp.roe_m, float), wp.domain, scale))
         if dist > DOMAIN_TOL_M:
             raise InputError(f"waypoints.waypoints[{k}].roe_m", f"lies {dist:.3g} m from "
                              f"domain {wp.domain!r} (tolerance {DOMAIN_TOL_M:g} m)")

@@ -14,14 +14,21 @@ from ..errors import InputError
 from ..schemas import Scenario
 from .admissibility import start_sequences
 from .context import ScenarioContext
-from .domains import DOMAIN_TOL_M, X0_TOL_M, boxes, distances, domain_of, domain_scale, ei_sign
+from .domains import (
+    DOMAIN_TOL_M,
+    X0_TOL_M,
+    DomainBox,
+    boxes,
+    distances,
+    domain_of,
+    domain_scale,
+    ei_sign,
+)
 from .missions import N_MAX
 
 
-def _v_ranges(name: str, scale: float) -> list[list[float]]:
-    """The allowed ranges of v = dey = diy [m] of a domain at `scale` (both E/I signs if
-    safe)."""
-    box = boxes(scale)[name]
+def _v_ranges(box: DomainBox) -> list[list[float]]:
+    """The allowed ranges of v = dey = diy [m] of a domain box (both E/I signs if safe)."""
     if not box.safe:
         return [list(box.ei_m)]
     return [list(box.v_range(1)), list(box.v_range(-1))]
@@ -50,7 +57,7 @@ def describe_scenario(scenario: Scenario, tol_m: float = X0_TOL_M) -> dict[str, 
                      "steps": [lo, hi], "tf_min_s": lo * ctx.dt_s, "tf_max_s": hi * ctx.dt_s})
     return {
         "domains": [{"name": b.name, "safe": b.safe, "dlambda_m": list(b.dlambda_m),
-                     "dey_diy_m": _v_ranges(b.name, scale), "da_dex_dix_m": 0.0,
+                     "dey_diy_m": _v_ranges(b), "da_dex_dix_m": 0.0,
                      "x0_distance_m": float(d[k])}
                     for k, b in enumerate(boxes(scale).values())],
         "domain_scale": scale,

@@ -111,9 +111,10 @@ def load_numpy_model(model_dir: str | Path) -> LoadedNumpyModel:
     for k, v in t.items():
         if not np.isfinite(v).all():
             raise InputError(str(wp), f"tensor {k!r} holds non-finite values")
-    f32, f64 = np.float32, np.float64  # float32 values held as float64 (NumpyMLP.forward)
-    layers = [(np.ascontiguousarray(t[f"body.{2 * i}.weight"].T.astype(f32), f64),
-               t[f"body.{2 * i}.bias"].astype(f32).astype(f64)) for i in range(n)]
-    head = (np.ascontiguousarray(t["head.weight"].T.astype(f32), f64),
-            t["head.bias"].astype(f32).astype(f64))
+    def held(a: np.ndarray) -> np.ndarray:  # float32 values held as float64 (`forward`)
+        return np.ascontiguousarray(a.astype(np.float32), np.float64)
+
+    layers = [(held(t[f"body.{2 * i}.weight"].T), held(t[f"body.{2 * i}.bias"]))
+              for i in range(n)]
+    head = (held(t["head.weight"].T), held(t["head.bias"]))
     return LoadedNumpyModel(NumpyMLP(layers, head, cfg.k_max), cfg, card, d)
