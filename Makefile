@@ -76,12 +76,13 @@ evaluate-waypoints: $(STAMP)
 	$(BIN)/intentguide evaluate waypoints --cases 500 --seed 777 --out out/eval-waypoints \
 	  --workers $(WORKERS)
 
-# The reasoning dataset is solved through the frozen, shipped neural waypointer.
+# The reasoning dataset is solved through the frozen, shipped neural waypointer; its prompts
+# state the chief's argument of latitude (prompt layout 2). Training: both cores, 28 min.
 train-reasoner: $(STAMP)
 	$(BIN)/intentguide reasoning-data --scenarios 2500 --seed 2 --out data/reasoning \
 	  --waypointer neural --workers $(WORKERS)
 	$(BIN)/intentguide train-reasoner --data data/reasoning --out $(MODELS)/reasoner \
-	  --threads 1 --time-budget-min 25 --seed 0
+	  --threads 2 --time-budget-min 28 --seed 0
 
 evaluate-reasoner: $(STAMP)
 	$(BIN)/intentguide evaluate reasoner --data data/reasoning --model $(MODELS)/reasoner \

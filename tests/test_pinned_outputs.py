@@ -25,7 +25,10 @@ torch float32 forward gave other last bits on an AMD machine than on the Intel o
 were made on): rollout fuel moved in the 9th digit, the waypoint-eval rewards in the 9th,
 the e2e table is unchanged; rollouts, waypoints_eval and the e2e content hash re-pinned;
 datagen and the examples are unchanged. The domains scaled above r_koz = 40 m (issue 15)
-change nothing here (every pinned case has r_koz <= 40 m).
+change nothing here (every pinned case has r_koz <= 40 m). Prompt layout 2 (the examples'
+user message states the chief's mean argument of latitude) changed the examples' shard
+hashes; the reasoner retrained on it changed the neural rows' choices (re-pinned: examples
+and e2e entries; datagen, rollouts and waypoints_eval unchanged).
 
 Regenerate (only for an intended change of outputs, and say so in the commit):
 `python tests/test_pinned_outputs.py > tests/fixtures/pinned_outputs.json`.

@@ -127,3 +127,24 @@ def test_partial_tabulates_the_finished_shards_without_running(run):
     assert "finished shards of an unfinished" in (out / "e2e_eval.md").read_text()
     with pytest.raises(InputError, match="different config"):
         evaluate_e2e(CASES + 1, seed=8, out=out, shard_size=1, partial=True)
+
+
+def test_a_retrained_model_in_the_same_directory_is_not_resumed(run, monkeypatch, tmp_path):
+    """The run's config holds the models' content hashes, not only their directories."""
+    import shutil
+
+    from intentguide.eval import e2e
+    from intentguide.learning.reasoning.model import reasoner_sha256, shipped_model_dir
+
+    out, res, _ = run
+    cfg = json.loads((out / "cases" / "manifest.json").read_text())["config"]
+    assert cfg["model_sha256"] == e2e.models_sha256({})
+    copy = tmp_path / "reasoner"
+    shutil.copytree(shipped_model_dir(), copy)
+    assert reasoner_sha256(copy) == cfg["model_sha256"]["reasoner"]
+    (copy / "model_card.json").write_text((copy / "model_card.json").read_text() + " ")
+    assert reasoner_sha256(copy) != cfg["model_sha256"]["reasoner"]
+    retrained = {**cfg["model_sha256"], "reasoner": reasoner_sha256(copy)}
+    monkeypatch.setattr(e2e, "models_sha256", lambda dirs: retrained)
+    with pytest.raises(InputError, match="different config"):
+        evaluate_e2e(CASES, seed=8, out=out, shard_size=1, partial=True)

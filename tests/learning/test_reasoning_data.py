@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import shutil
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
@@ -28,7 +29,11 @@ from intentguide.learning.reasoning.examples import (
     intent_indices,
     read_examples,
 )
-from intentguide.learning.reasoning.prompt import parse_answer, parse_user_message
+from intentguide.learning.reasoning.prompt import (
+    parse_answer,
+    parse_user_message,
+    scenario_user_message,
+)
 from intentguide.metrics.ranking import lexicographic_best
 from intentguide.scenario.admissibility import check_plan
 from intentguide.scenario.sampling import sample_scenario
@@ -101,6 +106,9 @@ def test_examples_match_the_rollouts(cli_runs):
         u = parse_user_message(r["user"])
         assert list(u.intent) == r["intent"] and u.mission == ro["mission"]
         sc = scenario_from_row(ro)
+        # layout 2: the chief's mean argument of latitude, as the decoder renders it
+        assert u.u0_deg == round((sc.chief.argp_deg + sc.chief.mean_anomaly_deg) % 360) % 360
+        assert r["user"] == scenario_user_message(sc, r["intent"])
         assert check_plan(sc, Plan(tf_s=r["tf_s"], b_seq=r["b_seq"])).start == ro["domain"]
     splits = {}
     for r in rows:
@@ -143,6 +151,22 @@ def test_rollouts_finished_out_of_order_give_the_same_content(tmp_path, cli_runs
     assert rep.new_shards == [0, 1]
     ref = json.loads((a / "rollouts" / "manifest.json").read_text())
     assert rep.manifest["content_hash"] == ref["content_hash"]
+
+
+def test_prompt_layout_1_rederives_the_papers_lines(tmp_path, cli_runs):
+    a, _, _ = cli_runs
+    out = tmp_path / "p1"
+    shutil.copytree(a, out)
+    res = run(*ARGS, "--out", out, "--prompt-layout", "1")
+    assert res.exit_code == 0, res.stderr
+    assert "rollouts: 3 scenarios (0 new)" in res.stdout  # the rollouts are kept
+    rows, m = read_examples(out)
+    assert m["config"]["prompt"] == 1
+    assert rows and all("chief_u0_deg" not in r["user"] for r in rows)
+    assert all(parse_user_message(r["user"]).u0_deg is None for r in rows)
+    bad = run(*ARGS, "--out", tmp_path / "x", "--prompt-layout", "3")
+    assert bad.exit_code == 2 and "--prompt-layout" in bad.stderr
+    assert not (tmp_path / "x").exists()
 
 
 def test_intent_subsets_are_seeded():

@@ -95,6 +95,30 @@ def test_tiny_model_trains_and_its_loss_falls(trained):
     assert saved["eval"]["examples"] == 2 and saved["eval"]["admissible_constrained"] == 1.0
     assert "model.safetensors" in saved["files"]
     assert "Held-out (2 examples)" in (out / "README.md").read_text()
+    # the prompt layout of its data (2: the chief's u0 line) is recorded and used on load
+    from intentguide.learning.reasoning import NeuralReasoner
+    from intentguide.learning.reasoning.model import card_prompt_version
+
+    assert saved["model"]["prompt_version"] == 2 == card_prompt_version(saved)
+    assert "prompt layout 2" in (out / "README.md").read_text()
+    assert card_prompt_version({"model": {}}) == 1  # a card from before layouts: the paper's
+    r = NeuralReasoner(out)
+    assert r.decoder.prompt_version == 2
+    sc = sample_scenario(2, 0)
+    assert "chief_u0_deg = " in r.decoder.prompt_text(sc, list(METRICS))
+
+
+def test_training_refuses_mixed_prompt_layouts(tmp_path):
+    from intentguide.learning.reasoning.train import train_on_rows
+
+    rows = synthetic_examples(2, 2)
+    one = derive_row(synthetic_rollout(2, 5), ExamplesConfig(seed=2, intents_per_scenario=2,
+                                                              prompt=1), RuleAnnotator())[0]
+    for r in rows + one:
+        r["split"] = "train"
+    with pytest.raises(InputError, match="mixes prompt layouts"):
+        train_on_rows(rows + one, tmp_path / "m", ReasonerTrainConfig(max_steps=1, **TINY))
+    assert not (tmp_path / "m").exists()
 
 
 def _scenario(mission, domain, rng):

@@ -17,9 +17,13 @@ from intentguide.learning.reasoning.prompt import (
     SYSTEM_PROMPT,
     THINK,
     answer_text,
+    chief_u0_deg,
+    format_u0,
     messages,
     parse_answer,
     parse_user_message,
+    prompt_version_of,
+    scenario_user_message,
     user_message,
 )
 from intentguide.learning.reasoning.train import decision_spans, encode_example, prompt_text
@@ -41,6 +45,25 @@ def test_user_message_round_trip(i):
         assert f"intent_priority = {' > '.join(intent)}" in text
         assert text.startswith("You're an expert spacecraft operator for rendezvous missions.")
         assert text.endswith("Return JSON with keys: reasoning, tf, b_seq.")
+
+
+def test_layout_2_states_the_chiefs_argument_of_latitude():
+    sc = sample_scenario(4, 1)
+    intent = list(METRICS)
+    u0 = (sc.chief.argp_deg + sc.chief.mean_anomaly_deg) % 360
+    text = scenario_user_message(sc, intent)
+    assert f"\nbeta = {sc.beta:g}\nchief_u0_deg = {round(u0) % 360}\n" in text
+    assert prompt_version_of(text) == 2 and parse_user_message(text).u0_deg == round(u0) % 360
+    one = scenario_user_message(sc, intent, 1)
+    assert prompt_version_of(one) == 1 and parse_user_message(one).u0_deg is None
+    assert one == user_message(sc.x0_roe_m, sc.r_koz_m, sc.beta, sc.mission, intent)
+    assert text.replace(f"chief_u0_deg = {round(u0) % 360}\n", "") == one
+    with pytest.raises(InputError, match="prompt_version"):
+        scenario_user_message(sc, intent, 3)
+    with pytest.raises(InputError, match="prompt.chief_u0_deg"):
+        parse_user_message(text.replace(f"chief_u0_deg = {round(u0) % 360}", "chief_u0_deg = 400"))
+    chief = sc.chief.model_copy(update={"argp_deg": 300.0, "mean_anomaly_deg": 59.7})
+    assert chief_u0_deg(chief) == pytest.approx(359.7) and format_u0(359.7) == "0"
 
 
 def test_user_message_format_is_the_papers():

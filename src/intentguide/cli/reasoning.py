@@ -69,6 +69,9 @@ def reasoning_data_cmd(
     intents_per_scenario: int = typer.Option(24, "--intents-per-scenario",
                                              help="intent orderings per scenario (1-24; "
                                              "a seeded subset below 24)"),
+    prompt_layout: int = typer.Option(2, "--prompt-layout", help="prompt layout of the "
+                                      "examples: 2 states the chief's mean argument of "
+                                      "latitude (the shipped model's), 1 the paper's lines"),
     force: bool = typer.Option(False, "--force", help="replace a dataset with another "
                                "config in --out"),
 ) -> None:
@@ -103,6 +106,8 @@ def reasoning_data_cmd(
     if not 1 <= intents_per_scenario <= 24:
         raise InputError("--intents-per-scenario", f"must lie in 1..24 (got "
                          f"{intents_per_scenario})")
+    if prompt_layout not in (1, 2):
+        raise InputError("--prompt-layout", f"expected 1 or 2, got {prompt_layout}")
     scp = mission_and_scp(mission, max_iterations)
     sha = waypointer_sha256(waypointer_model) if waypointer == "neural" else None
     try:
@@ -114,7 +119,8 @@ def reasoning_data_cmd(
         ecfg = ExamplesConfig.model_validate({
             "seed": seed, "intents_per_scenario": intents_per_scenario,
             "selection": "strict" if labels == "grid" else "tolerance",
-            "annotator": annotator, "openai_base_url": base_url, "openai_model": model})
+            "annotator": annotator, "openai_base_url": base_url, "openai_model": model,
+            "prompt": prompt_layout})
     except ValidationError as err:
         raise error_line("config", err) from None
     try:
@@ -242,11 +248,12 @@ def evaluate_reasoner_cmd(
     from ..data.reasoning import read_rollouts
     from ..learning.reasoning.decode import Decoder
     from ..learning.reasoning.evaluate import baselines, evaluate_decoder, sample_rows
-    from ..learning.reasoning.model import load_reasoner
+    from ..learning.reasoning.model import card_prompt_version, load_reasoner
     from ..learning.threads import torch_threads
 
     loaded = load_reasoner(model)
-    dec = Decoder(loaded.model, loaded.tokenizer, loaded.config.max_reason_tokens)
+    dec = Decoder(loaded.model, loaded.tokenizer, loaded.config.max_reason_tokens,
+                  prompt_version=card_prompt_version(loaded.card))
     picked = sample_rows(rows, limit)
     with torch_threads(threads):
         res = evaluate_decoder(dec, picked, unconstrained=unconstrained,

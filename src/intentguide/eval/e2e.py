@@ -506,6 +506,16 @@ def _ranges(indices: Sequence[int]) -> str:
     return ", ".join(out)
 
 
+def models_sha256(model_dirs: dict[str, str | None]) -> dict[str, str]:
+    """The content hashes of the reasoner and waypointer directories (None: shipped), part
+    of a resumable evaluation's config: results of other weights are never resumed."""
+    from ..learning.reasoning.model import reasoner_sha256
+    from ..learning.waypoints import waypointer_sha256
+
+    return {"reasoner": reasoner_sha256(model_dirs.get("reasoner")),
+            "waypointer": waypointer_sha256(model_dirs.get("waypointer"))}
+
+
 def evaluate_e2e(cases: int, seed: int, out: str | Path, workers: int = 1,
                  backend: str = "local", model_dirs: dict[str, str | None] | None = None,
                  shard_size: int = 25, force: bool = False, progress: Any = None,
@@ -519,7 +529,8 @@ def evaluate_e2e(cases: int, seed: int, out: str | Path, workers: int = 1,
     out_dir = Path(out)
     config = {"cases": cases, "seed": seed, "shard_size": shard_size,
               "search_k": SEARCH_K, "grid_tf_values": GRID_TF_VALUES,
-              "model_dirs": {k: dirs.get(k) for k in ("reasoner", "waypointer")}}
+              "model_dirs": {k: dirs.get(k) for k in ("reasoner", "waypointer")},
+              "model_sha256": models_sha256(dirs)}
     if partial:
         table, manifest = read_sharded(out_dir / "cases", SPEC, "out_dir",
                                        require_complete=False)

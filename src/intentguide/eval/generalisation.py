@@ -420,7 +420,10 @@ def evaluate_generalisation(cases: int, seed: int, out: str | Path,
                          f"{', '.join(ROWS)})")
     rows = list(dict.fromkeys(rows))
     out_dir = Path(out)
-    config = {"seed": seed, "rows": rows, "search": search, "shard_cases": shard_cases}
+    from .e2e import models_sha256
+
+    config = {"seed": seed, "rows": rows, "search": search, "shard_cases": shard_cases,
+              "model_sha256": models_sha256({})}
     rep = generate_shards(out_dir / "cases", schema_name=SCHEMA, config_json=config,
                           count=cases * len(rows), shard_size=shard_cases * len(rows),
                           spec=SPEC, task_fn=run_cases,

@@ -35,7 +35,16 @@ from ...scenario.admissibility import check_plan
 from ...scenario.context import ScenarioContext
 from ...scenario.missions import SequenceSpec, admissible_sequences, tf_range_s
 from ...schemas import Plan, Scenario
-from .prompt import END, THINK, json_head, messages, parse_answer, tail_string, user_message
+from .prompt import (
+    END,
+    PROMPT_VERSION,
+    THINK,
+    json_head,
+    messages,
+    parse_answer,
+    scenario_user_message,
+    tail_string,
+)
 from .style import REASON_CHARS
 
 MAX_NEW_TOKENS_FREE = 200
@@ -162,8 +171,9 @@ class Decoder:
     """Greedy decoding of a causal LM with the reasoning prompt (module docstring)."""
 
     def __init__(self, model: Any, tokenizer: Any, max_reason_tokens: int = 48,
-                 bf16: bool = False) -> None:
+                 bf16: bool = False, prompt_version: int = PROMPT_VERSION) -> None:
         self.model = model
+        self.prompt_version = prompt_version
         self.tok = tokenizer
         self.max_reason_tokens = max_reason_tokens
         self.bf16 = bf16
@@ -187,8 +197,7 @@ class Decoder:
         return self._encode(text)
 
     def prompt_text(self, scenario: Scenario, intent: Sequence[str]) -> str:
-        user = user_message(scenario.x0_roe_m, scenario.r_koz_m, scenario.beta,
-                            scenario.mission, list(intent))
+        user = scenario_user_message(scenario, intent, self.prompt_version)
         return str(self.tok.apply_chat_template(messages(user), tokenize=False,
                                                 add_generation_prompt=True))
 

@@ -29,14 +29,14 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ... import seeds
 from ...data.provenance import code_version, utc_now
-from ...data.reasoning import candidates_of
+from ...data.reasoning import candidates_of, scenario_from_row
 from ...data.shards import TableSpec, prepare_out_dir, read_sharded, verified_shards
 from ...data.store import read_manifest, remove_temporaries, shard_name, write_manifest, write_shard
 from ...errors import InputError
 from ...seeds import stream_rng
 from ...vocab import METRICS
 from .annotate import P_SECOND, RuleAnnotator, rule_choice
-from .prompt import SYSTEM_PROMPT, answer_text, user_message
+from .prompt import PROMPT_VERSION, SYSTEM_PROMPT, answer_text, scenario_user_message
 
 EXAMPLES_SCHEMA: Final = "intentguide.reasoning-examples/1"
 INTENT_ORDERS: tuple[tuple[str, ...], ...] = tuple(itertools.permutations(METRICS))
@@ -59,6 +59,8 @@ class ExamplesConfig(BaseModel):
     selection: Literal["strict", "tolerance"] = Field(
         "tolerance", description="label rule (annotate.py): strict for the grid "
         "candidate set, tolerance for the paper's M = 4")
+    prompt: int = Field(PROMPT_VERSION, ge=1, le=PROMPT_VERSION, description="prompt "
+                        "layout (prompt.py): 1 the paper's lines, 2 adds the chief's u0")
     val_fraction: float = Field(0.05, ge=0.0, lt=1.0)
     test_fraction: float = Field(0.10, ge=0.0, lt=1.0)
     rollouts_content_hash: str | None = None
@@ -114,6 +116,7 @@ def derive_row(row: dict[str, Any], config: ExamplesConfig, annotator: Any
     i = int(row["index"])
     split = split_of(config.seed, i, config.val_fraction, config.test_fraction)
     out, dropped = [], 0
+    sc = scenario_from_row(row)
     for j in intent_indices(config.seed, i, config.intents_per_scenario):
         intent = list(INTENT_ORDERS[j])
         rng = stream_rng(config.seed, i, j, seeds.EXAMPLE_REASON)
@@ -122,8 +125,7 @@ def derive_row(row: dict[str, Any], config: ExamplesConfig, annotator: Any
             dropped += 1
             continue
         c = cands[ann.choice]
-        user = user_message(row["x0_roe_m"], row["r_koz_m"], row["beta"], row["mission"],
-                            intent)
+        user = scenario_user_message(sc, intent, config.prompt)
         out.append({
             "index": i * len(INTENT_ORDERS) + j, "scenario_index": i, "intent_index": j,
             "intent": intent, "split": split, "mission": row["mission"],

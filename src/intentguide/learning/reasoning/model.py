@@ -49,6 +49,22 @@ def shipped_model_dir() -> Path:
     return Path(str(resources.files("intentguide") / "assets" / "models" / SHIPPED_NAME))
 
 
+def reasoner_sha256(model_dir: str | Path | None) -> str:
+    """sha256 over the (name, content) of the files of a reasoner directory (None: the
+    shipped one): what a resumable evaluation keys its results by, so a retrained model
+    in the same directory is never mistaken for the old one."""
+    import hashlib
+
+    d = shipped_model_dir() if model_dir is None else Path(model_dir)
+    if not d.is_dir():
+        raise InputError("reasoner_model", f"{str(d)!r} is not a directory")
+    h = hashlib.sha256()
+    for p in sorted(d.iterdir()):
+        if p.is_file():
+            h.update(p.name.encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()
+
+
 def _quiet() -> None:
     from transformers.utils import logging as hf_logging
 
@@ -201,14 +217,16 @@ def card_markdown(card: dict[str, Any]) -> str:
     ev = card.get("eval") or {}
     lines = [
         "# intentguide reasoning model", "",
-        "Maps the scenario context (x0 in qnsROE, r_koz, beta, mission) and an ordered "
+        "Maps the scenario context (x0 in qnsROE, r_koz, beta, mission; in prompt layout 2 "
+        "also the chief's mean argument of latitude) and an ordered "
         "intent to a one-sentence reason, t_f and a behaviour sequence (paper, \"Reasoning "
         "model\"). Decoding is constrained: every answer is admissible "
         "(`intentguide.learning.reasoning.decode`).", "",
         f"- model: {m.get('kind')}, {m.get('parameters')} parameters "
         f"({m.get('trainable_parameters')} trained), vocabulary {m.get('vocab_size')}"
         + (f", base {m.get('base_model')}" if m.get("base_model") else "")
-        + (", LoRA" if m.get("lora") else ""),
+        + (", LoRA" if m.get("lora") else "")
+        + f", prompt layout {m.get('prompt_version', 1)}",
         f"- data: {d.get('train_examples')} training examples from `{d.get('dir')}` "
         f"(rollouts {str(d.get('rollouts_content_hash'))[:16]})",
         f"- training: {t.get('steps')} steps, {t.get('epochs')} epochs, "
@@ -240,6 +258,12 @@ class LoadedReasoner:
     config: ReasonerTrainConfig
     card: dict[str, Any]
     model_dir: Path
+
+
+def card_prompt_version(card: dict[str, Any]) -> int:
+    """The prompt layout a model was trained on (`prompt.PROMPT_VERSIONS`); a card from
+    before layouts were recorded: 1, the paper's."""
+    return int((card.get("model") or {}).get("prompt_version", 1))
 
 
 def _read_json(p: Path, what: str) -> Any:

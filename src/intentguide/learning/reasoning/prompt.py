@@ -1,9 +1,16 @@
 """Prompt and answer text of the reasoning model (paper supplement, "LLM prompts":
 "Generation of behavior sequence with reasoning" and "Structured output").
 
-The user message is the paper's, with one documented addition: a line
+The user message is the paper's, with two documented additions: a line
 `mission = <mission>` when the scenario states one, because the admissible sequences
-depend on it (docs/CONCEPTS.md, "Missions"). x0 is written rounded to 0.1 m.
+depend on it (docs/CONCEPTS.md, "Missions"); and, in prompt layout 2 (PROMPT_VERSION, the
+shipped model's), a line `chief_u0_deg = <deg>`: the chief's mean argument of latitude
+u0 = omega + M at t0, rounded to 1 deg, because where the ROE place the chaser on its
+relative orbit in RTN, hence every node's range, observation and margin, depends on it
+(measured: the grid-best answer of an observation- or safety-first intent changed with
+the chief's mean anomaly alone in 48 of 48 scenario-intent pairs, docs/RESULTS.md).
+Layout 1 (the paper's lines only) stays readable for models trained on it; a model
+records its layout in its card (`model.prompt_version`). x0 is written rounded to 0.1 m.
 
 The answer is exactly
 
@@ -39,6 +46,9 @@ USER_HEAD = (
     "Then provide one-line reasoning and justification.")
 USER_TAIL = "Return JSON with keys: reasoning, tf, b_seq."
 INTENT_SEP = " > "
+PROMPT_VERSION = 2
+"""The prompt layout new datasets are rendered in (module docstring)."""
+PROMPT_VERSIONS = (1, 2)
 
 QWEN_CHAT_TEMPLATE = (
     "{%- for message in messages %}"
@@ -53,13 +63,15 @@ ANSWER_PREFIX = f"{THINK}\n"
 
 @dataclass(frozen=True)
 class PromptInputs:
-    """What the prompt states: x0 [m] (rounded to 0.1), r_koz [m], beta, mission, intent."""
+    """What the prompt states: x0 [m] (rounded to 0.1), r_koz [m], beta, the chief's mean
+    argument of latitude [deg] (layout 2; None in layout 1), mission, intent."""
 
     x0_roe_m: tuple[float, ...]
     r_koz_m: float
     beta: float
     mission: str | None
     intent: tuple[str, ...]
+    u0_deg: float | None = None
 
 
 def _num(v: float) -> str:
@@ -71,14 +83,42 @@ def format_x0(x0_roe_m: Sequence[float]) -> str:
     return "[" + ", ".join(f"{round(float(v), 1) + 0.0:.1f}" for v in x0_roe_m) + "]"
 
 
+def chief_u0_deg(chief: Any) -> float:
+    """The chief's mean argument of latitude omega + M at t0 [deg], in [0, 360)."""
+    return float((float(chief.argp_deg) + float(chief.mean_anomaly_deg)) % 360.0)
+
+
+def format_u0(u0_deg: float) -> str:
+    """Whole degrees in [0, 360) ('360' wraps to '0')."""
+    return str(int(round(float(u0_deg))) % 360)
+
+
 def user_message(x0_roe_m: Sequence[float], r_koz_m: float, beta: float,
-                 mission: str | None, intent: Sequence[str]) -> str:
+                 mission: str | None, intent: Sequence[str], u0_deg: float | None = None
+                 ) -> str:
+    """The user message; `u0_deg` given: layout 2 (its `chief_u0_deg` line), else 1."""
     lines = [f"x0_roe_m = {format_x0(x0_roe_m)}", f"r_koz = {_num(r_koz_m)}",
              f"beta = {_num(beta)}"]
+    if u0_deg is not None:
+        lines.append(f"chief_u0_deg = {format_u0(u0_deg)}")
     if mission is not None:
         lines.append(f"mission = {mission}")
     lines.append(f"intent_priority = {INTENT_SEP.join(intent)}")
     return f"{USER_HEAD}\n\n" + "\n".join(lines) + f"\n\n{USER_TAIL}"
+
+
+def scenario_user_message(scenario: Any, intent: Sequence[str],
+                          version: int = PROMPT_VERSION) -> str:
+    """The user message of a scenario in prompt layout `version` (1 or 2)."""
+    if version not in PROMPT_VERSIONS:
+        raise InputError("prompt_version", f"expected one of {PROMPT_VERSIONS}, got {version!r}")
+    return user_message(scenario.x0_roe_m, scenario.r_koz_m, scenario.beta, scenario.mission,
+                        list(intent), chief_u0_deg(scenario.chief) if version >= 2 else None)
+
+
+def prompt_version_of(user: str) -> int:
+    """The layout a user message was rendered in (2 when it states the chief's u0)."""
+    return 2 if _LINE["chief_u0_deg"].search(user) else 1
 
 
 def messages(user: str) -> list[dict[str, str]]:
@@ -86,7 +126,7 @@ def messages(user: str) -> list[dict[str, str]]:
 
 
 _LINE = {k: re.compile(rf"^{k} = (.+)$", re.MULTILINE)
-         for k in ("x0_roe_m", "r_koz", "beta", "mission", "intent_priority")}
+         for k in ("x0_roe_m", "r_koz", "beta", "chief_u0_deg", "mission", "intent_priority")}
 
 
 def parse_user_message(text: str) -> PromptInputs:
@@ -94,13 +134,14 @@ def parse_user_message(text: str) -> PromptInputs:
     got: dict[str, str] = {}
     for k, rx in _LINE.items():
         m = rx.search(text)
-        if m is None and k != "mission":
+        if m is None and k not in ("mission", "chief_u0_deg"):
             raise InputError(f"prompt.{k}", "line is missing")
         if m is not None:
             got[k] = m.group(1).strip()
     try:
         x0 = tuple(float(v) for v in json.loads(got["x0_roe_m"]))
         r_koz, beta = float(got["r_koz"]), float(got["beta"])
+        u0 = float(got["chief_u0_deg"]) if "chief_u0_deg" in got else None
     except (ValueError, TypeError) as exc:
         raise InputError("prompt", f"has a malformed number ({exc})") from None
     if len(x0) != 6:
@@ -112,7 +153,9 @@ def parse_user_message(text: str) -> PromptInputs:
     if sorted(intent) != sorted(METRICS):
         raise InputError("prompt.intent_priority", f"expected a permutation of "
                          f"{', '.join(METRICS)}, got {got['intent_priority']!r}")
-    return PromptInputs(x0, r_koz, beta, mission, intent)
+    if u0 is not None and not 0.0 <= u0 < 360.0:
+        raise InputError("prompt.chief_u0_deg", f"expected degrees in [0, 360), got {u0:g}")
+    return PromptInputs(x0, r_koz, beta, mission, intent, u0)
 
 
 # --- answer --------------------------------------------------------------------------

@@ -40,7 +40,7 @@ from ...errors import InputError
 from ..threads import torch_threads
 from .config import ReasonerTrainConfig
 from .examples import read_examples
-from .prompt import messages
+from .prompt import messages, prompt_version_of
 
 CARD_SCHEMA = "intentguide.reasoner-card/1"
 VAL_LOSS_SEED = 1
@@ -204,6 +204,10 @@ def _train_on_rows(rows: Sequence[dict[str, Any]], out_dir: str | Path,
     val_rows = [r for r in rows if r["split"] == "val"]
     if not train_rows:
         raise InputError("data_dir", "holds no training examples")
+    layouts = {prompt_version_of(r["user"]) for r in rows}
+    if len(layouts) != 1:
+        raise InputError("data_dir", f"mixes prompt layouts {sorted(layouts)}")
+    layout = layouts.pop()
     device = _device(config)
     if config.scratch:
         texts = [t for r in train_rows for t in (r["system"], r["user"], r["answer"])]
@@ -308,7 +312,7 @@ def _train_on_rows(rows: Sequence[dict[str, Any]], out_dir: str | Path,
                   "load_in_4bit": config.load_in_4bit,
                   "parameters": sum(p.numel() for p in model.parameters()),
                   "trainable_parameters": sum(p.numel() for p in params),
-                  "vocab_size": len(tok)},
+                  "vocab_size": len(tok), "prompt_version": layout},
         "dataset": {**(dataset or {}), "train_examples": len(enc), "val_examples": len(val_rows),
                     "test_examples": sum(r["split"] == "test" for r in rows),
                     "mean_tokens": round(sum(len(e.ids) for e in enc) / len(enc), 1),
@@ -332,7 +336,7 @@ def _train_on_rows(rows: Sequence[dict[str, Any]], out_dir: str | Path,
         from .evaluate import evaluate_decoder, sample_rows
 
         model.eval()
-        dec = Decoder(model, tok, config.max_reason_tokens)
+        dec = Decoder(model, tok, config.max_reason_tokens, prompt_version=layout)
         card["eval"] = evaluate_decoder(dec, sample_rows(test_rows,
                                                          config.eval_examples))["summary"]
         card = update_card(out_dir, card)
