@@ -3,6 +3,7 @@ each row's choice follows its pool definition, and the neural-waypointer rows' w
 recompute from the reference pool's outcomes stored beside them."""
 
 import json
+import shutil
 
 import pyarrow.parquet as pq
 import pytest
@@ -131,8 +132,6 @@ def test_partial_tabulates_the_finished_shards_without_running(run):
 
 def test_a_retrained_model_in_the_same_directory_is_not_resumed(run, monkeypatch, tmp_path):
     """The run's config holds the models' content hashes, not only their directories."""
-    import shutil
-
     from intentguide.eval import e2e
     from intentguide.learning.reasoning.model import reasoner_sha256, shipped_model_dir
 

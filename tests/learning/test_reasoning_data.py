@@ -232,8 +232,6 @@ def test_bad_options_exit_2(tmp_path):
 
 
 def test_new_intent_subset_rederives_examples_only(tmp_path, cli_runs):
-    import shutil
-
     a, _, _ = cli_runs
     d = tmp_path / "copy"
     shutil.copytree(a, d)
