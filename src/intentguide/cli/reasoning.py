@@ -106,8 +106,11 @@ def reasoning_data_cmd(
     if not 1 <= intents_per_scenario <= 24:
         raise InputError("--intents-per-scenario", f"must lie in 1..24 (got "
                          f"{intents_per_scenario})")
-    if prompt_layout not in (1, 2):
-        raise InputError("--prompt-layout", f"expected 1 or 2, got {prompt_layout}")
+    from ..learning.reasoning.prompt import PROMPT_VERSIONS
+
+    if prompt_layout not in PROMPT_VERSIONS:
+        raise InputError("--prompt-layout", f"expected one of "
+                         f"{', '.join(map(str, PROMPT_VERSIONS))}, got {prompt_layout}")
     scp = mission_and_scp(mission, max_iterations)
     sha = waypointer_sha256(waypointer_model) if waypointer == "neural" else None
     try:
@@ -248,12 +251,11 @@ def evaluate_reasoner_cmd(
     from ..data.reasoning import read_rollouts
     from ..learning.reasoning.decode import Decoder
     from ..learning.reasoning.evaluate import baselines, evaluate_decoder, sample_rows
-    from ..learning.reasoning.model import card_prompt_version, load_reasoner
+    from ..learning.reasoning.model import load_reasoner
     from ..learning.threads import torch_threads
 
     loaded = load_reasoner(model)
-    dec = Decoder(loaded.model, loaded.tokenizer, loaded.config.max_reason_tokens,
-                  prompt_version=card_prompt_version(loaded.card))
+    dec = Decoder.of(loaded)
     picked = sample_rows(rows, limit)
     with torch_threads(threads):
         res = evaluate_decoder(dec, picked, unconstrained=unconstrained,

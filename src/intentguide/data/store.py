@@ -83,6 +83,16 @@ def combined_hash(shard_hashes: Iterable[str]) -> str:
     return hashlib.sha256("\n".join(shard_hashes).encode()).hexdigest()
 
 
+def directory_sha256(d: Path) -> str:
+    """sha256 over the (name, content) of the files directly in directory d, by name: the
+    identity of a model directory."""
+    h = hashlib.sha256()
+    for p in sorted(d.iterdir()):
+        if p.is_file():
+            h.update(p.name.encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()
+
+
 # --- statistics ----------------------------------------------------------------------
 def shard_summary(table: pa.Table) -> dict[str, Any]:
     """Per-shard inputs of the statistics: status counts and converged rewards."""

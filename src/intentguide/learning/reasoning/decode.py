@@ -185,6 +185,15 @@ class Decoder:
         self._reason_first = self.table.reason_ok
         self._reason_next = self.table.reason_ok + self.table.reason_end
 
+    @classmethod
+    def of(cls, loaded: Any) -> Decoder:
+        """The decoder of a loaded model directory (`model.LoadedReasoner`): its reason
+        length and the prompt layout its card records."""
+        from .model import card_prompt_version
+
+        return cls(loaded.model, loaded.tokenizer, loaded.config.max_reason_tokens,
+                   prompt_version=card_prompt_version(loaded.card))
+
     def _single_id(self, text: str) -> int | None:
         ids = self.tok.encode(text, add_special_tokens=False)
         return ids[0] if len(ids) == 1 else None

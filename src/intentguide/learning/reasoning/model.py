@@ -53,16 +53,12 @@ def reasoner_sha256(model_dir: str | Path | None) -> str:
     """sha256 over the (name, content) of the files of a reasoner directory (None: the
     shipped one): what a resumable evaluation keys its results by, so a retrained model
     in the same directory is never mistaken for the old one."""
-    import hashlib
+    from ...data.store import directory_sha256
 
     d = shipped_model_dir() if model_dir is None else Path(model_dir)
     if not d.is_dir():
         raise InputError("reasoner_model", f"{str(d)!r} is not a directory")
-    h = hashlib.sha256()
-    for p in sorted(d.iterdir()):
-        if p.is_file():
-            h.update(p.name.encode() + b"\0" + p.read_bytes())
-    return h.hexdigest()
+    return directory_sha256(d)
 
 
 def _quiet() -> None:

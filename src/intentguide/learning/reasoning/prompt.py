@@ -7,8 +7,9 @@ depend on it (docs/CONCEPTS.md, "Missions"); and, in prompt layout 2 (PROMPT_VER
 shipped model's), a line `chief_u0_deg = <deg>`: the chief's mean argument of latitude
 u0 = omega + M at t0, rounded to 1 deg, because where the ROE place the chaser on its
 relative orbit in RTN, hence every node's range, observation and margin, depends on it
-(measured: the grid-best answer of an observation- or safety-first intent changed with
-the chief's mean anomaly alone in 48 of 48 scenario-intent pairs, docs/RESULTS.md).
+(measured, `benchmarks/label_phase.py`: with only the chief's mean anomaly shifted, the
+grid-best answer of an observation-first intent changed in 87 % of the cases, of a
+safety-first one in 77 %; docs/RESULTS.md).
 Layout 1 (the paper's lines only) stays readable for models trained on it; a model
 records its layout in its card (`model.prompt_version`). x0 is written rounded to 0.1 m.
 

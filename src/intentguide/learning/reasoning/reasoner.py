@@ -29,7 +29,6 @@ class NeuralReasoner:
     def __init__(self, model_dir: str | Path | None = None, threads: int = DECODE_THREADS,
                  runtime: str = "auto") -> None:
         from .decode import Decoder
-        from .model import card_prompt_version
 
         self.runtime = _runtime(model_dir, runtime)
         if self.runtime in ("numpy", "lean"):
@@ -43,9 +42,7 @@ class NeuralReasoner:
             self.loaded = load_reasoner(model_dir)
         self.model_dir = self.loaded.model_dir
         self.threads = threads
-        self.decoder = Decoder(self.loaded.model, self.loaded.tokenizer,
-                               self.loaded.config.max_reason_tokens,
-                               prompt_version=card_prompt_version(self.loaded.card))
+        self.decoder = Decoder.of(self.loaded)
         self.last: Any = None
 
     @property

@@ -14,7 +14,6 @@ keeps the training model's forward (torch imported when the model is loaded).
 
 from __future__ import annotations
 
-import hashlib
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -91,12 +90,10 @@ def load_neural_waypointer(model_dir: str | None = None) -> NeuralWaypointer:
 def waypointer_sha256(model_dir: str | Path | None) -> str:
     """sha256 over the (name, content) of the files of the neural waypointer's directory
     (InputError if it cannot be loaded)."""
-    d = Path(load_neural_waypointer(None if model_dir is None else str(model_dir)).model_dir)
-    h = hashlib.sha256()
-    for p in sorted(d.iterdir()):
-        if p.is_file():
-            h.update(p.name.encode() + b"\0" + p.read_bytes())
-    return h.hexdigest()
+    from ...data.store import directory_sha256
+
+    return directory_sha256(Path(load_neural_waypointer(
+        None if model_dir is None else str(model_dir)).model_dir))
 
 
 def neural_waypointer(seed: int = 0) -> NeuralWaypointer:
