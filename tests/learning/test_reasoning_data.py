@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from intentguide.cli import app
 from intentguide.data.reasoning import (
+    ROLLOUTS_SPEC,
     RolloutsConfig,
     candidate_rng,
     generate_rollouts,
@@ -120,9 +121,39 @@ def test_rerun_resumes_and_a_different_config_is_refused(cli_runs):
     a, _, _ = cli_runs
     res = run(*ARGS, "--out", a)
     assert res.exit_code == 0 and "(0 new)" in res.stdout
-    bad = CliRunner().invoke(app, [str(x) for x in ARGS[:4]] + ["4"] + [
-        str(x) for x in ARGS[5:]] + ["--out", str(a)])
-    assert bad.exit_code == 2 and "different config" in bad.stderr
+    i = ARGS.index("--max-iterations")
+    bad = CliRunner().invoke(app, [str(x) for x in ARGS[:i + 1]] + ["14"] + [
+        str(x) for x in ARGS[i + 2:]] + ["--out", str(a)])
+    assert bad.exit_code == 2 and "different config (scp.max_iterations)" in bad.stderr
+
+
+def test_rollouts_grow_and_cut_in_place_to_the_fresh_content(tmp_path, cli_runs):
+    """A config that differs only in the scenario count keeps the shards that stay whole
+    and gives the content of a fresh run of the new count (each row depends on its index
+    only); the run log records the change."""
+    a, _, _ = cli_runs
+    ref3 = json.loads((a / "rollouts" / "manifest.json").read_text())["content_hash"]
+    out = tmp_path / "r"
+    cfg = RolloutsConfig(scenarios=2, seed=3, shard_size=2, waypointer="heuristic", scp=SCP)
+    fresh2 = generate_rollouts(out, cfg).manifest["content_hash"]
+    grown = generate_rollouts(out, cfg.model_copy(update={"scenarios": 3}))
+    assert grown.kept_shards == [0] and grown.new_shards == [1]
+    assert grown.manifest["content_hash"] == ref3 and grown.manifest["count"] == 3
+    assert grown.manifest["runs"][-1]["grown_from"] == 2
+    cut = generate_rollouts(out, cfg)
+    assert cut.kept_shards == [0] and cut.new_shards == []
+    assert cut.manifest["content_hash"] == fresh2 and cut.manifest["count"] == 2
+    assert len(read_rollouts(out)[0]) == 2
+    # through the CLI: the 3-scenario directory grown to 4 keeps shard 0, redoes shard 1
+    out4 = tmp_path / "cli"
+    shutil.copytree(a, out4)
+    i = ARGS.index("--scenarios")
+    res = run(*ARGS[:i + 1], 4, *ARGS[i + 2:], "--out", out4)
+    assert res.exit_code == 0, res.stderr
+    got, ref = read_rollouts(out4 / "rollouts")[0], read_rollouts(a / "rollouts")[0]
+    assert got.column("index").to_pylist() == [0, 1, 2, 3]
+    assert (ROLLOUTS_SPEC.content_hash(got.slice(0, 3))
+            == ROLLOUTS_SPEC.content_hash(ref))
 
 
 def test_interrupted_rollouts_resume_to_the_same_content(tmp_path, cli_runs):

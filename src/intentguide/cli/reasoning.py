@@ -39,7 +39,8 @@ class _Lines:
 @command("reasoning-data")
 def reasoning_data_cmd(
     scenarios: int = typer.Option(..., "--scenarios", help="number of scenarios (each gives "
-                                  "its candidates' rollouts and up to 24 examples)"),
+                                  "its candidates' rollouts and up to 24 examples); a "
+                                  "rerun with another count keeps the shards it shares"),
     labels: str = typer.Option("grid", "--labels", help="grid: candidates = every "
                                "admissible sequence x --tf-grid t_f values, label = the "
                                "strict lexicographic best (the decision stage's rule); "

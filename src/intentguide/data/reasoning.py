@@ -246,7 +246,8 @@ def generate_rollouts(out_dir: str | Path, config: RolloutsConfig, *,
         out_dir, schema_name=ROLLOUTS_SCHEMA, config_json=cfg, count=config.scenarios,
         shard_size=config.shard_size, spec=ROLLOUTS_SPEC, task_fn=run_rollout_chunk,
         task_args=lambda idx: (config.seed, idx, cfg, neural_waypointer), summarize=rollout_summary,
-        backend=backend, workers=workers, address=address, force=force, progress=progress)
+        backend=backend, workers=workers, address=address, force=force, progress=progress,
+        count_key="scenarios")
 
 
 # --- reading back --------------------------------------------------------------------

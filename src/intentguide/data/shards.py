@@ -85,8 +85,12 @@ def config_diff(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
 
 
 def prepare_out_dir(out_dir: Path, config_json: dict[str, Any], force: bool,
-                    field_name: str = "out_dir") -> dict[str, Any] | None:
-    """The old manifest of out_dir if its config equals config_json; None for a new or
+                    field_name: str = "out_dir", count_key: str | None = None
+                    ) -> dict[str, Any] | None:
+    """The old manifest of out_dir if its config equals config_json, or differs from it
+    only in the top-level `count_key` (a dataset grown or cut: every row depends only on
+    the config without the count and on its index, so the kept shards stay valid; a shard
+    whose range the new count changes is redone by `verified_shards`); None for a new or
     forced directory (force deletes shards and manifest); InputError otherwise."""
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(field_name, f"{str(out_dir)!r} is a file, expected a directory")
@@ -106,6 +110,8 @@ def prepare_out_dir(out_dir: Path, config_json: dict[str, Any], force: bool,
         return None
     if old is not None and old.get("config") != config_json:
         diff = config_diff(old.get("config") or {}, config_json)
+        if count_key is not None and diff == [count_key]:
+            return old
         raise InputError(field_name, f"{str(out_dir)!r} holds a dataset with a different "
                          f"config ({', '.join(diff)}); use a new directory or `force`")
     return old
@@ -159,8 +165,8 @@ def generate_shards(out_dir: str | Path, *, schema_name: str, config_json: dict[
                     on_shard: ShardFn | None = None,
                     extra: dict[str, Any] | None = None,
                     stats: Callable[[Sequence[dict[str, Any]]], dict[str, Any]] = summed,
-                    summaries_in_entries: bool = True, items: str = "items"
-                    ) -> ShardedReport:
+                    summaries_in_entries: bool = True, items: str = "items",
+                    count_key: str | None = None) -> ShardedReport:
     """Resumable sharded generation of `count` rows (index 0..count-1) into out_dir.
 
     task_fn(*task_args(indices)) returns the rows of `indices` (chunks of chunk_size of one
@@ -168,13 +174,16 @@ def generate_shards(out_dir: str | Path, *, schema_name: str, config_json: dict[
     its manifest entry if summaries_in_entries), stats(summaries in shard order) the run's.
     The manifest (schema_name) holds the config, `extra`, the shard entries, the
     statistics and, once complete, the combined content hash; each run is logged with its
-    new_<items> count. KeyboardInterrupt propagates after the backend is shut down;
+    new_<items> count (and, when it changed the count, its `count` from `grown_from`).
+    count_key names the config key that holds `count`: a directory whose config differs
+    only in it is grown (or cut) in place, its shards kept (`prepare_out_dir`).
+    KeyboardInterrupt propagates after the backend is shut down;
     finished shards stay."""
     be = make_backend(backend, workers, address)
     if chunk_size < 1:
         raise ValueError("chunk_size must be at least 1")
     out = Path(out_dir)
-    old = prepare_out_dir(out, config_json, force)
+    old = prepare_out_dir(out, config_json, force, count_key=count_key)
     out.mkdir(parents=True, exist_ok=True)
     remove_temporaries(out)
     ranges = _shard_ranges(count, shard_size)
@@ -183,6 +192,8 @@ def generate_shards(out_dir: str | Path, *, schema_name: str, config_json: dict[
         k: e if "summary" in e else {**e, "summary": summarize(t)} for k, (e, t) in kept.items()}
     run = {"started": utc_now(), "backend": backend, "workers": workers, "address": address,
            "code_version": code_version(), "kept_shards": len(kept)}
+    if old is not None and old.get("count") not in (None, count):
+        run.update({"grown_from": old.get("count"), "count": count})
     runs = list((old or {}).get("runs", [])) + [run]
     created = (old or {}).get("created") or utc_now()
 
