@@ -143,6 +143,7 @@ def test_rollouts_grow_and_cut_in_place_to_the_fresh_content(tmp_path, cli_runs)
     cut = generate_rollouts(out, cfg)
     assert cut.kept_shards == [0] and cut.new_shards == []
     assert cut.manifest["content_hash"] == fresh2 and cut.manifest["count"] == 2
+    assert sorted(p.name for p in out.glob("shard-*")) == ["shard-00000.parquet"]
     assert len(read_rollouts(out)[0]) == 2
     # through the CLI: the 3-scenario directory grown to 4 keeps shard 0, redoes shard 1
     out4 = tmp_path / "cli"

@@ -187,6 +187,9 @@ def generate_shards(out_dir: str | Path, *, schema_name: str, config_json: dict[
     out.mkdir(parents=True, exist_ok=True)
     remove_temporaries(out)
     ranges = _shard_ranges(count, shard_size)
+    for entry in (old or {}).get("shards", []):  # a cut count: its shards past the end go
+        if int(entry.get("shard", -1)) >= len(ranges):
+            (out / shard_name(int(entry["shard"]))).unlink(missing_ok=True)
     kept = verified_shards(out, spec, ranges, old)
     entries: dict[int, dict[str, Any]] = {
         k: e if "summary" in e else {**e, "summary": summarize(t)} for k, (e, t) in kept.items()}
