@@ -49,6 +49,12 @@ def run(*args):
     return CliRunner().invoke(app, [str(a) for a in args], catch_exceptions=False)
 
 
+def args_with(option, value):
+    """ARGS with the value of `option` replaced."""
+    i = ARGS.index(option)
+    return [*ARGS[:i + 1], value, *ARGS[i + 2:]]
+
+
 @pytest.mark.parametrize("i", range(8))
 def test_candidates_are_distinct_admissible_and_seeded(i):
     sc = sample_scenario(0, i)
@@ -121,9 +127,8 @@ def test_rerun_resumes_and_a_different_config_is_refused(cli_runs):
     a, _, _ = cli_runs
     res = run(*ARGS, "--out", a)
     assert res.exit_code == 0 and "(0 new)" in res.stdout
-    i = ARGS.index("--max-iterations")
-    bad = CliRunner().invoke(app, [str(x) for x in ARGS[:i + 1]] + ["14"] + [
-        str(x) for x in ARGS[i + 2:]] + ["--out", str(a)])
+    bad = CliRunner().invoke(app, [str(x) for x in args_with("--max-iterations", 14)]
+                             + ["--out", str(a)])
     assert bad.exit_code == 2 and "different config (scp.max_iterations)" in bad.stderr
 
 
@@ -148,8 +153,7 @@ def test_rollouts_grow_and_cut_in_place_to_the_fresh_content(tmp_path, cli_runs)
     # through the CLI: the 3-scenario directory grown to 4 keeps shard 0, redoes shard 1
     out4 = tmp_path / "cli"
     shutil.copytree(a, out4)
-    i = ARGS.index("--scenarios")
-    res = run(*ARGS[:i + 1], 4, *ARGS[i + 2:], "--out", out4)
+    res = run(*args_with("--scenarios", 4), "--out", out4)
     assert res.exit_code == 0, res.stderr
     got, ref = read_rollouts(out4 / "rollouts")[0], read_rollouts(a / "rollouts")[0]
     assert got.column("index").to_pylist() == [0, 1, 2, 3]
