@@ -82,7 +82,7 @@ train-reasoner: $(STAMP)
 	$(BIN)/intentguide reasoning-data --scenarios 2500 --seed 2 --out data/reasoning \
 	  --waypointer neural --workers $(WORKERS)
 	$(BIN)/intentguide train-reasoner --data data/reasoning --out $(MODELS)/reasoner \
-	  --threads 2 --time-budget-min 28 --seed 0
+	  --threads 2 --max-steps 6841 --seed 0
 
 evaluate-reasoner: $(STAMP)
 	$(BIN)/intentguide evaluate reasoner --data data/reasoning --model $(MODELS)/reasoner \
