@@ -28,9 +28,9 @@ datagen and the examples are unchanged. The domains scaled above r_koz = 40 m (i
 change nothing here (every pinned case has r_koz <= 40 m). Prompt layout 2 (the examples'
 user message states the chief's mean argument of latitude) changed the examples' shard
 hashes; the reasoner retrained on it changed the neural rows' choices (re-pinned: examples
-and e2e entries; datagen, rollouts and waypoints_eval unchanged); the reasoner retrained by a fixed
-step count (6,841 steps, no time budget) changed the neural rows' choices (re-pinned, e2e
-entry only).
+and e2e entries; datagen, rollouts and waypoints_eval unchanged); the reasoner retrained
+by a fixed step count (6,841 steps, no time budget) changed the neural rows' choices
+(re-pinned, e2e entry only).
 
 Regenerate (only for an intended change of outputs, and say so in the commit):
 `python tests/test_pinned_outputs.py > tests/fixtures/pinned_outputs.json`.

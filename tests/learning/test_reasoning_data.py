@@ -127,8 +127,7 @@ def test_rerun_resumes_and_a_different_config_is_refused(cli_runs):
     a, _, _ = cli_runs
     res = run(*ARGS, "--out", a)
     assert res.exit_code == 0 and "(0 new)" in res.stdout
-    bad = CliRunner().invoke(app, [str(x) for x in args_with("--max-iterations", 14)]
-                             + ["--out", str(a)])
+    bad = run(*args_with("--max-iterations", 14), "--out", a)
     assert bad.exit_code == 2 and "different config (scp.max_iterations)" in bad.stderr
 
 
