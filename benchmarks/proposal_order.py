@@ -25,14 +25,13 @@ from __future__ import annotations
 import argparse
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from benchmarks._record import machine, record, today
+from benchmarks.search_k import MODEL_DIRS, e2e_input, pct, run_jobs
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
-MODEL_DIRS: dict[str, str | None] = {"reasoner": None, "waypointer": None}
 SPREADS = (0.1, 0.2, 0.3)
 
 
@@ -53,17 +52,12 @@ def orders() -> dict[str, Any]:
 
 
 def run_case(args: tuple[int, int, list[int]]) -> dict[str, Any]:
-    from intentguide.data.reasoning import candidate_rng, sample_candidates
     from intentguide.eval import e2e as E
     from intentguide.learning.reasoning.propose import admissible_answers
     from intentguide.pipeline.selection import strict_best
-    from intentguide.scenario.sampling import sample_scenario
 
     seed, i, ks = args
-    sc = sample_scenario(seed, i)
-    intent = list(sc.intent or [])
-    pool = [(tuple(s.b_seq), n) for s, n in sample_candidates(sc, candidate_rng(seed, i))]
-    cache = E._CaseCache(E._stage("waypointer", "neural", seed, i, MODEL_DIRS), sc.dt_s)
+    sc, intent, pool, cache = e2e_input(seed, i)
     answers = admissible_answers(sc)
     got = E._stage("reasoner", "neural", seed, i, MODEL_DIRS).propose(sc, intent, len(answers))
     where = {(a.spec.b_seq, a.n_steps): j for j, a in enumerate(answers)}
@@ -95,15 +89,8 @@ def main() -> None:
     ks = sorted({int(k) for k in args.ks.split(",")})
     t0 = time.perf_counter()
     jobs = [(s, i, ks) for s in seeds for i in range(args.n)]
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as ex:
-            recs = list(ex.map(run_case, jobs, chunksize=5))
-    else:
-        recs = [run_case(j) for j in jobs]
+    recs = run_jobs(run_case, jobs, args.workers)
     wall = time.perf_counter() - t0
-
-    def pct(flags: list[bool]) -> str:
-        return f"{100 * sum(flags) / len(flags):.1f}" if flags else "n/a"
 
     cols = [(s, "dual") for s in seeds] + [(None, "dual"), (None, "top1")]
     head = [f"dual win seed {s} %" for s in seeds] + [

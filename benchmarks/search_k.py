@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -30,18 +31,26 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
 MODEL_DIRS: dict[str, str | None] = {"reasoner": None, "waypointer": None}
 
 
-def run_case(args: tuple[int, int, list[int]]) -> dict[str, Any]:
+def e2e_input(seed: int, i: int) -> tuple[Any, list[str], list[Any], Any]:
+    """(scenario, intent, reference pool P, the neural waypointer's solve cache) of e2e
+    input i of seed, exactly as `eval.e2e`."""
     from intentguide.data.reasoning import candidate_rng, sample_candidates
+    from intentguide.eval import e2e as E
+    from intentguide.scenario.sampling import sample_scenario
+
+    sc = sample_scenario(seed, i)
+    pool = [(tuple(s.b_seq), n) for s, n in sample_candidates(sc, candidate_rng(seed, i))]
+    cache = E._CaseCache(E._stage("waypointer", "neural", seed, i, MODEL_DIRS), sc.dt_s)
+    return sc, list(sc.intent or []), pool, cache
+
+
+def run_case(args: tuple[int, int, list[int]]) -> dict[str, Any]:
     from intentguide.eval import e2e as E
     from intentguide.pipeline.decision import DecisionEngine, decide
     from intentguide.pipeline.selection import strict_best
-    from intentguide.scenario.sampling import sample_scenario
 
     seed, i, ks = args
-    sc = sample_scenario(seed, i)
-    intent = list(sc.intent or [])
-    pool = [(tuple(s.b_seq), n) for s, n in sample_candidates(sc, candidate_rng(seed, i))]
-    cache = E._CaseCache(E._stage("waypointer", "neural", seed, i, MODEL_DIRS), sc.dt_s)
+    sc, intent, pool, cache = e2e_input(seed, i)
     d = decide(sc, intent, E._stage("reasoner", "neural", seed, i, MODEL_DIRS),
                DecisionEngine(cache, workers=1), max(ks))
     keys = [cache.key(p.plan) for p in d.proposals]
@@ -60,6 +69,19 @@ def run_case(args: tuple[int, int, list[int]]) -> dict[str, Any]:
     return out
 
 
+def run_jobs(fn: Callable[[Any], dict[str, Any]], jobs: list[Any], workers: int
+             ) -> list[dict[str, Any]]:
+    """fn over jobs, in order: in a process pool of `workers`, serially for one."""
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as ex:
+            return list(ex.map(fn, jobs, chunksize=5))
+    return [fn(j) for j in jobs]
+
+
+def pct(flags: list[bool]) -> str:
+    return f"{100 * sum(flags) / len(flags):.1f}" if flags else "n/a"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=500)
@@ -71,16 +93,9 @@ def main() -> None:
     ks = sorted({int(k) for k in args.ks.split(",")})
     t0 = time.perf_counter()
     jobs = [(args.seed, i, ks) for i in range(args.n)]
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as ex:
-            recs = list(ex.map(run_case, jobs, chunksize=5))
-    else:
-        recs = [run_case(j) for j in jobs]
+    recs = run_jobs(run_case, jobs, args.workers)
     wall = time.perf_counter() - t0
     n = len(recs)
-
-    def pct(flags: list[bool]) -> str:
-        return f"{100 * sum(flags) / len(flags):.1f}" if flags else "n/a"
 
     lines = [
         f"{today()}; `python -m benchmarks.search_k --n {args.n} --seed {args.seed} --ks "
