@@ -9,7 +9,8 @@ picks its first K answers (rank 0 the greedy answer in all of them):
 - "diverse S": `propose.diverse_order` with spread S (S = 0.1 is the shipped
   `propose.SPREAD`: every sequence's best answer, then by likelihood skipping answers
   within ceil(S x N range) steps of a proposal of the same sequence);
-- "likelihood": the plain log-likelihood order (`propose(order="likelihood")`).
+- "likelihood": the plain log-likelihood order (`propose.likelihood_order`, the
+  decision stage's `order="likelihood"`).
 The strict best of the K (paper R_o, as the e2e row) is compared with the first three
 members of P that differ from it (`eval.e2e.comparison_set`): strict wins on the intent's
 top two metrics. Every (b_seq, N) of an input is solved once (the e2e's `_CaseCache`).
@@ -37,17 +38,12 @@ SPREADS = (0.1, 0.2, 0.3)
 
 def orders() -> dict[str, Any]:
     """name -> order(answers, scores, greedy index, k) -> picked indices."""
-    from intentguide.learning.reasoning.propose import diverse_order
+    from intentguide.learning.reasoning.propose import diverse_order, likelihood_order
 
     out: dict[str, Any] = {f"diverse {s}": (lambda a, sc, i0, k, s=s:
                                             diverse_order(a, sc, i0, k, spread=s))
                            for s in SPREADS}
-
-    def likelihood(a: Any, sc: list[float], i0: int, k: int) -> list[int]:
-        rest = sorted((i for i in range(len(a)) if i != i0), key=lambda i: (-sc[i], i))
-        return [i0, *rest][:k]
-
-    out["likelihood"] = likelihood
+    out["likelihood"] = lambda a, sc, i0, k: likelihood_order(sc, i0, k)
     return out
 
 

@@ -239,6 +239,13 @@ def diverse_order(answers: Sequence[Answer], scores: Sequence[float], first: int
     return (out + skipped)[:k]  # 3. fill
 
 
+def likelihood_order(scores: Sequence[float], first: int, k: int) -> list[int]:
+    """Indices of the k proposals in the plain likelihood order: `first` (the greedy
+    answer) at rank 0, then by decreasing score, ties by enumeration order."""
+    rest = sorted((i for i in range(len(scores)) if i != first), key=lambda i: (-scores[i], i))
+    return [first, *rest][:k]
+
+
 def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
             order: str = "diverse", greedy: Any = None,
             on_first: Callable[[Plan], None] | None = None) -> Proposals:
@@ -278,8 +285,7 @@ def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
     if order == "diverse":
         picked = diverse_order(answers, sc, i0, k)
     else:
-        picked = [i0, *sorted((i for i in range(len(answers)) if i != i0),
-                              key=lambda i: (-sc[i], i))][:k]
+        picked = likelihood_order(sc, i0, k)
     out = [Proposal(_plan(answers[i], dt, reason), r, scores[i]) for r, i in enumerate(picked)]
     return Proposals(out, len(answers), t_dec, t_score)
 
