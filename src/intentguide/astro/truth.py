@@ -14,7 +14,7 @@ for a alone; it leaves an RTN offset of order J2 x separation, docs/VALIDATION.m
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -279,3 +279,332 @@ def propagate_relative(chief: KeplerElements, x0_roe_m: np.ndarray, t_eval_s: np
         state = traj[-1].copy()
     rho, rho_dot = eci_to_rtn_relative(out[:, 0], out[:, 1])
     return TruthResult(t_eval, out[:, 0], out[:, 1], rho, rho_dot)
+
+
+# --- batched chief/deputy pairs: fixed-step DOP853 on the relative state ---------------
+#
+# `propagate_pairs` / `min_range_pairs` integrate every deputy as its ECI difference from
+# its own chief, d'' = a(r_c + d) - a(r_c) (the full two-body + J2 acceleration evaluated
+# at both bodies, nothing linearised), together with the chiefs' absolute states. The
+# integrator is the 8th-order Dormand-Prince method (the 12 stages and weights of scipy's
+# DOP853, without its error estimate) at a fixed step, vectorised in numpy over all bodies;
+# states at t_eval come from quintic Hermite interpolation between steps (position,
+# velocity and acceleration at both ends, no extra right-hand-side calls).
+
+from scipy.integrate._ivp import dop853_coefficients as _dop853  # noqa: E402
+
+_RK_A = _dop853.A[:_dop853.N_STAGES, :_dop853.N_STAGES]
+_RK_B = _dop853.B
+_RK_C = _dop853.C[:_dop853.N_STAGES]          # = row sums of _RK_A
+# The same method in Runge-Kutta-Nystrom form for r'' = a(r): stage positions
+# r_s = r0 + c_s h v0 + h^2 sum_j (A^2)_sj a_j, r1 = r0 + h v0 + h^2 sum_j (b A)_j a_j,
+# v1 = v0 + h sum_j b_j a_j (algebraically identical to DOP853's 8th-order solution on the
+# first-order system; only the accelerations a_j are combined). Nonzero terms (j, coef):
+_RKN_AA = _RK_A @ _RK_A
+_RKN_ROWS = tuple(tuple((j, float(_RKN_AA[s, j])) for j in range(s) if _RKN_AA[s, j] != 0.0)
+                  for s in range(_dop853.N_STAGES))
+_RKN_BA = tuple((j, float(x)) for j, x in enumerate(_RK_B @ _RK_A) if x != 0.0)
+_RKN_B = tuple((j, float(b)) for j, b in enumerate(_RK_B) if b != 0.0)
+_J2_COEF = 1.5 * J2 * MU_M3PS2 * R_E_M**2
+
+PAIRS_STEPS_PER_ORBIT = 32
+PAIRS_CHUNK = 2048
+
+
+def _accel_cols(p: np.ndarray, out: np.ndarray) -> None:
+    """Two-body + J2 acceleration of positions p (3, n) into out (3, n) [m/s^2]: the
+    formula of `_accel_j2`, laid out by component (elementwise, so every column's value
+    depends on that column only)."""
+    x, y, z = p
+    r2 = x * x + y * y + z * z
+    ir2 = 1.0 / r2
+    ir3 = ir2 * np.sqrt(ir2)
+    f = _J2_COEF * ir3 * ir2                      # 1.5 J2 mu Re^2 / r^5
+    g = f * (5.0 * (z * z) * ir2 - 1.0) - MU_M3PS2 * ir3
+    np.multiply(x, g, out=out[0])
+    np.multiply(y, g, out=out[1])
+    np.multiply(z, g - 2.0 * f, out=out[2])
+
+
+def _pairs_accel(r: np.ndarray, m: int, own: np.ndarray, pos: np.ndarray, out: np.ndarray
+                 ) -> None:
+    """Accelerations (3, m + kc) into out for the stacked positions r (3, m + kc): columns
+    :m chiefs (absolute ECI), columns m: deputies as differences from their chief (local
+    chief index own), d'' = a(r_c + d) - a(r_c)."""
+    pos[:, :m] = r[:, :m]
+    np.add(r[:, m:], np.take(r, own, axis=1), out=pos[:, m:])
+    _accel_cols(pos, out)
+    out[:, m:] -= np.take(out, own, axis=1)
+
+
+def _pair_steps(chief: np.ndarray, t_end: float, steps_per_orbit: int) -> np.ndarray:
+    """Step nodes (N + 1,) of [0, t_end]: equal steps of at most the shortest chief period
+    (from the osculating energy) / steps_per_orbit."""
+    r = np.linalg.norm(chief[:, :3], axis=1)
+    v2 = np.sum(chief[:, 3:] ** 2, axis=1)
+    a = 1.0 / np.max(2.0 / r - v2 / MU_M3PS2)       # smallest semi-major axis
+    if not np.isfinite(a) or a <= 0.0:
+        raise ValueError("propagate_pairs: every chief must be on an elliptic orbit")
+    h_max = 2.0 * np.pi * np.sqrt(a**3 / MU_M3PS2) / steps_per_orbit
+    n = max(1, int(np.ceil(t_end / h_max)))
+    return np.linspace(0.0, t_end, n + 1)
+
+
+def _pair_inputs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarray,
+                 t_eval: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    c = np.atleast_2d(np.asarray(chief_eci, float))
+    d = np.asarray(deputy_eci, float).reshape(-1, 6)
+    own = np.asarray(owner).reshape(-1)
+    t = np.asarray(t_eval, float).reshape(-1)
+    if c.ndim != 2 or c.shape[1] != 6 or c.shape[0] < 1:
+        raise ValueError("chief_eci must be (m, 6) with m >= 1")
+    if own.shape[0] != d.shape[0] or (own.size and not np.issubdtype(own.dtype, np.integer)):
+        raise ValueError("owner must hold one integer chief index per deputy")
+    if own.size and (own.min() < 0 or own.max() >= c.shape[0]):
+        raise ValueError("owner indices must lie in [0, m)")
+    if t.size < 1 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
+        raise ValueError("t_eval must be strictly increasing and start at 0")
+    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(d)) and np.all(np.isfinite(t))):
+        raise ValueError("states and t_eval must be finite")
+    return c, d, own.astype(np.intp), t
+
+
+def _pairs_run(c: np.ndarray, d: np.ndarray, own: np.ndarray, t: np.ndarray,
+               steps_per_orbit: int, chunk: int, sink) -> None:
+    """Integrate the chiefs with each chunk of deputies; for every step, call
+    sink(lo, hi, j0, j1, step, thetas) for the samples t[j0:j1] at fractions thetas of the
+    step, step = (y0, f0, y1, f1, h) the stacked states (6, m + kc) (chiefs absolute,
+    deputies as differences) and derivatives at both ends (for `_Hermite`); first
+    sink(lo, hi, 0, 1, None, None) for the start."""
+    m, k = c.shape[0], d.shape[0]
+    nodes = _pair_steps(c, float(t[-1]), steps_per_orbit)
+    # samples per step: t in (nodes[n], nodes[n + 1]]; t = 0 is the start itself
+    step_of = np.clip(np.searchsorted(nodes, t[1:], side="left") - 1, 0, nodes.size - 2)
+    bounds = np.searchsorted(step_of, np.arange(nodes.size), side="left") + 1
+    chunk = max(1, int(chunk))
+    for lo in range(0, max(k, 1), chunk):
+        hi = min(k, lo + chunk)
+        n_col = m + hi - lo
+        own_c = own[lo:hi]
+        y = np.empty((6, n_col))
+        y[:, :m] = c.T
+        y[:, m:] = (d[lo:hi] - c[own_c]).T
+        stages = np.empty((len(_RKN_ROWS), 3, n_col))      # stage accelerations
+        pos = np.empty((3, n_col))
+        _pairs_accel(y[:3], m, own_c, pos, stages[0])
+        sink(lo, hi, 0, 1, None, None)
+        for n in range(nodes.size - 1):
+            t0, t1 = nodes[n], nodes[n + 1]
+            h = t1 - t0
+            h2 = h * h
+            r0, v0 = y[:3], y[3:]
+            for s in range(1, len(_RKN_ROWS)):
+                r = r0 + (_RK_C[s] * h) * v0
+                for j, coef in _RKN_ROWS[s]:
+                    r += (h2 * coef) * stages[j]
+                _pairs_accel(r, m, own_c, pos, stages[s])
+            y1 = np.empty_like(y)
+            r1, v1 = y1[:3], y1[3:]
+            np.add(r0, h * v0, out=r1)
+            for j, coef in _RKN_BA:
+                r1 += (h2 * coef) * stages[j]
+            v1[...] = v0
+            for j, b_j in _RKN_B:
+                v1 += (h * b_j) * stages[j]
+            f1 = np.empty((3, n_col))
+            _pairs_accel(r1, m, own_c, pos, f1)
+            j0, j1 = bounds[n], bounds[n + 1]
+            if j1 > j0:
+                sink(lo, hi, j0, j1, (y, stages[0].copy(), y1, f1, h), (t[j0:j1] - t0) / h)
+            y = y1
+            stages[0] = f1
+
+
+class _Hermite:
+    """Quintic Hermite interpolant of one step y0 -> y1 (stacked states (6, n) and their
+    accelerations f0, f1 (3, n)), from position, velocity and acceleration at both ends, in
+    monomial form p(theta) = p0 + theta (h v0 + theta (h^2 a0 / 2 + theta (c3 + ...)))."""
+
+    def __init__(self, y0: np.ndarray, f0: np.ndarray, y1: np.ndarray, f1: np.ndarray,
+                 h: float, cols: slice = slice(None)) -> None:
+        p0, v0, a0 = y0[:3, cols], y0[3:, cols], f0[:, cols]
+        v1, a1 = y1[3:, cols], f1[:, cols]
+        dp = y1[:3, cols] - p0
+        hv0, hv1 = h * v0, h * v1
+        ha0 = h * a0
+        h2a0, h2a1 = h * ha0, (h * h) * a1
+        self.h, self.y1 = h, y1[:, cols]
+        self.p0, self.v0, self.hv0, self.ha0 = p0, v0, hv0, ha0
+        self.q2 = 0.5 * h2a0
+        self.c3 = 10.0 * dp - 6.0 * hv0 - 4.0 * hv1 - 1.5 * h2a0 + 0.5 * h2a1
+        self.c4 = -15.0 * dp + 8.0 * hv0 + 7.0 * hv1 + 1.5 * h2a0 - h2a1
+        self.c5 = 6.0 * dp - 3.0 * hv0 - 3.0 * hv1 - 0.5 * h2a0 + 0.5 * h2a1
+
+    def position(self, theta: np.ndarray) -> np.ndarray:
+        """Positions (q, 3, n) at fractions theta (q,); theta = 1 gives y1 exactly."""
+        th = np.asarray(theta, float)[:, None, None]
+        p = self.c5 * th
+        p += self.c4
+        p *= th
+        p += self.c3
+        p *= th
+        p += self.q2
+        p *= th
+        p += self.hv0
+        p *= th
+        p += self.p0
+        p[th[:, 0, 0] == 1.0] = self.y1[:3]
+        return p
+
+    def velocity(self, theta: np.ndarray) -> np.ndarray:
+        """Velocities (q, 3, n) at fractions theta (q,); theta = 1 gives y1 exactly."""
+        th = np.asarray(theta, float)[:, None, None]
+        v = self.c5 * (5.0 * th / self.h)
+        v += self.c4 * (4.0 / self.h)
+        v *= th
+        v += self.c3 * (3.0 / self.h)
+        v *= th
+        v += self.ha0
+        v *= th
+        v += self.v0
+        v[th[:, 0, 0] == 1.0] = self.y1[3:]
+        return v
+
+
+def propagate_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarray,
+                    t_eval: np.ndarray, steps_per_orbit: int = PAIRS_STEPS_PER_ORBIT,
+                    chunk: int = PAIRS_CHUNK) -> tuple[np.ndarray, np.ndarray]:
+    """Batched nonlinear truth of chief/deputy pairs (ECI two-body + J2).
+
+    chief_eci (m, 6), deputy_eci (k, 6) [m, m/s] at t = 0; owner (k,) the index of each
+    deputy's chief; t_eval (T,) strictly increasing with t_eval[0] = 0. Returns the
+    absolute ECI states chief (T, m, 6) and deputy (T, k, 6) at exactly t_eval (t_eval[0]
+    gives the inputs back).
+
+    Method: each deputy is integrated as its difference d from its own chief, d'' =
+    a(r_c + d) - a(r_c) with the full two-body + J2 acceleration at both bodies (nothing
+    linearised), so that the integration error scales with the separation rather than with
+    the 6.7e6 m radius; the chiefs are integrated in absolute ECI alongside. Integrator:
+    the 8th-order Dormand-Prince tableau (DOP853's 12 stages, scipy's coefficients) at a
+    fixed step (Runge-Kutta-Nystrom form, only accelerations combined), nodes equally
+    spaced on [0, t_eval[-1]] with at most (shortest chief period) / steps_per_orbit
+    between them (the grid depends only on t_eval[-1], not on the other epochs),
+    vectorised in numpy over all bodies; states at t_eval by quintic Hermite interpolation
+    (position, velocity, acceleration at both ends of the step). Deputies are processed
+    `chunk` at a time with all chiefs (memory O(m + chunk) besides the output); every
+    column is computed elementwise, so the result does not depend on `chunk` (bit for
+    bit).
+
+    Accuracy (tests/astro/test_truth_pairs.py, docs/VALIDATION.md): against
+    `propagate_eci` (DOP853, rtol 1e-12, atol 1e-7 m) from the same states, the RTN
+    relative position (`roe.eci_to_rtn_relative`) differs by <= 1 mm over 16 chief orbits
+    for separations up to 500 m, chief a 6.6e6-7.6e6 m, e <= 0.005, i 20-98 deg (the
+    test asserts 0.1 mm; measured <= 0.021 mm at the default 32 steps per orbit, 0.01 mm
+    at 48). The chiefs' absolute ECI positions are good to about 1 cm after 16 orbits
+    (the Hermite interpolation between steps; ~1 mm at 48 steps per orbit). The deputy's
+    absolute state also carries the rounding of r_c + d (~1e-9 m); for RTN work the
+    integrated difference itself is better (`min_range_pairs` uses it).
+    """
+    c, d, own, t = _pair_inputs(chief_eci, deputy_eci, owner, t_eval)
+    m, k = c.shape[0], d.shape[0]
+    chief_out = np.empty((t.size, m, 6))
+    dep_out = np.empty((t.size, k, 6))
+
+    def sink(lo: int, hi: int, j0: int, j1: int, step: tuple | None,
+             thetas: np.ndarray | None) -> None:
+        if step is None:                                # t = 0: the inputs themselves
+            chief_out[0] = c
+            dep_out[0, lo:hi] = d[lo:hi]
+            return
+        assert thetas is not None
+        interp = _Hermite(*step)
+        own_c = own[lo:hi]
+        for x, sl in ((interp.position(thetas), slice(0, 3)),
+                      (interp.velocity(thetas), slice(3, 6))):
+            if lo == 0:
+                chief_out[j0:j1, :, sl] = np.swapaxes(x[:, :, :m], 1, 2)
+            dep_out[j0:j1, lo:hi, sl] = np.swapaxes(x[:, :, m:] + x[:, :, own_c], 1, 2)
+
+    _pairs_run(c, d, own, t, steps_per_orbit, chunk, sink)
+    return chief_out, dep_out
+
+
+class PairMinimum(NamedTuple):
+    """Per deputy (k,): the smallest scaled distance to the keep-out ellipsoid over t_eval,
+    min_t sqrt(sum((rho_rtn / semi_axes)^2)) (< 1 inside), its epoch t_s [s] (the first
+    if tied) and the RTN relative position there, rtn_m (k, 3) [m]."""
+    distance: np.ndarray
+    t_s: np.ndarray
+    rtn_m: np.ndarray
+
+
+def _rtn_rows(p: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R, T, N unit vectors (3, 3, m) of chief positions / velocities (3, m), the definition
+    of `roe.rtn_basis` (rows R, T, N; first index the axis, second the ECI component)."""
+    rhat = p / np.sqrt(np.sum(p * p, axis=0))
+    h = np.cross(p, v, axis=0)
+    nhat = h / np.sqrt(np.sum(h * h, axis=0))
+    that = np.cross(nhat, rhat, axis=0)
+    return np.stack([rhat, that, nhat])
+
+
+def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarray,
+                    t_eval: np.ndarray, semi_axes_m: np.ndarray | float,
+                    steps_per_orbit: int = PAIRS_STEPS_PER_ORBIT,
+                    chunk: int = PAIRS_CHUNK) -> PairMinimum:
+    """Closest approach of every deputy to a keep-out ellipsoid around its chief, over the
+    epochs t_eval, from the same integration as `propagate_pairs` (same arguments; the
+    accuracy stated there), without materialising the (T, k, 6) states.
+
+    semi_axes_m: the ellipsoid's semi-axes along R, T, N [m], (3,), (k, 3) per deputy or a
+    scalar (a sphere). The RTN relative position rho is that of `roe.eci_to_rtn_relative`
+    (chief RTN basis of `roe.rtn_basis`), computed from the integrated difference d
+    itself (no cancellation of two 6.7e6 m positions). Memory O((m + chunk) x 6 x 12) and
+    O(k) for the result."""
+    c, d, own, t = _pair_inputs(chief_eci, deputy_eci, owner, t_eval)
+    m, k = c.shape[0], d.shape[0]
+    ax = np.asarray(semi_axes_m, float)
+    if ax.ndim == 0:
+        ax = np.full(3, float(ax))
+    if ax.shape not in ((3,), (k, 3)) or np.any(~(ax > 0.0)) or not np.all(np.isfinite(ax)):
+        raise ValueError("semi_axes_m must be positive, shaped (3,), (k, 3) or scalar")
+    inv_ax = np.broadcast_to(1.0 / ax, (k, 3)).T                  # (3, k)
+    best = np.full(k, np.inf)
+    best_t = np.zeros(k)
+    best_rho = np.zeros((k, 3))
+
+    def update(lo: int, hi: int, j0: int, pc: np.ndarray, vc: np.ndarray, dp: np.ndarray
+               ) -> None:
+        """Samples t[j0:j0 + q]: chief positions / velocities (q, 3, m), deputy differences
+        (q, 3, kc)."""
+        basis = np.stack([_rtn_rows(p, v) for p, v in zip(pc, vc, strict=True)])
+        basis = basis[..., own[lo:hi]]                               # (q, 3, 3, kc)
+        rho = (basis[:, :, 0] * dp[:, None, 0] + basis[:, :, 1] * dp[:, None, 1]
+               + basis[:, :, 2] * dp[:, None, 2])                    # (q, 3, kc)
+        sc = rho * inv_ax[:, lo:hi]
+        s2 = sc[:, 0] * sc[:, 0] + sc[:, 1] * sc[:, 1] + sc[:, 2] * sc[:, 2]   # (q, kc)
+        jq = np.argmin(s2, axis=0)                                   # first if tied
+        cols = np.arange(hi - lo)
+        s2_min = s2[jq, cols]
+        better = s2_min < best[lo:hi]
+        idx = np.flatnonzero(better)
+        best[lo + idx] = s2_min[idx]
+        best_t[lo + idx] = t[j0 + jq[idx]]
+        best_rho[lo + idx] = rho[jq[idx], :, idx]
+
+    def sink(lo: int, hi: int, j0: int, j1: int, step: tuple | None,
+             thetas: np.ndarray | None) -> None:
+        if step is None:
+            dp0 = (d[lo:hi, :3] - c[own[lo:hi], :3]).T
+            update(lo, hi, 0, c[None, :, :3].transpose(0, 2, 1), c[None, :, 3:].transpose(0, 2, 1),
+                   dp0[None])
+            return
+        assert thetas is not None
+        y0, f0, y1, f1, h = step
+        chiefs = _Hermite(y0, f0, y1, f1, h, slice(0, m))
+        deps = _Hermite(y0, f0, y1, f1, h, slice(m, None))
+        update(lo, hi, j0, chiefs.position(thetas), chiefs.velocity(thetas),
+               deps.position(thetas))
+
+    _pairs_run(c, d, own, t, steps_per_orbit, chunk, sink)
+    return PairMinimum(np.sqrt(best), best_t, best_rho)
