@@ -106,8 +106,8 @@ class Scenario(_Strict):
     input: dict[str, Any] | None = Field(None, description="the chief/deputy input forms "
                                          "as given, before scenario/inputs.py resolved them")
 
-    # passive safety (issue 14); the bound is safety.passive.DRIFT_ORBITS_MAX
-    drift_orbits: Finite = Field(1.0, gt=0.0, le=10.0, description=(
+    # passive safety; the bound is safety.passive.DRIFT_ORBITS_MAX
+    drift_orbits: Finite = Field(1.0, gt=0.0, le=32.0, description=(
         "passive-safety horizon H: free drift after every burn [chief orbits]"))
     koz_semi_axes_rtn_m: Vec3 | None = Field(None, description=(
         "RTN-aligned keep-out ellipsoid semi-axes [m]; when given it replaces the sphere "

@@ -262,7 +262,7 @@ def test_unwritable_folder(cli, out_dir, assert_bad_input, monkeypatch):
     (["sample", "--seed", "0", "--count", "10000000000"], "--count"),
     (["sample", "--seed", "0", "--count", "0"], "--count"),
     (["plan", "--scenario", "default", "--drift-orbits", "0"], "--drift-orbits"),
-    (["plan", "--scenario", "default", "--drift-orbits", "10.5"], "--drift-orbits"),
+    (["plan", "--scenario", "default", "--drift-orbits", "40"], "--drift-orbits"),
     (["plan", "--scenario", "default", "--mc", "-1"], "--mc"),
     (["plan", "--scenario", "default", "--drift-orbits", "two"], "Invalid value"),
     (["verify", "TRAJ", "--mc", "-5"], "--mc"),

@@ -155,7 +155,7 @@ def test_solve_drift_orbits(cli, tmp_path, out_dir, assert_bad_input):
               "--out", out, "--drift-orbits", "1.5")
     assert res.exit_code in (0, 3), res.stderr
     assert json.loads(out.read_text())["scenario"]["drift_orbits"] == 1.5
-    for bad in ("0", "-1", "11", "nan"):
+    for bad in ("0", "-1", "33", "nan"):
         res = cli("solve", "--scenario", "default", "--waypoints", first / "waypoints.json",
                   "--out", out_dir / "t.json", "--drift-orbits", bad)
         assert "drift-orbits" in assert_bad_input(res, "--drift-orbits", out_dir)

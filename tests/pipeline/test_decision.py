@@ -96,7 +96,8 @@ def test_search_1_is_the_paper_pipeline(reasoning):
     sc2, plan, wps = prepare(sc, intent, reasoner, wpt)
     traj = solver.solve(sc2, wps, plan)
     assert (res.plan.b_seq, res.plan.tf_s) == (plan.b_seq, plan.tf_s)
-    assert res.waypoints == wps
+    assert res.waypoints == traj.waypoints      # where the solve put the stage's waypoints
+    assert [w.domain for w in traj.waypoints.waypoints] == [w.domain for w in wps.waypoints]
     assert res.trajectory.metrics == traj.metrics
     assert len(res.decision.proposals) == 1
 

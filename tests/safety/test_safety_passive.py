@@ -1,5 +1,6 @@
 """Passive-safety constraint: values against direct evaluation, gradients against finite
-differences, covariance models against their definitions."""
+differences, covariance models against their definitions; both safety models (the paper's
+quadratic row and the separating planes)."""
 
 import numpy as np
 import pytest
@@ -8,12 +9,19 @@ from intentguide.astro.elements import KeplerElements
 from intentguide.astro.stm import control_matrix, rtn_map, stm_j2
 from intentguide.safety.covariance import (
     EXE_FIXED_MPS,
+    MIN_IMPULSE_MPS,
     PROCESS_NOISE_RATE_M2PS,
     exe_cov,
     exe_quad,
     nav_cov,
 )
-from intentguide.safety.passive import DriftGrid, drift_process_cov
+from intentguide.safety.koz import KeepOutZone
+from intentguide.safety.passive import (
+    PLANE_TILTS,
+    DriftGrid,
+    constraint_values,
+    drift_process_cov,
+)
 
 CHIEF = KeplerElements.from_degrees(6738140.0, 5.581e-4, 51.64, 301.04, 26.18, 40.0)
 N = 12
@@ -22,7 +30,12 @@ T = np.arange(N + 1) * 900.0
 
 @pytest.fixture(scope="module")
 def grid():
-    return DriftGrid.build(CHIEF, T, 30.0, 1.25)
+    return DriftGrid.build(CHIEF, T, 30.0, 1.25, model="paper")
+
+
+@pytest.fixture(scope="module", params=["paper", "separation"])
+def any_grid(request):
+    return DriftGrid.build(CHIEF, T, 30.0, 1.25, model=request.param)
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +44,8 @@ def state():
     return rng.normal(size=(N + 1, 6)) * 60.0, rng.normal(size=(N, 3)) * 0.01
 
 
-def test_f_is_range_ratio_squared(grid, state):
+def test_f_is_range_ratio_squared(any_grid, state):
+    grid = any_grid
     x, u = state
     ev = grid.evaluate(x, u)
     post = x.copy()
@@ -74,8 +88,9 @@ def test_process_noise_depends_on_drift_time_not_sample_count(state):
     """The same drift time on a 50- and a 500-sample grid: the same sigma (the former
     per-sample noise gave sigma depending on the grid)."""
     x, u = state
-    a = DriftGrid.build(CHIEF, T, 30.0, 1.25, 1.0, 50).evaluate(x, u)["sigma"]
-    b = DriftGrid.build(CHIEF, T, 30.0, 1.25, 1.0, 500, dense=True).evaluate(x, u)["sigma"]
+    a = DriftGrid.build(CHIEF, T, 30.0, 1.25, 1.0, 50, model="paper").evaluate(x, u)["sigma"]
+    b = DriftGrid.build(CHIEF, T, 30.0, 1.25, 1.0, 500, dense=True,
+                        model="paper").evaluate(x, u)["sigma"]
     np.testing.assert_allclose(b[:, ::10], a, rtol=1e-9)
     Qa = drift_process_cov(CHIEF, np.linspace(0, CHIEF.period_s, 51)[1:])
     Qb = drift_process_cov(CHIEF, np.linspace(0, CHIEF.period_s, 501)[1:])
@@ -93,7 +108,8 @@ def test_horizon_scales_the_samples():
 
 
 @pytest.mark.parametrize("j", [0, 6, N])
-def test_gradients_match_finite_differences(grid, state, j):
+def test_gradients_match_finite_differences(any_grid, state, j):
+    grid = any_grid
     x, u = state
     full = grid.evaluate(x, u)["c"]
     sel = np.argsort(-full, axis=1)[:, :4]
@@ -139,15 +155,17 @@ def test_nav_covariance_units():
     np.testing.assert_allclose(np.sqrt(np.diag(S)), 100 * 2e-3 * np.array([0.1, 4, 2, 2, 2, 2]))
 
 
+@pytest.mark.parametrize("model", ["paper", "separation"])
 @pytest.mark.parametrize("axes", [(30.0, 30.0, 30.0), (20.0, 60.0, 35.0)])
-def test_fast_dense_values_equal_the_grid(state, axes):
-    """constraint_values (no S, H matrices) == DriftGrid.evaluate, sphere and ellipsoid."""
-    from intentguide.safety.koz import KeepOutZone
-    from intentguide.safety.passive import constraint_values
+def test_fast_dense_values_equal_the_grid(state, axes, model, monkeypatch):
+    """constraint_values (in blocks, no per-sample matrices) == DriftGrid.evaluate, sphere
+    and ellipsoid, both models; blocks smaller than the grid."""
+    import intentguide.safety.passive as passive
+    monkeypatch.setattr(passive, "_CHUNK_SAMPLES", 700)
     x, u = state
     koz = KeepOutZone(axes)
-    ev = DriftGrid.build(CHIEF, T, koz, 1.25, 1.5, 500, dense=True).evaluate(x, u)
-    c, f = constraint_values(CHIEF, T, x, u, koz, 1.25, 1.5, 500)
+    ev = DriftGrid.build(CHIEF, T, koz, 1.25, 1.5, 500, dense=True, model=model).evaluate(x, u)
+    c, f = constraint_values(CHIEF, T, x, u, koz, 1.25, 1.5, 500, model=model)
     np.testing.assert_allclose(f, ev["f"], rtol=1e-10)
     np.testing.assert_allclose(c, ev["c"], rtol=1e-10, atol=1e-10)
 
@@ -170,3 +188,116 @@ def test_keep_out_zone():
     assert KeepOutZone.sphere(30.0).describe() == "keep-out sphere r = 30 m"
     with pytest.raises(ValueError, match="semi-axes"):
         KeepOutZone((1.0, -1.0, 1.0))
+
+
+# --- the separating-plane model -------------------------------------------------------
+
+def _plane_reference(x, u, j, tau, axes=(30.0, 30.0, 30.0), beta=1.25):
+    """c of every candidate plane at node j, drift offset tau, from the covariance
+    definitions: Sigma_j0 = nav + Gamma Sigma_exe(u, burn only) Gamma^T, propagated, plus
+    the process noise integral (trapezoid); p' = W^1/2 Psi y; c_n = 1 - n.p' + 3 sqrt(n^T
+    W^1/2 Psi Sigma Psi^T W^1/2 n)."""
+    rho = np.linalg.norm(rtn_map(CHIEF, T[j])[:3] @ x[j])
+    G = control_matrix(CHIEF, T[j])
+    uj = u[j] if j < N else np.zeros(3)
+    Sig = nav_cov(rho, beta) + (G @ exe_cov(uj, burn_only=True) @ G.T if j < N else 0.0)
+    t_b = T[j] + tau
+    s = np.linspace(T[j], t_b, 2001)
+    F = stm_j2(CHIEF, s, t_b)
+    Q = (np.trapezoid(PROCESS_NOISE_RATE_M2PS * F @ np.swapaxes(F, -1, -2), s, axis=0)
+         if tau > 0 else np.zeros((6, 6)))
+    Phi = stm_j2(CHIEF, T[j], t_b)
+    B = rtn_map(CHIEF, t_b)[:3] / np.asarray(axes)[:, None]
+    p = B @ Phi @ (x[j] + G @ uj)
+    Sp = B @ (Phi @ Sig @ Phi.T + Q) @ B.T
+    out = []
+    for tilt in PLANE_TILTS:
+        m = p * np.array([1.0, tilt, 1.0])
+        n = m / np.linalg.norm(m)
+        out.append(1.0 - n @ p + 3.0 * np.sqrt(n @ Sp @ n))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("axes", [(30.0, 30.0, 30.0), (20.0, 60.0, 35.0)])
+def test_plane_rows_match_their_definition(state, axes):
+    x, u = state
+    g = DriftGrid.build(CHIEF, T, KeepOutZone(axes), 1.25, model="separation")
+    ev = g.evaluate(x, u)
+    for j in (0, 4, N):
+        for i in (0, 1, 17, 50):
+            ref = _plane_reference(x, u, j, g.tau_s[i], axes)
+            np.testing.assert_allclose(ev["c"][j, i], ref.min(), rtol=1e-6, atol=1e-9)
+
+
+def test_planes_never_stricter_than_the_paper_row(state):
+    """The sphere's normal is a candidate, 2 d c_n <= c_quad (d = |p'|), and the execution
+    term is smaller: wherever the paper's row holds, the separation row holds."""
+    x, u = state
+    x = x * np.linspace(0.2, 3.0, N + 1)[:, None]
+    evq = DriftGrid.build(CHIEF, T, 30.0, 1.25, model="paper").evaluate(x, u)
+    cq = evq["c"]
+    cs = DriftGrid.build(CHIEF, T, 30.0, 1.25, model="separation").evaluate(x, u)["c"]
+    assert np.any(cq <= 0.0) and np.any(cq > 0.0)
+    assert np.all(cs[cq <= 0.0] <= 0.0)
+    assert np.all(cs <= cq / (2.0 * np.sqrt(evq["f"])) + 1e-12)
+
+
+def test_plane_row_is_a_conservative_chance_constraint():
+    """Monte Carlo of the linear model at one drift sample: where c <= 0, the fraction of
+    draws inside the keep-out sphere is at most the design risk (1.35e-3); the along-track
+    uncertainty that the radial-normal plane ignores is made large on purpose."""
+    rng = np.random.default_rng(11)
+    p = np.array([1.0, 3.0, 1.0])                  # unit-sphere position: R-N distance 1.41
+    Sp = np.diag([0.01, 4.0, 0.01])                # along-track std 2 zone radii
+    from intentguide.safety.passive import plane_normals
+    n = plane_normals(p)
+    c = 1.0 - n @ p + 3.0 * np.sqrt(np.einsum("ca,ab,cb->c", n, Sp, n))
+    assert c.min() <= 0.0 and c[0] > 0.0         # only the tilted planes certify it
+    draws = rng.multivariate_normal(p, Sp, size=400_000)
+    inside = np.mean(np.sum(draws * draws, axis=1) < 1.0)
+    assert inside <= 1.35e-3
+
+
+def test_no_execution_error_without_a_burn():
+    assert np.all(exe_cov(np.zeros(3), burn_only=True) == 0.0)
+    u = np.array([0.01, -0.02, 0.005])
+    np.testing.assert_allclose(exe_cov(u, burn_only=True), exe_cov(u), rtol=1e-12)
+    small = np.array([3e-5, -2e-5, 1e-5])       # below the minimum impulse: ramped
+    frac = np.sum(small**2) / MIN_IMPULSE_MPS**2
+    ref = exe_cov(small) - (1.0 - frac) * EXE_FIXED_MPS**2 * np.eye(3)
+    np.testing.assert_allclose(exe_cov(small, burn_only=True), ref, rtol=1e-12)
+    v = np.array([1.0, 2.0, -0.5])
+    for uu in (u, small):
+        val, du, _ = exe_quad(uu, v, burn_only=True)
+        np.testing.assert_allclose(val, v @ exe_cov(uu, burn_only=True) @ v, rtol=1e-12)
+        eps = 1e-9
+        fd = [(exe_quad(uu + eps * e, v, True)[0] - exe_quad(uu - eps * e, v, True)[0])
+              / (2 * eps) for e in np.eye(3)]
+        np.testing.assert_allclose(du, fd, rtol=1e-5)
+
+
+@pytest.mark.parametrize("model", ["paper", "separation"])
+@pytest.mark.parametrize("orbits", [1.0, 4.0])
+def test_windowed_dense_values_find_the_full_grids_peak(model, orbits):
+    """dense_values (coarse samples, then windows around the maxima that can reach 0)
+    gives every node the full dense grid's peak, on states near the keep-out zone."""
+    from intentguide.safety.passive import dense_values, interpolated_peak
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        x = rng.normal(size=(N + 1, 6)) * np.array([2.0, 40.0, 20.0, 20.0, 20.0, 20.0])
+        u = rng.normal(size=(N, 3)) * 0.003
+        full, _ = constraint_values(CHIEF, T, x, u, KeepOutZone.sphere(20.0), 1.0, orbits,
+                                    500, model=model)
+        win, _ = dense_values(CHIEF, T, x, u, KeepOutZone.sphere(20.0), 1.0, orbits, 500,
+                              model=model)
+        known = np.isfinite(win)
+        np.testing.assert_allclose(win[known], full[known], rtol=1e-12, atol=1e-12)
+        assert known.mean() < 0.6
+        reach = full.max(axis=1) > -WINDOW_RISE
+        np.testing.assert_allclose(win.max(axis=1)[reach], full.max(axis=1)[reach],
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(interpolated_peak(win)[reach],
+                                   interpolated_peak(full)[reach], rtol=0, atol=1e-12)
+
+
+WINDOW_RISE = 0.05

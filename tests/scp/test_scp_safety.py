@@ -98,8 +98,8 @@ def test_keep_out_ellipsoid_is_enforced_and_checked():
     g = DriftGrid.build(CHIEF, p.t_s, KeepOutZone(axes), 1.0)
     f = g.evaluate(ell.x, ell.u)["f"]
     post = ell.x[3] + g.gamma[3] @ ell.u[3]
-    y = np.einsum("iab,b->ia", g.phi[3], post)
-    from intentguide.astro.stm import rtn_map
+    from intentguide.astro.stm import rtn_map, stm_j2
+    y = np.einsum("iab,b->ia", stm_j2(CHIEF, p.t_s[3], p.t_s[3] + g.tau_s), post)
     pos = np.einsum("iab,ib->ia", rtn_map(CHIEF, p.t_s[3] + g.tau_s)[:, :3], y)
     np.testing.assert_allclose(f[3], np.sum((pos / np.array(axes)) ** 2, axis=1), rtol=1e-10)
 
@@ -114,7 +114,7 @@ def _dense_check(cases):
             continue
         n_conv += 1
         g = DriftGrid.build(p.chief, p.t_s, p.koz, p.beta, p.drift_orbits, VERIFY_GRID,
-                            dense=True)
+                            dense=True, model=res.safety_model)
         c = g.evaluate(res.x, res.u)["c"].max()
         assert c <= 0.0, (i, c)
         assert res.dense_max_c <= 0.0
@@ -139,12 +139,13 @@ def test_without_the_dense_pass_some_solutions_violate_between_samples():
         p = transfer_problem(sc, wp)
         res = SCPSolver(p, SCPSettings(dense_check=False)).solve()
         if res.status == "converged":
-            g = DriftGrid.build(p.chief, p.t_s, p.koz, p.beta, 1.0, VERIFY_GRID, dense=True)
+            g = DriftGrid.build(p.chief, p.t_s, p.koz, p.beta, 1.0, VERIFY_GRID, dense=True,
+                                model=res.safety_model)
             worst = max(worst, g.evaluate(res.x, res.u)["c"].max())
     assert worst > 0.0
 
 
-@pytest.mark.parametrize("field,value", [("drift_orbits", 0.0), ("drift_orbits", 10.5),
+@pytest.mark.parametrize("field,value", [("drift_orbits", 0.0), ("drift_orbits", 32.5),
                                          ("koz_semi_axes_rtn_m", [30.0, -1.0, 30.0]),
                                          ("koz_semi_axes_rtn_m", [30.0, 30.0])])
 def test_scenario_safety_fields_are_validated(field, value):

@@ -14,6 +14,7 @@ from intentguide.scp.solver import SCPSettings, SCPSolver, TransferProblem
 from intentguide.scp.verify import verify_trajectory
 
 CHIEF = KeplerElements.from_degrees(6738140.0, 5.581e-4, 51.64, 301.04, 26.18, 0.0)
+PAPER = SCPSettings(safety_model="paper")  # cases whose geometry binds the paper's row
 
 
 def prob(x0, nodes, wps, r_koz=30.0, beta=1.0):
@@ -50,7 +51,7 @@ def test_unsafe_convex_solution_is_made_passively_safe_and_verified():
     # approach from the +V-bar axis (c) to the central orbit (a): the minimum-fuel transfer
     # without the constraint cuts through the keep-out zone
     p = prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 50, 0, 50]])
-    s = SCPSolver(p)
+    s = SCPSolver(p, PAPER)
     res = s.solve()
     assert res.history[0].max_violation > 0.05          # the warm start violates
     assert res.status == "converged" and res.max_violation <= 1e-6
@@ -72,17 +73,19 @@ def test_pinned_waypoint_inside_koz_is_infeasible_status_not_exception():
 
 def test_three_sigma_margin_failure_is_diagnosed():
     # 31 m separation clears r_koz = 30 m deterministically but not with the 3-sigma margin
-    s = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]]))
+    s = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]]), PAPER)
     res = s.solve()
     assert res.status == "infeasible" and res.iterations == 0   # proven before any solve
     assert "smallest covariance any impulse allows" in res.diagnosis
     assert "node 24" in res.diagnosis
 
 
-def test_pinned_certificate_is_sound_no_impulse_lowers_the_constraint():
+@pytest.mark.parametrize("model,ei", [("paper", 31.0), ("separation", 30.1)])
+def test_pinned_certificate_is_sound_no_impulse_lowers_the_constraint(model, ei):
     """The certificate's claim, checked by brute force: with the post-impulse state z of
     node j pinned, no impulse u_j (x_j = z - Gamma u_j) gives a smaller c_j than u_j = 0."""
-    s = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]]))
+    s = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, ei, 0, ei]]),
+                  SCPSettings(safety_model=model))
     p, j = s.prob, 24
     z = np.linalg.solve(s.phi[j], p.wp_states_m[0])
     rng = np.random.default_rng(0)
@@ -99,7 +102,7 @@ def test_pinned_certificate_is_sound_no_impulse_lowers_the_constraint():
 
 def test_iteration_cap_is_a_status():
     p = prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 50, 0, 50]])
-    res = SCPSolver(p, SCPSettings(max_iterations=1)).solve()
+    res = SCPSolver(p, SCPSettings(max_iterations=1, safety_model="paper")).solve()
     assert res.status == "max_iterations" and res.iterations == 1
 
 

@@ -276,14 +276,16 @@ def test_safety_bad_input(bad, planned):
     bad("/api/safety", {"trajectory": traj, "mc": 10**6}, "mc")
     bad("/api/safety", {"trajectory": traj, "drift_orbits": 2}, "drift_orbits")
     broken = json.loads(json.dumps(traj))
-    broken["scenario"]["drift_orbits"] = 11.0
+    broken["scenario"]["drift_orbits"] = 33.0
     bad("/api/safety", {"trajectory": broken}, "trajectory.scenario.drift_orbits")
 
 
 def test_non_convergence_is_a_status(client, fast):
-    # seed 3: a heuristic plan whose waypoint 1 pins a drift into the keep-out zone
+    # seed 3: a heuristic plan whose waypoint 1, pinned, drifts into the keep-out zone + 3
+    # sigma of the paper's row
     r = client.post("/api/plan", json={"scenario": "default", **fast, "seed": 3,
-                                       "search": 1, "verify": False})
+                                       "search": 1, "verify": False, "safety_model": "paper",
+                                       "waypoint_regions": "none"})
     assert r.status_code == 200, r.text
     data = r.json()
     assert data["trajectory"]["status"] == "infeasible"
@@ -376,15 +378,26 @@ def test_body_must_be_a_finite_json_object(bad, raw, needle):
 
 
 # --- solve, verify, export ---------------------------------------------------------------
-def test_solve_reproduces_the_plans_trajectory(client, planned):
-    r = client.post("/api/solve", json={"scenario": "default", "plan": planned["plan"],
-                                        "waypoints": planned["waypoints"]})
+def test_solve_reproduces_the_plans_trajectory(client, planned, fast):
+    # pinned waypoints: the same problem, the same trajectory
+    pinned = client.post("/api/plan", json={"scenario": "default", **fast,
+                                            "waypoint_regions": "none"}).json()
+    r = client.post("/api/solve", json={"scenario": "default", "plan": pinned["plan"],
+                                        "waypoints": pinned["waypoints"]})
     assert r.status_code == 200, r.text
     traj = r.json()["trajectory"]
-    assert traj["status"] == planned["trajectory"]["status"]
-    np.testing.assert_allclose(traj["roe_m"], planned["trajectory"]["roe_m"], atol=1e-9)
+    assert traj["status"] == pinned["trajectory"]["status"]
+    np.testing.assert_allclose(traj["roe_m"], pinned["trajectory"]["roe_m"], atol=1e-9)
     assert traj["metrics"]["fuel_mps"] == pytest.approx(
-        planned["trajectory"]["metrics"]["fuel_mps"], rel=1e-9)
+        pinned["trajectory"]["metrics"]["fuel_mps"], rel=1e-9)
+    # moved waypoints (the default): a solve of the answer's waypoints passes through them
+    r = client.post("/api/solve", json={"scenario": "default", "plan": planned["plan"],
+                                        "waypoints": planned["waypoints"]})
+    traj = r.json()["trajectory"]
+    assert traj["status"] == planned["trajectory"]["status"] == "converged"
+    nodes = np.cumsum([w["steps"] for w in planned["waypoints"]["waypoints"]])
+    np.testing.assert_allclose(np.asarray(traj["roe_m"])[nodes],
+                               np.asarray(planned["trajectory"]["roe_m"])[nodes], atol=1e-3)
     # without a plan, each waypoint is checked against the domain it names (CLI `solve`)
     r = client.post("/api/solve", json={"scenario": "default",
                                         "waypoints": planned["waypoints"]})

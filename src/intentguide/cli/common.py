@@ -83,6 +83,7 @@ FLAGS: dict[str, str] = {
     "lora": "--lora", "epochs": "--epochs", "time_budget_min": "--time-budget-min",
     "samples_per_step": "--samples-per-step", "search": "--search", "mass_kg": "--mass-kg",
     "isp_s": "--isp-s", "drift_orbits": "--drift-orbits", "mc": "--mc",
+    "safety_model": "--safety-model", "waypoint_regions": "--waypoint-regions",
 }
 _FIELD = re.compile(r"^([a-z_0-9]+)(\[.*)?$")
 _QUOTED = re.compile(r"`([a-z_0-9]+)`")
@@ -243,6 +244,24 @@ def with_drift_orbits(scenario: Any, drift_orbits: float | None) -> Any:
         raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] chief "
                          f"orbits (got {drift_orbits!r})")
     return scenario.model_copy(update={"drift_orbits": float(drift_orbits)})
+
+
+SAFETY_MODEL_HELP = ("passive-safety model: separation (the best separating plane per "
+                     "drift sample, execution error only where a burn is made) | paper "
+                     "(the supplement's quadratic row, the fixed execution error at every "
+                     "node)")
+REGIONS_HELP = ("waypoints the optimizer may move inside their domain boxes: learned (the "
+                "stages' waypoints; the default of plan) | all | none (pinned; the "
+                "default of solve and of plan --waypoints)")
+MISSED_HELP = ("also certify the free drift when any burn is missed (from the state "
+               "before it, navigation error only)")
+
+
+def scp_settings(safety_model: str, waypoint_regions: str, missed_burn_safe: bool) -> Any:
+    """The SCP settings of the CLI's solve options (`scp.solver.operator_settings`)."""
+    from ..scp.solver import operator_settings
+
+    return operator_settings(safety_model, waypoint_regions, missed_burn_safe)
 
 
 # --- trajectory files ----------------------------------------------------------------

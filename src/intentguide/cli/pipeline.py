@@ -15,7 +15,16 @@ import typer
 from ..errors import InputError
 from ..safety.draws import MC_DRAWS_PLAN
 from ..vocab import BEHAVIOR_IDS
-from .common import EXIT_CODES_HELP, command, console, with_drift_orbits
+from .common import (
+    EXIT_CODES_HELP,
+    MISSED_HELP,
+    REGIONS_HELP,
+    SAFETY_MODEL_HELP,
+    command,
+    console,
+    scp_settings,
+    with_drift_orbits,
+)
 
 
 def _fmt(v: Any, spec: str = ".4g") -> str:
@@ -187,8 +196,14 @@ def plan_cmd(
     workers: int = typer.Option(1, "--workers", help="processes evaluating the proposals"),
     drift_orbits: float | None = typer.Option(None, "--drift-orbits", help="passive-safety "
                                               "horizon H [chief orbits] of free drift after "
-                                              "every burn, in (0, 10] (default: the "
-                                              "scenario's, 1)"),
+                                              "every burn, in (0, 32] (default: the "
+                                              "scenario's, 1; 16 = a day at the ISS-like "
+                                              "chief)"),
+    safety_model: str = typer.Option("separation", "--safety-model",
+                                     help=SAFETY_MODEL_HELP),
+    waypoint_regions: str | None = typer.Option(None, "--waypoint-regions",
+                                                help=REGIONS_HELP),
+    missed_burn_safe: bool = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP),
     mc: int = typer.Option(MC_DRAWS_PLAN, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none)"),
 ) -> None:
@@ -242,7 +257,9 @@ def plan_cmd(
     from ..schemas import write_bytes_atomic
     from .background import Background
 
-    result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(), plan_override,
+    regions = waypoint_regions or ("none" if wps_override is not None else "learned")
+    cfg = scp_settings(safety_model, regions, missed_burn_safe)
+    result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(cfg), plan_override,
                           wps_override, verify=False, search=search, workers=workers)
     files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",
              "trajectory": out / "trajectory.json", "candidates": out / "candidates.json",

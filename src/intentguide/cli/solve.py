@@ -11,10 +11,14 @@ from .common import (
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
+    MISSED_HELP,
+    REGIONS_HELP,
+    SAFETY_MODEL_HELP,
     check_out_file,
     command,
     console,
     fmt_value,
+    scp_settings,
     with_drift_orbits,
 )
 
@@ -54,8 +58,14 @@ def solve_cmd(
     plot: Path | None = typer.Option(None, "--plot", help="also draw the trajectory (PNG)"),
     drift_orbits: float | None = typer.Option(None, "--drift-orbits", help="passive-safety "
                                               "horizon H [chief orbits] of free drift after "
-                                              "every burn, in (0, 10] (default: the "
-                                              "scenario's, 1)"),
+                                              "every burn, in (0, 32] (default: the "
+                                              "scenario's, 1; 16 = a day at the ISS-like "
+                                              "chief)"),
+    safety_model: str = typer.Option("separation", "--safety-model",
+                                     help=SAFETY_MODEL_HELP),
+    waypoint_regions: str | None = typer.Option(None, "--waypoint-regions",
+                                                help=REGIONS_HELP),
+    missed_burn_safe: bool = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP),
 ) -> None:
     """Chance-constrained safe SCP through the waypoints; writes a trajectory JSON.
 
@@ -76,7 +86,8 @@ def solve_cmd(
         check_waypoints(sc, pl, wps)
     else:
         check_waypoints_alone(sc, wps)
-    sol = measure(solve(sc, wps, pl))
+    cfg = scp_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
+    sol = measure(solve(sc, wps, pl, cfg))
     traj = sol.to_json()  # the file's JSON, made here only
     write_json_atomic(out, traj)
     _summary(sol)

@@ -25,7 +25,7 @@ from ..errors import InputError
 from ..metrics.compute import compute_metrics
 from ..schemas import Plan, Scenario, Waypoints
 from ..scp.api import Solution, chief_elements, solve
-from ..scp.solver import SCPSettings
+from ..scp.solver import PAPER_SETTINGS, SCPSettings
 
 CaseWaypointer = Callable[[Scenario, Plan], Waypoints]
 """waypointer(scenario, plan) -> the waypoints the solve goes through."""
@@ -77,12 +77,14 @@ def _error(exc: BaseException, wps: Waypoints | None, t0: float, unexpected: boo
 
 def solve_case(scenario: Scenario, plan: Plan, waypointer: CaseWaypointer,
                settings: SCPSettings | None = None) -> CaseResult:
-    """Waypoints from `waypointer`, the safe SCP through them, and the metrics."""
+    """Waypoints from `waypointer`, the safe SCP through them, and the metrics. The
+    settings default to the paper's problem (`scp.solver.PAPER_SETTINGS`): this runner
+    makes the paper's datasets and evaluations."""
     t0 = time.perf_counter()
     wps: Waypoints | None = None
     try:
         wps = waypointer(scenario, plan)
-        sol = solve(scenario, wps, plan, settings)
+        sol = solve(scenario, wps, plan, settings or PAPER_SETTINGS)
         m = (compute_metrics(chief_elements(scenario), sol.t_s, sol.roe_m, sol.dv_rtn_mps,
                              scenario.r_koz_m) if sol.dv_rtn_mps.shape[0] > 0 else None)
     except OUTCOME_ERRORS as exc:

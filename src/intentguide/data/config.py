@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from ..astro.constants import DT_S
 from ..metrics import REWARD_LAMBDA
 from ..schemas import DEFAULT_CHIEF, Finite, Mission
-from ..scp.solver import SCPSettings
+from ..scp.solver import PAPER_SETTINGS, SCPSettings
 
 DATASET_SCHEMA: Final = "intentguide.dataset/1"
 DEFAULT_SHARD_SIZE = 500
@@ -48,8 +48,9 @@ def _json_value(v: Any) -> Any:
 
 
 def default_scp_settings() -> dict[str, Any]:
-    """SCPSettings() as a JSON-ready dict (tuples as lists)."""
-    return {k: _json_value(v) for k, v in asdict(SCPSettings()).items()}
+    """The paper's problem (`scp.solver.PAPER_SETTINGS`: pinned waypoints, the paper's
+    safety row) as a JSON-ready dict (tuples as lists): the datasets are the paper's."""
+    return {k: _json_value(v) for k, v in asdict(PAPER_SETTINGS).items()}
 
 
 def full_scp_settings(v: Any) -> dict[str, Any]:

@@ -169,9 +169,11 @@ def _neural(kind: str) -> Any:
 
 
 def _solver() -> Any:
+    """The SCP stage on the paper's problem (pinned waypoints, the paper's safety row)."""
     from ..pipeline.stages import SCPStageSolver
+    from ..scp.solver import PAPER_SETTINGS
 
-    return SCPStageSolver()
+    return SCPStageSolver(PAPER_SETTINGS)
 
 
 START_UNSAFE = "start_unsafe"

@@ -136,9 +136,12 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
                                                           None, None))
     scenario, plan, wps = prepare(scenario, intent, reasoner, waypointer, plan_override,
                                   waypoints_override)
-    traj = solver.solve(scenario, wps, plan)
+    # an operator's waypoints stay where they were given (the solver's settings say whether
+    # a stage's waypoints may move)
+    traj = (solver.pinned() if waypoints_override is not None else solver).solve(
+        scenario, wps, plan)
     ver = verify_measured(traj) if verify else None
-    return PipelineResult(plan, wps, traj, ver,
+    return PipelineResult(plan, traj.waypoints, traj, ver,
                           "override" if plan_override is not None else "reasoner",
                           "override" if waypoints_override is not None else "waypointer",
                           single_decision(plan, traj, intent),

@@ -58,6 +58,10 @@ class Solver(Protocol):
     def solve(self, scenario: Scenario, waypoints: Waypoints, plan: Plan | None
               ) -> MeasuredSolution: ...
 
+    def pinned(self) -> Solver:
+        """The same solver with every waypoint pinned (an operator's waypoints)."""
+        ...
+
 
 def stage_rng(seed: int, stream: int) -> np.random.Generator:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -111,6 +115,11 @@ class SCPStageSolver:
 
     def __init__(self, settings: SCPSettings | None = None) -> None:
         self.settings = settings
+
+    def pinned(self) -> SCPStageSolver:
+        from dataclasses import replace
+
+        return SCPStageSolver(replace(self.settings or SCPSettings(), waypoint_regions="none"))
 
     def solve(self, scenario: Scenario, waypoints: Waypoints, plan: Plan | None
               ) -> MeasuredSolution:

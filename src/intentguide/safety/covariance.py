@@ -7,6 +7,14 @@
   direction std sd = sqrt((3e-4 |u|)^2 + (0.3e-3)^2) per transverse axis;
   Sigma_exe = sm^2 uu^T + sd^2 (I - uu^T). Written as a polynomial in u, so u = 0 is
   regular: v^T Sigma_exe v = c^2 |v|^2 + km^2 (u.v)^2 + kd^2 (|u|^2 |v|^2 - (u.v)^2).
+- Execution without a burn (the "separation" safety model, passive.py): a node whose
+  impulse is zero fires no thruster, so it has no execution error. The fixed Gates term
+  (the error of a burn of any size: thruster resolution and minimum-impulse-bit spread) is
+  applied with the weight phi(|u|) = min(1, |u|^2 / MIN_IMPULSE_MPS^2): in full for every
+  burn at or above the minimum impulse, ramping to 0 below it (an impulse below the minimum
+  impulse is solver round-off that is not executed; the ramp keeps the constraint smooth
+  for the optimizer). The proportional terms are unchanged. The paper's model applies the
+  fixed term at every node (burn_only=False).
 - Process noise: white, in the scaled ROE, with intensity PROCESS_NOISE_RATE_M2PS I
   [m^2/s], so the drift covariance at drift time tau is the integral
   Qacc(tau) = int_0^tau Phi(tau, s) Qc Phi(tau, s)^T ds (a function of tau, not of how
@@ -26,6 +34,8 @@ PROCESS_NOISE_M2 = 1e-6  # former per-sample process noise, times identity [m^2]
 PROCESS_NOISE_REF_S = 110.0  # the sample spacing it was added at (5505 s / 50) [s]
 PROCESS_NOISE_RATE_M2PS = PROCESS_NOISE_M2 / PROCESS_NOISE_REF_S  # Qc = rate * I [m^2/s]
 Q_SIGMA = 3.0  # q(Delta): 3-sigma, Delta = 1.35e-3 (one-sided normal)
+MIN_IMPULSE_MPS = 1e-4  # minimum impulse [m/s]: a third of the fixed Gates error; below it
+#                         the fixed execution term ramps to 0 (burn_only models)
 
 
 def nav_std_coeffs(beta: float) -> np.ndarray:
@@ -40,25 +50,42 @@ def nav_cov(rho_m: np.ndarray, beta: float) -> np.ndarray:
     return d[..., None] * np.eye(6)
 
 
-def exe_cov(u_mps: np.ndarray) -> np.ndarray:
-    """Gates execution covariance (..., 3, 3); equals (0.3e-3)^2 I at u = 0."""
+def fixed_weight(uu: np.ndarray, burn_only: bool) -> tuple[np.ndarray, np.ndarray]:
+    """phi(|u|) of the fixed Gates term as a function of uu = |u|^2, and d phi / d uu."""
+    uu = np.asarray(uu, float)
+    if not burn_only:
+        return np.ones_like(uu), np.zeros_like(uu)
+    m2 = MIN_IMPULSE_MPS**2
+    below = uu < m2
+    return np.where(below, uu / m2, 1.0), np.where(below, 1.0 / m2, 0.0)
+
+
+def exe_cov(u_mps: np.ndarray, burn_only: bool = False) -> np.ndarray:
+    """Gates execution covariance (..., 3, 3); equals (0.3e-3)^2 I at u = 0 (0 with
+    burn_only: no burn, no execution error)."""
     u = np.asarray(u_mps, float)
     uu = np.einsum("...i,...j->...ij", u, u)
     n2 = np.sum(u * u, axis=-1)[..., None, None]
     eye = np.eye(3)
-    c2 = EXE_FIXED_MPS**2
+    c2 = EXE_FIXED_MPS**2 * fixed_weight(n2, burn_only)[0]
     # sm^2 uhat uhat^T + sd^2 (I - uhat uhat^T), expanded without dividing by |u|
     return (c2 * eye + EXE_MAG_PROP**2 * uu + EXE_DIR_PROP**2 * (n2 * eye - uu))
 
 
-def exe_quad(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """v^T Sigma_exe(u) v and its gradients w.r.t. u and v (batched over leading axes)."""
+def exe_quad(u: np.ndarray, v: np.ndarray, burn_only: bool = False
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """v^T Sigma_exe(u) v and its gradients w.r.t. u and v (batched over leading axes);
+    burn_only: the fixed term weighted by phi(|u|) (module docstring)."""
     uv = np.sum(u * v, axis=-1)
     uu = np.sum(u * u, axis=-1)
     vv = np.sum(v * v, axis=-1)
-    km2, kd2, c2 = EXE_MAG_PROP**2, EXE_DIR_PROP**2, EXE_FIXED_MPS**2
+    km2, kd2 = EXE_MAG_PROP**2, EXE_DIR_PROP**2
+    phi, dphi = fixed_weight(uu, burn_only)
+    c2 = EXE_FIXED_MPS**2 * phi
     val = c2 * vv + km2 * uv**2 + kd2 * (uu * vv - uv**2)
     d_u = 2 * km2 * uv[..., None] * v + 2 * kd2 * (vv[..., None] * u - uv[..., None] * v)
-    d_v = 2 * c2 * v + 2 * km2 * uv[..., None] * u + 2 * kd2 * (uu[..., None] * v
-                                                                  - uv[..., None] * u)
+    if burn_only:
+        d_u = d_u + (2.0 * EXE_FIXED_MPS**2 * dphi * vv)[..., None] * u
+    d_v = 2 * c2[..., None] * v + 2 * km2 * uv[..., None] * u + 2 * kd2 * (
+        uu[..., None] * v - uv[..., None] * u)
     return val, d_u, d_v

@@ -35,15 +35,16 @@ def clopper_pearson(k: np.ndarray | int, n: int, level: float = CONFIDENCE
 
 def drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                with_exe: np.ndarray, koz: KeepOutZone, beta: float, tau_s: np.ndarray,
-               n: int, rng: np.random.Generator) -> np.ndarray:
+               n: int, rng: np.random.Generator, burn_only: bool = False) -> np.ndarray:
     """(k, n) booleans: draw m of the drift from node state x_k (pre-impulse, at epoch
     t_k) after the impulse u_k enters the keep-out zone at some drift offset of tau_s
     (increasing, tau_0 = 0). with_exe (k,): whether the execution error of u_k applies
-    (False for a missed burn, u_k = 0 then, and for the final node)."""
+    (False for a missed burn, u_k = 0 then, and for the final node); burn_only: the
+    execution error of the separation model (no burn, no error; covariance.exe_cov)."""
     k = x.shape[0]
     gam = control_matrix(chief, t_s)
     rho = np.linalg.norm(np.einsum("jab,jb->ja", rtn_map(chief, t_s)[:, :3, :], x), axis=1)
-    exe = np.einsum("jab,jbc,jdc->jad", gam, exe_cov(u), gam)
+    exe = np.einsum("jab,jbc,jdc->jad", gam, exe_cov(u, burn_only), gam)
     S0 = nav_cov(rho, beta) + exe * np.asarray(with_exe, float)[:, None, None]
     L = np.linalg.cholesky(S0 + CHOLESKY_JITTER_M2 * np.eye(6))
     y = (x + np.einsum("jab,jb->ja", gam, u))[:, None, :] \
@@ -74,5 +75,63 @@ def monte_carlo(grid: DriftGrid, chief: KeplerElements, x: np.ndarray, u: np.nda
     uu = np.zeros((J, 3))
     uu[:-1] = u
     hits = drift_hits(chief, grid.t_nodes_s, x, uu, grid.exe_mask > 0, grid.koz, beta,
-                      grid.tau_s, n, np.random.default_rng(seed))
+                      grid.tau_s, n, np.random.default_rng(seed),
+                      burn_only=grid.model != "paper")
     return hits.mean(axis=1)
+
+
+def start_covariance(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
+                     with_exe: np.ndarray, beta: float, burn_only: bool) -> np.ndarray:
+    """Sigma_j0 (k, 6, 6) of drift starts x_k + Gamma u_k: navigation at x_k's range plus,
+    where with_exe, the execution error of u_k (passive.py's model)."""
+    gam = control_matrix(chief, t_s)
+    rho = np.linalg.norm(np.einsum("jab,jb->ja", rtn_map(chief, t_s)[:, :3, :], x), axis=1)
+    exe = np.einsum("jab,jbc,jdc->jad", gam, exe_cov(u, burn_only), gam)
+    return nav_cov(rho, beta) + exe * np.asarray(with_exe, float)[:, None, None]
+
+
+def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
+                     with_exe: np.ndarray, koz: KeepOutZone, beta: float, tau_s: np.ndarray,
+                     n: int, rng: np.random.Generator, burn_only: bool = False
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The Monte Carlo of `drift_hits` in the nonlinear J2 truth: (hits (k, n), smallest
+    keep-out distance ratio (k, n)) of n draws of the drift after each start (the states
+    x_k + Gamma u_k at epochs t_s, the errors of `start_covariance`), every draw
+    integrated over tau_s with `astro.truth.min_range_pairs` (3-D range to the zone at
+    every epoch of tau_s, tau_0 = 0 included).
+
+    Each start's chief and nominal deputy are mapped mean -> osculating as in the report's
+    truth arcs (`astro.truth.mean_to_osculating`); a draw's error dx (metres of qnsROE,
+    drawn from Sigma_k0) is added to the nominal deputy's osculating ECI state through the
+    Jacobian of the qnsROE -> ECI map at the start (finite differences of
+    `roe.roe_to_oe` and `roe.oe_to_eci`; the map's second-order term is below 1e-6 m for
+    errors of metres). Process noise is not drawn: it models unmodelled accelerations,
+    and the truth integrates the dynamics themselves."""
+    from ..astro.roe import oe_to_eci, roe_to_oe
+    from ..astro.truth import mean_to_osculating, min_range_pairs
+
+    k = x.shape[0]
+    if k == 0 or n == 0:
+        return np.zeros((k, n), bool), np.full((k, n), np.inf)
+    gam = control_matrix(chief, t_s)
+    starts = x + np.einsum("jab,jb->ja", gam, u)
+    S0 = start_covariance(chief, t_s, x, u, with_exe, beta, burn_only)
+    L = np.linalg.cholesky(S0 + CHOLESKY_JITTER_M2 * np.eye(6))
+    dx = np.einsum("jab,jmb->jma", L, rng.standard_normal((k, n, 6)))  # (k, n, 6)
+    chief_oe = chief.at(t_s)
+    both = mean_to_osculating(np.concatenate([chief_oe, roe_to_oe(chief_oe, starts)]))
+    eci = oe_to_eci(both)
+    c_eci, d_eci = eci[:k], eci[k:]
+    h = 1e-2                                                    # m of qnsROE
+    jac = np.empty((k, 6, 6))
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = h
+        jac[:, :, i] = (oe_to_eci(roe_to_oe(chief_oe, starts + e))
+                        - oe_to_eci(roe_to_oe(chief_oe, starts - e))) / (2.0 * h)
+    draws = d_eci[:, None, :] + np.einsum("kab,kmb->kma", jac, dx)
+    owner = np.repeat(np.arange(k), n)
+    res = min_range_pairs(c_eci, draws.reshape(k * n, 6), owner, np.asarray(tau_s, float),
+                          np.asarray(koz.semi_axes_rtn_m, float))
+    d = res.distance.reshape(k, n)
+    return d < 1.0, d

@@ -15,6 +15,25 @@ the increment by 2-point Gauss-Legendre, so that Qacc depends on tau, not on n. 
 (the final, pinned state) drifts from x_N without an impulse: no execution term.
 Everything is batched over (node, sample) with numpy; the only Python loop is the
 covariance recursion along the drift, done once per grid.
+
+Two safety models (`SAFETY_MODELS`; docs/CONCEPTS.md, "Passive safety"):
+- "paper": the constraint above as the supplement writes it: the keep-out zone's quadratic
+  form f, its first-order standard deviation along the zone's normal, and the fixed Gates
+  execution error at every node (also where no burn is made). The paper's evaluations use
+  it (their numbers stay comparable).
+- "separation" (the operator default): per drift sample, a separating plane. In the
+  zone's unit-sphere coordinates p' = W^(1/2) p (W = diag(1 / a^2): the zone is the unit
+  ball) every unit vector n gives a half-space {n . p' >= 1} that contains no point of the
+  zone, so n . p'_true >= 1 implies p'_true outside it. With p' Gaussian (the linear
+  model), P(n . p'_true < 1) <= Delta is the deterministic row
+      c_n = 1 - n . p' + q sqrt(n^T Sigma_p' n) <= 0,
+  which is exact (no linearisation of the zone) for a fixed n; n is a function of the mean
+  state only, so choosing it per sample keeps the bound. The model takes the best of
+  PLANE_TILTS candidates, n proportional to (p'_R, t p'_T, p'_N) for t in PLANE_TILTS: t = 1
+  is the sphere's normal (never worse than the paper's quadratic row: c_quad >= 2 d c_n with
+  d = |p'|), t = 0 the radial-normal plane of an E/I-vector separation (D'Amico &
+  Montenbruck 2006), which along-track error cannot close. The execution error enters only
+  where a burn is made (covariance.exe_quad, burn_only).
 """
 
 from __future__ import annotations
@@ -27,7 +46,14 @@ import numpy as np
 
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from .covariance import PROCESS_NOISE_RATE_M2PS, Q_SIGMA, exe_quad, nav_std_coeffs
+from .covariance import (
+    NAV_SHAPE,
+    PROCESS_NOISE_RATE_M2PS,
+    Q_SIGMA,
+    exe_cov,
+    exe_quad,
+    nav_std_coeffs,
+)
 from .koz import KeepOutZone
 
 SAMPLES_PER_ORBIT = 50   # optimizer drift samples per orbit of horizon (paper: 50, 1 orbit)
@@ -35,7 +61,12 @@ N_DRIFT = SAMPLES_PER_ORBIT
 DENSE_FACTOR = 10        # verification drift grid / optimizer drift grid (samples per orbit)
 N_MAX_NODES = 100        # paper Table 4: N_max
 DRIFT_ORBITS_DEFAULT = 1.0
-DRIFT_ORBITS_MAX = 10.0  # memory of the dense grid: (N + 1) x 10 * 50 * H 6x6 matrices
+DRIFT_ORBITS_MAX = 32.0  # two days at the ISS-like chief; the dense checks are chunked
+SAFETY_MODELS = ("separation", "paper")
+SAFETY_MODEL_DEFAULT = "separation"
+PLANE_TILTS = (1.0, 0.5, 0.2, 0.0)  # separating-plane candidates (module docstring)
+_CHUNK_SAMPLES = 60_000  # (node, sample) pairs per block of the dense evaluation
+WINDOW_RISE_MIN = 0.05   # dense_values: the least rise of c between coarse samples allowed
 _GL2 = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))  # Gauss-Legendre nodes on
 #                                                                 [0, 1], weights 1/2 each
 _COARSE_CACHE = 32       # grids kept: chiefs x horizons of the optimizer (about 7 MB each)
@@ -82,62 +113,187 @@ def drift_process_cov(chief: KeplerElements, tau_s: np.ndarray,
 
 
 def _unit_arrays(chief_oe: tuple[float, ...], dt_s: float, n_nodes: int, n_drift: int,
-                 horizon_s: float, shape: tuple[float, float, float], rate_m2ps: float
-                 ) -> tuple[np.ndarray, ...]:
+                 horizon_s: float, shape: tuple[float, float, float], rate_m2ps: float,
+                 model: str = "paper") -> tuple[np.ndarray, ...]:
     """Drift-sample matrices for the keep-out shape `shape` (scale 1) on nodes j * dt,
-    j = 0..n_nodes - 1 (read-only arrays)."""
+    j = 0..n_nodes - 1 (read-only arrays): (tau, Gamma, Psi_pos, M1, M2) with (M1, M2) =
+    (S, H) for the paper's model and (A, G) = (W^1/2 Psi Phi, W^1/2 Psi Qacc Psi^T W^1/2)
+    for the separating planes."""
     chief = KeplerElements(*chief_oe)
     t = np.arange(n_nodes) * dt_s
     tau = np.arange(n_drift + 1) * (horizon_s / n_drift)
     ti = t[:, None] + tau[None, :]
-    w = (1.0 / np.asarray(shape, float) ** 2)[:, None]                 # W of the shape
     phi = stm_j2(chief, t[:, None], ti)                                # (J, I, 6, 6)
     psi = rtn_map(chief, ti)[..., :3, :]                               # (J, I, 3, 6)
-    PsiPhi = psi @ phi                                                 # (J, I, 3, 6)
-    S = np.swapaxes(PsiPhi, -1, -2) @ (w * PsiPhi)                     # Phi^T Psi^T W Psi Phi
-    MPhi = np.swapaxes(psi, -1, -2) @ (w * PsiPhi)                     # (Psi^T W Psi) Phi
     Qacc = drift_process_cov(chief, tau, rate_m2ps)                    # (I, 6, 6)
-    H = np.swapaxes(MPhi, -1, -2) @ Qacc @ MPhi
-    out = (tau, control_matrix(chief, t), rtn_map(chief, t)[:, :3, :], phi, S, H)
+    mats = _sample_matrices(psi, phi, Qacc, shape, model)
+    gam = control_matrix(chief, t)
+    extra = _plane_extras(mats[0], gam) if model != "paper" else ()
+    out = (tau, gam, rtn_map(chief, t)[:, :3, :], *mats, *extra)
     for a in out:
         a.setflags(write=False)
     return out
+
+
+def _plane_extras(A: np.ndarray, gam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """N1 = A diag(NAV_SHAPE^2) A^T (the navigation covariance of p' per unit range^2 and
+    beta^2) and K = A Gamma (p' per unit impulse), (J, I, 3, 3) each."""
+    return (A * NAV_SHAPE**2) @ np.swapaxes(A, -1, -2), A @ gam[:, None]
+
+
+def _plane_c(p: np.ndarray, N1: np.ndarray, K: np.ndarray, G: np.ndarray, nav: np.ndarray,
+             E: np.ndarray, q: float) -> np.ndarray:
+    """The separating-plane row's value (J, I) (the best of PLANE_TILTS) from the
+    unit-sphere positions p (J, I, 3) and their covariance Sigma_p' = nav_j N1 + K E_j K^T
+    + G (nav (J,) = rho_j^2 beta^2, E (J, 3, 3) the execution covariance of node j): for
+    m = D p, D = diag(1, t, 1), n = m / |m|, n . p = (p_R^2 + t p_T^2 + p_N^2) / |m| and
+    n^T Sigma n = m^T Sigma m / |m|^2, written out per tilt (no per-plane arrays; equal to
+    `_plane_values` to rounding)."""
+    burn = np.flatnonzero(np.any(E != 0.0, axis=(1, 2)))            # nodes with a burn
+    S = nav[:, None, None, None] * N1 + G
+    if burn.size:
+        Kb = K[burn]
+        S[burn] += Kb @ E[burn, None] @ np.swapaxes(Kb, -1, -2)
+    a, b, c = p[..., 0], p[..., 1], p[..., 2]
+    ac, bb = a * a + c * c, b * b
+    p1 = a * a * S[..., 0, 0] + c * c * S[..., 2, 2] + 2.0 * a * c * S[..., 0, 2]
+    p2 = 2.0 * b * (a * S[..., 0, 1] + c * S[..., 1, 2])
+    p3 = bb * S[..., 1, 1]
+    best = np.full(a.shape, np.inf)
+    for t in PLANE_TILTS:
+        m2 = np.maximum(ac + t * t * bb, 1e-300)
+        var = np.maximum((p1 + t * p2 + t * t * p3) / m2, 1e-300)
+        np.minimum(best, 1.0 - (ac + t * bb) / np.sqrt(m2) + q * np.sqrt(var), out=best)
+    return best
+
+
+def _sample_matrices(psi: np.ndarray, phi: np.ndarray, Qacc: np.ndarray,
+                     shape: tuple[float, float, float] | np.ndarray, model: str
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample matrices of a model from Psi (J, I, 3, 6), Phi (J, I, 6, 6) and the
+    process covariance Qacc (I, 6, 6) or (J, I, 6, 6), for semi-axes `shape`."""
+    if model == "paper":
+        w = (1.0 / np.asarray(shape, float) ** 2)[:, None]             # W of the shape
+        PsiPhi = psi @ phi
+        S = np.swapaxes(PsiPhi, -1, -2) @ (w * PsiPhi)                 # Phi^T Psi^T W Psi Phi
+        MPhi = np.swapaxes(psi, -1, -2) @ (w * PsiPhi)                 # (Psi^T W Psi) Phi
+        return S, np.swapaxes(MPhi, -1, -2) @ Qacc @ MPhi
+    r = (1.0 / np.asarray(shape, float))[:, None]                      # W^(1/2)
+    B = r * psi
+    return B @ phi, B @ Qacc @ np.swapaxes(B, -1, -2)
 
 
 _coarse_arrays = lru_cache(maxsize=_COARSE_CACHE)(_unit_arrays)
 _dense_arrays = lru_cache(maxsize=_DENSE_CACHE)(_unit_arrays)
 
 
+def check_model(model: str, field: str = "safety_model") -> str:
+    """`model` if it is one of SAFETY_MODELS, else InputError naming `field`."""
+    from ..errors import InputError
+
+    if model not in SAFETY_MODELS:
+        raise InputError(field, f"unknown safety model {model!r} (expected one of "
+                         f"{', '.join(SAFETY_MODELS)})")
+    return model
+
+
+def plane_normals(p: np.ndarray) -> np.ndarray:
+    """Unit normals (..., C, 3) of the separating-plane candidates at unit-sphere positions
+    p (..., 3): n proportional to (p_R, t p_T, p_N), t in PLANE_TILTS (a zero vector where
+    that direction is undefined: its row is c = 1, never the chosen one while another
+    candidate separates)."""
+    tilt = np.ones((len(PLANE_TILTS), 3))
+    tilt[:, 1] = PLANE_TILTS
+    m = p[..., None, :] * tilt
+    norm = np.sqrt(np.sum(m * m, axis=-1, keepdims=True))
+    return m / np.maximum(norm, 1e-300)
+
+
+def _plane_values(p: np.ndarray, A: np.ndarray, G: np.ndarray, rho2: np.ndarray,
+                  s2: np.ndarray, gamma: np.ndarray, uu: np.ndarray, exe_on: np.ndarray,
+                  q: float, grad: bool = False) -> dict[str, np.ndarray]:
+    """The separating-plane rows at unit-sphere positions p (J, I, 3) with A = dp/dx0
+    (J, I, 3, 6), the process covariance of p G (J, I, 3, 3), node ranges squared rho2
+    (J,), Gamma (J, 6, 3), impulses uu (J, 3) and exe_on (J,) (1 where node j has an
+    impulse): per sample, the best candidate plane's c (J, I) and sigma; with grad, the
+    gradient of that plane's c with respect to the post-impulse state (the plane's normal
+    moving with p included) and the parts of d sigma^2 through rho and Sigma_exe(u)."""
+    n = plane_normals(p)                                               # (J, I, C, 3)
+    d = np.sum(n * p[:, :, None, :], axis=-1)                          # (J, I, C)
+    w = n @ A                                                          # (J, I, C, 6)
+    navw = (w * w) @ s2
+    v = w @ gamma[:, None]                                             # Gamma^T w
+    exe, dexe_du, dexe_dv = exe_quad(uu[:, None, None, :], v, burn_only=True)
+    on = exe_on[:, None, None]
+    exe = exe * on
+    proc = np.sum((n @ G) * n, axis=-1)
+    sig = np.sqrt(np.maximum(rho2[:, None, None] * navw + exe + proc, 1e-300))
+    call = 1.0 - d + q * sig
+    k = np.argmin(call, axis=-1)[..., None]                            # (J, I, 1)
+
+    def pick(a: np.ndarray) -> np.ndarray:
+        if a.ndim == 3:
+            return np.take_along_axis(a, k, axis=-1)[..., 0]
+        return np.take_along_axis(a, k[..., None], axis=2)[:, :, 0]
+
+    out = {"c": pick(call), "sigma": pick(sig)}
+    if not grad:
+        return out
+    nk, wk, sk = pick(n), pick(w), out["sigma"]
+    # Sigma_p n = A (Sigma_0 w) + G n, Sigma_0 w = rho^2 s^2 w + Gamma Sigma_exe Gamma^T w
+    s0w = rho2[:, None, None] * s2 * wk + np.einsum(
+        "jab,jib->jia", gamma, 0.5 * pick(dexe_dv) * on)
+    spn = (A @ s0w[..., None])[..., 0] + (G @ nk[..., None])[..., 0]
+    # dn/dp = (I - n n^T) D / |D p| with D = diag(1, t, 1): dc/dp = -n + D (I - n n^T)
+    # (-p + q Sigma_p n / sigma) / |D p|
+    tilt = np.ones((len(PLANE_TILTS), 3))
+    tilt[:, 1] = PLANE_TILTS
+    dk = tilt[k[..., 0]]                                               # (J, I, 3)
+    mnorm = np.maximum(np.linalg.norm(dk * p, axis=-1), 1e-300)[..., None]
+    z = -p + q * spn / sk[..., None]
+    z = z - nk * np.sum(nk * z, axis=-1, keepdims=True)
+    r = dk * z / mnorm
+    out["dc_dx0"] = -wk + (r[..., None, :] @ A)[..., 0, :]
+    out["navw"] = pick(navw)
+    out["dexe_du"] = pick(dexe_du) * on
+    return out
+
+
 @dataclass
 class DriftGrid:
-    """Per-node drift-sample matrices, built once per (scenario, N, horizon, density)."""
+    """Per-node drift-sample matrices, built once per (scenario, N, horizon, density,
+    model): S and H for the paper's quadratic row, A and G for the separating planes."""
 
     t_nodes_s: np.ndarray   # (J,)  node epochs, J = N + 1
     tau_s: np.ndarray       # (I,)  drift offsets, tau_0 = 0
     gamma: np.ndarray       # (J, 6, 3)
     psi_pos: np.ndarray     # (J, 3, 6)  position rows of Psi at the node epoch
-    phi: np.ndarray         # (J, I, 6, 6)  Phi(t_j + tau_i, t_j)
-    S: np.ndarray           # (J, I, 6, 6)
-    H: np.ndarray           # (J, I, 6, 6)  Phi^T M Qacc_i M Phi (process part of sigma^2 / 4)
+    M1: np.ndarray          # (J, I, 6, 6) S = Phi^T Psi^T W Psi Phi | (J, I, 3, 6) A
+    M2: np.ndarray          # (J, I, 6, 6) H = Phi^T M Qacc M Phi | (J, I, 3, 3) G
     s2: np.ndarray          # (6,)  nav std coefficients squared
     exe_mask: np.ndarray    # (J,)  1 where node j has an impulse (j < N)
     koz: KeepOutZone
     q: float
     drift_orbits: float = DRIFT_ORBITS_DEFAULT
+    model: str = SAFETY_MODEL_DEFAULT
+    N1: np.ndarray | None = None  # (J, I, 3, 3) separation: _plane_extras
+    K: np.ndarray | None = None   # (J, I, 3, 3)
+    beta2: float = 1.0
 
     @classmethod
     def build(cls, chief: KeplerElements, t_nodes_s: np.ndarray, koz: KeepOutZone | float,
               beta: float, drift_orbits: float = DRIFT_ORBITS_DEFAULT,
               samples_per_orbit: int = SAMPLES_PER_ORBIT, q: float = Q_SIGMA,
-              dense: bool = False) -> DriftGrid:
+              dense: bool = False, model: str = SAFETY_MODEL_DEFAULT) -> DriftGrid:
         """Grid for node epochs t_nodes_s (must be j*dt, j = 0..N) and a keep-out zone
         (a KeepOutZone, or a sphere radius in metres).
 
         The matrices of the zone's shape at scale 1 depend only on the chief, dt, the
-        horizon and the sample count, so the optimizer's (dense=False) are built once
-        for N_MAX_NODES and sliced; dense grids (verification, the final check of the SCP)
-        are built for the J nodes at hand and kept in a smaller cache."""
+        horizon, the sample count and the model, so the optimizer's (dense=False) are built
+        once for N_MAX_NODES and sliced; dense grids are built for the J nodes at hand and
+        kept in a smaller cache (long dense checks use `constraint_values`, in blocks)."""
         zone = koz if isinstance(koz, KeepOutZone) else KeepOutZone.sphere(float(koz))
+        check_model(model)
         t = np.asarray(t_nodes_s, float)
         dt = float(t[1] - t[0]) if t.size > 1 else 900.0
         if not np.allclose(t, np.arange(t.size) * dt):
@@ -148,13 +304,19 @@ class DriftGrid:
         n = drift_samples(drift_orbits, samples_per_orbit)
         J = t.size
         key = (tuple(chief.as_array()), dt, J if dense else max(N_MAX_NODES, J - 1) + 1, n,
-               float(drift_orbits) * chief.period_s, zone.shape, PROCESS_NOISE_RATE_M2PS)
-        tau, gam, psi_pos, phi, S1, H1 = (_dense_arrays if dense else _coarse_arrays)(*key)
+               float(drift_orbits) * chief.period_s, zone.shape, PROCESS_NOISE_RATE_M2PS,
+               model)
+        tau, gam, psi_pos, M1, M2, *extra = (_dense_arrays if dense else _coarse_arrays)(*key)
         exe_mask = np.ones(J)
         exe_mask[-1] = 0.0
         s = zone.scale_m
-        return cls(t, tau, gam[:J], psi_pos[:J], phi[:J], S1[:J] / s**2, H1[:J] / s**4,
-                   nav_std_coeffs(beta) ** 2, exe_mask, zone, q, float(drift_orbits))
+        p1, p2 = (2, 4) if model == "paper" else (1, 2)
+        N1 = K = None
+        if extra:
+            N1, K = extra[0][:J] / s**2, extra[1][:J] / s
+        return cls(t, tau, gam[:J], psi_pos[:J], M1[:J] / s**p1, M2[:J] / s**p2,
+                   nav_std_coeffs(beta) ** 2, exe_mask, zone, q, float(drift_orbits), model,
+                   N1, K, float(beta) ** 2)
 
     def with_dense_samples(self, idx: np.ndarray, chief: KeplerElements,
                            samples_per_orbit: int) -> DriftGrid:
@@ -167,20 +329,19 @@ class DriftGrid:
         T = self.drift_orbits * chief.period_s
         tau = np.asarray(idx, float) * (T / n)                           # (J, E)
         ti = t[:, None] + tau
-        zone = self.koz
-        w = self.koz.weights()[:, None]
         phi = stm_j2(chief, t[:, None], ti)
         psi = rtn_map(chief, ti)[..., :3, :]
-        PsiPhi = psi @ phi
-        S = np.swapaxes(PsiPhi, -1, -2) @ (w * PsiPhi)
-        MPhi = np.swapaxes(psi, -1, -2) @ (w * PsiPhi)
         Q = _process_cov_cached(tuple(chief.as_array()), T, n, PROCESS_NOISE_RATE_M2PS)[idx]
-        H = np.swapaxes(MPhi, -1, -2) @ Q @ MPhi
+        M1, M2 = _sample_matrices(psi, phi, Q, self.koz.semi_axes_rtn_m, self.model)
+        N1 = K = None
+        if self.N1 is not None and self.K is not None:
+            n1, k1 = _plane_extras(M1, self.gamma)
+            N1 = np.concatenate([self.N1, n1], axis=1)
+            K = np.concatenate([self.K, k1], axis=1)
         return DriftGrid(t, self.tau_s, self.gamma, self.psi_pos,
-                         np.concatenate([self.phi, phi], axis=1),
-                         np.concatenate([self.S, S], axis=1),
-                         np.concatenate([self.H, H], axis=1), self.s2, self.exe_mask, zone,
-                         self.q, self.drift_orbits)
+                         np.concatenate([self.M1, M1], axis=1),
+                         np.concatenate([self.M2, M2], axis=1), self.s2, self.exe_mask,
+                         self.koz, self.q, self.drift_orbits, self.model, N1, K, self.beta2)
 
     @property
     def r_koz_m(self) -> float:
@@ -207,11 +368,35 @@ class DriftGrid:
         x0 = x + np.einsum("jab,jb->ja", self.gamma, uu)          # post-impulse states
         pos = np.einsum("jab,jb->ja", self.psi_pos, x)
         rho2 = np.sum(pos * pos, axis=-1)                          # (J,)
-        S, H = self.S, self.H
+        M1, M2 = self.M1, self.M2
         if select is not None:
-            idx = select
-            S = np.take_along_axis(S, idx[..., None, None], axis=1)
-            H = np.take_along_axis(H, idx[..., None, None], axis=1)
+            M1 = np.take_along_axis(M1, select[..., None, None], axis=1)
+            M2 = np.take_along_axis(M2, select[..., None, None], axis=1)
+        if self.model == "paper":
+            return self._evaluate_quadratic(x0, uu, pos, rho2, M1, M2, grad)
+        p = (M1 @ x0[:, None, :, None])[..., 0]                    # (J, I', 3) unit sphere
+        if not grad and select is None and self.N1 is not None and self.K is not None:
+            E = exe_cov(uu, burn_only=True) * self.exe_mask[:, None, None]
+            c = _plane_c(p, self.N1, self.K, M2, rho2 * self.beta2, E, self.q)
+            return {"c": c, "f": np.sum(p * p, axis=-1), "x0": x0, "rho2": rho2}
+        pv = _plane_values(p, M1, M2, rho2, self.s2, self.gamma, uu, self.exe_mask, self.q,
+                           grad)
+        out = {"c": pv["c"], "f": np.sum(p * p, axis=-1), "sigma": pv["sigma"], "x0": x0,
+               "rho2": rho2}
+        if not grad:
+            return out
+        # through the post-impulse state (plane and drifted position), and explicitly
+        # through the range rho(x_j) (navigation) and Sigma_exe(u_j) (execution)
+        k = self.q / (2.0 * pv["sigma"])[..., None]
+        drho2 = 2.0 * np.einsum("jab,ja->jb", self.psi_pos, pos)[:, None, :]
+        out["dc_dx"] = pv["dc_dx0"] + k * pv["navw"][..., None] * drho2
+        out["dc_du"] = np.einsum("jab,jia->jib", self.gamma, pv["dc_dx0"]) + k * pv["dexe_du"]
+        return out
+
+    def _evaluate_quadratic(self, x0: np.ndarray, uu: np.ndarray, pos: np.ndarray,
+                            rho2: np.ndarray, S: np.ndarray, H: np.ndarray, grad: bool
+                            ) -> dict[str, np.ndarray]:
+        """The paper's row c = 1 - f + q sigma (module docstring)."""
         Sx = (S @ x0[:, None, :, None])[..., 0]                    # (J, I', 6)
         f = np.einsum("jia,ja->ji", Sx, x0)
         w = 2.0 * Sx                                               # df/dx0 = Phi^T g
@@ -265,26 +450,146 @@ def constraint_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarra
                       u: np.ndarray, koz: KeepOutZone, beta: float,
                       drift_orbits: float = DRIFT_ORBITS_DEFAULT,
                       samples_per_orbit: int = SAMPLES_PER_ORBIT * DENSE_FACTOR,
-                      q: float = Q_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+                      q: float = Q_SIGMA, model: str = SAFETY_MODEL_DEFAULT
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """(c, f) on the drift grid of DriftGrid.build with the same arguments, (J, I) each,
-    computed without the per-sample matrices S and H (no gradients): y = Phi x0,
-    p = Psi y, f = p^T W p, g = Psi^T W p, grad_x0 f = 2 Phi^T g, process part of
-    sigma^2 = 4 g^T Qacc g. The fast path of the SCP's dense check; equal to
+    computed in blocks of drift samples without storing per-sample matrices (memory
+    bounded at any horizon; no gradients): y = Phi x0, p = Psi y. Equal to
     DriftGrid.evaluate to rounding (tests)."""
-    t = np.asarray(t_nodes_s, float)
-    J = t.size
-    n = drift_samples(drift_orbits, samples_per_orbit)
-    T = float(drift_orbits) * chief.period_s
-    tau = np.arange(n + 1) * (T / n)
-    ti = t[:, None] + tau[None, :]
-    uu = np.zeros((J, 3))
-    uu[:-1] = u
-    gam = control_matrix(chief, t)
-    x0 = x + np.einsum("jab,jb->ja", gam, uu)
-    phi = stm_j2(chief, t[:, None], ti)                                # (J, I, 6, 6)
+    ev = _NodeData(chief, t_nodes_s, x, u, koz, beta, drift_orbits, samples_per_orbit, q,
+                   model)
+    n = ev.n
+    c = np.empty((ev.J, n + 1))
+    f = np.empty((ev.J, n + 1))
+    step = max(1, _CHUNK_SAMPLES // max(ev.J, 1))
+    idx = np.arange(n + 1)
+    for a in range(0, n + 1, step):
+        blk = np.broadcast_to(idx[a:a + step], (ev.J, min(step, n + 1 - a)))
+        c[:, a:a + step], f[:, a:a + step] = ev.values(blk)
+    return c, f
+
+
+def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
+                 u: np.ndarray, koz: KeepOutZone, beta: float,
+                 drift_orbits: float = DRIFT_ORBITS_DEFAULT,
+                 samples_per_orbit: int = SAMPLES_PER_ORBIT * DENSE_FACTOR,
+                 q: float = Q_SIGMA, model: str = SAFETY_MODEL_DEFAULT,
+                 factor: int = DENSE_FACTOR, missed: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(c, f) (J, I) on the dense grid of `constraint_values`, evaluated where c can be
+    largest: every `factor`-th sample (the optimizer's grid), then, around each local
+    maximum of those that could reach 0 and around the largest one of every node, every
+    dense sample within one coarse interval. Elsewhere c = f = -inf.
+
+    c is a smooth function of the drift time whose variation is at the orbital rate and
+    its second harmonic, so between two coarse samples it rises by about h^2 |c''| / 8
+    (h the coarse spacing): a dense maximum lies within one coarse interval of a coarse
+    local maximum, and a local maximum c_i can reach 0 only if c_i + |c_{i-1} - 2 c_i +
+    c_{i+1}| / 8 >= 0; it is refined when c_i + max(WINDOW_RISE_MIN, 4 times that rise)
+    >= 0. (The minimum over planes is smooth between the points where the chosen plane
+    changes; a maximum there is still bracketed by the coarse samples around it.) At one
+    orbit this evaluates about a fifth of the dense samples, at a day a few per cent; the
+    tests compare it with the full grid. missed: the rows of the drift from the
+    pre-impulse states x_j (every burn missed: u = 0, no execution error)."""
+    if missed:
+        u = np.zeros_like(u)
+    ev = _NodeData(chief, t_nodes_s, x, u, koz, beta, drift_orbits, samples_per_orbit, q,
+                   model, exe=not missed)
+    n, J = ev.n, ev.J
+    coarse = np.arange(0, n + 1, factor)
+    if coarse[-1] != n:
+        coarse = np.append(coarse, n)
+    cc, fc = np.empty((J, coarse.size)), np.empty((J, coarse.size))
+    step = max(1, _CHUNK_SAMPLES // max(J, 1))
+    for a in range(0, coarse.size, step):
+        blk = np.broadcast_to(coarse[a:a + step], (J, min(step, coarse.size - a)))
+        cc[:, a:a + step], fc[:, a:a + step] = ev.values(blk)
+    pad = np.pad(cc, ((0, 0), (1, 1)), constant_values=-np.inf)
+    left, mid, right = pad[:, :-2], pad[:, 1:-1], pad[:, 2:]
+    is_max = (mid >= left) & (mid >= right)
+    sec = np.where(np.isfinite(left) & np.isfinite(right), np.abs(left - 2 * mid + right),
+                   0.0)
+    grow = np.maximum(WINDOW_RISE_MIN, 0.5 * sec)
+    sel = is_max & (mid + grow >= 0.0)
+    sel[np.arange(J), np.argmax(cc, axis=1)] = True
+    c = np.full((J, n + 1), -np.inf)
+    f = np.full((J, n + 1), -np.inf)
+    c[:, coarse], f[:, coarse] = cc, fc
+    rows: list[np.ndarray] = []
+    for j in range(J):
+        centres = coarse[np.flatnonzero(sel[j])]
+        lo = np.searchsorted(coarse, centres) - 1
+        hi = lo + 2
+        lo_i = coarse[np.clip(lo, 0, coarse.size - 1)]
+        hi_i = coarse[np.clip(hi, 0, coarse.size - 1)]
+        win = np.unique(np.concatenate([np.arange(a, b + 1) for a, b in
+                                        zip(lo_i, hi_i, strict=True)]))
+        rows.append(win)
+    width = max(r.size for r in rows)
+    idx = np.stack([np.pad(r, (0, width - r.size), mode="edge") for r in rows])
+    step = max(1, _CHUNK_SAMPLES // max(J, 1))
+    for a in range(0, width, step):
+        blk = idx[:, a:a + step]
+        cv, fv = ev.values(blk)
+        np.put_along_axis(c, blk, cv, axis=1)
+        np.put_along_axis(f, blk, fv, axis=1)
+    return c, f
+
+
+class _NodeData:
+    """What the per-sample rows of every node share: post-impulse states, node ranges,
+    Gamma, the impulses and the process covariance of the grid (constraint_values)."""
+
+    def __init__(self, chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
+                 u: np.ndarray, koz: KeepOutZone, beta: float, drift_orbits: float,
+                 samples_per_orbit: int, q: float, model: str, exe: bool = True) -> None:
+        check_model(model)
+        self.chief, self.koz, self.q, self.model = chief, koz, q, model
+        self.t = np.asarray(t_nodes_s, float)
+        self.J = J = self.t.size
+        self.n = drift_samples(drift_orbits, samples_per_orbit)
+        T = float(drift_orbits) * chief.period_s
+        self.h = T / self.n
+        self.uu = np.zeros((J, 3))
+        self.uu[:-1] = u
+        self.gam = control_matrix(chief, self.t)
+        self.x0 = x + np.einsum("jab,jb->ja", self.gam, self.uu)
+        pos = np.einsum("jab,jb->ja", rtn_map(chief, self.t)[:, :3, :], x)
+        self.rho2 = np.sum(pos * pos, axis=-1)
+        self.s2 = nav_std_coeffs(beta) ** 2
+        self.exe_on = np.ones(J) if exe else np.zeros(J)
+        self.exe_on[-1] = 0.0                                          # no burn at node N
+        self.Q = _process_cov_cached(tuple(chief.as_array()), T, self.n,
+                                     PROCESS_NOISE_RATE_M2PS)
+
+    def values(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(c, f) (J, E) at the drift samples idx (J, E) of each node."""
+        ti = self.t[:, None] + idx * self.h
+        phi = stm_j2(self.chief, self.t[:, None], ti)                  # (J, E, 6, 6)
+        y = (phi @ self.x0[:, None, :, None])[..., 0]                  # (J, E, 6)
+        Q = self.Q[idx]                                                # (J, E, 6, 6)
+        if self.model == "paper":
+            return _quadratic_block(self.chief, ti, phi, y, Q, self.koz, self.rho2, self.s2,
+                                    self.gam, self.uu, self.q, self.exe_on)
+        psi = rtn_map(self.chief, ti)[..., :3, :] / np.asarray(self.koz.semi_axes_rtn_m
+                                                                )[:, None]
+        A = psi @ phi                                                  # (J, E, 3, 6)
+        G = psi @ Q @ np.swapaxes(psi, -1, -2)
+        p = (psi @ y[..., None])[..., 0]
+        N1, K = _plane_extras(A, self.gam)
+        E = exe_cov(self.uu, burn_only=True) * self.exe_on[:, None, None]
+        c = _plane_c(p, N1, K, G, self.rho2 * self.s2[1] / NAV_SHAPE[1] ** 2, E, self.q)
+        return c, np.sum(p * p, axis=-1)
+
+
+def _quadratic_block(chief: KeplerElements, ti: np.ndarray, phi: np.ndarray, y: np.ndarray,
+                     Q: np.ndarray, koz: KeepOutZone, rho2: np.ndarray, s2: np.ndarray,
+                     gam: np.ndarray, uu: np.ndarray, q: float, exe_on: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's row on one block of samples: p = Psi_pos y and g = Psi_pos^T W p written
+    out (stm.rtn_map's position rows), grad_x0 f = 2 Phi^T g, process part of sigma^2 =
+    4 g^T Qacc g."""
     w = koz.weights()
-    y = (phi @ x0[:, None, :, None])[..., 0]                           # (J, I, 6)
-    # p = Psi_pos y and g = Psi_pos^T W p written out (stm.rtn_map's position rows)
     arg = chief.mean_arg_lat(ti)
     cu, su = np.cos(arg), np.sin(arg)
     pr = y[..., 0] - cu * y[..., 2] - su * y[..., 3]
@@ -295,16 +600,11 @@ def constraint_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarra
     g = np.stack([wr, wt, -cu * wr + 2.0 * su * wt, -su * wr - 2.0 * cu * wt, su * wn,
                   -cu * wn], axis=-1)                                  # (J, I, 6)
     gw = 2.0 * (np.swapaxes(phi, -1, -2) @ g[..., None])[..., 0]       # grad_x0 f
-    Q = _process_cov_cached(tuple(chief.as_array()), T, n, PROCESS_NOISE_RATE_M2PS)
-    proc = 4.0 * np.einsum("jia,iab,jib->ji", g, Q, g)
-    pos = np.einsum("jab,jb->ja", rtn_map(chief, t)[:, :3, :], x)
-    rho2 = np.sum(pos * pos, axis=-1)
-    nav = rho2[:, None] * ((gw * gw) @ (nav_std_coeffs(beta) ** 2))
+    proc = 4.0 * np.einsum("jia,jiab,jib->ji", g, Q, g)
+    nav = rho2[:, None] * ((gw * gw) @ s2)
     v = np.einsum("jab,jia->jib", gam, gw)
-    exe = exe_quad(np.broadcast_to(uu[:, None, :], v.shape), v)[0]
-    exe[-1] = 0.0                                                      # no burn at node N
-    c = 1.0 - f + q * np.sqrt(np.maximum(nav + exe + proc, 1e-300))
-    return c, f
+    exe = exe_quad(np.broadcast_to(uu[:, None, :], v.shape), v)[0] * exe_on[:, None]
+    return 1.0 - f + q * np.sqrt(np.maximum(nav + exe + proc, 1e-300)), f
 
 
 def interpolated_peak(c: np.ndarray) -> np.ndarray:
@@ -316,10 +616,11 @@ def interpolated_peak(c: np.ndarray) -> np.ndarray:
     if c.shape[1] < 3:
         return peak
     cm, c0, cp = c[:, :-2], c[:, 1:-1], c[:, 2:]
-    curv = 2.0 * c0 - cm - cp                                          # > 0: a local max
+    known = np.isfinite(cm) & np.isfinite(c0) & np.isfinite(cp)       # -inf: not evaluated
     with np.errstate(divide="ignore", invalid="ignore"):
+        curv = np.where(known, 2.0 * c0 - cm - cp, 0.0)                # > 0: a local max
         excess = np.where(curv > 0, (cp - cm) ** 2 / (8.0 * curv), 0.0)
-    # the vertex lies within one sample of i only if |cp - cm| <= 2 curv; else the
-    # neighbour sample itself is the larger and is already counted
-    excess = np.where(np.abs(cp - cm) <= 2.0 * curv, excess, 0.0)
+        # the vertex lies within one sample of i only if |cp - cm| <= 2 curv; else the
+        # neighbour sample itself is the larger and is already counted
+        excess = np.where(np.abs(cp - cm) <= 2.0 * curv, excess, 0.0)
     return np.maximum(peak, (c0 + excess).max(axis=1))

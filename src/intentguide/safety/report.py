@@ -8,13 +8,18 @@ the burn is missed (from x_j), over the horizon of H chief orbits,
 - minimum range and keep-out distance ratio d (< 1 inside, koz.py) with the drift time of
   closest approach;
 - the chance constraint's max c on the dense grid (what the optimizer guarantees: c <= 0);
-- optionally a seeded Monte Carlo (montecarlo.py) over navigation and execution errors:
-  the violation probability per burn (after it, and if it is missed) and for the whole
-  trajectory (a draw violates if any burn's drift after it does; the burns' errors are
-  drawn independently), each with its Clopper-Pearson interval, beside the design risk
-  (Delta = 1.35e-3 per drift sample, one-sided 3 sigma).
-What is guaranteed is `guarantee_sentence`; the missed-burn drifts are reported, not
-guaranteed.
+- optionally a seeded Monte Carlo (montecarlo.py) over navigation and execution errors,
+  in the nonlinear J2 truth over the whole horizon (3-D range to the zone at every Monte
+  Carlo epoch; `montecarlo.truth_drift_hits`), or in the linear model when the truth is
+  off: the violation probability per burn (after it, and if it is missed) and for the
+  whole trajectory (a draw violates if any burn's drift after it does; the burns' errors
+  are drawn independently), each with its Clopper-Pearson interval, beside the design
+  risk (Delta = 1.35e-3 per drift sample, one-sided 3 sigma).
+A burn is an impulse above the minimum impulse (covariance.MIN_IMPULSE_MPS) in the
+separation model, above BURN_MIN_MPS in the paper's (whose fixed execution error applies to
+any impulse). What is guaranteed is `guarantee_sentence`; the missed-burn drifts are
+guaranteed too when the plan was solved with missed-burn rows (`missed_burn_safe`), else
+reported only.
 """
 
 from __future__ import annotations
@@ -28,11 +33,17 @@ from scipy.special import ndtr  # norm.sf(q) = ndtr(-q); scipy.stats costs ~1 s 
 from ..astro.elements import KeplerElements
 from ..astro.roe import eci_to_rtn_relative, oe_to_eci, roe_to_oe
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import mean_to_osculating, propagate_eci
-from .covariance import Q_SIGMA
+from ..astro.truth import mean_to_osculating, propagate_pairs
+from .covariance import MIN_IMPULSE_MPS, Q_SIGMA
 from .koz import KeepOutZone
-from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits
-from .passive import DENSE_FACTOR, SAMPLES_PER_ORBIT, DriftGrid, drift_samples
+from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
+from .passive import (
+    DENSE_FACTOR,
+    SAFETY_MODEL_DEFAULT,
+    SAMPLES_PER_ORBIT,
+    dense_values,
+    drift_samples,
+)
 
 SAFETY_SCHEMA = "intentguide.safety/1"
 BURN_MIN_MPS = 1e-6            # an impulse below this is not a burn (conic accuracy ~1e-8)
@@ -42,8 +53,10 @@ TRUTH_SAMPLES_PER_ORBIT = 240  # truth / linear comparison epochs per orbit of d
 # linear J2 model's error grows along-track with the drift; measured on the test cases).
 LINEAR_VS_TRUTH_M_PER_ORBIT = 1.0
 
-GUARANTEE = ("no keep-out violation for {h} of free drift after any burn, at 3 sigma of "
-             "the stated navigation and execution errors, per sample")
+GUARANTEE = ("no keep-out violation for {h} of free drift after any burn{missed}, at 3 "
+             "sigma of the stated navigation and execution errors, per sample ({model} "
+             "model)")
+MODEL_WORDS = {"separation": "separating-plane", "paper": "the paper's quadratic"}
 
 
 def _orbits(h: float) -> str:
@@ -51,14 +64,18 @@ def _orbits(h: float) -> str:
 
 
 def guarantee_sentence(drift_orbits: float, p_mc: float | None = None,
-                       ci: tuple[float, float] | None = None, n_mc: int = 0) -> str:
+                       ci: tuple[float, float] | None = None, n_mc: int = 0,
+                       model: str = "separation", missed: bool = False,
+                       mc_truth: bool = True) -> str:
     """The exact guarantee of a converged plan, for README, docs and the CLI summary."""
-    s = GUARANTEE.format(h=_orbits(drift_orbits))
+    s = GUARANTEE.format(h=_orbits(drift_orbits), model=MODEL_WORDS[model],
+                         missed=" and if any burn is missed" if missed else "")
     if p_mc is None:
         return s + "; Monte Carlo not run"
     tail = (f" (95 % interval [{ci[0]:.2e}, {ci[1]:.2e}], {n_mc} draws per burn)"
             if ci is not None else "")
-    return s + f"; Monte Carlo estimate p = {p_mc:.2e}{tail}"
+    where = "nonlinear J2 truth" if mc_truth else "linear model"
+    return s + f"; Monte Carlo estimate in the {where} p = {p_mc:.2e}{tail}"
 
 
 def design_risk(q: float = Q_SIGMA) -> float:
@@ -73,9 +90,10 @@ def _truth_arcs(chief: KeplerElements, t_start_s: np.ndarray, starts: np.ndarray
     chief_oe = chief.at(t_start_s)                                     # (k, 6)
     dep_oe = roe_to_oe(chief_oe, starts)
     both = mean_to_osculating(np.concatenate([chief_oe, dep_oe]))
-    traj = propagate_eci(oe_to_eci(both), (0.0, float(tau_s[-1])), t_eval=tau_s)
+    eci = oe_to_eci(both)
     k = starts.shape[0]
-    rho, _ = eci_to_rtn_relative(traj[:, :k], traj[:, k:])            # (T, k, 3)
+    c, d = propagate_pairs(eci[:k], eci[k:], np.arange(k), tau_s)
+    rho, _ = eci_to_rtn_relative(c, d)                                 # (T, k, 3)
     return np.swapaxes(rho, 0, 1)
 
 
@@ -99,19 +117,26 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                   koz: KeepOutZone, beta: float, drift_orbits: float, mc: int = 0,
                   seed: int = 0, truth: bool = True,
                   samples_per_orbit: int = SAMPLES_PER_ORBIT,
-                  status: str = "converged") -> dict[str, Any]:
+                  status: str = "converged", model: str = SAFETY_MODEL_DEFAULT,
+                  missed_burn_safe: bool = False) -> dict[str, Any]:
     """The report as a JSON-ready dict (module docstring); arcs for the figure under the
     private key "_arcs" (numpy arrays; dropped by `report_json`). `status` is the
-    solver's: only a converged plan carries the guarantee."""
+    solver's: only a converged plan carries the guarantee; `model` the safety model it was
+    solved under (passive.SAFETY_MODELS)."""
     t0 = time.perf_counter()
     t = np.asarray(t_s, float)
     J = t.size
-    dense = DriftGrid.build(chief, t, koz, beta, drift_orbits,
-                            samples_per_orbit * DENSE_FACTOR, dense=True)
-    ev = dense.evaluate(x, u)
-    c_node = ev["c"].max(axis=1)
+    c_dense, _ = dense_values(chief, t, x, u, koz, beta, drift_orbits,
+                              samples_per_orbit * DENSE_FACTOR, Q_SIGMA, model)
+    c_node = c_dense.max(axis=1)
+    c_missed = None
+    if missed_burn_safe:
+        cm, _ = dense_values(chief, t, x, u, koz, beta, drift_orbits,
+                             samples_per_orbit * DENSE_FACTOR, Q_SIGMA, model, missed=True)
+        c_missed = cm.max(axis=1)
     dvn = np.linalg.norm(u, axis=1)
-    burns = np.flatnonzero(dvn > BURN_MIN_MPS)
+    burn_min = BURN_MIN_MPS if model == "paper" else MIN_IMPULSE_MPS
+    burns = np.flatnonzero(dvn > burn_min)
     gam = control_matrix(chief, t)
     post = x.copy()
     post[:-1] += np.einsum("jab,jb->ja", gam[:-1], u)
@@ -144,10 +169,18 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
         u_sel[:-1] = u[burns]
         n_mc = drift_samples(drift_orbits, MC_SAMPLES_PER_ORBIT)
         tau_mc = np.arange(n_mc + 1) * (T / n_mc)
-        hit_post = drift_hits(chief, t[sel], x[sel], u_sel, sel < J - 1, koz, beta, tau_mc,
-                              mc, rng)                                  # (B + 1, n)
-        hit_miss = drift_hits(chief, t[burns], x[burns], np.zeros((burns.size, 3)),
-                              np.zeros(burns.size, bool), koz, beta, tau_mc, mc, rng)
+        burn_only = model != "paper"
+
+        def hits(ts: np.ndarray, xs: np.ndarray, us: np.ndarray, exe: np.ndarray
+                 ) -> np.ndarray:
+            if truth:
+                return truth_drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng,
+                                        burn_only)[0]
+            return drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng, burn_only)
+
+        hit_post = hits(t[sel], x[sel], u_sel, sel < J - 1)             # (B + 1, n)
+        hit_miss = hits(t[burns], x[burns], np.zeros((burns.size, 3)),
+                        np.zeros(burns.size, bool))
         k_post = hit_post.sum(axis=1)
         k_miss = hit_miss.sum(axis=1)
         mc_post = (k_post, *clopper_pearson(k_post, mc))
@@ -173,6 +206,8 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                                 tru[e] - lin[e], axis=-1)))}
         if kind != "missed_burn":
             row["max_c_dense"] = float(c_node[j])
+        elif c_missed is not None:
+            row["max_c_dense"] = float(c_missed[j])
         d_ref = (tru_c or lin_c)["d"][e]
         row["enters_koz"] = bool(d_ref < 1.0)
         if mc_post is not None and mc_miss is not None:
@@ -189,11 +224,13 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
     out: dict[str, Any] = {
         "schema": SAFETY_SCHEMA, "keep_out": koz.to_dict(),
         "drift_orbits": float(drift_orbits), "drift_horizon_s": float(T),
-        "beta": float(beta), "q_sigma": float(dense.q), "design_risk_per_sample":
-            design_risk(dense.q),
-        "dense_grid_samples": int(dense.tau_s.size), "max_c_dense": float(c_node.max()),
+        "beta": float(beta), "q_sigma": float(Q_SIGMA), "design_risk_per_sample":
+            design_risk(Q_SIGMA), "safety_model": model,
+        "dense_grid_samples": int(c_dense.shape[1]), "max_c_dense": float(c_node.max()),
         "chance_constraint_holds": bool(c_node.max() <= 0.0),
-        "n_burns": int(nb), "burn_min_mps": BURN_MIN_MPS,
+        "n_burns": int(nb), "burn_min_mps": burn_min,
+        "missed_burn_safe": bool(missed_burn_safe),
+        "max_c_dense_missed": None if c_missed is None else float(c_missed.max()),
         "worst_after_burn": {"node": worst["node"], "kind": worst["kind"],
                              **(worst.get("truth") or worst["linear"])},
         "worst_missed_burn": (None if worst_missed is None else
@@ -202,6 +239,7 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
         "truth": bool(truth),
         "monte_carlo": None if mc <= 0 else {
             "draws_per_burn": int(mc), "seed": int(seed), "confidence": CONFIDENCE,
+            "model": "nonlinear J2 truth" if truth else "linear",
             "drift_samples": int(tau_mc.size) if mc > 0 else 0,
             "interval": "clopper-pearson",
             "p_trajectory": p_any, "ci_trajectory": list(ci_any) if ci_any else None},
@@ -212,9 +250,12 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
     if mc > 0 and mc_post is not None:
         p_max = p_any
     out["status"] = status
+    missed_ok = c_missed is not None and float(c_missed.max()) <= 0.0
+    out["chance_constraint_holds_missed"] = None if c_missed is None else missed_ok
     out["guarantee"] = (f"no passive-safety guarantee: the solver's status is {status}"
                         if status != "converged" else
-                        guarantee_sentence(drift_orbits, p_max, ci_any, mc)
+                        guarantee_sentence(drift_orbits, p_max, ci_any, mc, model,
+                                           missed_ok, truth)
                         if out["chance_constraint_holds"] else
                         f"NOT passively safe: the chance constraint is violated on the "
                         f"dense grid (max c = {c_node.max():.3g} > 0) for "

@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import InputError
 from ..safety.draws import MC_DRAWS_PLAN, MC_DRAWS_VERIFY
 from ..safety.figure import plot_safety
+from ..safety.passive import DRIFT_ORBITS_MAX, SAFETY_MODEL_DEFAULT, check_model
 from ..safety.report import report_json, safety_report
 from ..safety.start import koz_of
 from ..scenario.context import chief_elements
@@ -41,7 +42,9 @@ def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int
                          f"impulses, got {x.shape} and {u.shape}")
     if not np.allclose(ts, np.arange(ts.size) * sc.dt_s):
         raise InputError("trajectory.t_s", "expected nodes j*dt_s, j = 0..N")
-    return _safety(sc, ts, x, u, str(t.status), mc, seed, truth, drift_orbits)
+    return _safety(sc, ts, x, u, str(t.status), mc, seed, truth, drift_orbits,
+                   trajectory_model(traj),
+                   bool((traj.get("solver") or {}).get("missed_burn_safe", False)))
 
 
 def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
@@ -50,18 +53,29 @@ def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
     """Safety report of an in-memory solution, over its scenario's horizon unless
     drift_orbits is given (as `trajectory_safety`)."""
     return _safety(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, sol.status, mc, seed,
-                   truth, drift_orbits)
+                   truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe)
+
+
+def trajectory_model(traj: dict[str, Any]) -> str:
+    """The safety model a trajectory dict was solved under (`solver.safety_model`; absent:
+    the default model, which is never stricter than the paper's, so a file written before
+    the key existed verifies as it did)."""
+    model = (traj.get("solver") or {}).get("safety_model", SAFETY_MODEL_DEFAULT)
+    return check_model(model, "trajectory.solver.safety_model")
 
 
 def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: str, mc: int,
-            seed: int, truth: bool, drift_orbits: float | None) -> dict[str, Any]:
+            seed: int, truth: bool, drift_orbits: float | None, model: str,
+            missed: bool = False) -> dict[str, Any]:
     h = sc.drift_orbits if drift_orbits is None else float(drift_orbits)
-    if not 0.0 < h <= 10.0:
-        raise InputError("drift_orbits", f"must lie in (0, 10] orbits (got {h!r})")
+    if not 0.0 < h <= DRIFT_ORBITS_MAX:
+        raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] orbits "
+                         f"(got {h!r})")
     if mc < 0:
         raise InputError("mc", f"must be >= 0 draws (got {mc})")
     return safety_report(chief_elements(sc.chief), ts, x, u, koz_of(sc), sc.beta, h, mc=mc,
-                         seed=seed, truth=truth, status=status)
+                         seed=seed, truth=truth, status=status, model=model,
+                         missed_burn_safe=missed)
 
 
 def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True,

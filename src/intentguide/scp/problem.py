@@ -3,7 +3,10 @@
 Variables z = [x_1..x_N (6N) | u~_0..u~_{N-1} (3N) | s_0..s_{N-1} (N) | nu_0..nu_N (N+1)],
 u = U_SCALE * u~ (mm/s internally, for conditioning). Rows (Clarabel: A z + s = b, s in K):
   zero cone   x_{j+1} - Phi_j x_j - Phi_j Gamma_j u_j = 0      (paper eq. 1b; x_0 fixed)
-              x_{j_k} = w_k                                   (eq. 1c)
+              x_{j_k} = w_k                                   (eq. 1c; a pinned waypoint)
+              da = dex = dix = 0, dey - diy = 0 at x_{j_k}     (a waypoint region)
+  nonneg      lo <= dlambda, v = dey <= hi at x_{j_k}           (a waypoint region: its
+              domain box, docs/CONCEPTS.md "Waypoint regions")
   nonneg      a_x . x_j + a_u . u_j - nu_j <= a_x . xbar_j + a_u . ubar_j - cbar  (eq. 1d,
               linearised)
               nu >= 0
@@ -22,6 +25,17 @@ import numpy as np
 import scipy.sparse as sp
 
 U_SCALE = 1e-3  # impulse variable unit [m/s]
+REGION_MARGIN_M = 1e-5  # a region's box is shrunk by this, so the solver's round-off (about
+#                         1e-8 m here) keeps a moved waypoint inside its domain exactly
+
+
+@dataclass(frozen=True)
+class WaypointRegion:
+    """The box a waypoint may move in: da = dex = dix = 0, dey = diy = v, dlambda in
+    dlambda_m, v in v_m (signed), metres of scaled qnsROE."""
+
+    dlambda_m: tuple[float, float]
+    v_m: tuple[float, float]
 
 
 @dataclass
@@ -41,7 +55,8 @@ class ConvexSubproblem:
 
     def __init__(self, phi: np.ndarray, gamma: np.ndarray, x0: np.ndarray,
                  wp_nodes: list[int], wp_states: np.ndarray, k_rows: int, safety: bool = True,
-                 settings: dict | None = None) -> None:
+                 settings: dict | None = None,
+                 regions: list[WaypointRegion | None] | None = None) -> None:
         N = phi.shape[0]
         self.N, self.K, self.safety = N, (k_rows if safety else 0), safety
         J, K = N + 1, self.K
@@ -77,12 +92,32 @@ class ConvexSubproblem:
         add(rdyn[:, :, None], self.ou + 3 * jj[:, None, None] + a3, -PG)
         b = [np.concatenate([phi[0] @ self.x0, np.zeros(6 * (N - 1))])]
         r = 6 * N
-        # waypoint rows
+        # waypoint rows: a pinned waypoint fixes its state; a region fixes da, dex, dix and
+        # dey - diy (then bounded below)
         wn = np.asarray(wp_nodes, dtype=np.int64)
-        add(r + 6 * np.arange(wn.size)[:, None] + a6, self.ox + 6 * (wn[:, None] - 1) + a6, 1.0)
-        b.append(np.asarray(wp_states, float).ravel())
-        r += 6 * wn.size
+        regs = list(regions) if regions is not None else [None] * wn.size
+        boxes: list[tuple[int, WaypointRegion]] = []
+        for k, (jk, reg) in enumerate(zip(wn, regs, strict=True)):
+            col = self.ox + 6 * (int(jk) - 1)
+            if reg is None:
+                add(r + a6, col + a6, 1.0)
+                b.append(np.asarray(wp_states[k], float))
+                r += 6
+            else:
+                add(r + np.arange(3), col + np.array([0, 2, 4]), 1.0)
+                add(np.array([r + 3, r + 3]), col + np.array([3, 5]), np.array([1.0, -1.0]))
+                b.append(np.zeros(4))
+                r += 4
+                boxes.append((col, reg))
         self.n_zero = r
+        # region boxes: dlambda <= hi, -dlambda <= -lo, dey <= hi, -dey <= -lo
+        for col, reg in boxes:
+            m = REGION_MARGIN_M
+            add(r + np.arange(4), col + np.array([1, 1, 3, 3]),
+                np.array([1.0, -1.0, 1.0, -1.0]))
+            b.append(np.array([reg.dlambda_m[1] - m, -(reg.dlambda_m[0] + m),
+                               reg.v_m[1] - m, -(reg.v_m[0] + m)]))
+            r += 4
         self.r_safety = r
         if safety:
             rs = r + np.arange(J * K).reshape(J, K)                   # row of (node j, slot k)

@@ -49,7 +49,7 @@ between its samples to the parabola's accuracy (tests check a grid 4x finer).
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -60,12 +60,19 @@ from ..safety.koz import KeepOutZone
 from ..safety.passive import (
     DENSE_FACTOR,
     DRIFT_ORBITS_DEFAULT,
+    SAFETY_MODEL_DEFAULT,
     SAMPLES_PER_ORBIT,
     DriftGrid,
-    constraint_values,
+    check_model,
+    dense_values,
     interpolated_peak,
 )
-from .problem import ConicSolution, ConvexSubproblem
+from .problem import ConicSolution, ConvexSubproblem, WaypointRegion
+
+WAYPOINT_REGIONS = ("learned", "all", "none")
+"""Which waypoints the optimizer may move inside their domain boxes: "learned" those of the
+heuristic and learned waypoint stages (operator-given waypoints stay pinned), "all", or
+"none" (every waypoint pinned, the paper's problem)."""
 
 
 @dataclass(frozen=True)
@@ -114,6 +121,40 @@ class SCPSettings:
         "iterative_refinement_enable": False, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10,
         "tol_feas": 1e-10})
     backend: str = "clarabel"           # clarabel (direct sparse) | cvxpy-dpp | cvxpy-rebuild
+    safety_model: str = SAFETY_MODEL_DEFAULT  # safety.passive.SAFETY_MODELS
+    waypoint_regions: str = "learned"   # WAYPOINT_REGIONS
+    missed_burn_safe: bool = False      # also the drift from every pre-impulse state x_j
+    #                                     (burn j missed: navigation error only)
+
+    def __post_init__(self) -> None:
+        check_model(self.safety_model, "scp.safety_model")
+        if self.waypoint_regions not in WAYPOINT_REGIONS:
+            from ..errors import InputError
+            raise InputError("scp.waypoint_regions", f"expected one of "
+                             f"{', '.join(WAYPOINT_REGIONS)}, got {self.waypoint_regions!r}")
+
+
+def operator_settings(safety_model: str = SAFETY_MODEL_DEFAULT,
+                      waypoint_regions: str = "learned", missed_burn_safe: bool = False
+                      ) -> SCPSettings:
+    """The settings an operator chooses (every front end: `plan`, `solve`, the console),
+    InputError naming the field (`safety_model`, `waypoint_regions`) on a bad value."""
+    from ..errors import InputError
+    from ..safety.passive import SAFETY_MODELS
+
+    if safety_model not in SAFETY_MODELS:
+        raise InputError("safety_model", f"expected one of {', '.join(SAFETY_MODELS)} "
+                         f"(got {safety_model!r})")
+    if waypoint_regions not in WAYPOINT_REGIONS:
+        raise InputError("waypoint_regions", f"expected one of "
+                         f"{', '.join(WAYPOINT_REGIONS)} (got {waypoint_regions!r})")
+    return SCPSettings(safety_model=safety_model, waypoint_regions=waypoint_regions,
+                       missed_burn_safe=bool(missed_burn_safe))
+
+
+PAPER_SETTINGS = SCPSettings(safety_model="paper", waypoint_regions="none")
+"""The paper's problem (pinned waypoints, the supplement's safety row): the settings of the
+paper's evaluations (datagen, reasoning data, `evaluate`), whose tables stay comparable."""
 
 
 @dataclass
@@ -152,13 +193,18 @@ class SCPResult:
     dense_tightened: bool = False      # the dense pass had to iterate
     time_dense_s: float = 0.0
     drift_orbits: float = DRIFT_ORBITS_DEFAULT
+    safety_model: str = SAFETY_MODEL_DEFAULT
+    waypoints_moved_m: list[float] = field(default_factory=list)  # per waypoint, l2 [m]
+    missed_burn_safe: bool = False
 
     def solver_info(self) -> dict:
         return {"iterations": self.iterations, "wall_s": self.wall_s,
                 "time_linearize_s": self.time_linearize_s, "time_conic_s": self.time_conic_s,
                 "conic_solves": self.conic_solves, "max_violation": self.max_violation,
                 "warm_start_safe": self.warm_start_safe, "diagnosis": self.diagnosis,
-                "drift_orbits": self.drift_orbits,
+                "drift_orbits": self.drift_orbits, "safety_model": self.safety_model,
+                "missed_burn_safe": self.missed_burn_safe,
+                "waypoints_moved_m": list(self.waypoints_moved_m),
                 "dense_max_c": (self.dense_max_c if np.isfinite(self.dense_max_c)
                                 else None),
                 "dense_tightened": self.dense_tightened, "time_dense_s": self.time_dense_s,
@@ -182,6 +228,7 @@ class TransferProblem:
     beta: float
     drift_orbits: float = DRIFT_ORBITS_DEFAULT
     koz_semi_axes_rtn_m: tuple[float, float, float] | None = None
+    wp_regions: list[WaypointRegion | None] | None = None  # None: every waypoint pinned
 
     @property
     def N(self) -> int:
@@ -209,6 +256,12 @@ class Phase:
     name: str
     grid: DriftGrid
     margin: float
+
+    @property
+    def missed(self) -> DriftGrid:
+        """The grid of the missed-burn rows: the same samples, no execution error (the
+        burn is not made; the rows are evaluated at u = 0)."""
+        return replace(self.grid, exe_mask=np.zeros_like(self.grid.exe_mask))
 
 
 @dataclass
@@ -257,16 +310,29 @@ class SCPSolver:
         self.cfg = settings or SCPSettings()
         t = prob.t_s
         self.grid = DriftGrid.build(prob.chief, t, prob.koz, prob.beta, prob.drift_orbits,
-                                    self.cfg.samples_per_orbit)
+                                    self.cfg.samples_per_orbit, model=self.cfg.safety_model)
         self.phi = stm_j2(prob.chief, t[:-1], t[1:])
         args = (self.phi, self.grid.gamma, prob.x0_m, prob.wp_nodes, prob.wp_states_m)
+        rows = self.cfg.k_worst * (2 if self.cfg.missed_burn_safe else 1)
         self.sub: Any
         self.warm: Any
+        self.regions = list(prob.wp_regions or [None] * len(prob.wp_nodes))
+        self._memo: list[tuple[DriftGrid, tuple[bytes, bytes], np.ndarray]] = []
+        self.active: list[WaypointRegion | None] = [None] * len(self.regions)  # this phase's
+        self.sub_region: Any = None
         if self.cfg.backend == "clarabel":
-            self.sub = ConvexSubproblem(*args, self.cfg.k_worst, safety=True,
-                                        settings=self.cfg.clarabel)
+            # every waypoint pinned first (the stage's choice); then, if some may move, the
+            # region phase from there (`solve`)
+            self.sub = ConvexSubproblem(*args, rows, safety=True, settings=self.cfg.clarabel)
+            if any(r is not None for r in self.regions):
+                self.sub_region = ConvexSubproblem(*args, rows, safety=True,
+                                                   settings=self.cfg.clarabel,
+                                                   regions=self.regions)
             self.warm = ConvexSubproblem(*args, 0, safety=False, settings=self.cfg.clarabel)
         else:
+            if any(r is not None for r in self.regions) or self.cfg.missed_burn_safe:
+                raise ValueError("waypoint regions and missed-burn rows need the clarabel "
+                                 "backend")
             from .cvxpy_problem import CvxpySubproblem
             mode = self.cfg.backend.removeprefix("cvxpy-")
             self.sub = CvxpySubproblem(*args, self.cfg.k_worst, safety=True, mode=mode,
@@ -276,8 +342,15 @@ class SCPSolver:
 
     @property
     def pinned_nodes(self) -> set[int]:
-        """Nodes whose post-impulse state is fixed by a waypoint (j_k - 1), and node N."""
-        return {int(j) - 1 for j in self.prob.wp_nodes} | {self.prob.N}
+        """Nodes whose post-impulse state is fixed by a pinned waypoint (j_k - 1), and node
+        N if the final waypoint is pinned."""
+        p = self.prob
+        out = {int(j) - 1 for j, r in zip(p.wp_nodes, self.active, strict=True) if r is None}
+        if self.active[-1] is None:
+            out.add(p.N)
+        if self.cfg.missed_burn_safe:  # a pinned waypoint's own state is a missed-burn start
+            out |= {int(j) for j, r in zip(p.wp_nodes, self.active, strict=True) if r is None}
+        return out
 
     def pinned_certificate(self) -> str:
         """A proof of infeasibility that needs no solve. Empty string if there is none.
@@ -295,12 +368,27 @@ class SCPSolver:
         x = np.zeros((J, 6))
         nodes: dict[int, str] = {}
         for k, jk in enumerate(p.wp_nodes):
+            if self.active[k] is not None:
+                continue
             x[jk - 1] = np.linalg.solve(self.phi[jk - 1], p.wp_states_m[k])
             nodes[jk - 1] = f"post-impulse state pinned by waypoint {k + 1}"
-        x[p.N] = p.wp_states_m[-1]
-        nodes[p.N] = f"waypoint {len(p.wp_nodes)} (final)"
+        if self.active[-1] is None:
+            x[p.N] = p.wp_states_m[-1]
+            nodes[p.N] = f"waypoint {len(p.wp_nodes)} (final)"
+        if not nodes:
+            return ""
         ev = self.grid.evaluate(x, np.zeros((p.N, 3)))
         g = self.grid
+        if self.cfg.missed_burn_safe:  # the waypoint's own state, burn there missed
+            xm = np.zeros((J, 6))
+            for k, jk in enumerate(p.wp_nodes):
+                if self.active[k] is None and jk < p.N:
+                    xm[jk] = p.wp_states_m[k]
+                    nodes[jk] = f"waypoint {k + 1}'s state with its burn missed"
+            evm = self._optimizer_phase().missed.evaluate(xm, np.zeros((p.N, 3)))
+            ev = {k: np.where(np.isin(np.arange(J), [jk for jk in p.wp_nodes
+                                                    if jk < p.N])[:, None], evm[k], ev[k])
+                  for k in ("c", "f")}
         within = f" within {g.drift_orbits:g} orbit(s) of free drift"
         msgs = []
         for j, what in sorted(nodes.items()):
@@ -322,7 +410,21 @@ class SCPSolver:
                   ) -> np.ndarray:
         """Per-node max over drift samples of c + m, clipped at 0: (N+1,)."""
         ph = phase or self._optimizer_phase()
-        return np.maximum(ph.grid.evaluate(x, u)["c"].max(axis=1) + ph.margin, 0.0)
+        c = self._values(ph.grid, x, u).max(axis=1)
+        if self.cfg.missed_burn_safe:
+            c = np.maximum(c, ph.missed.evaluate(x, np.zeros_like(u))["c"].max(axis=1))
+        return np.maximum(c + ph.margin, 0.0)
+
+    def _values(self, grid: DriftGrid, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """c (J, I) of `grid` at (x, u); the last few evaluations are kept (the merit of a
+        point, its linearisation and the stopping test ask for the same one)."""
+        key = (x.tobytes(), u.tobytes())
+        for g, k, c in self._memo:
+            if g is grid and k == key:
+                return c
+        c = grid.evaluate(x, u)["c"]
+        self._memo = [(grid, key, c), *self._memo[:2]]
+        return c
 
     def merit(self, x: np.ndarray, u: np.ndarray, w: float, phase: Phase | None = None
               ) -> tuple[float, float]:
@@ -336,13 +438,21 @@ class SCPSolver:
     def _linearize(self, x: np.ndarray, u: np.ndarray, phase: Phase | None = None):
         """Rows a_x . x_j + a_u . u_j <= rhs for the K worst drift samples of each node."""
         ph = phase or self._optimizer_phase()
-        full = ph.grid.evaluate(x, u)["c"]
-        sel = np.argpartition(-full, self.cfg.k_worst - 1, axis=1)[:, :self.cfg.k_worst]
+        k = self.cfg.k_worst
+        full = self._values(ph.grid, x, u)
+        sel = np.argpartition(-full, k - 1, axis=1)[:, :k]
         lin = ph.grid.evaluate(x, u, grad=True, select=sel)
-        a_x, a_u = lin["dc_dx"], lin["dc_du"]
+        a_x, a_u, c = lin["dc_dx"], lin["dc_du"], lin["c"]
+        if self.cfg.missed_burn_safe:   # rows of the drift from x_j with burn j missed
+            miss, u0 = ph.missed, np.zeros_like(u)
+            selm = np.argpartition(-miss.evaluate(x, u0)["c"], k - 1, axis=1)[:, :k]
+            lm = miss.evaluate(x, u0, grad=True, select=selm)
+            a_x = np.concatenate([a_x, lm["dc_dx"]], axis=1)
+            a_u = np.concatenate([a_u, np.zeros_like(lm["dc_du"])], axis=1)
+            c = np.concatenate([c, lm["c"]], axis=1)
         uu = np.zeros((x.shape[0], 3))
         uu[:-1] = u
-        rhs = (np.einsum("jka,ja->jk", a_x, x) + np.einsum("jka,ja->jk", a_u, uu) - lin["c"])
+        rhs = (np.einsum("jka,ja->jk", a_x, x) + np.einsum("jka,ja->jk", a_u, uu) - c)
         rhs[0] -= a_x[0] @ x[0]  # x_0 is data, not a variable: its term is constant
         rhs -= self.cfg.row_margin + ph.margin
         return a_x, a_u, rhs
@@ -455,9 +565,19 @@ class SCPSolver:
         (passive.interpolated_peak)."""
         t0 = time.perf_counter()
         p = self.prob
-        c, _ = constraint_values(p.chief, p.t_s, x, u, p.koz, p.beta, p.drift_orbits,
-                                 self.cfg.samples_per_orbit * self.cfg.dense_factor)
+        spo = self.cfg.samples_per_orbit * self.cfg.dense_factor
+
+        def values(missed: bool) -> np.ndarray:
+            return dense_values(p.chief, p.t_s, x, u, p.koz, p.beta, p.drift_orbits, spo,
+                                model=self.cfg.safety_model, factor=self.cfg.dense_factor,
+                                missed=missed)[0]
+
+        c = values(False)
         peak = float(interpolated_peak(c).max())
+        if self.cfg.missed_burn_safe:
+            cm = values(True)
+            peak = max(peak, float(interpolated_peak(cm).max()))
+            c = np.maximum(c, cm)
         tm.dense += time.perf_counter() - t0
         return c, peak
 
@@ -494,10 +614,59 @@ class SCPSolver:
 
     # --- the loop --------------------------------------------------------------------------
     def solve(self) -> SCPResult:
-        cfg = self.cfg
+        """The pinned problem (every waypoint where its stage put it); then, when some
+        waypoints may move (TransferProblem.wp_regions), the region phase: the same loop
+        and dense pass on the subproblem whose waypoints lie in their boxes, started from
+        the pinned phase's last iterate (a converged pinned plan is its feasible start, so
+        moving waypoints can only lower the fuel; a structurally infeasible pinned problem
+        starts it from the warm start). The region result is taken when it converges,
+        else a converged pinned one."""
+        self.active = [None] * len(self.regions)
+        if self.sub_region is None:
+            return self._solve_pinned()
         tm = _Timer()
         hist: list[IterationRecord] = []
         cert = self.pinned_certificate()
+        pinned = self._solve_pinned(tm, hist, skip_loop=bool(cert))
+        if not hist:  # the convex problem without safety failed: nothing to start from
+            return pinned
+        self.active = list(self.regions)
+        sub, self.sub = self.sub, self.sub_region
+        try:
+            st = LoopState(pinned.x.copy(), pinned.u.copy(), 0.0, 0.0, self.cfg.trust_radius_m,
+                           self.cfg.weight, pinned.iterations)
+            region = self._finish(st, tm, hist, warm_safe=False)
+        finally:
+            self.sub = sub
+        if region.status == "converged":
+            return region
+        self.active = [None] * len(self.regions)
+        pinned.waypoints_moved_m = [0.0] * len(self.regions)
+        if cert:  # as without regions: the start state drifting, no solve of its own
+            p = self.prob
+            pinned = self._result("infeasible", np.vstack([p.x0_m] * (p.N + 1)),
+                                  np.zeros((p.N, 3)), np.inf, 0, tm, [], cert)
+            pinned.waypoints_moved_m = [0.0] * len(self.regions)
+        if pinned.status != "converged":
+            # neither converged: the pinned problem's status and diagnosis (a certificate
+            # or the nodes that violate), with what moving the waypoints reached
+            pinned.diagnosis = (f"{pinned.diagnosis}; with the waypoints moved inside "
+                                f"their domains: {region.status}"
+                                + (f" ({region.diagnosis})" if region.diagnosis else ""))
+            pinned.iterations = region.iterations
+            pinned.wall_s = region.wall_s
+            pinned.history = region.history
+        return pinned
+
+    def _solve_pinned(self, tm: _Timer | None = None,
+                      hist: list[IterationRecord] | None = None, skip_loop: bool = False
+                      ) -> SCPResult:
+        """Warm start, loop and dense pass with every waypoint pinned. skip_loop: only the
+        warm start (its iterate starts the region phase)."""
+        cfg = self.cfg
+        tm = tm or _Timer()
+        hist = [] if hist is None else hist
+        cert = "" if skip_loop else self.pinned_certificate()
         if cert:
             empty = ConicSolution(False, "", np.vstack([self.prob.x0_m] * (self.prob.N + 1)),
                                   np.zeros((self.prob.N, 3)), np.zeros(self.prob.N + 1), 0.0, 0,
@@ -519,6 +688,16 @@ class SCPSolver:
         hist.append(IterationRecord(0, fuel(st.u), st.merit, st.vmax, cfg.trust_radius_m,
                                     np.nan, True, st.weight, time.perf_counter() - tm.start))
         warm_safe = st.vmax <= cfg.violation_tol
+        if skip_loop:
+            return self._result("infeasible", st.x, st.u, st.vmax, 0, tm, hist,
+                                self.pinned_certificate())
+        return self._finish(st, tm, hist, warm_safe)
+
+    def _finish(self, st: LoopState, tm: _Timer, hist: list[IterationRecord],
+                warm_safe: bool) -> SCPResult:
+        """The loop (unless the start is already safe) and the dense pass from st."""
+        cfg = self.cfg
+        opt = self._optimizer_phase()
         outcome = "done" if warm_safe else self._run_phase(st, opt, tm, hist)
         dense_c, tightened = float("nan"), False
         if outcome == "done" and cfg.dense_check:
@@ -533,10 +712,14 @@ class SCPSolver:
 
     def _result(self, status: str, x: np.ndarray, u: np.ndarray, vmax: float, iters: int,
                 tm: _Timer, hist: list[IterationRecord], diagnosis: str = "") -> SCPResult:
+        moved = [float(np.linalg.norm(x[j] - w))
+                 for j, w in zip(self.prob.wp_nodes, self.prob.wp_states_m, strict=True)]
         return SCPResult(status, x, u, fuel(u), float(vmax), iters,
                          time.perf_counter() - tm.start, tm.lin, tm.conic, tm.conic_solves,
                          hist, diagnosis, time_dense_s=tm.dense,
-                         drift_orbits=self.prob.drift_orbits)
+                         drift_orbits=self.prob.drift_orbits,
+                         safety_model=self.cfg.safety_model, waypoints_moved_m=moved,
+                         missed_burn_safe=self.cfg.missed_burn_safe)
 
     def diagnose(self, x: np.ndarray, u: np.ndarray) -> str:
         """Explain a failure: pinned post-impulse states that cannot be passively safe."""
@@ -552,8 +735,9 @@ class SCPSolver:
                             f" dense-grid peak c = {peak:.3g} > 0 (node {jd}) after "
                             f"{self.cfg.dense_rounds} tightening rounds")
             return "no safety violation at the returned iterate"
-        pinned = {jk - 1: k for k, jk in enumerate(self.prob.wp_nodes)}
-        pinned_final = self.prob.N
+        pinned = {jk - 1: k for k, jk in enumerate(self.prob.wp_nodes)
+                  if self.active[k] is None}
+        pinned_final = self.prob.N if self.active[-1] is None else -1
         parts = []
         for j in bad[:5]:
             what = (f"node {j}: drift min {self.grid.describe_distance(ev['f'][j].min())}, "

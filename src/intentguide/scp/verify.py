@@ -9,8 +9,11 @@ Checks (each with its limit; the report passes only if all pass):
 - initial state and waypoint residuals;
 - fuel recomputed from the impulses vs the stored metric;
 - passive safety (chance constraint) on a drift grid 10x finer than the optimizer's (500
-  samples per orbit of the scenario's horizon drift_orbits, tau = 0 included): c <= 0 at
-  every sample, no tolerance (the SCP's dense pass guarantees it for converged plans);
+  samples per orbit of the scenario's horizon drift_orbits, tau = 0 included), under the
+  safety model the trajectory was solved with: c <= 0 at every sample, no tolerance (the
+  SCP's dense pass guarantees it for converged plans); the samples are those of
+  `safety.passive.dense_values` (every sample within one optimizer interval of each
+  maximum that could reach 0; tested against the whole grid);
 - nonlinear J2 truth (astro.truth): from every node's planned post-impulse state, the
   free drift over the horizon; minimum keep-out distance (sphere r_koz_m or the RTN
   ellipsoid koz_semi_axes_rtn_m), and the one-step node-to-node error (limit 0.75 m up to
@@ -34,13 +37,14 @@ from scipy.special import ndtr  # standard normal CDF; scipy.stats costs ~1 s to
 from ..astro.elements import KeplerElements
 from ..astro.roe import eci_to_rtn_relative, oe_to_eci, roe_to_oe
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import mean_to_osculating, propagate_eci, propagate_relative
+from ..astro.truth import mean_to_osculating, propagate_pairs, propagate_relative
 from ..errors import InputError
+from ..safety.covariance import Q_SIGMA
 from ..safety.montecarlo import monte_carlo
-from ..safety.passive import DENSE_FACTOR, SAMPLES_PER_ORBIT, DriftGrid
+from ..safety.passive import DENSE_FACTOR, SAMPLES_PER_ORBIT, DriftGrid, dense_values
 from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model
-from .certify import koz_of
+from .certify import koz_of, trajectory_model
 
 if TYPE_CHECKING:  # api imports the solver: `intentguide verify FILE` does not need it
     from .api import Solution
@@ -125,8 +129,7 @@ def truth_drift_arcs(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     T = chief.period_s * drift_orbits
     n = max(2, int(np.ceil(n_eval * drift_orbits)))
     tau = np.unique(np.concatenate([np.linspace(0.0, T, n), [dt]]))
-    traj = propagate_eci(eci, (0.0, float(tau[-1])), t_eval=tau)   # (n, 2J, 6)
-    c, d = traj[:, :J], traj[:, J:]
+    c, d = propagate_pairs(eci[:J], eci[J:], np.arange(J), tau)   # (n, J, 6) each
     rho, _ = eci_to_rtn_relative(c, d)                        # (n, J, 3)
     k = int(np.searchsorted(tau, dt))
     return {"tau_s": tau, "rtn_m": np.swapaxes(rho, 0, 1), "step_rtn_m": rho[k, :-1]}
@@ -140,7 +143,9 @@ def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
     wps = [(w["steps"], w["roe_m"])
            for w in (traj.get("waypoints") or {}).get("waypoints") or []]
     stored = (traj.get("metrics") or {}).get("fuel_mps")
-    return _verify(sc, t_s, x, u, wps, stored, str(traj.get("status")), mc, seed, truth)
+    return _verify(sc, t_s, x, u, wps, stored, str(traj.get("status")), mc, seed, truth,
+                   trajectory_model(traj),
+                   bool((traj.get("solver") or {}).get("missed_burn_safe", False)))
 
 
 def verify_solution(sol: Solution, mc: int = 0, seed: int = 0, truth: bool = True,
@@ -149,14 +154,16 @@ def verify_solution(sol: Solution, mc: int = 0, seed: int = 0, truth: bool = Tru
     to recompute from the impulses (the solution's measured metric; None: no such check)."""
     wps = [(w.steps, w.roe_m) for w in sol.waypoints.waypoints]
     return _verify(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, wps, fuel_mps,
-                   sol.status, mc, seed, truth)
+                   sol.status, mc, seed, truth, sol.result.safety_model,
+                   sol.result.missed_burn_safe)
 
 
 def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
             wps: list[tuple[int, Any]], stored: float | None, status: str, mc: int,
-            seed: int, truth: bool) -> VerifyReport:
+            seed: int, truth: bool, model: str, missed: bool = False) -> VerifyReport:
     """The checks of the arrays (t_s (N+1,), pre-impulse qnsROE x (N+1, 6) [m], impulses
-    u (N, 3) [m/s]), the waypoints (steps, roe_m) and the stored fuel metric."""
+    u (N, 3) [m/s]), the waypoints (steps, roe_m) and the stored fuel metric, under the
+    safety model `model` the trajectory was solved with."""
     chief = chief_elements(sc.chief)
     koz = koz_of(sc)
     H = sc.drift_orbits
@@ -186,15 +193,27 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
         checks.append(Check("fuel recomputed (relative)", rel <= FUEL_REL, rel, FUEL_REL,
                             f"{fuel:.6f} m/s"))
     # 2. chance constraint on a finer drift grid
-    fine = DriftGrid.build(chief, t_s, koz, sc.beta, H, SAMPLES_PER_ORBIT * FINE_FACTOR,
-                           dense=True)
-    ev = fine.evaluate(x, u)
-    cmax = float(ev["c"].max())
-    jw, iw = np.unravel_index(int(np.argmax(ev["c"])), ev["c"].shape)
-    checks.append(Check(f"passive safety, {fine.tau_s.size}-sample drift grid over {H:g} "
-                        "orbit(s) (max c)", cmax <= FINE_C_TOL, cmax, FINE_C_TOL,
-                        f"worst node {jw}, tau {fine.tau_s[iw]:.0f} s; min deterministic "
-                        f"{fine.describe_distance(float(ev['f'].min()))}; {koz.describe()}"))
+    c_fine, f_fine = dense_values(chief, t_s, x, u, koz, sc.beta, H,
+                                  SAMPLES_PER_ORBIT * FINE_FACTOR, Q_SIGMA, model)
+    cmax = float(c_fine.max())
+    jw, iw = np.unravel_index(int(np.argmax(c_fine)), c_fine.shape)
+    n_fine = c_fine.shape[1]
+    d_min = float(np.sqrt(max(float(f_fine.min()), 0.0)))
+    dist = (f"{koz.scale_m * d_min:.1f} m" if koz.is_sphere else
+            f"keep-out distance ratio {d_min:.3f}")
+    checks.append(Check(f"passive safety, {n_fine}-sample drift grid over {H:g} "
+                        f"orbit(s) (max c, {model} model)", cmax <= FINE_C_TOL, cmax,
+                        FINE_C_TOL,
+                        f"worst node {jw}, tau {iw * H * chief.period_s / (n_fine - 1):.0f}"
+                        f" s; min deterministic {dist}; {koz.describe()}"))
+    if missed:  # the plan was solved to be safe with any burn missed: that row as well
+        c_m, _ = dense_values(chief, t_s, x, u, koz, sc.beta, H, SAMPLES_PER_ORBIT * FINE_FACTOR,
+                              Q_SIGMA, model, missed=True)
+        cm = float(c_m.max())
+        checks.append(Check(f"passive safety with any burn missed, {n_fine}-sample drift "
+                            f"grid over {H:g} orbit(s) (max c, {model} model)",
+                            cm <= FINE_C_TOL, cm, FINE_C_TOL,
+                            f"worst node {int(np.argmax(c_m.max(axis=1)))}"))
     # 3. nonlinear truth
     if truth:
         arcs = truth_drift_arcs(chief, t_s, x, u, drift_orbits=H)
@@ -225,7 +244,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                             ol_err <= OPEN_LOOP_ERR_M, ol_err, OPEN_LOOP_ERR_M))
     # 4. Monte Carlo
     if mc > 0:
-        grid = DriftGrid.build(chief, t_s, koz, sc.beta, H)
+        grid = DriftGrid.build(chief, t_s, koz, sc.beta, H, model=model)
         p = monte_carlo(grid, chief, x, u, sc.beta, mc, seed)
         delta = float(ndtr(-grid.q))  # normal survival function sf(q) = Phi(-q)
         limit = delta + MC_CONFIDENCE_SIGMA * np.sqrt(delta * (1 - delta) / mc)

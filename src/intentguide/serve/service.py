@@ -73,6 +73,23 @@ def _choice(body: dict[str, Any], key: str, default: str, choices: Any) -> str:
     return v
 
 
+SOLVE_KEYS = ("safety_model", "waypoint_regions", "missed_burn_safe")
+"""The solver options of a plan or solve body (`scp.solver.operator_settings`)."""
+
+
+def _settings_of(body: dict[str, Any], regions: str) -> Any:
+    """The SCP settings of a plan or solve body: `safety_model` (default separation),
+    `waypoint_regions` (default `regions`), `missed_burn_safe` (default false)."""
+    from ..scp.solver import operator_settings
+
+    model = body.get("safety_model", "separation")
+    wr = body.get("waypoint_regions", regions)
+    for k, v in (("safety_model", model), ("waypoint_regions", wr)):
+        if not isinstance(v, str):
+            raise InputError(k, f"expected a string, got {type(v).__name__}")
+    return operator_settings(model, wr, _bool(body, "missed_burn_safe", False))
+
+
 def _known_keys(body: dict[str, Any], allowed: tuple[str, ...]) -> None:
     for k in body:
         if k not in allowed:
@@ -313,7 +330,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     body = _obj(body, "body")
     _known_keys(body, ("scenario", "intent", "reasoning", "waypointer", "seed", "behaviors",
-                       "plan", "waypoints", "search", "verify", "safety", "mc"))
+                       "plan", "waypoints", "search", "verify", "safety", "mc", *SOLVE_KEYS))
     sc = scenario_of(body)
     intent = intent_of(body, sc)
     seed = _int(body, "seed", 0, 0, MAX_SEED)
@@ -327,7 +344,8 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     wps_override = (parse_strict(body["waypoints"], Waypoints, "waypoints")
                     if body.get("waypoints") is not None else None)
     reasoner, waypointer = _reasoner(rname, seed), _waypointer(wname, seed)  # cached
-    res = run_pipeline(sc, intent, reasoner, waypointer, SCPStageSolver(), plan_override,
+    cfg = _settings_of(body, "none" if wps_override is not None else "learned")
+    res = run_pipeline(sc, intent, reasoner, waypointer, SCPStageSolver(cfg), plan_override,
                        wps_override, verify=verify, search=search, workers=1)
     traj = res.trajectory.to_json()  # the HTTP answer's JSON, made here only
     t1 = time.perf_counter()
@@ -360,7 +378,8 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     body = _obj(body, "body")
-    _known_keys(body, ("scenario", "plan", "waypoints", "verify", "safety", "mc", "seed"))
+    _known_keys(body, ("scenario", "plan", "waypoints", "verify", "safety", "mc", "seed",
+                       *SOLVE_KEYS))
     sc = scenario_of(body)
     if body.get("waypoints") is None:
         raise InputError("waypoints", "is required (an intentguide.waypoints/1 object)")
@@ -374,7 +393,7 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
         check_waypoints(sc, pl, wps)
     else:
         check_waypoints_alone(sc, wps)
-    sol = measure(scp_solve(sc, wps, pl))
+    sol = measure(scp_solve(sc, wps, pl, _settings_of(body, "none")))
     solve_s = time.perf_counter() - t0
     traj = sol.to_json()  # the HTTP answer's JSON, made here only
     safety, fan = solution_safety_of(sol, mc, seed) if want_safety else (None, None)

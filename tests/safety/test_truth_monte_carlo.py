@@ -1,0 +1,104 @@
+"""The separating-plane chance constraint against a nonlinear-truth Monte Carlo: where the
+constraint holds (c <= 0 at every drift sample), no draw of the stated navigation and
+execution errors, integrated in the two-body + J2 truth over the whole horizon, enters the
+keep-out zone; where the paper's quadratic row is violated only by along-track error
+(which cannot close an E/I separation), the truth agrees with the separation row."""
+
+import numpy as np
+import pytest
+
+from intentguide.astro.elements import KeplerElements
+from intentguide.astro.stm import control_matrix
+from intentguide.safety.koz import KeepOutZone
+from intentguide.safety.montecarlo import drift_hits, truth_drift_hits
+from intentguide.safety.passive import constraint_values, dense_values
+
+CHIEF = KeplerElements.from_degrees(6738140.0, 5.581e-4, 51.64, 301.04, 26.18, 0.0)
+KOZ = KeepOutZone.sphere(30.0)
+DRAWS = 2000
+
+
+def _after_burn(z, u, t=0.0):
+    """Pre-impulse state x = z - Gamma u whose burn u ends at the post-impulse state z."""
+    g = control_matrix(CHIEF, np.array([t]))[0]
+    return np.asarray(z, float) - g @ np.asarray(u, float)
+
+
+def _values(x, u, orbits, model):
+    t = np.array([0.0, 900.0])
+    xs = np.vstack([x, x])       # node 1 is a dummy (x_N, no burn), node 0 carries the burn
+    return constraint_values(CHIEF, t, xs, np.asarray(u, float)[None], KOZ, 1.0, orbits, 50,
+                             model=model)[0][0]
+
+
+@pytest.mark.parametrize("v", [40.0, 55.0])
+def test_a_day_after_a_burn_on_an_ei_orbit(v):
+    """A 1 cm/s along-track burn that leaves the deputy on an E/I orbit of separation v:
+    the paper's row, paying 3 sigma of the along-track error that the fixed 0.3 mm/s
+    execution error builds over 16 orbits, is violated; the separation row holds; 2000
+    truth draws over the day never enter the 30 m sphere."""
+    z = np.array([0.0, 0.0, 0.0, v, 0.0, v])
+    u = np.array([0.0, 0.01, 0.0])
+    x = _after_burn(z, u)
+    assert _values(x, u, 16.0, "paper").max() > 0.0
+    assert _values(x, u, 16.0, "separation").max() <= 0.0
+    tau = np.linspace(0.0, 16.0 * CHIEF.period_s, 16 * 100 + 1)
+    hits, d = truth_drift_hits(CHIEF, np.zeros(1), x[None], u[None], np.ones(1, bool), KOZ,
+                               1.0, tau, DRAWS, np.random.default_rng(7), burn_only=True)
+    assert hits.sum() == 0
+    assert d.min() > 1.0 and d.min() < v / 30.0          # the drift does come close
+
+
+def test_truth_and_linear_monte_carlo_agree_where_it_is_unsafe():
+    """A V-bar hold 110 m along track after a burn (no E/I separation): the separation row
+    is violated over 8 orbits, and both Monte Carlos find entries at similar rates (the
+    truth integrator and the draw mapping are the linear model's, to first order)."""
+    z = np.array([0.0, 110.0, 0.0, 2.0, 0.0, 2.0])
+    u = np.array([0.0, 0.005, 0.0])
+    x = _after_burn(z, u)
+    assert _values(x, u, 8.0, "separation").max() > 0.0
+    tau = np.linspace(0.0, 8.0 * CHIEF.period_s, 8 * 100 + 1)
+    hit_t, _ = truth_drift_hits(CHIEF, np.zeros(1), x[None], u[None], np.ones(1, bool), KOZ,
+                                1.0, tau, 1000, np.random.default_rng(3), burn_only=True)
+    hit_l = drift_hits(CHIEF, np.zeros(1), x[None], u[None], np.ones(1, bool), KOZ, 1.0, tau,
+                       1000, np.random.default_rng(3), burn_only=True)
+    pt, pl = hit_t.mean(), hit_l.mean()
+    assert pt > 0.02 and pl > 0.02
+    assert abs(pt - pl) < 0.05 + 0.2 * pl
+
+
+def test_converged_three_orbit_plan_has_no_truth_entries():
+    """The default scenario through three fixed waypoints, solved for 3 orbits (the
+    separation model): every burn's drift, 2000 truth draws each over the 3 orbits,
+    stays outside the zone, and so does every missed burn's."""
+    from intentguide.schemas import Waypoints, default_scenario
+    from intentguide.scp.api import solve
+    from intentguide.scp.solver import SCPSettings
+
+    sc = default_scenario().model_copy(update={"drift_orbits": 3.0})
+    wp = Waypoints.model_validate({"dt_s": 900.0, "waypoints": [
+        {"behavior": "drift_minus_v", "domain": "a", "roe_m": [0, 0, 0, 45, 0, 45], "steps": 16},
+        {"behavior": "station_keeping", "domain": "a", "roe_m": [0, 1, 0, 45, 0, 45],
+         "steps": 16},
+        {"behavior": "drift_plus_v", "domain": "b", "roe_m": [0, 180, 0, 50, 0, 50],
+         "steps": 16}]})
+    sol = solve(sc, wp, None, SCPSettings(waypoint_regions="none", missed_burn_safe=True))
+    assert sol.status == "converged"
+    t, x, u = sol.t_s, sol.roe_m, sol.dv_rtn_mps
+    c, _ = dense_values(_chief(sc), t, x, u, KOZ, sc.beta, 3.0)
+    assert c.max() <= 0.0
+    burns = np.flatnonzero(np.linalg.norm(u, axis=1) > 1e-4)
+    assert burns.size >= 2
+    tau = np.linspace(0.0, 3.0 * _chief(sc).period_s, 301)
+    rng = np.random.default_rng(0)
+    post, _ = truth_drift_hits(_chief(sc), t[burns], x[burns], u[burns],
+                               np.ones(burns.size, bool), KOZ, sc.beta, tau, DRAWS, rng, True)
+    miss, _ = truth_drift_hits(_chief(sc), t[burns], x[burns], np.zeros((burns.size, 3)),
+                               np.zeros(burns.size, bool), KOZ, sc.beta, tau, DRAWS, rng,
+                               True)
+    assert post.sum() == 0 and miss.sum() == 0
+
+
+def _chief(sc):
+    from intentguide.scp.api import chief_elements
+    return chief_elements(sc)
