@@ -142,6 +142,28 @@ def test_oem_also_reads_with_ccsds_ndm(tmp_path: Path, tle_traj: Any) -> None:
         assert 6.6e3 < np.linalg.norm([sv.x.value, sv.y.value, sv.z.value]) < 6.8e3
 
 
+@pytest.mark.parametrize(("fmt", "name", "vers"), [
+    ("oem", "t.oem", "CCSDS_OEM_VERS"), ("oem-xml", "t.xml", "CCSDS_OEM_VERS"),
+    ("opm", "t.opm", "CCSDS_OPM_VERS")])
+def test_messages_are_the_version_they_cite(tmp_path: Path, tle_traj: Any, fmt: str,
+                                           name: str, vers: str) -> None:
+    """The files cite CCSDS 502.0-B-3, which defines OEM and OPM version 3.0: they say 3.0
+    and both readers take them as 3.0 messages (ccsds-ndm: its NDM/XML 4.0 models)."""
+    _, traj = tle_traj
+    out = tmp_path / name
+    assert _export(traj, fmt, out).exit_code == 0
+    text = out.read_text()
+    if fmt == "oem-xml":
+        assert f'id="{vers}" version="3.0"' in text and "ndmxml-4.0.0" in text
+    else:
+        assert text.splitlines()[0] == f"{vers} = 3.0"
+    msg = NdmIo().from_path(out)
+    assert (msg.id, msg.version) == (vers, "3.0")
+    assert ".ndmxml4." in type(msg).__module__
+    if fmt != "opm":
+        assert OrbitEphemerisMessage.open(out).version == "3.0"
+
+
 def test_opm_maneuvers(tmp_path: Path, tle_traj: Any) -> None:
     sc, traj = tle_traj
     out = tmp_path / "plan.opm"

@@ -1,6 +1,6 @@
-"""Verb `export`: a trajectory JSON as a standard file (docs/FORMATS.md): CCSDS OEM 2.0
+"""Verb `export`: a trajectory JSON as a standard file (docs/FORMATS.md): CCSDS OEM 3.0
 (`oem`, KVN; `oem-xml`), CSV of the relative RTN states and burns (`csv`), or the
-maneuver plan as a CCSDS OPM 2.0 (`opm`)."""
+maneuver plan as a CCSDS OPM 3.0 (`opm`)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def beside(out: Path, tag: str, default_suffix: str) -> Path:
 def export_cmd(
     trajectory: Path = typer.Argument(..., help="trajectory JSON (from plan, solve, "
                                       "propagate)"),
-    fmt: str = typer.Option(..., "--format", help="oem (CCSDS OEM 2.0 KVN: deputy in --out, "
+    fmt: str = typer.Option(..., "--format", help="oem (CCSDS OEM 3.0 KVN: deputy in --out, "
                             "chief in NAME.chief.oem) | oem-xml | csv (relative RTN "
                             "states + NAME.burns.csv) | opm (maneuvers)"),
     out: Path = typer.Option(..., "--out", help="file to write"),

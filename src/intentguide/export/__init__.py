@@ -1,6 +1,6 @@
-"""Standard outputs of a trajectory (docs/FORMATS.md): CCSDS OEM 2.0 (KVN or XML) of the
+"""Standard outputs of a trajectory (docs/FORMATS.md): CCSDS OEM 3.0 (KVN or XML) of the
 chief's and deputy's absolute states, CSV of the relative RTN states and of the burns,
-and the maneuver plan as a CCSDS OPM 2.0 with maneuver blocks.
+and the maneuver plan as a CCSDS OPM 3.0 with maneuver blocks.
 
 Frames, named in every file: absolute states in the scenario's `eci_frame` (GCRF or
 EME2000); relative states and delta-v in the chief's RTN frame (R along the chief's

@@ -6,8 +6,8 @@ started from the scenario's osculating ECI states when its input gave them
 (scenario/inputs.py `start_states`) and otherwise from the mean elements
 (truth.initial_eci), with each RTN impulse applied to the deputy at its node. Between
 nodes the states are sampled `samples_per_step` times per step. The deputy's ephemeris is
-cut at every burn into arcs (a velocity jump must not be interpolated across: CCSDS OEM
-2.0, sec. 5.2.4, segments at discontinuities); an arc starts with the post-impulse state.
+cut at every burn into arcs (a velocity jump must not be interpolated across: CCSDS
+502.0-B-3, OEM segments at discontinuities); an arc starts with the post-impulse state.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""CCSDS Orbit Ephemeris Message 2.0 (CCSDS 502.0-B-3), KVN and XML (NDM/XML 2.0).
+"""CCSDS Orbit Ephemeris Message 3.0 (CCSDS 502.0-B-3, ODM), KVN and XML (NDM/XML 4.0,
+whose OEM schema is version 3.0).
 
 One object per message (the standard's rule): the chief (one segment) or the deputy (one
 segment per arc between burns, ephemeris.py). Units km and km/s as the standard requires;
@@ -16,12 +17,13 @@ from ..astro.epochs import Epoch, utc_now_iso
 from ..errors import InputError
 from .ephemeris import Arc, Ephemeris
 
-OEM_VERSION = "2.0"
+OEM_VERSION = "3.0"
+"""CCSDS_OEM_VERS of the messages written: the version that CCSDS 502.0-B-3 defines."""
 ORIGINATOR = "intentguide"
 M_PER_KM = 1000.0
 INTERPOLATION = "LAGRANGE"
 MAX_INTERPOLATION_DEGREE = 7
-XSD = "https://sanaregistry.org/r/ndmxml_unqualified/ndmxml-2.0.0-master-2.0.xsd"
+XSD = "https://sanaregistry.org/r/ndmxml_unqualified/ndmxml-4.0.0-master-4.0.xsd"
 
 
 def _epoch(eph: Ephemeris) -> Epoch:
@@ -95,7 +97,8 @@ def oem_kvn(eph: Ephemeris, which: str = "deputy") -> str:
 
 
 def oem_xml(eph: Ephemeris, which: str = "deputy") -> str:
-    """The OEM of one object ("chief" or "deputy") in NDM/XML 2.0 (unqualified schema)."""
+    """The OEM of one object ("chief" or "deputy") in NDM/XML 4.0 (unqualified schema, OEM
+    version 3.0)."""
     root = ET.Element("oem", {"xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
                               "xsi:noNamespaceSchemaLocation": XSD,
                               "id": "CCSDS_OEM_VERS", "version": OEM_VERSION})

@@ -1,4 +1,4 @@
-"""The maneuver plan as a CCSDS Orbit Parameter Message 2.0 (CCSDS 502.0-B-3, KVN) of the
+"""The maneuver plan as a CCSDS Orbit Parameter Message 3.0 (CCSDS 502.0-B-3, KVN) of the
 deputy: its state at the epoch and one maneuver block per burn.
 
 Why OPM: it is the CCSDS message made to carry planned maneuvers with the state they
@@ -22,7 +22,8 @@ from ..errors import InputError
 from .ephemeris import Ephemeris
 from .oem import M_PER_KM, ORIGINATOR, _epoch
 
-OPM_VERSION = "2.0"
+OPM_VERSION = "3.0"
+"""CCSDS_OPM_VERS of the messages written: the version that CCSDS 502.0-B-3 defines."""
 G0_MPS2 = 9.80665  # standard gravity (Isp convention)
 DEFAULT_MASS_KG = 100.0
 DEFAULT_ISP_S = 220.0  # a hydrazine monopropellant thruster
