@@ -1,4 +1,5 @@
-"""The project's one user-facing error type: bad input, reported as one line (exit 2)."""
+"""The project's user-facing error types: bad input, reported as one line (exit 2), and a
+refused export of a trajectory that is not a valid plan (exit 3)."""
 
 from __future__ import annotations
 
@@ -14,3 +15,18 @@ class InputError(ValueError):
     def __reduce__(self) -> tuple[type[InputError], tuple[str, str]]:
         """Picklable (a worker process's InputError reaches the parent intact)."""
         return (type(self), (self.field, self.expected))
+
+
+class ExportRefused(Exception):
+    """A trajectory that is not a valid plan, exported without asking for it
+    (`export.validity`; the CLI's exit 3, the API's 409): `field` names what is wrong,
+    `reason` says it in one line."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        self.field = field
+        self.reason = reason
+        super().__init__(f"{field}: {reason}")
+
+    def __reduce__(self) -> tuple[type[ExportRefused], tuple[str, str]]:
+        """Picklable (a worker process's refusal reaches the parent intact)."""
+        return (type(self), (self.field, self.reason))

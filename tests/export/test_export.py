@@ -266,6 +266,65 @@ def test_export_bad_input(tmp_path: Path, tle_traj: Any) -> None:
     assert res.exit_code == 2 and "--out" in res.stderr and "Traceback" not in res.output
 
 
+def _with(tmp_path: Path, traj: Path, name: str, **keys: Any) -> Path:
+    data = json.loads(traj.read_text())
+    data.update(keys)
+    p = tmp_path / name
+    p.write_text(json.dumps(data))
+    return p
+
+
+FAILED_CHECKS = {"passed": False, "status": "converged", "checks": [
+    {"name": "truth drift arcs: min range - r_koz [m]", "passed": False, "value": -3.0,
+     "limit": 0.0, "detail": ""}]}
+
+
+@pytest.mark.parametrize(("keys", "field"), [
+    ({"status": "max_iterations"}, "trajectory.status"),
+    ({"status": "infeasible"}, "trajectory.status"),
+    ({"status": "converged", "verification": FAILED_CHECKS}, "trajectory.verification")])
+@pytest.mark.parametrize("fmt", ["oem", "oem-xml", "opm", "csv"])
+def test_a_trajectory_that_is_not_a_valid_plan_is_refused(tmp_path: Path, tle_traj: Any,
+                                                          keys: dict, field: str,
+                                                          fmt: str) -> None:
+    """Not converged or failed verification: exit 3, one line naming the field, nothing
+    written; with --allow-unverified the files say so in their first comment lines."""
+    _, traj = tle_traj
+    bad = _with(tmp_path, traj, "bad.json", **keys)
+    out = tmp_path / "x" / f"t.{fmt}"
+    res = _export(bad, fmt, out)
+    assert res.exit_code == 3, res.output
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {field}: ")
+    assert "--allow-unverified" in lines[0] and not out.parent.exists()
+    res = _export(bad, fmt, out, "--allow-unverified")
+    assert res.exit_code == 0, res.output
+    files = sorted(out.parent.iterdir())
+    assert len(files) == (1 if fmt == "opm" else 2)
+    for f in files:
+        first = f.read_text().splitlines()[:4]
+        want = "# WARNING: NOT A VALID PLAN: " if fmt == "csv" else "WARNING: NOT A VALID PLAN: "
+        assert any(want in ln for ln in first), first
+    if fmt == "csv":  # the table follows the comment line
+        rows = list(csv.DictReader(ln for ln in out.open() if not ln.startswith("#")))
+        assert len(rows) == STEPS + 1
+    else:  # still a message both readers take
+        msg = NdmIo().from_path(out)
+        assert any("NOT A VALID PLAN" in c for c in msg.header.comment)
+        if fmt != "opm":
+            assert len(OrbitEphemerisMessage.open(out).segments) == len(BURNS)
+
+
+def test_a_verified_plan_exports_without_a_warning(tmp_path: Path, tle_traj: Any) -> None:
+    _, traj = tle_traj
+    good = _with(tmp_path, traj, "good.json", status="converged",
+                 verification={**FAILED_CHECKS, "passed": True, "checks": []})
+    out = tmp_path / "t.opm"
+    res = _export(good, "opm", out)
+    assert res.exit_code == 0 and res.stderr == ""
+    assert "NOT A VALID PLAN" not in out.read_text()
+
+
 def test_legacy_scenario_dump_keeps_its_keys() -> None:
     d = dump(default_scenario())
     assert d["epoch_utc"] is None and d["input"] is None and d["eci_frame"] == "GCRF"

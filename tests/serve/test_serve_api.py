@@ -559,6 +559,36 @@ def test_export_bad_input(bad, planned, epoch_traj):
     bad("/api/export", {"format": "json"}, "trajectory")
 
 
+def test_export_refuses_a_trajectory_that_is_not_a_valid_plan(client, planned, epoch_traj):
+    """As the CLI: a trajectory that did not converge or failed verification is a 409
+    naming the field, unless the request asks for it, and then the file says so; the JSON
+    format is the trajectory itself, with its status. The plan's trajectory carries its
+    verification record (what the export reads)."""
+    assert planned["trajectory"]["verification"] == planned["verification"]
+    assert planned["verification"]["passed"] is True
+    failed = {**epoch_traj, "status": "max_iterations"}
+    unverified = {**epoch_traj, "verification": {**planned["verification"], "passed": False}}
+    for traj, field in ((failed, "trajectory.status"), (unverified, "trajectory.verification")):
+        for fmt in ("oem", "oem-xml", "csv", "opm"):
+            r = client.post("/api/export", json={"trajectory": traj, "format": fmt,
+                                                 "samples_per_step": 1})
+            assert r.status_code == 409, r.text
+            data = r.json()
+            assert set(data) == {"field", "error"} and data["field"] == field
+            assert "allow_unverified" in data["error"] and "\n" not in data["error"]
+            r = client.post("/api/export", json={"trajectory": traj, "format": fmt,
+                                                 "samples_per_step": 1,
+                                                 "allow_unverified": True})
+            assert r.status_code == 200, r.text
+            assert "WARNING: NOT A VALID PLAN" in "\n".join(r.text.splitlines()[:4])
+        r = client.post("/api/export", json={"trajectory": traj, "format": "json"})
+        assert r.status_code == 200 and json.loads(r.content) == traj
+    js = client.get("/static/console.js").text  # the page's buttons follow the same rule
+    assert 'const EXPORTABLE_STATUSES = ["converged", "propagated"];' in js
+    from intentguide.export.validity import EXPORTABLE_STATUSES
+    assert EXPORTABLE_STATUSES == ("converged", "propagated")
+
+
 # --- limits, errors, concurrency ------------------------------------------------------------
 def test_body_size_limit():
     from starlette.testclient import TestClient

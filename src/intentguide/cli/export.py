@@ -1,15 +1,18 @@
 """Verb `export`: a trajectory JSON as a standard file (docs/FORMATS.md): CCSDS OEM 3.0
 (`oem`, KVN; `oem-xml`), CSV of the relative RTN states and burns (`csv`), or the
-maneuver plan as a CCSDS OPM 3.0 (`opm`)."""
+maneuver plan as a CCSDS OPM 3.0 (`opm`). A trajectory that is not a valid plan (not
+converged, or failed verification: `export.validity`) is refused with exit 3 unless
+--allow-unverified, and then each file says so in its first comment lines."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import typer
 
 from ..errors import InputError
-from .common import check_out_file, command, console
+from .common import EXIT_NOT_CONVERGED, check_out_file, command, console, read_trajectory
 
 FORMATS = ("oem", "oem-xml", "csv", "opm")
 
@@ -34,32 +37,51 @@ def export_cmd(
                                   "MAN_DELTA_MASS"),
     isp_s: float = typer.Option(220.0, "--isp-s", help="opm: specific impulse, for "
                                 "MAN_DELTA_MASS"),
+    allow_unverified: bool = typer.Option(False, "--allow-unverified", help="export a "
+                                          "trajectory that did not converge or failed "
+                                          "verification; the files then say so in a "
+                                          "comment"),
 ) -> None:
     """Export a trajectory as CCSDS OEM/OPM or CSV (absolute times from the scenario's
-    epoch_utc; OEM/OPM need it)."""
-    from ..export import burns_csv, ephemeris_of, oem_kvn, oem_xml, opm_kvn, relative_csv
-    from ..schemas import read_json, write_bytes_atomic
+    epoch_utc; OEM/OPM need it). A trajectory that did not converge or failed verification
+    is refused (exit 3) unless --allow-unverified."""
+    from ..export import (
+        ExportRefused,
+        burns_csv,
+        ephemeris_of,
+        export_notes,
+        oem_kvn,
+        oem_xml,
+        opm_kvn,
+        relative_csv,
+    )
+    from ..schemas import write_bytes_atomic
 
     if fmt not in FORMATS:
         raise InputError("--format", f"expected one of {', '.join(FORMATS)} (got {fmt!r})")
     if out.is_dir():
         raise InputError("--out", f"{str(out)!r} is a directory, expected a file")
     check_out_file(out)
-    traj = read_json(trajectory, "trajectory")
-    if not isinstance(traj, dict) or traj.get("schema") != "intentguide.trajectory/1":
-        raise InputError("trajectory.schema", "expected intentguide.trajectory/1")
+    traj = read_trajectory(trajectory)
+    try:
+        notes = export_notes(traj, allow_unverified)
+    except ExportRefused as exc:  # read and understood, not a plan: exit 3, nothing written
+        print(f"error: {exc.field}: {exc.reason}; nothing exported (pass --allow-unverified "
+              "to export it anyway, marked in the file)", file=sys.stderr)
+        raise typer.Exit(code=EXIT_NOT_CONVERGED) from None
     files: dict[Path, str] = {}
     if fmt == "csv":
-        files[out] = relative_csv(traj)
-        files[beside(out, "burns", ".csv")] = burns_csv(traj)
+        files[out] = relative_csv(traj, notes)
+        files[beside(out, "burns", ".csv")] = burns_csv(traj, notes)
     else:
         eph = ephemeris_of(traj, samples_per_step)
         if fmt == "opm":
-            files[out] = opm_kvn(eph, mass_kg, isp_s)
+            files[out] = opm_kvn(eph, mass_kg, isp_s, notes)
         else:  # one object per OEM: the deputy in --out, the chief beside it
             write = oem_xml if fmt == "oem-xml" else oem_kvn
-            files[out] = write(eph, "deputy")
-            files[beside(out, "chief", ".oem" if fmt == "oem" else ".xml")] = write(eph, "chief")
+            files[out] = write(eph, "deputy", notes)
+            files[beside(out, "chief", ".oem" if fmt == "oem" else ".xml")] = write(
+                eph, "chief", notes)
     written: list[Path] = []
     for path, text in files.items():  # every file built before the first is written
         try:
@@ -70,5 +92,7 @@ def export_cmd(
             raise InputError("--out", f"cannot write {str(path)!r}: "
                              f"{exc.strerror or exc}") from None
         written.append(path)
+    for note in notes:
+        print(note, file=sys.stderr)
     for path in written:
         console.print(f"wrote {path}", markup=False)

@@ -10,7 +10,7 @@ EARTH.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 from .. import VERSION_STRING
 from ..astro.epochs import Epoch, utc_now_iso
@@ -33,8 +33,10 @@ def _epoch(eph: Ephemeris) -> Epoch:
     return eph.epoch
 
 
-def _comments(eph: Ephemeris) -> list[str]:
-    return [f"{VERSION_STRING}: chief and deputy states of the nonlinear two-body + J2 "
+def _comments(eph: Ephemeris, notes: Sequence[str] = ()) -> list[str]:
+    """The header's comments: `notes` first (export.validity's warnings), then where the
+    states come from."""
+    return [*notes, f"{VERSION_STRING}: chief and deputy states of the nonlinear two-body + J2 "
             f"truth (intentguide.astro.truth), started from {eph.source}",
             f"deputy impulses applied at {len(eph.burns)} nodes; the deputy's segments "
             "break at each burn (post-impulse first state)",
@@ -81,10 +83,11 @@ def _rows(eph: Ephemeris, arc: Arc) -> Iterator[tuple[str, list[str]]]:
         yield text, [f"{v:.9f}" for v in km[:3]] + [f"{v:.12f}" for v in km[3:]]
 
 
-def oem_kvn(eph: Ephemeris, which: str = "deputy") -> str:
-    """The OEM of one object ("chief" or "deputy") in Keyword = Value Notation."""
+def oem_kvn(eph: Ephemeris, which: str = "deputy", notes: Sequence[str] = ()) -> str:
+    """The OEM of one object ("chief" or "deputy") in Keyword = Value Notation; `notes`
+    are the header's first comments."""
     lines = [f"CCSDS_OEM_VERS = {OEM_VERSION}"]
-    lines += [f"COMMENT {c}" for c in _comments(eph)]
+    lines += [f"COMMENT {c}" for c in _comments(eph, notes)]
     lines += [f"CREATION_DATE = {utc_now_iso()}", f"ORIGINATOR = {ORIGINATOR}", ""]
     name, obj_id, arcs = object_arcs(eph, which)
     for arc in arcs:
@@ -96,14 +99,14 @@ def oem_kvn(eph: Ephemeris, which: str = "deputy") -> str:
     return "\n".join(lines)
 
 
-def oem_xml(eph: Ephemeris, which: str = "deputy") -> str:
+def oem_xml(eph: Ephemeris, which: str = "deputy", notes: Sequence[str] = ()) -> str:
     """The OEM of one object ("chief" or "deputy") in NDM/XML 4.0 (unqualified schema, OEM
-    version 3.0)."""
+    version 3.0); `notes` are the header's first comments."""
     root = ET.Element("oem", {"xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
                               "xsi:noNamespaceSchemaLocation": XSD,
                               "id": "CCSDS_OEM_VERS", "version": OEM_VERSION})
     header = ET.SubElement(root, "header")
-    for c in _comments(eph):
+    for c in _comments(eph, notes):
         ET.SubElement(header, "COMMENT").text = c
     ET.SubElement(header, "CREATION_DATE").text = utc_now_iso()
     ET.SubElement(header, "ORIGINATOR").text = ORIGINATOR

@@ -14,6 +14,7 @@ standard) comes from the rocket equation with the stated mass and specific impul
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from .. import VERSION_STRING
 from ..astro.epochs import utc_now_iso
@@ -29,8 +30,9 @@ DEFAULT_MASS_KG = 100.0
 DEFAULT_ISP_S = 220.0  # a hydrazine monopropellant thruster
 
 
-def opm_kvn(eph: Ephemeris, mass_kg: float = DEFAULT_MASS_KG, isp_s: float = DEFAULT_ISP_S
-            ) -> str:
+def opm_kvn(eph: Ephemeris, mass_kg: float = DEFAULT_MASS_KG, isp_s: float = DEFAULT_ISP_S,
+            notes: Sequence[str] = ()) -> str:
+    """The OPM of the deputy (module docstring); `notes` are the header's first comments."""
     if not (math.isfinite(mass_kg) and mass_kg > 0.0):
         raise InputError("mass_kg", f"must be a positive number (got {mass_kg})")
     if not (math.isfinite(isp_s) and isp_s > 0.0):
@@ -40,7 +42,7 @@ def opm_kvn(eph: Ephemeris, mass_kg: float = DEFAULT_MASS_KG, isp_s: float = DEF
     if eph.burns and eph.burns[0].t_s == 0.0:  # the state before the first burn
         s0[3:] -= rtn_basis(eph.chief.states[0]).T @ eph.burns[0].dv_rtn_mps
     km = s0 / M_PER_KM
-    lines = [f"CCSDS_OPM_VERS = {OPM_VERSION}",
+    lines = [f"CCSDS_OPM_VERS = {OPM_VERSION}", *(f"COMMENT {c}" for c in notes),
              f"COMMENT {VERSION_STRING}: deputy state at the epoch (nonlinear truth start, "
              f"from {eph.source}) and the planned impulses",
              f"CREATION_DATE = {utc_now_iso()}", f"ORIGINATOR = {ORIGINATOR}", "",

@@ -5,7 +5,9 @@
 - `/api/health`, `/api/describe`, `/api/plan`, `/api/solve`, `/api/verify`, `/api/safety`,
   `/api/export`
   (interfaces.md, "Command line"); the work is done by `service`, the library's one bridge.
-- Bad input: 422 `{"field", "error"}`; a body over `max_body_bytes`: 413 naming `body`;
+- Bad input: 422 `{"field", "error"}`; an export of a trajectory that is not a valid plan
+  without `allow_unverified`: 409 `{"field", "error"}`; a body over `max_body_bytes`: 413
+  naming `body`;
   more requests waiting than `max_queued`: 503; any other failure: 500 `{"error", "id"}`,
   logged with its traceback under that id, never sent to the client.
 - Plans, solves, verifications and exports run in a process pool of `workers` processes,
@@ -41,7 +43,7 @@ from starlette.staticfiles import StaticFiles
 import intentguide.serve.service as service  # the module (tests patch its functions)
 
 from .. import VERSION_STRING
-from ..errors import InputError
+from ..errors import ExportRefused, InputError
 
 log = logging.getLogger("intentguide.serve")
 
@@ -230,6 +232,12 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         assert isinstance(exc, InputError)
         return JSONResponse({"field": exc.field, "error": exc.expected}, status_code=422)
 
+    async def on_refused(_: Request, exc: Exception) -> Response:
+        assert isinstance(exc, ExportRefused)
+        return JSONResponse({"field": exc.field, "error": f"{exc.reason}; nothing exported "
+                             "(send \"allow_unverified\": true to export it anyway, marked "
+                             "in the file)"}, status_code=409)
+
     async def on_too_large(_: Request, exc: Exception) -> Response:
         limit = console.settings.max_body_bytes
         return JSONResponse({"field": "body", "error": f"larger than the limit of {limit} "
@@ -268,7 +276,7 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         Route("/api/export", export, methods=["POST"]),
     ]
     app = Starlette(routes=routes, lifespan=lifespan, exception_handlers={
-        InputError: on_input_error, BodyTooLarge: on_too_large, Busy: on_busy,
-        Exception: on_internal})
+        InputError: on_input_error, ExportRefused: on_refused, BodyTooLarge: on_too_large,
+        Busy: on_busy, Exception: on_internal})
     app.state.console = console
     return app

@@ -289,6 +289,15 @@ def views_of(traj: dict[str, Any]) -> dict[str, Any]:
     return {"t_s": t.tolist(), "rtn_m": p.tolist(), "waypoint_nodes": waypoint_nodes(traj)}
 
 
+def with_verification(traj: dict[str, Any], report: Any) -> dict[str, Any]:
+    """The trajectory JSON with its verification record, as `plan` writes trajectory.json
+    (what `export` reads to refuse a plan that failed verification); as it is when not
+    verified."""
+    from ..schemas import json_safe
+
+    return traj if report is None else {**traj, "verification": json_safe(report.to_dict())}
+
+
 def _dump(model: Any) -> dict[str, Any]:
     from ..schemas import dump
 
@@ -329,7 +338,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     reasoner, waypointer = _reasoner(rname, seed), _waypointer(wname, seed)  # cached
     res = run_pipeline(sc, intent, reasoner, waypointer, SCPStageSolver(), plan_override,
                        wps_override, verify=verify, search=search, workers=1)
-    traj = res.trajectory.to_json()  # the HTTP answer's JSON, made here only
+    traj = with_verification(res.trajectory.to_json(), res.verification)  # made here only
     t1 = time.perf_counter()
     safety, fan = (solution_safety_of(res.trajectory, mc, seed) if want_safety
                    else (None, None))
@@ -337,8 +346,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     return {"plan": _dump(res.plan), "waypoints": _dump(res.waypoints), "trajectory": traj,
             "candidates": json_safe(_dump(res.decision.candidates_json())),
             "decision": json_safe(decision_of(res.decision)),
-            "verification": (json_safe(res.verification.to_dict())
-                             if res.verification is not None else None),
+            "verification": traj.get("verification"),
             "safety": safety, "views": {**views_of(traj), "drift_fan": fan},
             "stages": {"reasoner": "operator" if plan_override is not None else rname,
                        "waypointer": "operator" if wps_override is not None else wname,
@@ -355,7 +363,7 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     from ..metrics.trajectory import measure
     from ..pipeline import verify_measured
     from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
-    from ..schemas import Plan, Waypoints, json_safe
+    from ..schemas import Plan, Waypoints
     from ..scp.api import solve as scp_solve
 
     t0 = time.perf_counter()
@@ -376,11 +384,10 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
         check_waypoints_alone(sc, wps)
     sol = measure(scp_solve(sc, wps, pl))
     solve_s = time.perf_counter() - t0
-    traj = sol.to_json()  # the HTTP answer's JSON, made here only
+    traj = with_verification(sol.to_json(), verify_measured(sol) if verify else None)
     safety, fan = solution_safety_of(sol, mc, seed) if want_safety else (None, None)
     return {"trajectory": traj, "views": {**views_of(traj), "drift_fan": fan},
-            "verification": (json_safe(verify_measured(sol).to_dict()) if verify
-                             else None),
+            "verification": traj.get("verification"),
             "safety": safety, "mc": mc if want_safety else 0, "seed": seed,
             "solve_s": solve_s, "wall_s": time.perf_counter() - t0}
 
@@ -449,26 +456,27 @@ def _export_json(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
 def _export_oem(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_kvn
 
-    return oem_kvn(ephemeris_of(traj, opts["samples_per_step"]), part)
+    return oem_kvn(ephemeris_of(traj, opts["samples_per_step"]), part, opts["notes"])
 
 
 def _export_oem_xml(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_xml
 
-    return oem_xml(ephemeris_of(traj, opts["samples_per_step"]), part)
+    return oem_xml(ephemeris_of(traj, opts["samples_per_step"]), part, opts["notes"])
 
 
 def _export_csv(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import burns_csv, relative_csv
 
-    return relative_csv(traj) if part == "states" else burns_csv(traj)
+    notes = opts["notes"]
+    return relative_csv(traj, notes) if part == "states" else burns_csv(traj, notes)
 
 
 def _export_opm(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, opm_kvn
 
     return opm_kvn(ephemeris_of(traj, opts["samples_per_step"]), opts["mass_kg"],
-                   opts["isp_s"])
+                   opts["isp_s"], opts["notes"])
 
 
 Writer = Callable[[dict[str, Any], str, dict[str, Any]], str]
@@ -484,6 +492,9 @@ EXPORTERS: dict[str, Exporter] = {
 the CLI's `export --format` (the `export` package) plus the trajectory JSON itself. The
 CLI writes a format's second part beside --out (the chief's OEM, the burns CSV); the API
 answers one file per request, chosen by `part`."""
+AS_IS_FORMATS = ("json",)
+"""Formats written whatever the trajectory's status (the JSON carries its own status and
+verification); the others only for a valid plan or on request (`export.validity`)."""
 
 
 def _positive(body: dict[str, Any], key: str, default: float) -> float:
@@ -495,24 +506,30 @@ def _positive(body: dict[str, Any], key: str, default: float) -> float:
 
 def export(body: dict[str, Any], work_dir: str) -> tuple[bytes, str, str]:
     """(file bytes, media type, file name) of a posted trajectory in `format` (and `part`);
-    OEM and OPM take absolute times from the scenario's epoch_utc (required)."""
+    OEM and OPM take absolute times from the scenario's epoch_utc (required). A trajectory
+    that is not a valid plan raises `export.ExportRefused` unless `allow_unverified`, and
+    is then marked in the file (`export.validity`; the JSON format is written as it is)."""
+    from ..export import export_notes
     from ..export.ephemeris import DEFAULT_SAMPLES_PER_STEP
     from ..export.opm import DEFAULT_ISP_S, DEFAULT_MASS_KG
 
     body = _obj(body, "body")
     _known_keys(body, ("trajectory", "format", "part", "samples_per_step", "mass_kg",
-                       "isp_s"))
+                       "isp_s", "allow_unverified"))
     fmt = _choice(body, "format", "json", EXPORTERS)
     media, parts, suffix, write = EXPORTERS[fmt]
     part = body.get("part", parts[0])
     if not isinstance(part, str) or part not in parts:
         raise InputError("part", f"unknown part {part!r} of {fmt} (expected one of "
                          f"{', '.join(parts)})")
-    opts = {"samples_per_step": _int(body, "samples_per_step", DEFAULT_SAMPLES_PER_STEP, 1,
-                                     MAX_SAMPLES_PER_STEP),
-            "mass_kg": _positive(body, "mass_kg", DEFAULT_MASS_KG),
-            "isp_s": _positive(body, "isp_s", DEFAULT_ISP_S)}
+    opts: dict[str, Any] = {
+        "samples_per_step": _int(body, "samples_per_step", DEFAULT_SAMPLES_PER_STEP, 1,
+                                 MAX_SAMPLES_PER_STEP),
+        "mass_kg": _positive(body, "mass_kg", DEFAULT_MASS_KG),
+        "isp_s": _positive(body, "isp_s", DEFAULT_ISP_S)}
+    allow = _bool(body, "allow_unverified", False)
     traj = trajectory_of(body, Path(work_dir))
+    opts["notes"] = [] if fmt in AS_IS_FORMATS else export_notes(traj, allow)
     name = "trajectory" if part == parts[0] else f"trajectory.{part}"
     return write(traj, part, opts).encode(), media, f"{name}.{suffix}"
 

@@ -15,6 +15,10 @@ const EXPORTS = [["json", "trajectory", "JSON"], ["oem", "deputy", "OEM"],
                  ["csv", "states", "CSV"], ["csv", "burns", "burns CSV"],
                  ["opm", "maneuvers", "OPM"]];
 const NEEDS_EPOCH = ["oem", "oem-xml", "opm"];
+// Exported only for a valid plan (the export package's validity rule; JSON always): a
+// status in EXPORTABLE_STATUSES and no failed verification.
+const EXPORTABLE_STATUSES = ["converged", "propagated"];
+const AS_IS_FORMATS = ["json"];
 
 // The page's one state object (also read by the browser test).
 const state = {
@@ -290,6 +294,10 @@ async function resolve() {
       api("/api/verify", {trajectory: state.trajectory, mc: 0}),
       api("/api/safety", {trajectory: state.trajectory, mc, seed})]);
     Object.assign(state, {verification: v, safety: s.safety, fan: s.drift_fan});
+    // the record an export reads, as the plan's trajectory carries it
+    state.trajectory = {...state.trajectory,
+                        verification: {passed: v.passed, status: v.status, checks: v.checks}};
+    renderExports();
     renderVerification();
     renderSafety();
     renderPlots();
@@ -309,14 +317,29 @@ function renderAll() {
   renderSafety();
   renderPlots();
   renderDomains();
-  const epoch = state.trajectory && state.trajectory.scenario.epoch_utc;
+  renderExports();
+}
+
+// Why the trajectory is not a valid plan to export ("" when it is one).
+function notAPlan(t) {
+  if (!EXPORTABLE_STATUSES.includes(t.status)) return `its status is ${t.status}, not converged`;
+  if (t.verification && t.verification.passed !== true) return "it failed verification";
+  return "";
+}
+
+function renderExports() {
+  const t = state.trajectory;
+  const epoch = t && t.scenario.epoch_utc;
+  const why = t ? notAPlan(t) : "";
   for (const b of document.querySelectorAll("#export-buttons button")) {
     const noEpoch = NEEDS_EPOCH.includes(b.dataset.format) && !epoch;
-    b.disabled = b.dataset.available !== "1" || !state.trajectory || noEpoch;
-    b.title = noEpoch ? "needs the scenario's epoch (UTC): set it and plan again"
+    const refused = !!why && !AS_IS_FORMATS.includes(b.dataset.format);
+    b.disabled = b.dataset.available !== "1" || !t || noEpoch || refused;
+    b.title = refused ? `not a valid plan (${why}): not exported as ${b.textContent}`
+      : noEpoch ? "needs the scenario's epoch (UTC): set it and plan again"
       : `download the trajectory as ${b.textContent}`;
   }
-  $("btn-png").disabled = !state.trajectory;
+  $("btn-png").disabled = !t;
 }
 
 function renderSummary() {
