@@ -20,10 +20,11 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    ValidationInfo,
     field_validator,
 )
 
-from .astro.constants import DT_S, R_E_M
+from .astro.constants import DT_S, MIN_PERIGEE_ALTITUDE_M, R_E_M
 from .errors import InputError
 from .vocab import BEHAVIORS, DOMAINS, METRICS, MISSIONS, STATUSES
 
@@ -55,8 +56,24 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
+MIN_PERIGEE_RADIUS_M = R_E_M + MIN_PERIGEE_ALTITUDE_M
+"""Smallest perigee radius a(1 - e) of a chief orbit [m] (astro.constants)."""
+
+
+def perigee_problem(a_m: float, e: float) -> str | None:
+    """Why the orbit (a, e) cannot be a chief's (its perigee below the minimum altitude),
+    or None when it can."""
+    rp = a_m * (1.0 - e)
+    if rp >= MIN_PERIGEE_RADIUS_M:
+        return None
+    return (f"puts the perigee a(1 - e) = {rp:.7g} m at {(rp - R_E_M) / 1e3:.4g} km altitude, "
+            f"below the minimum perigee altitude {MIN_PERIGEE_ALTITUDE_M / 1e3:g} km above "
+            f"Earth's radius {R_E_M} m")
+
+
 class Chief(_Strict):
-    """Mean Keplerian elements of the chief (target) at t0; angles in degrees."""
+    """Mean Keplerian elements of the chief (target) at t0; angles in degrees. The orbit's
+    perigee lies at least MIN_PERIGEE_ALTITUDE_M above the Earth's radius."""
 
     a_m: Finite = Field(description="semi-major axis [m]")
     e: Finite = Field(description="eccentricity [-]")
@@ -68,15 +85,20 @@ class Chief(_Strict):
     @field_validator("a_m")
     @classmethod
     def _a_above_earth(cls, v: float) -> float:
-        if v <= R_E_M:
-            raise ValueError(f"must exceed Earth's radius {R_E_M} m")
+        if v < MIN_PERIGEE_RADIUS_M:
+            raise ValueError(f"must be at least Earth's radius {R_E_M} m + the minimum "
+                             f"perigee altitude {MIN_PERIGEE_ALTITUDE_M / 1e3:g} km")
         return v
 
     @field_validator("e")
     @classmethod
-    def _e_elliptic(cls, v: float) -> float:
+    def _e_elliptic(cls, v: float, info: ValidationInfo) -> float:
         if not 0.0 <= v < 1.0:
             raise ValueError("must lie in [0, 1)")
+        a = info.data.get("a_m")  # absent when a_m itself was refused
+        problem = perigee_problem(a, v) if a is not None else None
+        if problem is not None:
+            raise ValueError(f"with a_m = {a:.7g} m {problem}")
         return v
 
     @field_validator("i_deg")

@@ -40,6 +40,9 @@ SCENARIO_CASES = [
     ("r_koz_zero", ("r_koz_m", 0.0), "scenario.r_koz_m"),
     ("r_koz_negative", ("r_koz_m", -5.0), "scenario.r_koz_m"),
     ("a_below_earth", ("chief.a_m", 6.0e6), "scenario.chief.a_m"),
+    ("a_below_min_altitude", ("chief.a_m", 6.45e6), "scenario.chief.a_m"),  # 72 km up
+    ("perigee_below_surface", ("chief.e", 0.1), "scenario.chief.e"),  # 314 km below
+    ("perigee_below_min_altitude", ("chief.e", 0.05), "scenario.chief.e"),  # 23 km up
     ("x0_length_5", ("x0_roe_m", [0.0, 180.0, 0.0, 50.0, 0.0]), "scenario.x0_roe_m"),
     ("x0_length_7", ("x0_roe_m", [0.0] * 7), "scenario.x0_roe_m"),
     ("x0_not_number", ("x0_roe_m", [0.0, "far", 0.0, 50.0, 0.0, 50.0]),
@@ -95,6 +98,17 @@ def test_nan_names_the_field(cli, write_json, scenario_dict, out_dir, assert_bad
     path = write_json("nan.scenario.json", _scenario_text("NaN", scenario_dict))
     assert_bad_input(cli("propagate", "--scenario", path, "--out", out_dir / "t.json"),
                      "scenario.chief.e", out_dir)
+
+
+def test_impossible_orbit_is_not_planned(cli, write_json, scenario_dict, out_dir,
+                                        assert_bad_input):
+    """The default chief with e = 0.1 (perigee 314 km below the surface): `plan` refuses
+    it in one line naming the field, before any stage runs."""
+    path = write_json("e01.scenario.json", _set(scenario_dict, "chief.e", 0.1))
+    line = assert_bad_input(cli("plan", "--scenario", path, "--out", out_dir / "p",
+                                "--reasoning", "heuristic", "--waypointer", "heuristic"),
+                            "scenario.chief.e", out_dir)
+    assert "perigee" in line and "100 km" in line
 
 
 def test_missing_scenario_file(cli, tmp_path, out_dir, assert_bad_input):

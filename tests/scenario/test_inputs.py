@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from intentguide.astro.constants import R_E_M
 from intentguide.astro.roe import eci_to_oe, eci_to_rtn_relative
 from intentguide.astro.stm import propagate_linear, rtn_map
 from intentguide.astro.tle import TLE, tle_state
@@ -190,6 +191,75 @@ def test_bad_input_forms_name_the_field(tmp_path: Path, change: dict[str, Any],
     with pytest.raises(InputError) as exc:
         load_scenario(_file(tmp_path, data["chief"], data["deputy"], **extra))
     assert exc.value.field == field
+
+
+def _tle_line2(e: float) -> str:
+    """ISS_L2 with another eccentricity (columns 27-33) and its checksum recomputed."""
+    body = ISS_L2[:26] + f"{round(e * 1e7):07d}" + ISS_L2[33:68]
+    check = sum(int(c) if c.isdigit() else (1 if c == "-" else 0) for c in body) % 10
+    return body + str(check)
+
+
+def _scaled_v(s: np.ndarray, k: float) -> np.ndarray:
+    out = s.copy()
+    out[3:] *= k
+    return out
+
+
+@pytest.mark.parametrize(("form", "field", "needle"), [
+    ("mean e 0.1", "scenario.chief.e", "perigee"),
+    ("mean e 1", "scenario.chief.e", "[0, 1)"),
+    ("mean a 50 km up", "scenario.chief.a_m", "minimum perigee altitude"),
+    ("osculating e 0.06", "scenario.chief.e", "perigee"),
+    ("eci hyperbolic", "scenario.chief.v_mps", "not an elliptic orbit"),
+    ("eci perigee 28 km below", "scenario.chief.v_mps", "perigee"),
+    ("tle e 0.045", "scenario.chief.line2", "perigee"),  # 49 km up: SGP4 takes it
+    ("deputy eci hyperbolic", "scenario.deputy.v_mps", "not an elliptic orbit"),
+])
+def test_impossible_orbits_are_refused_in_every_form(tmp_path: Path, start: Any, form: str,
+                                                     field: str, needle: str) -> None:
+    """A chief whose perigee a(1 - e) lies below Earth's radius plus the minimum altitude
+    (MIN_PERIGEE_ALTITUDE_M), e >= 1 or a hyperbolic state: one InputError naming the
+    field, whichever input form gave the orbit."""
+    c0, d0 = start
+    roe = {"form": "roe", "roe_m": X0}
+    chief: dict[str, Any] = {"form": "mean", **DEFAULT_CHIEF}
+    deputy: dict[str, Any] = roe
+    extra: dict[str, Any] = {"epoch_utc": EPOCH}
+    if form == "mean e 0.1":
+        chief["e"] = 0.1
+    elif form == "mean e 1":
+        chief["e"] = 1.0
+    elif form == "mean a 50 km up":
+        chief.update(a_m=R_E_M + 50e3, e=0.0)
+    elif form == "osculating e 0.06":
+        chief = {**_osc(c0), "e": 0.06}
+    elif form == "eci hyperbolic":
+        chief = _eci(_scaled_v(c0, 1.5))
+    elif form == "eci perigee 28 km below":  # a above the minimum, perigee below it
+        chief = _eci(_scaled_v(c0, 0.985))
+    elif form == "tle e 0.045":
+        chief = {"form": "tle", "line1": ISS_L1, "line2": _tle_line2(0.045)}
+        extra = {}
+    else:
+        chief, deputy = _eci(c0), _eci(_scaled_v(d0, 1.5))
+    with pytest.raises(InputError) as exc:
+        load_scenario(_file(tmp_path, chief, deputy, **extra))
+    assert exc.value.field == field, str(exc.value)
+    assert needle in exc.value.expected and "\n" not in str(exc.value)
+
+
+def test_minimum_perigee_altitude_is_stated_once() -> None:
+    from intentguide.astro.constants import MIN_PERIGEE_ALTITUDE_M
+    from intentguide.schemas import MIN_PERIGEE_RADIUS_M, perigee_problem
+
+    assert MIN_PERIGEE_ALTITUDE_M == 100e3
+    assert MIN_PERIGEE_RADIUS_M == R_E_M + MIN_PERIGEE_ALTITUDE_M
+    a = DEFAULT_CHIEF["a_m"]
+    e_max = 1.0 - MIN_PERIGEE_RADIUS_M / a  # 0.0388 for the default chief
+    assert perigee_problem(a, e_max * (1 - 1e-9)) is None
+    assert perigee_problem(a, e_max * (1 + 1e-6)) is not None
+    assert perigee_problem(a, 0.1) is not None
 
 
 def test_resolved_scenario_reloads_unchanged(tmp_path: Path) -> None:

@@ -27,7 +27,7 @@ import numpy as np
 from pydantic import Field
 
 from ..astro.constants import DT_S as DEFAULT_DT_S
-from ..astro.constants import R_E_M
+from ..astro.constants import MU_M3PS2, R_E_M
 from ..astro.conversions import mean_to_eci, osculating_to_mean, rtn_to_eci_relative
 from ..astro.elements import KeplerElements
 from ..astro.epochs import Epoch, EpochError
@@ -44,6 +44,7 @@ from ..schemas import (
     _Strict,
     default_scenario,
     parse_model,
+    perigee_problem,
     read_json,
 )
 from .missions import DEFAULT_PERIOD_S
@@ -135,17 +136,34 @@ def _epoch(text: str | None) -> Epoch | None:
         raise InputError("scenario.epoch_utc", str(exc)) from None
 
 
-def _bound_orbit(state: np.ndarray, prefix: str) -> None:
+def _bound_orbit(state: np.ndarray, prefix: str, orbit_field: str | None = None) -> None:
     """A state that is not an orbit above the Earth: name the field (a km/m mix-up is
-    the usual cause)."""
+    the usual cause). An elliptic orbit whose perigee lies below the minimum altitude
+    (schemas.perigee_problem) is refused too, naming `orbit_field` (default: the
+    velocity)."""
     r = float(np.linalg.norm(state[:3]))
     if r <= R_E_M:
         raise InputError(f"{prefix}.r_m", f"|r| = {r:.6g} m is inside the Earth (metres "
                          "are expected, not km)")
-    a, e = eci_to_oe(state)[:2]
+    field = orbit_field or f"{prefix}.v_mps"
+    a, e = _a_e(state)
     if not (a > R_E_M and 0.0 <= e < 1.0):
-        raise InputError(f"{prefix}.v_mps", f"the state is not an elliptic orbit above the "
-                         f"Earth (a = {a:.6g} m, e = {e:.4g}; m/s are expected, not km/s)")
+        raise InputError(field, f"the state is not an elliptic orbit above the Earth (a = "
+                         f"{a:.6g} m, e = {e:.4g}; m/s are expected, not km/s)")
+    problem = perigee_problem(a, e)
+    if problem is not None:
+        raise InputError(field, f"the state's orbit (a = {a:.7g} m, e = {e:.4g}) {problem}")
+
+
+def _a_e(state: np.ndarray) -> tuple[float, float]:
+    """Semi-major axis [m] (negative for a hyperbola) and eccentricity of an ECI state, from
+    the energy and the eccentricity vector (valid for every conic)."""
+    r, v = state[:3], state[3:]
+    rn = float(np.linalg.norm(r))
+    energy = 0.5 * float(v @ v) - MU_M3PS2 / rn
+    a = -MU_M3PS2 / (2.0 * energy) if energy != 0.0 else math.inf
+    e_vec = ((float(v @ v) - MU_M3PS2 / rn) * r - float(r @ v) * v) / MU_M3PS2
+    return a, float(np.linalg.norm(e_vec))
 
 
 def _chief_start(chief: Any, epoch: Epoch | None, frame: str) -> tuple[np.ndarray | None,
@@ -171,7 +189,7 @@ def _chief_start(chief: Any, epoch: Epoch | None, frame: str) -> tuple[np.ndarra
     except TLEError as exc:
         field = "scenario.epoch_utc" if exc.field == "epoch_utc" else f"scenario.chief.{exc.field}"
         raise InputError(field, str(exc)) from None
-    _bound_orbit(state, "scenario.chief")
+    _bound_orbit(state, "scenario.chief", "scenario.chief.line2")  # e and n are in line 2
     return None, state
 
 
