@@ -9,11 +9,12 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "intentguide"
-# Lowest first (style.md). errors, vocab, seeds and gitinfo (the code version) are the base;
+# Lowest first (style.md). errors, vocab, seeds, gitinfo (the code version) and limits (the
+# resource limits of the front ends) are the base;
 # schemas (the file formats) check against astro's constants; plotting draws trajectories
 # and their metrics; export and serve are front ends beside the CLI.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "vocab", "seeds", "gitinfo"), ("astro",), ("schemas",), ("scenario",),
+    ("errors", "vocab", "seeds", "gitinfo", "limits"), ("astro",), ("schemas",), ("scenario",),
     ("safety",), ("scp",), ("metrics",), ("plotting",),
     ("data",), ("learning",), ("pipeline",), ("eval",), ("export", "serve", "cli"),
 )

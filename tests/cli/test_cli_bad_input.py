@@ -280,6 +280,16 @@ def test_unwritable_folder(cli, out_dir, assert_bad_input, monkeypatch):
     (["plan", "--scenario", "default", "--mc", "-1"], "--mc"),
     (["plan", "--scenario", "default", "--drift-orbits", "two"], "Invalid value"),
     (["verify", "TRAJ", "--mc", "-5"], "--mc"),
+    # resource limits (intentguide.limits, the API's too): exit 2 before any work
+    (["plan", "--scenario", "default", "--mc", "100000000"], "--mc"),
+    (["verify", "TRAJ", "--mc", "100000000"], "--mc"),
+    (["plan", "--scenario", "default", "--search", "1000"], "--search"),
+    (["plan", "--scenario", "default", "--workers", "500"], "--workers"),
+    (["export", "TRAJ", "--format", "oem", "--samples-per-step", "1000000"],
+     "--samples-per-step"),
+    (["datagen", "--count", "2", "--workers", "500"], "--workers"),
+    (["evaluate", "e2e", "--cases", "2", "--workers", "500"], "--workers"),
+    (["evaluate", "generalisation", "--cases", "2", "--search", "1000"], "--search"),
 ])
 def test_bad_sizes_and_flags(cli, out_dir, assert_bad_input, a_trajectory, args, field):
     args = [str(a_trajectory) if a == "TRAJ" else a for a in args]
@@ -289,6 +299,29 @@ def test_bad_sizes_and_flags(cli, out_dir, assert_bad_input, a_trajectory, args,
         return
     line = assert_bad_input(res, field, out_dir)
     assert "got" in line
+
+
+def test_resource_limits_are_one_constant_each(cli):
+    """The CLI and the API bound the same resources by the same constants, stated in the
+    CLI's help."""
+    from intentguide import limits
+    from intentguide.serve import service
+
+    assert (service.MAX_SEARCH, service.MAX_MC, service.MAX_SAMPLES_PER_STEP) == (
+        limits.MAX_SEARCH, limits.MAX_MC, limits.MAX_SAMPLES_PER_STEP)
+    plan_help = " ".join(cli("plan", "--help").stdout.split())
+    assert f"at most {limits.MAX_SEARCH}" in plan_help
+    assert f"at most {limits.MAX_MC}" in plan_help
+    assert f"at most {limits.MAX_WORKERS}" in plan_help
+    assert f"at most {limits.MAX_MC}" in " ".join(cli("verify", "--help").stdout.split())
+    assert f"at most {limits.MAX_SAMPLES_PER_STEP}" in " ".join(
+        cli("export", "--help").stdout.split())
+    for verb, flag, limit in (("plan", "--search", limits.MAX_SEARCH),
+                              ("plan", "--mc", limits.MAX_MC),
+                              ("plan", "--workers", limits.MAX_WORKERS)):
+        res = cli(verb, "--scenario", "default", "--out", "/nonexistent-dir/o", flag,
+                  str(limit + 1))
+        assert res.exit_code == 2 and f"at most {limit:,}" in res.stderr
 
 
 def test_steps_limit_is_in_the_help(cli):

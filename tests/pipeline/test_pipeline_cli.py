@@ -192,6 +192,26 @@ def test_plan_bad_input(tmp_path, files, args, field, words):
     assert words in line
 
 
+def test_search_clipped_to_the_admissible_answers_says_so(tmp_path):
+    """dt_s = 3 h leaves the default scenario four admissible (sequence, N) answers:
+    --search 16 evaluates the four and prints one line saying so."""
+    sc = dump(default_scenario())
+    sc["dt_s"] = 10800.0
+    path = _write(tmp_path / "sc.json", sc)
+    out = tmp_path / "out"
+    res = _cli("plan", "--scenario", path, "--out", out, "--reasoning", "heuristic",
+               "--waypointer", "heuristic", "--search", 16, "--mc", 0, "--no-verify")
+    assert res.exit_code in (0, 3), res.stderr
+    notes = [ln for ln in res.stderr.splitlines() if ln.startswith("note: --search")]
+    assert notes == ["note: --search 16 clipped to 4: the reasoner found 4 distinct "
+                     "admissible plans"]
+    assert len(json.loads((out / "candidates.json").read_text())["candidates"]) == 4
+    res = _cli("plan", "--scenario", path, "--out", tmp_path / "one", "--reasoning",
+               "heuristic", "--waypointer", "heuristic", "--search", 4, "--mc", 0,
+               "--no-verify")
+    assert "note:" not in res.stderr
+
+
 def test_plan_needs_an_intent(tmp_path, files):
     out = tmp_path / "out"
     line = _bad(_cli("plan", "--scenario", files["no_intent"], "--out", out), "--intent", out)

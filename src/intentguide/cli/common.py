@@ -222,12 +222,19 @@ def check_out_dir(path: Path, flag: str = "--out") -> None:
     _probe_writable(base, path, flag)
 
 
-def check_size(flag: str, value: int, limit: int, what: str) -> None:
-    """InputError unless 1 <= value <= limit (a documented size limit)."""
-    if value < 1:
-        raise InputError(flag, f"must be a positive integer (got {value})")
+def check_size(flag: str, value: int, limit: int, what: str, zero_ok: bool = False) -> None:
+    """InputError unless 1 (0 with zero_ok) <= value <= limit (a documented size limit,
+    `limits`)."""
+    positive(flag, value, zero_ok)
     if value > limit:
         raise InputError(flag, f"at most {limit:,} {what} (got {value:,})")
+
+
+def check_workers(workers: int) -> None:
+    """`--workers` in [1, limits.MAX_WORKERS]."""
+    from ..limits import MAX_WORKERS
+
+    check_size("--workers", workers, MAX_WORKERS, "worker processes")
 
 
 def with_drift_orbits(scenario: Any, drift_orbits: float | None) -> Any:

@@ -10,8 +10,10 @@ from typing import Any
 
 import typer
 
+from ..limits import MAX_WORKERS
 from .common import (
     check_out_dir,
+    check_workers,
     command,
     console,
     err_console,
@@ -132,8 +134,8 @@ def datagen_cmd(
     positive("--seed", seed, zero_ok=True)
     positive("--shard-size", shard_size)
     check_out_dir(out)
-    w = _cpus() if workers is None else workers
-    positive("--workers", w)
+    w = min(_cpus(), MAX_WORKERS) if workers is None else workers
+    check_workers(w)
     check_backend(backend, address, w)
     scp = mission_and_scp(mission, max_iterations)
     from ..scenario.sampling import check_distribution

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from .common import case_progress, console
+from .common import case_progress, check_workers, console
 from .evaluate import evaluate_command
 
 
@@ -34,6 +34,7 @@ def evaluate_e2e_cmd(
     exhaustive ceiling, the oracle and random rows over independently sampled inputs."""
     from ..eval.e2e import evaluate_e2e, markdown
 
+    check_workers(workers)
     t0 = time.perf_counter()
     progress = case_progress("e2e")
 

@@ -12,7 +12,15 @@ from pathlib import Path
 import typer
 
 from ..errors import InputError
-from .common import EXIT_NOT_CONVERGED, check_out_file, command, console, read_trajectory
+from ..limits import MAX_SAMPLES_PER_STEP
+from .common import (
+    EXIT_NOT_CONVERGED,
+    check_out_file,
+    check_size,
+    command,
+    console,
+    read_trajectory,
+)
 
 FORMATS = ("oem", "oem-xml", "csv", "opm")
 
@@ -32,7 +40,8 @@ def export_cmd(
                             "states + NAME.burns.csv) | opm (maneuvers)"),
     out: Path = typer.Option(..., "--out", help="file to write"),
     samples_per_step: int = typer.Option(10, "--samples-per-step", help="oem: states per "
-                                         "step between nodes (dense along the arcs)"),
+                                         "step between nodes (dense along the arcs), at "
+                                         f"most {MAX_SAMPLES_PER_STEP}"),
     mass_kg: float = typer.Option(100.0, "--mass-kg", help="opm: deputy wet mass, for "
                                   "MAN_DELTA_MASS"),
     isp_s: float = typer.Option(220.0, "--isp-s", help="opm: specific impulse, for "
@@ -62,6 +71,8 @@ def export_cmd(
     if out.is_dir():
         raise InputError("--out", f"{str(out)!r} is a directory, expected a file")
     check_out_file(out)
+    check_size("--samples-per-step", samples_per_step, MAX_SAMPLES_PER_STEP,
+               "states per step")
     traj = read_trajectory(trajectory)
     try:
         notes = export_notes(traj, allow_unverified)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from .common import case_progress, console
+from .common import case_progress, check_size, check_workers, console
 from .evaluate import evaluate_command
 
 
@@ -44,6 +44,10 @@ def evaluate_generalisation_cmd(
                          f"{', '.join(ROWS)})")
     if shard_cases < 1:
         raise InputError("--shard-cases", f"must be a positive integer (got {shard_cases})")
+    from ..limits import MAX_SEARCH
+
+    check_size("--search", search, MAX_SEARCH, "proposals")
+    check_workers(workers)
     res = evaluate_generalisation(cases, seed, out, rows=names, search=search,
                                   workers=workers, backend=backend, shard_cases=shard_cases,
                                   force=force, progress=progress)

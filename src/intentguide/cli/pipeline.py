@@ -13,9 +13,17 @@ from typing import Any
 import typer
 
 from ..errors import InputError
+from ..limits import MAX_MC, MAX_SEARCH, MAX_WORKERS
 from ..safety.draws import MC_DRAWS_PLAN
 from ..vocab import BEHAVIOR_IDS
-from .common import EXIT_CODES_HELP, command, console, with_drift_orbits
+from .common import (
+    EXIT_CODES_HELP,
+    check_size,
+    check_workers,
+    command,
+    console,
+    with_drift_orbits,
+)
 
 
 def _fmt(v: Any, spec: str = ".4g") -> str:
@@ -145,6 +153,20 @@ def clear_run_files(out: Path) -> None:
             p.unlink()
 
 
+def search_note(search: int, result: Any) -> str | None:
+    """The line printed when --search K asked for more proposals than the scenario has
+    admissible answers (the decision stage evaluated them all); None otherwise."""
+    if result.plan_source != "reasoner" or result.waypoints_source != "waypointer":
+        return None  # an override: the one candidate, no search
+    n = len(result.decision.proposals)
+    if n >= search:
+        return None
+    answers = result.decision.answers
+    what = (f"the scenario has {answers} admissible answers" if answers is not None
+            else f"the reasoner found {n} distinct admissible plans")
+    return f"note: --search {search} clipped to {n}: {what}"
+
+
 def plan_exit_code(result: Any) -> int:
     """0 converged and (where run) verified, else 3 (interfaces.md "Exit codes")."""
     from .common import EXIT_NOT_CONVERGED, EXIT_OK
@@ -180,17 +202,19 @@ def plan_cmd(
                               "trajectory.html"),
     verify: bool = typer.Option(True, "--verify/--no-verify",
                                 help="independent verification of the trajectory"),
-    search: int = typer.Option(DEFAULT_SEARCH, "--search", help="proposals evaluated; the "
-                               "strict lexicographic best for the intent is chosen (1 = the "
-                               "paper's single answer; not used with --behaviors, --plan or "
-                               "--waypoints)"),
-    workers: int = typer.Option(1, "--workers", help="processes evaluating the proposals"),
+    search: int = typer.Option(DEFAULT_SEARCH, "--search", help="proposals evaluated, at most "
+                               f"{MAX_SEARCH}; the strict lexicographic best for the intent "
+                               "is chosen (1 = the paper's single answer; not used with "
+                               "--behaviors, --plan or --waypoints)"),
+    workers: int = typer.Option(1, "--workers", help="processes evaluating the proposals, "
+                                f"at most {MAX_WORKERS}"),
     drift_orbits: float | None = typer.Option(None, "--drift-orbits", help="passive-safety "
                                               "horizon H [chief orbits] of free drift after "
                                               "every burn, in (0, 10] (default: the "
                                               "scenario's, 1)"),
     mc: int = typer.Option(MC_DRAWS_PLAN, "--mc", help="Monte Carlo draws per burn of the "
-                           "navigation and execution errors in safety.json (0 = none)"),
+                           "navigation and execution errors in safety.json (0 = none, at "
+                           f"most {MAX_MC})"),
 ) -> None:
     """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,
     trajectory.json, candidates.json, safety.json, safety.png, trajectory.png and run.json
@@ -217,12 +241,9 @@ def plan_cmd(
     prio = parse_intent(intent, sc)
     if seed < 0:
         raise InputError("--seed", f"must be a non-negative integer (got {seed})")
-    if search < 1:
-        raise InputError("--search", f"must be a positive integer (got {search})")
-    if workers < 1:
-        raise InputError("--workers", f"must be a positive integer (got {workers})")
-    if mc < 0:
-        raise InputError("--mc", f"must be a non-negative integer (got {mc})")
+    check_size("--search", search, MAX_SEARCH, "proposals")
+    check_workers(workers)
+    check_size("--mc", mc, MAX_MC, "draws per burn", zero_ok=True)
     reasoner = make_reasoner(reasoning, seed)
     wpt = make_waypointer(waypointer, seed)
     if behaviors is not None and plan is not None:
@@ -290,6 +311,9 @@ def plan_cmd(
                            if wps_override is None else None)}))
     _print_summary(rows)
     _print_candidates(result.decision)
+    note = search_note(search, result)
+    if note is not None:
+        print(note, file=sys.stderr)
     for line in result.ood_warnings():  # features outside the learned stages' training
         print(line, file=sys.stderr)
     for p in files.values():

@@ -13,7 +13,7 @@ import typer
 
 from ..errors import InputError
 from ..vocab import STATUSES
-from .common import check_out_dir, command, console, mission_and_scp, positive
+from .common import check_out_dir, check_workers, command, console, mission_and_scp, positive
 from .evaluate import evaluate_command
 
 _EVERY_S = 20.0
@@ -94,6 +94,7 @@ def reasoning_data_cmd(
     check_out_dir(out)
     positive("--seed", seed, zero_ok=True)
     positive("--shard-size", shard_size)
+    check_workers(workers)
     check_backend(backend, address, workers)
     if waypointer not in ("neural", "heuristic"):
         raise InputError("--waypointer", f"expected neural or heuristic, got {waypointer!r}")

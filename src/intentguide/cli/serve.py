@@ -8,9 +8,9 @@ import socket
 import typer
 
 from ..errors import InputError
-from .common import command, console, positive
+from ..limits import MAX_WORKERS
+from .common import check_size, command, console
 
-MAX_WORKERS = 64
 LOCAL_NAMES = ("localhost",)
 
 
@@ -59,9 +59,7 @@ def serve_cmd(
                          "authentication: pass --allow-remote to expose it")
     if not 1 <= port <= 65535:
         raise InputError("--port", f"expected 1 to 65535 (got {port})")
-    positive("--workers", workers)
-    if workers > MAX_WORKERS:
-        raise InputError("--workers", f"expected at most {MAX_WORKERS} (got {workers})")
+    check_size("--workers", workers, MAX_WORKERS, "worker processes")
     check_bindable(host, port)
     import uvicorn
 

@@ -10,11 +10,13 @@ from pathlib import Path
 import typer
 
 from ..errors import InputError
+from ..limits import MAX_MC
 from ..safety.draws import MC_DRAWS_VERIFY
 from .common import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
     check_out_dir,
+    check_size,
     command,
     console,
     fmt_value,
@@ -29,7 +31,7 @@ VERIFY_EXIT_HELP = ("Exit codes: 0 every check passed; 3 a check failed (the tra
 def verify_cmd(
     trajectory: Path = typer.Argument(..., help="trajectory JSON file"),
     mc: int = typer.Option(MC_DRAWS_VERIFY, "--mc", help="Monte Carlo draws per burn of the "
-                           "navigation and execution errors (0 = none)"),
+                           f"navigation and execution errors (0 = none, at most {MAX_MC})"),
     seed: int = typer.Option(0, "--seed", help="seed of the Monte Carlo draws"),
     out: Path | None = typer.Option(None, "--out", help="folder to write the safety report "
                                     "into (safety.json, safety.png)"),
@@ -38,8 +40,7 @@ def verify_cmd(
     """Independent checks of a trajectory file and its passive safety (the free drift
     after every burn over the scenario's horizon, in the linear model and the nonlinear
     truth, with Monte Carlo); exit 0 if all pass, 3 otherwise."""
-    if mc < 0:
-        raise InputError("--mc", f"must be a non-negative integer (got {mc})")
+    check_size("--mc", mc, MAX_MC, "draws per burn", zero_ok=True)
     if seed < 0:
         raise InputError("--seed", f"must be a non-negative integer (got {seed})")
     if out is not None:

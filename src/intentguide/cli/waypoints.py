@@ -9,7 +9,7 @@ from typing import Any
 import typer
 
 from ..errors import InputError
-from .common import check_out_dir, command, console, err_console
+from .common import check_out_dir, check_workers, command, console, err_console
 from .evaluate import evaluate_command
 
 _LOG_EVERY_EPOCHS = 10
@@ -129,6 +129,7 @@ def evaluate_waypoints_cmd(
     from ..eval.waypoints import LEARNED, evaluate_waypoints
 
     check_out_dir(out)
+    check_workers(workers)
     dirs = None
     if models_dir is not None:
         if not models_dir.is_dir():

@@ -22,24 +22,18 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
+from ..limits import MAX_MC, MAX_SAMPLES_PER_STEP, MAX_SEARCH
 
 if TYPE_CHECKING:  # the solver stack is imported by the handlers that solve
     from ..metrics.trajectory import MeasuredSolution
 
 DEFAULT_STAGE = "neural"
-MAX_SEARCH = 16
-"""Largest `search` K of one /api/plan request (the decision stage evaluates K plans in the
-request's worker: about 1.1 s for K = 8 at load 2; docs/BENCHMARKS.md, "Decision latency")."""
-MAX_MC = 5000
-"""Largest Monte Carlo count of one /api/verify or safety request (bounds its CPU time)."""
 MAX_SEED = 2**32 - 1
 FAN_STRIDE = 4
 """Every FAN_STRIDE-th drift sample of the safety report's arcs goes to the page's drift
 fan (the report samples 240 per orbit; 60 draw the same curve)."""
 FAN_DECIMALS = 3
 """Rounding [mm] of the drift fan's positions (a smaller answer; plotted, not computed on)."""
-MAX_SAMPLES_PER_STEP = 100
-"""Largest `samples_per_step` of one OEM export (bounds the truth propagation's output)."""
 
 
 # --- small checked readers of body fields -------------------------------------------------

@@ -1,0 +1,17 @@
+"""Resource limits of one request, the same for the command line and the console's API
+(docs/FORMATS.md, "Limits"): each bounds the CPU time or memory a single command or
+request can ask for. A value beyond its limit is bad input naming the flag or key."""
+
+from __future__ import annotations
+
+MAX_SEARCH = 16
+"""Largest `plan --search` / `search` K: the decision stage evaluates K plans (about 1.1 s
+for K = 8 at load 2; docs/BENCHMARKS.md, "Decision latency")."""
+MAX_MC = 5000
+"""Largest Monte Carlo draws per burn of `plan --mc`, `verify --mc` and the API's `mc`
+(bounds the safety report's CPU time and memory)."""
+MAX_SAMPLES_PER_STEP = 100
+"""Largest `export --samples-per-step` / `samples_per_step` (bounds the truth
+propagation's output: 100 states per 900 s step)."""
+MAX_WORKERS = 64
+"""Largest `--workers` of every command (processes started at once)."""
