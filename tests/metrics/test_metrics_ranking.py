@@ -100,3 +100,48 @@ def test_lexicographic_best_properties(cs, intent):
     assert chosen["status"] == "converged"
     assert not any(beats(c, chosen, intent[0]) for c in ok)  # nobody beats it on the top metric
     assert win_flags(chosen, [c for c in cs if c is not chosen], intent)[0] in (True, False)
+
+
+# --- strict selection: ties at float noise ------------------------------------------------
+def _obs_cand(fuel: float, safety: float) -> dict:
+    c = cand(fuel=fuel, safety=safety)
+    c["metrics"]["observation_steps"] = 12
+    return c
+
+
+NOISE_MARGINS = (20.551065901942636, 20.55106590194263)
+"""The same start-state margin computed along two plans: 6e-15 m apart."""
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_margins_equal_at_float_noise_are_a_tie_decided_by_fuel(flip):
+    """The hold-out case: safety margin first, fuel second. The margins differ in their
+    last bits only, so fuel decides: 0.1007 m/s, not 0.1016 m/s (strict `==` took the
+    first margin as larger and chose 0.1016)."""
+    from intentguide.metrics.selection import TIE_REL, strict_best, strict_order, tied
+
+    assert NOISE_MARGINS[0] > NOISE_MARGINS[1] and tied(*NOISE_MARGINS)
+    cands = [_obs_cand(0.1016, NOISE_MARGINS[0]), _obs_cand(0.1007, NOISE_MARGINS[1])]
+    if flip:
+        cands.reverse()
+    intent = ["safety_margin", "fuel", "time", "observation"]
+    best = strict_best(cands, intent)
+    assert cands[best]["metrics"]["fuel_mps"] == 0.1007
+    assert [cands[i]["metrics"]["fuel_mps"] for i in strict_order(cands, intent)] == [
+        0.1007, 0.1016]
+    # beyond the relative tolerance the margin still decides
+    wider = NOISE_MARGINS[1] * (1 + 10 * TIE_REL)
+    cands = [_obs_cand(0.1016, wider), _obs_cand(0.1007, NOISE_MARGINS[1])]
+    assert not tied(wider, NOISE_MARGINS[1])
+    assert strict_best(cands, intent) == 0
+
+
+def test_tie_rule():
+    import math
+
+    from intentguide.metrics.selection import TIE_REL, tied
+
+    assert TIE_REL == 1e-9
+    assert tied(1.0, 1.0 + 0.5e-9) and not tied(1.0, 1.0 + 2e-9)
+    assert tied(-math.inf, -math.inf) and not tied(-math.inf, -1e300)
+    assert not tied(0.0, 1e-300)  # relative: zero ties only with zero

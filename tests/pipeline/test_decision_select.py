@@ -161,6 +161,23 @@ def test_the_checker_catches_false_claims():
     assert check_reason(reason, cands, other, intent) != []
 
 
+def test_a_tie_at_float_noise_reads_the_same_and_checks_true():
+    """Margins 6e-15 m apart are the same margin: the chosen plan (less fuel) is compared
+    as "the same as the next plan" on margin, and the checker agrees on the next plan."""
+    base = {"time_s": 36000.0, "observation": -40.0, "observation_steps": 12,
+            "reward": 0.0, "reward_lambda": 100.0}
+    cands = [{"status": "converged", "metrics": {**base, "fuel_mps": 0.1016,
+                                                 "safety_margin_m": 20.551065901942636}},
+             {"status": "converged", "metrics": {**base, "fuel_mps": 0.1007,
+                                                 "safety_margin_m": 20.55106590194263}}]
+    intent = ["safety_margin", "fuel", "time", "observation"]
+    assert strict_best(cands, intent) == 1
+    reason = explain(cands, 1, intent)
+    assert "m of margin, the same as the next plan" in reason
+    assert "0.0009 m/s less than the next plan" in reason
+    assert check_reason(reason, cands, 1, intent) == []
+
+
 def test_typed_outcomes_select_and_explain_as_their_records():
     """The decision stage selects on typed outcomes (`selection.Outcome`: status, metrics,
     diagnosis, max_violation); each choice, best attempt and reason equals the one made on

@@ -3,6 +3,10 @@ reasoning labels, `learning.reasoning.annotate`) (interfaces.md, "Metrics": a pl
 wins a metric when it beats every other converged plan on it, strict comparison, no
 tolerance; the tolerance reading of `metrics.ranking` is the tables' second reading).
 
+Ties at float noise: metric values equal to within a relative TIE_REL (`tied`) are equal,
+and the next metric of the intent decides (the same quantity computed along two plans,
+e.g. the margin of a shared start state, differs in its last bits).
+
 Two readings of the observation metric R_o (interfaces.md, "Metrics"):
 - "paper": R_o as the paper writes it, higher is better, 0 when no node enters the
   observation sphere: a plan that never observes scores the best possible value;
@@ -44,6 +48,13 @@ class Outcome(Protocol):
 
 
 OBSERVATION_READINGS = ("operator", "paper")
+TIE_REL = 1e-9
+"""Relative difference within which two values of a metric are a tie (module docstring)."""
+
+
+def tied(a: float, b: float) -> bool:
+    """a and b equal to within a relative TIE_REL (equal infinities too)."""
+    return a == b or math.isclose(a, b, rel_tol=TIE_REL, abs_tol=0.0)
 
 
 def oriented(metrics: Mapping[str, Any], metric: str, observation: str = "operator"
@@ -66,15 +77,38 @@ Candidate = Outcome | Mapping[str, Any]
 
 def strict_best(candidates: Sequence[Candidate], intent: Sequence[str],
                 observation: str = "operator", exclude: int | None = None) -> int | None:
-    """Index of the strict lexicographic best converged candidate, ties after every
-    metric to the lowest index; None if none converged. `exclude`: an index left out (the
-    runner-up is the best without the chosen)."""
+    """Index of the strict lexicographic best converged candidate (values `tied` on a
+    metric are decided by the next one), ties after every metric to the lowest index;
+    None if none converged. `exclude`: an index left out (the runner-up is the best
+    without the chosen)."""
     if sorted(intent) != sorted(METRICS):
         raise InputError("intent", f"expected a permutation of {', '.join(METRICS)}")
     alive = [i for i, c in enumerate(candidates) if converged(c) and i != exclude]
+    return _best(candidates, alive, intent, observation)
+
+
+def _best(candidates: Sequence[Candidate], alive: list[int], intent: Sequence[str],
+          observation: str) -> int | None:
     for m in intent:
         if len(alive) <= 1:
             break
-        best = max(oriented(metrics_of(candidates[i]), m, observation) for i in alive)
-        alive = [i for i in alive if oriented(metrics_of(candidates[i]), m, observation) == best]
+        value = {i: oriented(metrics_of(candidates[i]), m, observation) for i in alive}
+        best = max(value.values())
+        alive = [i for i in alive if tied(value[i], best)]
     return alive[0] if alive else None
+
+
+def strict_order(candidates: Sequence[Candidate], intent: Sequence[str],
+                 observation: str = "operator") -> list[int]:
+    """The converged candidates' indices in selection order: the strict_best, then the
+    strict_best of the rest, and so on."""
+    if sorted(intent) != sorted(METRICS):
+        raise InputError("intent", f"expected a permutation of {', '.join(METRICS)}")
+    rest = [i for i, c in enumerate(candidates) if converged(c)]
+    out = []
+    while rest:
+        i = _best(candidates, rest, intent, observation)
+        assert i is not None
+        out.append(i)
+        rest.remove(i)
+    return out

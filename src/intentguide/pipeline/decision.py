@@ -38,7 +38,7 @@ from ..schemas import CANDIDATES_SCHEMA, Candidates, Plan, Scenario
 from ..seeds import REASONER_STAGE
 from .explain import explain
 from .overrides import check_plan_override, check_waypoints_override
-from .selection import Outcome, best_attempt, oriented, strict_best
+from .selection import Outcome, best_attempt, strict_best, strict_order
 from .stages import HeuristicReasoner, Solver, Waypointer, stage_rng
 
 OutcomeT = TypeVar("OutcomeT", bound=Outcome)
@@ -246,13 +246,14 @@ class Decision(Generic[OutcomeT]):
 
     def display_order(self) -> list[int]:
         """Indices of the candidates for a table (the CLI's and the console's): the chosen
-        first, then the converged in the strict lexicographic order of the intent, then
-        the non-converged by rank."""
+        first, then the converged in the strict lexicographic order of the intent (ties at
+        float noise decided by the next metric, `selection.strict_order`), then the
+        non-converged by rank."""
         cands = self.candidates()
-        conv = [i for i, c in enumerate(cands) if c["status"] == "converged" and c["metrics"]]
-        order = sorted(conv, key=lambda i: (i != self.chosen, tuple(
-            -oriented(cands[i]["metrics"], m) for m in self.intent), i))
-        return order + [i for i in range(len(cands)) if i not in conv]
+        order = strict_order(cands, self.intent)
+        if self.chosen in order:
+            order = [self.chosen] + [i for i in order if i != self.chosen]
+        return order + [i for i in range(len(cands)) if i not in order]
 
     def candidates_json(self) -> Candidates:
         return Candidates.model_validate({"schema": CANDIDATES_SCHEMA, "intent": self.intent,

@@ -9,24 +9,25 @@ candidates, `selection`, operator reading of observation), e.g.
   than the next plan."
 
 Numbers are printed with VALUE_DIGITS significant digits (differences DIFF_DIGITS; times
-in whole seconds, a multiple of dt); a difference of exactly zero reads "the same as the
-next plan".
+in whole seconds, a multiple of dt); values tied to within the selection's relative
+tolerance (`selection.tied`: float noise) read "the same as the next plan".
 
 `check_reason` parses such a sentence back and recomputes every claim from the candidates'
-metrics (its own ordering of the candidates: a sort by the oriented metric tuple, not
-`selection`): the two metrics named and their order, the count of other converged plans,
-each value, each difference and its direction. It returns the list of false or
-unparsable claims (empty: the reason is true).
+metrics (its own ordering of the candidates: a sort comparing the oriented metrics one by
+one, tied values equal, not `selection`'s elimination): the two metrics named and their
+order, the count of other converged plans, each value, each difference and its direction.
+It returns the list of false or unparsable claims (empty: the reason is true).
 """
 
 from __future__ import annotations
 
 import re
 from collections.abc import Mapping, Sequence
+from functools import cmp_to_key
 from typing import Any
 
 from ..metrics.ranking import converged, metrics_of, status_of
-from .selection import Candidate, oriented, strict_best
+from .selection import Candidate, oriented, strict_best, tied
 
 VALUE_DIGITS = 4
 DIFF_DIGITS = 3
@@ -44,8 +45,13 @@ def _d(x: float) -> str:
     return format(x, f".{DIFF_DIGITS}g")
 
 
+def _diff(a: float, b: float) -> float:
+    """a - b, zero when the two are `tied` (float noise is no difference)."""
+    return 0.0 if tied(float(a), float(b)) else float(a) - float(b)
+
+
 def _cmp(diff: float, unit: str, up: str, down: str) -> str:
-    """', {|diff|} {unit} {up|down} than the next plan' (diff = chosen - next, raw)."""
+    """', {|diff|} {unit} {up|down} than the next plan' (diff = chosen - next, `_diff`)."""
     if diff == 0:
         return f", the same as {NEXT}"
     return f", {_d(abs(diff))}{unit} {up if diff > 0 else down} than {NEXT}"
@@ -54,14 +60,15 @@ def _cmp(diff: float, unit: str, up: str, down: str) -> str:
 def _clause(metric: str, m: Mapping[str, Any], alt: Mapping[str, Any] | None) -> str:
     if metric == "fuel":
         s = f"it uses {_v(m['fuel_mps'])} m/s of delta-v"
-        return s + ("" if alt is None else _cmp(m["fuel_mps"] - alt["fuel_mps"], " m/s",
-                                                "more", "less"))
+        return s + ("" if alt is None else _cmp(_diff(m["fuel_mps"], alt["fuel_mps"]),
+                                                " m/s", "more", "less"))
     if metric == "time":
         s = f"it takes {m['time_s']:.0f} s"
-        return s + ("" if alt is None else _cmp_time(m["time_s"] - alt["time_s"]))
+        return s + ("" if alt is None else _cmp_time(_diff(m["time_s"], alt["time_s"])))
     if metric == "safety_margin":
         s = f"it keeps {_v(m['safety_margin_m'])} m of margin"
-        return s + ("" if alt is None else _cmp(m["safety_margin_m"] - alt["safety_margin_m"],
+        return s + ("" if alt is None else _cmp(_diff(m["safety_margin_m"],
+                                                      alt["safety_margin_m"]),
                                                 " m", "more", "less"))
     steps = int(m["observation_steps"])
     if steps == 0:
@@ -75,7 +82,7 @@ def _clause(metric: str, m: Mapping[str, Any], alt: Mapping[str, Any] | None) ->
         return s
     if int(alt["observation_steps"]) == 0:
         return s + f", {NEXT} never enters the observation sphere"
-    return s + _cmp(m["observation"] - alt["observation"], "", "higher", "lower")
+    return s + _cmp(_diff(m["observation"], alt["observation"]), "", "higher", "lower")
 
 
 def _cmp_time(diff: float) -> str:
@@ -129,13 +136,21 @@ _KEYS = {"fuel": ("fuel_mps", "more", "less"), "time": ("time_s", "more", "less"
 
 def _independent_next(candidates: Sequence[Candidate], chosen: int,
                       intent: Sequence[str]) -> int | None:
-    """The best other converged candidate by a sort on the oriented metric tuple."""
+    """The best other converged candidate by a sort comparing the oriented metrics in
+    intent order (tied values equal), then the index."""
     rest = [i for i, c in enumerate(candidates) if i != chosen
             and converged(c)]
     if not rest:
         return None
-    return sorted(rest, key=lambda i: (tuple(-oriented(metrics_of(candidates[i]), m)
-                                             for m in intent), i))[0]
+
+    def better(i: int, j: int) -> int:
+        for m in intent:
+            a, b = (oriented(metrics_of(candidates[k]), m) for k in (i, j))
+            if not tied(a, b):
+                return -1 if a > b else 1
+        return -1 if i < j else (1 if i > j else 0)
+
+    return sorted(rest, key=cmp_to_key(better))[0]
 
 
 def _check_diff(metric: str, text_num: str | None, word: str | None, same: bool,
@@ -207,7 +222,7 @@ def _check_clause(metric: str, clause: str, met: Mapping[str, Any],
         return
     if alt is not None:
         _check_diff(metric, c.group(3), c.group(4), c.group(3) is None,
-                    float(met[key]) - float(alt[key]), problems)
+                    _diff(met[key], alt[key]), problems)
 
 
 def _check_observation(clause: str, met: Mapping[str, Any], alt: Mapping[str, Any] | None,
@@ -246,5 +261,5 @@ def _check_observation(clause: str, met: Mapping[str, Any], alt: Mapping[str, An
         problems.append(f"observation: compares R_o with {NEXT}, which never observes")
     else:
         _check_diff("observation", o.group(3), o.group(4), o.group(3) is None,
-                    float(met["observation"]) - float(alt["observation"]), problems)
+                    _diff(met["observation"], alt["observation"]), problems)
 

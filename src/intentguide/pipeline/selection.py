@@ -15,10 +15,12 @@ from ..metrics.selection import (
     Outcome,
     oriented,
     strict_best,
+    strict_order,
+    tied,
 )
 
 __all__ = ["OBSERVATION_READINGS", "Candidate", "Outcome", "best_attempt", "max_violation_of",
-           "oriented", "strict_best"]
+           "oriented", "strict_best", "strict_order", "tied"]
 
 
 def max_violation_of(c: Candidate) -> float:
