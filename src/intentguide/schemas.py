@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 import tempfile
 from pathlib import Path
 from typing import Annotated, Any, Final, Literal, TypeVar
@@ -291,19 +290,96 @@ def error_line(prefix: str, err: ValidationError) -> InputError:
     return InputError(_loc(prefix, loc), msg)
 
 
+def require_schema(data: Any, model: type[BaseModel], prefix: str) -> None:
+    """InputError `PREFIX.schema` when data is an object of a file format that names its
+    format in a `schema` key (docs/FORMATS.md) and has none; models without one pass."""
+    field = model.model_fields.get("schema_")
+    if field is None or not isinstance(data, dict) or "schema" in data:
+        return
+    raise InputError(f"{prefix}.schema", f"is required (expected {field.default})")
+
+
 def parse_model(data: Any, model: type[M], prefix: str, strict: bool = False) -> M:
     """Validate data; strict=True (every file read, see read_model) takes JSON types as
     they are: no "30" for a number, no true for 1.0, no 2.0 or 2.5 for an integer; a
-    JSON integer is a number."""
+    JSON integer is a number; and a file format's `schema` key is required
+    (`require_schema`)."""
+    if strict:
+        require_schema(data, model, prefix)
     try:
         return model.model_validate(data, strict=strict)
     except ValidationError as err:
         raise error_line(prefix, err) from None
 
 
+MAX_JSON_DEPTH = 64
+"""Deepest nesting of arrays and objects in a file or request body (the deepest format,
+a trajectory's solver history, is 4 levels)."""
+
+
+class _Duplicates(dict):  # type: ignore[type-arg]
+    """A decoded JSON object that repeated a key (`loads_json` refuses it)."""
+
+    def __init__(self, pairs: list[tuple[str, Any]], repeated: str) -> None:
+        super().__init__(pairs)
+        self.repeated = repeated
+
+
+def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    seen: set[str] = set()
+    for k, _ in pairs:
+        if k in seen:
+            return _Duplicates(pairs, k)
+        seen.add(k)
+    return dict(pairs)
+
+
+def _check_tree(data: Any, prefix: str, root: str) -> None:
+    """InputError for an object with a repeated key (named by its path below `root`) or
+    nesting deeper than MAX_JSON_DEPTH (naming `prefix`); iterative, so any depth is
+    walked."""
+    stack: list[tuple[Any, str, int]] = [(data, root, 0)]
+    while stack:
+        node, path, depth = stack.pop()
+        if isinstance(node, dict | list) and depth >= MAX_JSON_DEPTH:
+            raise InputError(prefix, f"is nested too deeply (more than {MAX_JSON_DEPTH} "
+                             "levels of arrays and objects)")
+        if isinstance(node, _Duplicates):
+            raise InputError(_key(path, node.repeated), "appears twice in one object (each "
+                             "key at most once)")
+        if isinstance(node, dict):
+            stack.extend((v, _key(path, k), depth + 1) for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((v, f"{path}[{j}]", depth + 1) for j, v in enumerate(node))
+
+
+def _key(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def loads_json(text: str, prefix: str, what: str, root: str | None = None,
+               **kwargs: Any) -> Any:
+    """Decode JSON text (a file's or a request body's, named `what` in the messages):
+    InputError naming `prefix` when it is not JSON or nested too deeply, naming the key
+    (its path below `root`, default prefix) when an object repeats one. kwargs go to
+    json.loads (parse_constant)."""
+    try:
+        data = json.loads(text, object_pairs_hook=_object, **kwargs)
+    except RecursionError:  # e.g. 100,000 nested arrays: deeper than the decoder's stack
+        raise InputError(prefix, f"{what} is nested too deeply to be read as JSON (more "
+                         f"than {MAX_JSON_DEPTH} levels)") from None
+    except InputError:
+        raise
+    except ValueError as exc:
+        raise InputError(prefix, f"{what} is not valid JSON ({exc})") from None
+    _check_tree(data, prefix, prefix if root is None else root)
+    return data
+
+
 def read_json(path: str | Path, prefix: str) -> Any:
-    """Parse a JSON file. NaN/Infinity literals are read as floats so that validation can
-    name the field that holds them (the models reject non-finite numbers)."""
+    """Parse a JSON file (`loads_json`: no repeated key, at most MAX_JSON_DEPTH levels).
+    NaN/Infinity literals are read as floats so that validation can name the field that
+    holds them (the models reject non-finite numbers)."""
     p = Path(path)
     try:
         text = p.read_text()
@@ -311,13 +387,7 @@ def read_json(path: str | Path, prefix: str) -> Any:
         raise InputError(prefix, f"cannot read file {str(p)!r}: {exc.strerror}") from None
     except UnicodeDecodeError:
         raise InputError(prefix, f"{str(p)!r} is not a UTF-8 JSON file") from None
-    try:
-        return json.loads(text)
-    except ValueError as exc:
-        raise InputError(prefix, f"{str(p)!r} is not valid JSON ({exc})") from None
-    except RecursionError:  # e.g. 100,000 nested arrays: deeper than the decoder's stack
-        raise InputError(prefix, f"{str(p)!r} is nested too deeply to be read as JSON "
-                         f"(more than about {sys.getrecursionlimit()} levels)") from None
+    return loads_json(text, prefix, repr(str(p)))
 
 
 def read_model(path: str | Path, model: type[M], prefix: str) -> M:

@@ -154,3 +154,66 @@ def test_deeply_nested_json_console_script(tmp_path, out_dir):
     assert res.returncode == 2, res.stderr[-500:]
     assert res.stderr.count("\n") == 1 and res.stderr.startswith("error: scenario:")
     assert list(out_dir.iterdir()) == []
+
+
+@pytest.mark.parametrize("which", ["scenario", "scenario_new_form", "plan", "waypoints",
+                                   "trajectory"])
+def test_a_file_without_its_schema_key_is_bad_input(cli, write_json, scenario_dict, out_dir,
+                                                    assert_bad_input, plan_and_waypoints,
+                                                    which):
+    """Every file names its format in `schema` (docs/FORMATS.md): a file without it is
+    refused naming FILE.schema and the expected value, whichever verb reads it."""
+    plan, wps = plan_and_waypoints
+    strip = lambda d: {k: v for k, v in d.items() if k != "schema"}  # noqa: E731
+    if which == "trajectory":
+        good = out_dir.parent / "good.json"
+        assert cli("propagate", "--scenario", "default", "--steps", 2, "--out",
+                   good).exit_code == 0
+        traj = write_json("t.json", strip(json.loads(good.read_text())))
+        res = cli("verify", traj, "--mc", 0, "--out", out_dir / "rep")
+    elif which.startswith("scenario"):
+        sc = strip(scenario_dict)
+        if which == "scenario_new_form":
+            sc["chief"] = {"form": "mean", **sc["chief"]}
+        res = cli("propagate", "--scenario", write_json("s.json", sc), "--steps", 2, "--out",
+                  out_dir / "t.json")
+    else:
+        files = {"plan": plan, "waypoints": wps}
+        files[which] = strip(files[which])
+        res = cli("solve", "--scenario", "default", "--plan", write_json("p.json",
+                  files["plan"]), "--waypoints", write_json("w.json", files["waypoints"]),
+                  "--out", out_dir / "t.json")
+    fmt = "scenario" if which.startswith("scenario") else which
+    line = assert_bad_input(res, f"{fmt}.schema", out_dir)
+    assert f"intentguide.{fmt}/1" in line
+
+
+@pytest.mark.parametrize(("edit", "field"), [
+    (('"r_koz_m": 30.0', '"r_koz_m": 30.0, "r_koz_m": 40.0'), "scenario.r_koz_m"),
+    (('"e": 0.0005581', '"e": 0.0005581, "e": 0.1'), "scenario.chief.e"),
+    (('"schema": "intentguide.scenario/1"', '"schema": "intentguide.scenario/1", '
+      '"schema": "intentguide.scenario/1"'), "scenario.schema"),
+])
+def test_a_repeated_key_is_bad_input(cli, write_json, scenario_dict, out_dir,
+                                     assert_bad_input, edit, field):
+    """JSON readers keep the last of two equal keys silently; a file with one is refused,
+    naming the key's path."""
+    text = json.dumps(scenario_dict)
+    assert edit[0] in text
+    path = write_json("dup.json", text.replace(edit[0], edit[1], 1))
+    res = cli("propagate", "--scenario", path, "--steps", 2, "--out", out_dir / "t.json")
+    assert "appears twice" in assert_bad_input(res, field, out_dir)
+
+
+def test_nesting_beyond_the_limit_is_bad_input(cli, write_json, scenario_dict, out_dir,
+                                               assert_bad_input):
+    """Deep but decodable (200 levels, within the decoder's stack): refused by the depth
+    limit before any model sees it."""
+    from intentguide.schemas import MAX_JSON_DEPTH
+
+    text = json.dumps({**scenario_dict, "input": {"pad": "@"}})
+    text = text.replace('"@"', "[" * 200 + "]" * 200)
+    res = cli("propagate", "--scenario", write_json("deep200.json", text), "--out",
+              out_dir / "t.json")
+    line = assert_bad_input(res, "scenario", out_dir)
+    assert "nested too deeply" in line and str(MAX_JSON_DEPTH) in line

@@ -1,5 +1,6 @@
 """Fixtures of the console API tests: one app (a real one-process worker pool, heuristic
-stages so that no model is loaded) served through Starlette's in-process test client."""
+stages so that no model is loaded) served through Starlette's in-process test client,
+which names the app's bound address in its Host header as a browser does."""
 
 from __future__ import annotations
 
@@ -13,6 +14,20 @@ pytest.importorskip("starlette")
 pytest.importorskip("httpx")
 
 FAST = {"reasoning": "heuristic", "waypointer": "heuristic", "seed": 0}
+JSON = {"Content-Type": "application/json"}
+
+
+def _base_url() -> str:
+    from intentguide.serve import ServeSettings
+
+    s = ServeSettings()
+    return f"http://{s.host}:{s.port}"
+
+
+@pytest.fixture(scope="session")
+def base_url() -> str:
+    """The URL of a server with the default settings (the Host it answers to)."""
+    return _base_url()
 
 
 @pytest.fixture(scope="session")
@@ -32,7 +47,7 @@ def app():
 def client(app):
     from starlette.testclient import TestClient
 
-    with TestClient(app, raise_server_exceptions=False) as c:
+    with TestClient(app, base_url=_base_url(), raise_server_exceptions=False) as c:
         yield c
 
 
@@ -54,7 +69,7 @@ def bad(client):
     """bad(path, body or raw bytes, field) -> the 422 message, after checking its shape."""
 
     def check(path: str, body: Any, field: str, status: int = 422) -> str:
-        r = (client.post(path, content=body) if isinstance(body, bytes)
+        r = (client.post(path, content=body, headers=JSON) if isinstance(body, bytes)
              else client.post(path, json=body))
         assert r.status_code == status, (r.status_code, r.text)
         data = r.json()

@@ -27,6 +27,8 @@ from intentguide.scenario.missions import check_sequence
 from intentguide.schemas import Trajectory, default_scenario, json_safe
 from intentguide.scp.certify import MC_DRAWS_PLAN
 
+JSON = {"Content-Type": "application/json"}
+
 SEQ = ["drift_minus_v", "station_keeping", "drift_minus_v"]
 
 
@@ -54,7 +56,7 @@ def test_health(client):
     assert data["version"].startswith("intentguide ")
 
 
-def test_health_ready_follows_the_preload():
+def test_health_ready_follows_the_preload(base_url):
     """`ready` is false while a preload no-op is pending, true once they are done; a real
     preloading server becomes ready."""
     import time
@@ -72,7 +74,8 @@ def test_health_ready_follows_the_preload():
     assert con.ready is False
     pending.set_result(None)
     assert con.ready is True
-    with TestClient(create_app(ServeSettings(workers=1, preload=True))) as c:
+    with TestClient(create_app(ServeSettings(workers=1, preload=True)),
+                    base_url=base_url) as c:
         t0 = time.monotonic()
         while not c.get("/api/health").json()["ready"]:
             assert time.monotonic() - t0 < 120, "the workers never became ready"
@@ -346,9 +349,14 @@ def test_plan_with_waypoints_override(client, planned):
     ({"scenario": "default", "behaviors": ["drift_minus_v"]}, "behaviors"),
     ({"scenario": "default", "behaviors": []}, "behaviors"),
     ({"scenario": "default", "behaviors": SEQ, "plan": {}}, "plan"),
-    ({"scenario": "default", "plan": {"tf_s": 900.0, "b_seq": ["x"]}}, "plan.b_seq[0]"),
-    ({"scenario": "default", "plan": {"tf_s": -1.0, "b_seq": SEQ}}, "plan.tf_s"),
-    ({"scenario": "default", "waypoints": {"waypoints": []}}, "waypoints.waypoints"),
+    ({"scenario": "default", "plan": {"schema": "intentguide.plan/1", "tf_s": 900.0,
+                                      "b_seq": ["x"]}}, "plan.b_seq[0]"),
+    ({"scenario": "default", "plan": {"schema": "intentguide.plan/1", "tf_s": -1.0,
+                                      "b_seq": SEQ}}, "plan.tf_s"),
+    ({"scenario": "default", "plan": {"tf_s": 900.0, "b_seq": SEQ}}, "plan.schema"),
+    ({"scenario": "default", "waypoints": {"schema": "intentguide.waypoints/1",
+                                           "waypoints": []}}, "waypoints.waypoints"),
+    ({"scenario": "default", "waypoints": {"waypoints": []}}, "waypoints.schema"),
     ({"scenario": "default", "trajectory": {}}, "trajectory"),
 ])
 def test_plan_bad_input(bad, body, field, fast):
@@ -590,7 +598,7 @@ def test_export_refuses_a_trajectory_that_is_not_a_valid_plan(client, planned, e
 
 
 # --- limits, errors, concurrency ------------------------------------------------------------
-def test_body_size_limit():
+def test_body_size_limit(base_url):
     from starlette.testclient import TestClient
 
     from intentguide.serve import ServeSettings, create_app
@@ -602,14 +610,113 @@ def test_body_size_limit():
         for i in range(0, len(big), 100):
             yield big[i:i + 100]
 
-    with TestClient(app) as c:
+    with TestClient(app, base_url=base_url) as c:
         for path in ("/api/plan", "/api/solve", "/api/verify", "/api/safety",
                      "/api/export", "/api/describe"):
             for content in (big, chunks()):
-                r = c.post(path, content=content)
+                r = c.post(path, content=content, headers=JSON)
                 assert r.status_code == 413, (path, r.status_code)
                 assert r.json()["field"] == "body" and "1000 bytes" in r.json()["error"]
         assert c.post("/api/describe", json={"scenario": "default"}).status_code == 200
+
+
+# --- who may ask: content type, host, body form ----------------------------------------
+POST_PATHS = ("/api/describe", "/api/plan", "/api/solve", "/api/verify", "/api/safety",
+              "/api/export")
+
+
+@pytest.mark.parametrize("content_type", [None, "text/plain", "text/plain; charset=utf-8",
+                                          "application/x-www-form-urlencoded",
+                                          "multipart/form-data; boundary=x"])
+def test_a_body_not_declared_json_is_415(client, content_type):
+    """What a page on another site can send without the browser asking first (no
+    Content-Type, text/plain, a form) runs nothing: 415 naming Content-Type."""
+    body = json.dumps({"scenario": "default"}).encode()
+    headers = {} if content_type is None else {"Content-Type": content_type}
+    for path in POST_PATHS:
+        r = client.post(path, content=body, headers=headers)
+        assert r.status_code == 415, (path, r.status_code, r.text)
+        data = r.json()
+        assert set(data) == {"field", "error"} and data["field"] == "Content-Type"
+        assert "application/json" in data["error"]
+    ok = client.post("/api/describe", content=body,
+                     headers={"Content-Type": "application/json; charset=utf-8"})
+    assert ok.status_code == 200, ok.text
+
+
+def test_the_pages_requests_are_json():
+    """Every request of the console goes through its one fetch helper, which declares its
+    body as JSON."""
+    from intentguide.serve.app import STATIC_DIR
+
+    js = (STATIC_DIR / "console.js").read_text()
+    assert js.count("fetch(") == 1
+    helper = js[js.index("async function api("):js.index("fetch(")]
+    assert 'headers: {"Content-Type": "application/json"}' in helper
+    assert "body: JSON.stringify(body)" in helper
+
+
+@pytest.mark.parametrize(("host", "status"), [
+    ("127.0.0.1:8765", 200), ("localhost:8765", 200), ("LOCALHOST:8765", 200),
+    ("[::1]:8765", 200), ("evil.example:8765", 400), ("evil.example", 400),
+    ("127.0.0.1:9999", 400), ("127.0.0.1", 400), ("192.168.1.4:8765", 400)])
+def test_host_header_must_name_the_bound_address(client, host, status):
+    """DNS rebinding: a page whose own name resolves to 127.0.0.1 sends its name as Host;
+    the server answers only its own address (localhost and 127.0.0.1 alike for a
+    loopback bind) at its port, on every route."""
+    for method, path in (("GET", "/"), ("GET", "/api/health"), ("GET", "/static/console.js"),
+                         ("POST", "/api/describe")):
+        r = client.request(method, path, headers={"Host": host, **JSON},
+                           content=b'{"scenario": "default"}' if method == "POST" else None)
+        assert r.status_code == status, (host, path, r.status_code, r.text)
+        if status == 400:
+            assert r.json()["field"] == "Host" and "not this server's address" in \
+                r.json()["error"]
+
+
+def test_allowed_hosts_of_other_binds():
+    from starlette.testclient import TestClient
+
+    from intentguide.serve import ServeSettings, create_app
+    from intentguide.serve.app import allowed_hosts
+
+    assert allowed_hosts("0.0.0.0", 8765) is None  # a wildcard bind cannot know its names
+    assert allowed_hosts("192.168.1.4", 8000) == {"192.168.1.4:8000"}
+    assert allowed_hosts("::1", 8765) == {"[::1]:8765", "localhost:8765", "127.0.0.1:8765"}
+    assert "localhost" in allowed_hosts("localhost", 80)  # port 80 may be left out
+    app = create_app(ServeSettings(host="192.168.1.4", port=8000, workers=1, preload=False))
+    c = TestClient(app, base_url="http://192.168.1.4:8000")  # no lifespan: health only
+    assert c.get("/api/health").status_code == 200
+    assert c.get("/api/health", headers={"Host": "localhost:8000"}).status_code == 400
+
+
+@pytest.mark.parametrize(("raw", "field", "needle"), [
+    (b"[" * 100_000 + b"]" * 100_000, "body", "nested too deeply"),
+    (b'{"scenario": "default", "pad": ' + b"[" * 200 + b"]" * 200 + b"}", "body",
+     "nested too deeply"),
+    (b'{"scenario": "default", "seed": 1, "seed": 2}', "seed", "appears twice"),
+])
+def test_deep_nesting_and_repeated_keys_are_422(bad, raw, field, needle):
+    assert needle in bad("/api/plan", raw, field)
+
+
+def test_file_objects_need_their_schema_and_unique_keys(bad, planned, scenario_dict):
+    no_schema = {k: v for k, v in scenario_dict.items() if k != "schema"}
+    assert "intentguide.scenario/1" in bad("/api/describe", {"scenario": no_schema},
+                                          "scenario.schema")
+    new_form = {**no_schema, "chief": {"form": "mean", **no_schema["chief"]}}
+    bad("/api/describe", {"scenario": new_form}, "scenario.schema")
+    for key, fmt in (("plan", "intentguide.plan/1"), ("waypoints", "intentguide.waypoints/1")):
+        obj = {k: v for k, v in planned[key].items() if k != "schema"}
+        body = {"scenario": "default", "plan": planned["plan"],
+                "waypoints": planned["waypoints"], key: obj}
+        assert fmt in bad("/api/solve", body, f"{key}.schema")
+    traj = {k: v for k, v in planned["trajectory"].items() if k != "schema"}
+    bad("/api/verify", {"trajectory": traj}, "trajectory.schema")
+    text = json.dumps({"scenario": scenario_dict})
+    dup = text.replace('"r_koz_m": 30.0', '"r_koz_m": 30.0, "r_koz_m": 40.0')
+    assert dup != text
+    bad("/api/describe", dup.encode(), "scenario.r_koz_m")
 
 
 def test_internal_error_is_a_500_with_an_id(client, monkeypatch, caplog):
@@ -629,7 +736,7 @@ def test_internal_error_is_a_500_with_an_id(client, monkeypatch, caplog):
     assert logged and logged[0].exc_info is not None
 
 
-def test_health_answers_while_a_solve_runs_and_the_folder_goes_at_shutdown(fast):
+def test_health_answers_while_a_solve_runs_and_the_folder_goes_at_shutdown(fast, base_url):
     """One server's life: its folder holds only plotly.js (request copies are removed),
     health answers in well under a second while a plan runs in the worker, and the folder
     is gone after shutdown."""
@@ -642,7 +749,7 @@ def test_health_answers_while_a_solve_runs_and_the_folder_goes_at_shutdown(fast)
 
     async def session() -> tuple[float, dict, dict]:
         transport = httpx.ASGITransport(app=app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://t") as c:
+        async with httpx.AsyncClient(transport=transport, base_url=base_url) as c:
             plan = asyncio.create_task(c.post("/api/plan", timeout=120, json={
                 "scenario": "default", **fast, "verify": False}))
             while console.in_flight == 0:

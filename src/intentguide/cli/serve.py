@@ -65,7 +65,7 @@ def serve_cmd(
 
     from ..serve import ServeSettings, create_app
 
-    app = create_app(ServeSettings(workers=workers, preload=preload))
+    app = create_app(ServeSettings(host=host, port=port, workers=workers, preload=preload))
     shown = f"[{host}]" if ":" in host else host
     console.print(f"intentguide console on http://{shown}:{port}/ (Ctrl-C to stop)",
                   markup=False)

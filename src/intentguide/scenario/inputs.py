@@ -46,6 +46,7 @@ from ..schemas import (
     parse_model,
     perigee_problem,
     read_json,
+    require_schema,
 )
 from .missions import DEFAULT_PERIOD_S
 
@@ -287,6 +288,7 @@ def parse_scenario(data: Any) -> Scenario:
     this module (a chief with a `form`, a `deputy`) are resolved here, once, into the
     canonical mean-element Scenario."""
     if needs_resolution(data):
+        require_schema(data, Scenario, "scenario")
         return resolve_scenario(data)
     return parse_model(data, Scenario, "scenario", strict=True)
 

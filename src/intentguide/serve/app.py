@@ -5,7 +5,15 @@
 - `/api/health`, `/api/describe`, `/api/plan`, `/api/solve`, `/api/verify`, `/api/safety`,
   `/api/export`
   (interfaces.md, "Command line"); the work is done by `service`, the library's one bridge.
-- Bad input: 422 `{"field", "error"}`; an export of a trajectory that is not a valid plan
+- Only requests to the bound address: a `Host` header other than the bound host and port
+  (for a loopback bind: localhost, 127.0.0.1 or [::1] at the port) is a 400 naming `Host`
+  (a page on another site that resolves its own name to this address, DNS rebinding, gets
+  nothing); a wildcard bind (0.0.0.0, ::) cannot know its names and takes any `Host`.
+- Request bodies are JSON only: a POST whose `Content-Type` is not application/json is a
+  415 naming `Content-Type` (a page on another site can send text/plain or form bodies
+  without asking, never application/json).
+- Bad input: 422 `{"field", "error"}` (also a body nested deeper than
+  `schemas.MAX_JSON_DEPTH` or repeating a key); an export of a trajectory that is not a valid plan
   without `allow_unverified`: 409 `{"field", "error"}`; a body over `max_body_bytes`: 413
   naming `body`;
   more requests waiting than `max_queued`: 503; any other failure: 500 `{"error", "id"}`,
@@ -18,6 +26,7 @@
 from __future__ import annotations
 
 import asyncio
+import ipaddress
 import logging
 import os
 import shutil
@@ -35,10 +44,13 @@ from typing import Any
 
 from starlette.applications import Starlette
 from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import Headers
+from starlette.middleware import Middleware
 from starlette.requests import Request
 from starlette.responses import FileResponse, JSONResponse, Response
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
+from starlette.types import ASGIApp, Receive, Scope, Send
 
 import intentguide.serve.service as service  # the module (tests patch its functions)
 
@@ -54,8 +66,18 @@ QUEUED_PER_WORKER = 16
 """Requests allowed to wait per worker process before the server answers 503."""
 
 
+JSON_MEDIA_TYPE = "application/json"
+LOOPBACK_NAMES = ("localhost", "127.0.0.1", "[::1]")
+"""The names of this machine that a loopback bind answers to (as equivalent)."""
+WILDCARD_HOSTS = ("0.0.0.0", "::", "")
+
+
 @dataclass(frozen=True)
 class ServeSettings:
+    host: str = "127.0.0.1"
+    """The bound address (`serve --host`): requests must name it (or, for a loopback bind,
+    any of LOOPBACK_NAMES) and `port` in their Host header."""
+    port: int = 8765
     workers: int = 2
     max_body_bytes: int = MAX_BODY_BYTES
     preload: bool = True
@@ -64,6 +86,50 @@ class ServeSettings:
     @property
     def max_queued(self) -> int:
         return QUEUED_PER_WORKER * self.workers
+
+
+def allowed_hosts(host: str, port: int) -> frozenset[str] | None:
+    """The Host header values the server at (host, port) answers (lowercase, with the
+    port; without one for port 80); None for a wildcard bind (any)."""
+    if host in WILDCARD_HOSTS:
+        return None
+    bare = host.lower()
+    try:
+        ip = ipaddress.ip_address(bare)
+    except ValueError:
+        ip = None
+    if ip is not None and ip.version == 6:
+        bare = f"[{ip.compressed}]"
+    names = {bare}
+    if bare == "localhost" or (ip is not None and ip.is_loopback):
+        names |= set(LOOPBACK_NAMES)
+    with_port = {f"{n}:{port}" for n in names}
+    return frozenset(with_port | (names if port == 80 else set()))
+
+
+class HostCheck:
+    """ASGI middleware: a request whose Host header the server does not answer to
+    (`allowed_hosts`) gets 400 `{"field": "Host", "error"}` and reaches no route."""
+
+    def __init__(self, app: ASGIApp, allowed: frozenset[str] | None) -> None:
+        self.app = app
+        self.allowed = allowed
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if self.allowed is not None and scope["type"] in ("http", "websocket"):
+            host = Headers(scope=scope).get("host", "").strip().lower()
+            if host not in self.allowed:
+                shown = ", ".join(sorted(self.allowed))
+                answer = JSONResponse({"field": "Host", "error": f"{host[:80]!r} is not this "
+                                       f"server's address (expected one of {shown})"},
+                                      status_code=400)
+                await answer(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
+class NotJson(Exception):
+    """A request body that is not declared as JSON (415)."""
 
 
 class BodyTooLarge(Exception):
@@ -165,7 +231,11 @@ class Console:
 
 
 async def read_json_body(request: Request, limit: int) -> Any:
-    """The request's JSON body, at most `limit` bytes (BodyTooLarge otherwise)."""
+    """The request's JSON body: Content-Type application/json (NotJson otherwise), at most
+    `limit` bytes (BodyTooLarge otherwise)."""
+    media = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if media != JSON_MEDIA_TYPE:
+        raise NotJson(media)
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > limit:
         raise BodyTooLarge()
@@ -238,6 +308,11 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
                              "(send \"allow_unverified\": true to export it anyway, marked "
                              "in the file)"}, status_code=409)
 
+    async def on_not_json(_: Request, exc: Exception) -> Response:
+        got = str(exc) or "none"
+        return JSONResponse({"field": "Content-Type", "error": f"expected {JSON_MEDIA_TYPE} "
+                             f"(got {got[:80]!r}): request bodies are JSON"}, status_code=415)
+
     async def on_too_large(_: Request, exc: Exception) -> Response:
         limit = console.settings.max_body_bytes
         return JSONResponse({"field": "body", "error": f"larger than the limit of {limit} "
@@ -275,8 +350,11 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         Route("/api/safety", safety, methods=["POST"]),
         Route("/api/export", export, methods=["POST"]),
     ]
-    app = Starlette(routes=routes, lifespan=lifespan, exception_handlers={
-        InputError: on_input_error, ExportRefused: on_refused, BodyTooLarge: on_too_large,
-        Busy: on_busy, Exception: on_internal})
+    hosts = allowed_hosts(console.settings.host, console.settings.port)
+    app = Starlette(routes=routes, lifespan=lifespan,
+                    middleware=[Middleware(HostCheck, allowed=hosts)], exception_handlers={
+                        InputError: on_input_error, ExportRefused: on_refused,
+                        NotJson: on_not_json, BodyTooLarge: on_too_large, Busy: on_busy,
+                        Exception: on_internal})
     app.state.console = console
     return app

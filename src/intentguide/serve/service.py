@@ -74,16 +74,12 @@ def _known_keys(body: dict[str, Any], allowed: tuple[str, ...]) -> None:
 
 
 def parse_strict(data: Any, model: Any, prefix: str) -> Any:
-    """A file model from a body field, strictly (interfaces.md: a string or a boolean where
-    a number is expected is an error, not coerced); InputError naming the field."""
-    from pydantic import ValidationError
+    """A file model from a body field, as the CLI reads a file (`schemas.parse_model`,
+    strict: a string or a boolean where a number is expected is an error, not coerced; the
+    format's `schema` key is required); InputError naming the field."""
+    from ..schemas import parse_model
 
-    from ..schemas import error_line
-
-    try:
-        return model.model_validate(data, strict=True)
-    except ValidationError as err:
-        raise error_line(prefix, err) from None
+    return parse_model(data, model, prefix, strict=True)
 
 
 # --- scenario, intent ----------------------------------------------------------------
@@ -529,7 +525,10 @@ def export(body: dict[str, Any], work_dir: str) -> tuple[bytes, str, str]:
 
 
 def finite_json(text: bytes) -> Any:
-    """Decode a request body; NaN and Infinity are refused (strict JSON)."""
+    """Decode a request body as the files are read (`schemas.loads_json`: no repeated key,
+    at most MAX_JSON_DEPTH levels); NaN and Infinity are refused (strict JSON)."""
+    from ..schemas import loads_json
+
     def _refuse(name: str) -> float:
         raise InputError("body", f"{name} is not a JSON number (use finite numbers)")
 
@@ -537,10 +536,5 @@ def finite_json(text: bytes) -> Any:
         decoded = text.decode("utf-8")
     except UnicodeDecodeError:
         raise InputError("body", "is not UTF-8 JSON") from None
-    try:
-        return json.loads(decoded, parse_constant=_refuse)
-    except ValueError as exc:
-        if isinstance(exc, InputError):
-            raise
-        raise InputError("body", f"is not valid JSON ({exc})") from None
+    return loads_json(decoded, "body", "the body", root="", parse_constant=_refuse)
 
