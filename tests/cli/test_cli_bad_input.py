@@ -40,6 +40,9 @@ SCENARIO_CASES = [
     ("r_koz_zero", ("r_koz_m", 0.0), "scenario.r_koz_m"),
     ("r_koz_negative", ("r_koz_m", -5.0), "scenario.r_koz_m"),
     ("a_below_earth", ("chief.a_m", 6.0e6), "scenario.chief.a_m"),
+    ("a_below_min_altitude", ("chief.a_m", 6.45e6), "scenario.chief.a_m"),  # 72 km up
+    ("perigee_below_surface", ("chief.e", 0.1), "scenario.chief.e"),  # 314 km below
+    ("perigee_below_min_altitude", ("chief.e", 0.05), "scenario.chief.e"),  # 23 km up
     ("x0_length_5", ("x0_roe_m", [0.0, 180.0, 0.0, 50.0, 0.0]), "scenario.x0_roe_m"),
     ("x0_length_7", ("x0_roe_m", [0.0] * 7), "scenario.x0_roe_m"),
     ("x0_not_number", ("x0_roe_m", [0.0, "far", 0.0, 50.0, 0.0, 50.0]),
@@ -95,6 +98,17 @@ def test_nan_names_the_field(cli, write_json, scenario_dict, out_dir, assert_bad
     path = write_json("nan.scenario.json", _scenario_text("NaN", scenario_dict))
     assert_bad_input(cli("propagate", "--scenario", path, "--out", out_dir / "t.json"),
                      "scenario.chief.e", out_dir)
+
+
+def test_impossible_orbit_is_not_planned(cli, write_json, scenario_dict, out_dir,
+                                        assert_bad_input):
+    """The default chief with e = 0.1 (perigee 314 km below the surface): `plan` refuses
+    it in one line naming the field, before any stage runs."""
+    path = write_json("e01.scenario.json", _set(scenario_dict, "chief.e", 0.1))
+    line = assert_bad_input(cli("plan", "--scenario", path, "--out", out_dir / "p",
+                                "--reasoning", "heuristic", "--waypointer", "heuristic"),
+                            "scenario.chief.e", out_dir)
+    assert "perigee" in line and "100 km" in line
 
 
 def test_missing_scenario_file(cli, tmp_path, out_dir, assert_bad_input):
@@ -266,6 +280,16 @@ def test_unwritable_folder(cli, out_dir, assert_bad_input, monkeypatch):
     (["plan", "--scenario", "default", "--mc", "-1"], "--mc"),
     (["plan", "--scenario", "default", "--drift-orbits", "two"], "Invalid value"),
     (["verify", "TRAJ", "--mc", "-5"], "--mc"),
+    # resource limits (intentguide.limits, the API's too): exit 2 before any work
+    (["plan", "--scenario", "default", "--mc", "100000000"], "--mc"),
+    (["verify", "TRAJ", "--mc", "100000000"], "--mc"),
+    (["plan", "--scenario", "default", "--search", "1000"], "--search"),
+    (["plan", "--scenario", "default", "--workers", "500"], "--workers"),
+    (["export", "TRAJ", "--format", "oem", "--samples-per-step", "1000000"],
+     "--samples-per-step"),
+    (["datagen", "--count", "2", "--workers", "500"], "--workers"),
+    (["evaluate", "e2e", "--cases", "2", "--workers", "500"], "--workers"),
+    (["evaluate", "generalisation", "--cases", "2", "--search", "1000"], "--search"),
 ])
 def test_bad_sizes_and_flags(cli, out_dir, assert_bad_input, a_trajectory, args, field):
     args = [str(a_trajectory) if a == "TRAJ" else a for a in args]
@@ -275,6 +299,29 @@ def test_bad_sizes_and_flags(cli, out_dir, assert_bad_input, a_trajectory, args,
         return
     line = assert_bad_input(res, field, out_dir)
     assert "got" in line
+
+
+def test_resource_limits_are_one_constant_each(cli):
+    """The CLI and the API bound the same resources by the same constants, stated in the
+    CLI's help."""
+    from intentguide import limits
+    from intentguide.serve import service
+
+    assert (service.MAX_SEARCH, service.MAX_MC, service.MAX_SAMPLES_PER_STEP) == (
+        limits.MAX_SEARCH, limits.MAX_MC, limits.MAX_SAMPLES_PER_STEP)
+    plan_help = " ".join(cli("plan", "--help").stdout.split())
+    assert f"at most {limits.MAX_SEARCH}" in plan_help
+    assert f"at most {limits.MAX_MC}" in plan_help
+    assert f"at most {limits.MAX_WORKERS}" in plan_help
+    assert f"at most {limits.MAX_MC}" in " ".join(cli("verify", "--help").stdout.split())
+    assert f"at most {limits.MAX_SAMPLES_PER_STEP}" in " ".join(
+        cli("export", "--help").stdout.split())
+    for verb, flag, limit in (("plan", "--search", limits.MAX_SEARCH),
+                              ("plan", "--mc", limits.MAX_MC),
+                              ("plan", "--workers", limits.MAX_WORKERS)):
+        res = cli(verb, "--scenario", "default", "--out", "/nonexistent-dir/o", flag,
+                  str(limit + 1))
+        assert res.exit_code == 2 and f"at most {limit:,}" in res.stderr
 
 
 def test_steps_limit_is_in_the_help(cli):

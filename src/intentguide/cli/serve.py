@@ -8,9 +8,9 @@ import socket
 import typer
 
 from ..errors import InputError
-from .common import command, console, positive
+from ..limits import MAX_WORKERS
+from .common import check_size, command, console
 
-MAX_WORKERS = 64
 LOCAL_NAMES = ("localhost",)
 
 
@@ -59,15 +59,13 @@ def serve_cmd(
                          "authentication: pass --allow-remote to expose it")
     if not 1 <= port <= 65535:
         raise InputError("--port", f"expected 1 to 65535 (got {port})")
-    positive("--workers", workers)
-    if workers > MAX_WORKERS:
-        raise InputError("--workers", f"expected at most {MAX_WORKERS} (got {workers})")
+    check_size("--workers", workers, MAX_WORKERS, "worker processes")
     check_bindable(host, port)
     import uvicorn
 
     from ..serve import ServeSettings, create_app
 
-    app = create_app(ServeSettings(workers=workers, preload=preload))
+    app = create_app(ServeSettings(host=host, port=port, workers=workers, preload=preload))
     shown = f"[{host}]" if ":" in host else host
     console.print(f"intentguide console on http://{shown}:{port}/ (Ctrl-C to stop)",
                   markup=False)
