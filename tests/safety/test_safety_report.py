@@ -80,17 +80,25 @@ def test_report_content_and_words(report):
     assert mc["draws_per_burn"] == 300 and mc["seed"] == 7
     assert report["guarantee"].startswith(
         "no keep-out violation for 1 orbit of free drift after any burn, at 3 sigma of the "
-        "stated navigation and execution errors, per sample; Monte Carlo estimate p = ")
+        "stated navigation and execution errors, per sample (separating-plane model); Monte "
+        "Carlo estimate in the nonlinear J2 truth p = ")
     json.dumps(report_json(report), allow_nan=False)
 
 
 def test_guarantee_sentence():
     assert guarantee_sentence(3.0) == (
         "no keep-out violation for 3 orbits of free drift after any burn, at 3 sigma of the "
-        "stated navigation and execution errors, per sample; Monte Carlo not run")
+        "stated navigation and execution errors, per sample (separating-plane model); Monte "
+        "Carlo not run")
     s = guarantee_sentence(1.0, 0.002, (0.001, 0.004), 2000)
-    assert s.endswith("Monte Carlo estimate p = 2.00e-03 (95 % interval [1.00e-03, 4.00e-03], "
-                      "2000 draws per burn)")
+    assert s.endswith("Monte Carlo estimate in the nonlinear J2 truth p = 2.00e-03 (95 % "
+                      "interval [1.00e-03, 4.00e-03], 2000 draws per burn)")
+    s = guarantee_sentence(16.0, model="paper", missed=True, mc_truth=False)
+    assert "after any burn and if any burn is missed" in s and "(the paper's quadratic model)" \
+        in s
+    assert "linear model" not in s     # no Monte Carlo, nothing said of it
+    assert "in the linear model p" in guarantee_sentence(1.0, 0.0, (0.0, 0.01), 300,
+                                                         mc_truth=False)
 
 
 def test_clopper_pearson_matches_scipy():
