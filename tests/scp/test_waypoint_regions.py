@@ -75,3 +75,25 @@ def test_a_region_rescues_a_structurally_infeasible_pinned_waypoint():
     v = moved.waypoints.waypoints[0].roe_m[3]
     assert 31.0 < v <= 70.0
     assert verify_solution(moved, truth=False).passed
+
+
+def test_the_intent_chooses_between_the_moved_and_the_pinned_plan():
+    """Moving waypoints lowers the fuel the optimizer minimises; the stage solver keeps
+    the pinned plan when the intent ranks a metric it costs first (here the margin)."""
+    from intentguide.metrics.selection import strict_best
+    from intentguide.metrics.trajectory import measure
+    from intentguide.pipeline import SCPStageSolver
+
+    sc = default_scenario()
+    wp = _wps()
+    sol = solve(sc, wp, None, SCPSettings())
+    alt = sol.pinned()
+    assert alt is not None and alt.waypoints == wp and sol.waypoints != wp
+    moved, pinned = measure(sol), measure(alt)
+    assert moved.metrics["fuel_mps"] < pinned.metrics["fuel_mps"]
+    for intent in (["fuel", "time", "observation", "safety_margin"],
+                   ["safety_margin", "fuel", "time", "observation"],
+                   ["observation", "safety_margin", "fuel", "time"]):
+        got = SCPStageSolver().solve(sc.model_copy(update={"intent": intent}), wp, None)
+        want = [moved, pinned][strict_best([moved, pinned], intent)]
+        assert got.metrics == want.metrics

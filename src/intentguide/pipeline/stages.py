@@ -123,10 +123,21 @@ class SCPStageSolver:
 
     def solve(self, scenario: Scenario, waypoints: Waypoints, plan: Plan | None
               ) -> MeasuredSolution:
+        """The solve; when the stage's waypoints moved (waypoint regions) and the pinned
+        plan converged too, the one of the two that the scenario's intent prefers (strict
+        lexicographic, `metrics.selection`): moving waypoints lowers the fuel the
+        optimizer minimises, which may cost a higher-priority metric."""
+        from ..metrics.selection import strict_best
         from ..metrics.trajectory import measure
         from ..scp.api import solve
 
-        return measure(solve(scenario, waypoints, plan, self.settings))
+        sol = solve(scenario, waypoints, plan, self.settings)
+        moved = measure(sol)
+        alt = sol.pinned()
+        if alt is None or scenario.intent is None:
+            return moved
+        pinned = measure(alt)
+        return [moved, pinned][strict_best([moved, pinned], scenario.intent) or 0]
 
 
 ReasonerFactory = Callable[[int], Reasoner]

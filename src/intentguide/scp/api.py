@@ -68,6 +68,7 @@ class Solution:
     plan: Plan | None
     t_s: np.ndarray
     result: SCPResult
+    start_waypoints: Waypoints | None = None   # the stage's, where they moved from
 
     @property
     def status(self) -> str:
@@ -81,6 +82,14 @@ class Solution:
     def dv_rtn_mps(self) -> np.ndarray:
         return self.result.u
 
+    def pinned(self) -> Solution | None:
+        """The solve with the stage's waypoints pinned, when this one moved them and both
+        converged (the same dynamics and safety; the intent may prefer either)."""
+        alt = self.result.pinned
+        if alt is None or self.start_waypoints is None:
+            return None
+        return Solution(self.scenario, self.start_waypoints, self.plan, self.t_s, alt)
+
 
 def solve(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = None,
           settings: SCPSettings | None = None) -> Solution:
@@ -93,9 +102,10 @@ def solve(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = None,
     cfg = settings or SCPSettings()
     prob = transfer_problem(scenario, waypoints, cfg.waypoint_regions)
     res = SCPSolver(prob, cfg).solve()
+    start = waypoints
     if any(r is not None for r in prob.wp_regions or []) and res.status == "converged":
         waypoints = moved_waypoints(waypoints, prob, res)
-    return Solution(scenario, waypoints, plan, prob.t_s, res)
+    return Solution(scenario, waypoints, plan, prob.t_s, res, start)
 
 
 def moved_waypoints(waypoints: Waypoints, prob: TransferProblem, res: SCPResult

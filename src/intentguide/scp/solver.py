@@ -196,6 +196,7 @@ class SCPResult:
     safety_model: str = SAFETY_MODEL_DEFAULT
     waypoints_moved_m: list[float] = field(default_factory=list)  # per waypoint, l2 [m]
     missed_burn_safe: bool = False
+    pinned: SCPResult | None = None    # the converged pinned plan a region result moved from
 
     def solver_info(self) -> dict:
         return {"iterations": self.iterations, "wall_s": self.wall_s,
@@ -639,6 +640,9 @@ class SCPSolver:
         finally:
             self.sub = sub
         if region.status == "converged":
+            if pinned.status == "converged":   # kept: the intent may prefer it
+                pinned.waypoints_moved_m = [0.0] * len(self.regions)
+                region.pinned = pinned
             return region
         self.active = [None] * len(self.regions)
         pinned.waypoints_moved_m = [0.0] * len(self.regions)
