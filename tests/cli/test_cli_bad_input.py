@@ -152,13 +152,18 @@ def test_bad_waypoints(cli, write_json, out_dir, assert_bad_input, valid_waypoin
     assert_bad_input(cli(*args), field, out_dir)
 
 
-def test_waypoints_outside_their_domain(cli, write_json, out_dir, assert_bad_input,
-                                        valid_waypoints):
+def test_waypoints_outside_their_domain_are_solved_with_a_warning(cli, write_json, out_dir,
+                                                                   valid_waypoints):
+    """An operator's waypoint outside its domain's box is not refused: solved where it is
+    (pinned), with one warning line naming the field."""
     d = json.loads(valid_waypoints[1].read_text())
     d["waypoints"][0]["roe_m"] = [0.0, 0.0, 0.0, 500.0, 0.0, 500.0]
-    bad = write_json("far.waypoints.json", d)
-    res = cli("solve", "--scenario", "default", "--waypoints", bad, "--out", out_dir / "t.json")
-    assert_bad_input(res, "waypoints.waypoints[0].roe_m", out_dir)
+    far = write_json("far.waypoints.json", d)
+    res = cli("solve", "--scenario", "default", "--waypoints", far, "--out", out_dir / "t.json")
+    assert res.exit_code in (0, 3), res.stderr
+    assert "warning: waypoints.waypoints[0].roe_m lies" in res.stderr
+    traj = json.loads((out_dir / "t.json").read_text())
+    assert traj["waypoints"]["waypoints"][0]["roe_m"][3] == 500.0
 
 
 def test_waypoints_dt_mismatch(cli, write_json, out_dir, assert_bad_input, valid_waypoints):

@@ -34,7 +34,7 @@ def _not_converged(monkeypatch):
     def failing(*args, **kwargs):
         sol = real(*args, **kwargs)
         res = dataclasses.replace(sol.result, status="max_iterations",
-                                  diagnosis="diagnosis from the test")
+                                  diagnosis="diagnosis from the test", pinned=None)
         return dataclasses.replace(sol, result=res)
 
     monkeypatch.setattr(api, "solve", failing)

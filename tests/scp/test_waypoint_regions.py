@@ -97,3 +97,32 @@ def test_the_intent_chooses_between_the_moved_and_the_pinned_plan():
         got = SCPStageSolver().solve(sc.model_copy(update={"intent": intent}), wp, None)
         want = [moved, pinned][strict_best([moved, pinned], intent)]
         assert got.metrics == want.metrics
+
+
+def test_operator_waypoints_off_the_box_are_solved_with_a_warning(tmp_path):
+    """dey != diy (the paper's own code samples them independently): an operator's
+    waypoint outside Table 1's box is solved where it is, pinned, and the CLI and the API
+    say so on one warning line each; a stage never produces one."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from intentguide.cli import app
+    from intentguide.schemas import dump
+    from intentguide.serve.service import solve as api_solve
+
+    wp = dump(_wps("operator"))
+    wp["waypoints"][0]["roe_m"] = [0.0, 0.0, 0.0, 45.0, 0.0, 52.0]
+    f = tmp_path / "wp.json"
+    f.write_text(json.dumps(wp))
+    out = tmp_path / "t.json"
+    res = CliRunner().invoke(app, ["solve", "--scenario", "default", "--waypoints", str(f),
+                                   "--out", str(out)])
+    assert res.exit_code in (0, 3), res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
+    assert len(lines) == 1 and "waypoints.waypoints[0].roe_m lies 4.95 m from domain 'a'" \
+        in lines[0]
+    traj = json.loads(out.read_text())
+    assert traj["waypoints"]["waypoints"][0]["roe_m"][5] == 52.0     # pinned where given
+    ans = api_solve({"scenario": "default", "waypoints": wp})
+    assert ans["warnings"] == lines

@@ -365,12 +365,15 @@ def test_plan_bad_input(bad, body, field, fast):
     bad("/api/plan", {**fast, **body} if "scenario" in body else body, field)
 
 
-def test_plan_bad_waypoints_name_the_field(bad, planned):
+def test_plan_waypoints_off_their_box_are_solved_with_a_warning(client, planned, fast):
     wps = json.loads(json.dumps(planned["waypoints"]))
-    wps["waypoints"][0]["roe_m"][1] = 80.0  # outside domain a
-    msg = bad("/api/plan", {"scenario": "default", "plan": planned["plan"], "waypoints": wps},
-              "waypoints.waypoints[0].roe_m")
-    assert "from domain 'a'" in msg
+    wps["waypoints"][0]["roe_m"][1] = 80.0  # outside domain a: the operator's choice
+    r = client.post("/api/plan", json={"scenario": "default", **fast, "plan": planned["plan"],
+                                       "waypoints": wps, "verify": False, "safety": False})
+    assert r.status_code == 200, r.text
+    (w,) = r.json()["warnings"]
+    assert "waypoints.waypoints[0].roe_m" in w and "from domain 'a'" in w
+    assert r.json()["waypoints"]["waypoints"][0]["roe_m"][1] == 80.0
 
 
 @pytest.mark.parametrize(("raw", "needle"), [
@@ -415,9 +418,9 @@ def test_solve_reproduces_the_plans_trajectory(client, planned, fast):
 def test_solve_bad_input(bad, planned):
     bad("/api/solve", {"scenario": "default"}, "waypoints")
     wps = json.loads(json.dumps(planned["waypoints"]))
-    wps["waypoints"][-1]["roe_m"][3] = 0.0
+    wps["waypoints"][-1]["domain"] = "z"
     bad("/api/solve", {"scenario": "default", "waypoints": wps},
-        "waypoints.waypoints[2].roe_m")
+        "waypoints.waypoints[2].domain")
     wps = json.loads(json.dumps(planned["waypoints"]))
     wps["waypoints"][0]["steps"] = 0
     bad("/api/solve", {"scenario": "default", "waypoints": wps}, "waypoints.waypoints[0].steps")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -81,13 +82,16 @@ def solve_cmd(
     sc = with_drift_orbits(load_scenario(scenario), drift_orbits)
     wps = read_model(waypoints, Waypoints, "waypoints")
     pl = read_model(plan, Plan, "plan") if plan is not None else None
+    warnings: list[str] = []   # the operator's waypoints: off a domain box is solved, said
     if pl is not None:
         check_plan(sc, pl)
-        check_waypoints(sc, pl, wps)
+        check_waypoints(sc, pl, wps, warnings=warnings)
     else:
-        check_waypoints_alone(sc, wps)
+        check_waypoints_alone(sc, wps, warnings)
     cfg = scp_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
     sol = measure(solve(sc, wps, pl, cfg))
+    for line in warnings:
+        print(line, file=sys.stderr)
     traj = sol.to_json()  # the file's JSON, made here only
     write_json_atomic(out, traj)
     _summary(sol)

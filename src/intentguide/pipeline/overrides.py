@@ -61,11 +61,13 @@ def check_plan_override(scenario: Scenario, plan: Plan) -> None:
 
 
 def check_waypoints_override(scenario: Scenario, plan: Plan, waypoints: Waypoints,
-                             plan_from_reasoner: bool = False) -> None:
+                             plan_from_reasoner: bool = False,
+                             warnings: list[str] | None = None) -> None:
     """Waypoints against the plan (fields `waypoints.waypoints[k].domain|steps|...`).
-    If the plan came from the reasoner, the message says how to give a matching one."""
+    If the plan came from the reasoner, the message says how to give a matching one. With
+    `warnings` (an operator's waypoints), one outside its domain's box is a warning there."""
     try:
-        check_waypoints(scenario, plan, waypoints)
+        check_waypoints(scenario, plan, waypoints, warnings=warnings)
     except InputError as err:
         if plan_from_reasoner and err.field.startswith("waypoints"):
             raise InputError(err.field, f"{err.expected} (the plan came from the reasoner: "

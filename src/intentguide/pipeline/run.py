@@ -29,11 +29,13 @@ class PipelineResult:
     waypoints_source: str   # "waypointer" | "override"
     decision: Any = None    # decision.Decision: every evaluated candidate, the choice
     ood: list[Any] = field(default_factory=list)  # learning.distribution.OutOfRange
+    warnings: list[str] = field(default_factory=list)  # e.g. operator waypoints off a box
 
     def ood_warnings(self) -> list[str]:
         """One warning line per scenario feature outside a used learned stage's training
-        range (`learning.distribution`)."""
-        return [f"warning: {o.message()}" for o in self.ood]
+        range (`learning.distribution`), then the input warnings (an operator's waypoint
+        outside its domain's box)."""
+        return [f"warning: {o.message()}" for o in self.ood] + list(self.warnings)
 
     @property
     def status(self) -> str:
@@ -69,8 +71,8 @@ def check_start(scenario: Scenario) -> None:
 
 
 def prepare(scenario: Scenario, intent: list[str], reasoner: Reasoner, waypointer: Waypointer,
-            plan_override: Plan | None = None, waypoints_override: Waypoints | None = None
-            ) -> tuple[Scenario, Plan, Waypoints]:
+            plan_override: Plan | None = None, waypoints_override: Waypoints | None = None,
+            warnings: list[str] | None = None) -> tuple[Scenario, Plan, Waypoints]:
     """The checked (scenario with intent, plan, waypoints): everything before the solver,
     so a caller can reject bad input before it writes or computes anything."""
     if sorted(intent) != sorted(METRICS):
@@ -81,7 +83,7 @@ def prepare(scenario: Scenario, intent: list[str], reasoner: Reasoner, waypointe
     check_plan_override(scenario, plan)
     if waypoints_override is not None:
         check_waypoints_override(scenario, plan, waypoints_override,
-                                 plan_from_reasoner=plan_override is None)
+                                 plan_from_reasoner=plan_override is None, warnings=warnings)
         wps = waypoints_override
     else:
         wps = waypointer.waypoints(scenario, plan)
@@ -134,8 +136,9 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
         return PipelineResult(dec.plan, traj.waypoints, traj, ver, "reasoner", "waypointer", dec,
                               learned_out_of_distribution(scenario, reasoner, waypointer,
                                                           None, None))
+    warnings: list[str] = []
     scenario, plan, wps = prepare(scenario, intent, reasoner, waypointer, plan_override,
-                                  waypoints_override)
+                                  waypoints_override, warnings)
     # an operator's waypoints stay where they were given (the solver's settings say whether
     # a stage's waypoints may move)
     traj = (solver.pinned() if waypoints_override is not None else solver).solve(
@@ -146,4 +149,5 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
                           "override" if waypoints_override is not None else "waypointer",
                           single_decision(plan, traj, intent),
                           learned_out_of_distribution(scenario, reasoner, waypointer,
-                                                      plan_override, waypoints_override))
+                                                      plan_override, waypoints_override),
+                          warnings)

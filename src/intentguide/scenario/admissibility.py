@@ -73,15 +73,17 @@ def check_plan(scenario: Scenario, plan: Plan, tol_m: float = X0_TOL_M) -> Seque
 
 
 def check_waypoints(scenario: Scenario, plan: Plan, waypoints: Waypoints | dict[str, Any],
-                    tol_m: float = DOMAIN_TOL_M, x0_tol_m: float = X0_TOL_M
-                    ) -> SequenceSpec:
+                    tol_m: float = DOMAIN_TOL_M, x0_tol_m: float = X0_TOL_M,
+                    warnings: list[str] | None = None) -> SequenceSpec:
     """Validate waypoints against an admissible plan; InputError naming the first bad field.
 
     Checks (in order): the plan (check_plan); dt_s equal to the scenario's; one waypoint per
     behaviour; each waypoint's behaviour equal to the plan's, its domain equal to the
     plan's target domain, its roe_m within tol_m of that domain, its steps inside the
     behaviour's window; the steps summing to N = round(tf_s / dt). tol_m is the exact
-    waypoint tolerance, x0_tol_m the plan's x0 tolerance.
+    waypoint tolerance, x0_tol_m the plan's x0 tolerance. With a `warnings` list (an
+    operator's waypoints, solved pinned), a waypoint outside its domain's box is a warning
+    appended there, not an error (e.g. dey != diy, as the paper's own code samples them).
     """
     if not isinstance(waypoints, Waypoints):
         waypoints = parse_model(waypoints, Waypoints, "waypoints")
@@ -108,8 +110,7 @@ def check_waypoints(scenario: Scenario, plan: Plan, waypoints: Waypoints | dict[
                              f"{wp.behavior!r} from {spec.domains[k]!r}, got {wp.domain!r}")
         dist = float(distance_to_domain(np.asarray(wp.roe_m), target, scale))
         if dist > tol_m:
-            raise InputError(f"{f}.roe_m", f"lies {dist:.3g} m from domain {target!r} "
-                             f"(tolerance {tol_m:g} m)")
+            _outside(f"{f}.roe_m", dist, target, tol_m, warnings)
         lo, hi = windows[k]
         if not lo <= wp.steps <= hi:
             raise InputError(f"{f}.steps", f"expected {lo} to {hi} steps for "
@@ -123,9 +124,19 @@ def check_waypoints(scenario: Scenario, plan: Plan, waypoints: Waypoints | dict[
     return spec
 
 
-def check_waypoints_alone(scenario: Scenario, waypoints: Waypoints) -> None:
+def _outside(field: str, dist: float, domain: str, tol_m: float,
+             warnings: list[str] | None) -> None:
+    msg = f"lies {dist:.3g} m from domain {domain!r} (tolerance {tol_m:g} m)"
+    if warnings is None:
+        raise InputError(field, msg)
+    warnings.append(f"warning: {field} {msg}: solved where it is, outside Table 1's box")
+
+
+def check_waypoints_alone(scenario: Scenario, waypoints: Waypoints,
+                          warnings: list[str] | None = None) -> None:
     """Checks of waypoints without a plan: dt_s equal to the scenario's and each waypoint
-    inside the domain it names (steps >= 1 is part of the schema)."""
+    inside the domain it names (steps >= 1 is part of the schema; outside the box: as
+    `check_waypoints`)."""
     dt = scenario.dt_s
     if abs(waypoints.dt_s - dt) > 1e-9 * dt:
         raise InputError("waypoints.dt_s", f"must equal the scenario's dt_s {dt:g} "
@@ -134,8 +145,8 @@ def check_waypoints_alone(scenario: Scenario, waypoints: Waypoints) -> None:
     for k, wp in enumerate(waypoints.waypoints):
         dist = float(distance_to_domain(np.asarray(wp.roe_m, float), wp.domain, scale))
         if dist > DOMAIN_TOL_M:
-            raise InputError(f"waypoints.waypoints[{k}].roe_m", f"lies {dist:.3g} m from "
-                             f"domain {wp.domain!r} (tolerance {DOMAIN_TOL_M:g} m)")
+            _outside(f"waypoints.waypoints[{k}].roe_m", dist, wp.domain, DOMAIN_TOL_M,
+                     warnings)
 
 
 TF_GRID = 6

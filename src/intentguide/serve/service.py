@@ -360,6 +360,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
                        "waypointer": "operator" if wps_override is not None else wname,
                        "solver": "scp"},
             "search": 1 if overridden else search, "mc": mc if want_safety else 0,
+            "warnings": res.ood_warnings(),
             "seed": seed, "wall_s": time.perf_counter() - t0,
             "safety_wall_s": time.perf_counter() - t1 if want_safety else 0.0}
 
@@ -386,11 +387,12 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     verify = _bool(body, "verify", False)
     seed = _int(body, "seed", 0, 0, MAX_SEED)
     want_safety, mc = _safety_fields(body, False)
+    warnings: list[str] = []   # the operator's waypoints: off a domain box is solved, said
     if pl is not None:
         check_plan(sc, pl)
-        check_waypoints(sc, pl, wps)
+        check_waypoints(sc, pl, wps, warnings=warnings)
     else:
-        check_waypoints_alone(sc, wps)
+        check_waypoints_alone(sc, wps, warnings)
     sol = measure(scp_solve(sc, wps, pl, _settings_of(body, "none")))
     solve_s = time.perf_counter() - t0
     traj = with_verification(sol.to_json(), verify_measured(sol) if verify else None)
@@ -398,7 +400,7 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     return {"trajectory": traj, "views": {**views_of(traj), "drift_fan": fan},
             "verification": traj.get("verification"),
             "safety": safety, "mc": mc if want_safety else 0, "seed": seed,
-            "solve_s": solve_s, "wall_s": time.perf_counter() - t0}
+            "warnings": warnings, "solve_s": solve_s, "wall_s": time.perf_counter() - t0}
 
 
 def verification(traj: dict[str, Any], mc: int, seed: int) -> dict[str, Any]:
