@@ -159,6 +159,7 @@ def part_table(a) -> str:
             f"{_pct([r['fuel'] for r in ok], 50):.4f} | {_pct(walls, 50):.3f} / "
             f"{_pct(walls, 90):.3f} | {max(r.get('peak_mb', 0.0) for r in g):.0f} | {mc} |")
     return "\n".join([
+        "## Passive-safety horizons, 1 to 16 orbits (`benchmarks/bench_horizon.py`)", "",
         f"Recorded {today()} on {machine()}; {a.workers} worker processes; {wall:.0f} s.",
         "", f"Command: `OMP_NUM_THREADS=1 python -m benchmarks.bench_horizon --part table "
         f"--cases {a.cases} --horizons {a.horizons} --seed {a.seed} --draws {a.draws} "
@@ -228,6 +229,8 @@ def part_pipeline(a) -> str:
         mc[h][2] += n
     mc_lines = [f"| {h:g} | {v[0]} | {v[1]} / {v[2]:,} |" for h, v in sorted(mc.items())]
     return "\n".join([
+        "## Passive safety for a day: the learned stages end to end "
+        "(`benchmarks/bench_horizon.py --part pipeline`)", "",
         f"Recorded {today()} on {machine()}; {a.workers} worker processes; {wall:.0f} s.",
         "", f"Command: `OMP_NUM_THREADS=1 python -m benchmarks.bench_horizon --part pipeline "
         f"--cases {a.cases} --horizons {a.horizons} --seed {a.seed} --draws {a.draws} "

@@ -59,7 +59,9 @@ def run_backend(items, backend: str, drift_orbits: float = 1.0, dense: bool = Tr
         p = transfer_problem(sc, wp)
         p.drift_orbits = drift_orbits
         t0 = time.perf_counter()
-        res = SCPSolver(p, SCPSettings(backend=backend, dense_check=dense)).solve()
+        # the paper's problem (its safety row, pinned waypoints), as recorded
+        res = SCPSolver(p, SCPSettings(backend=backend, dense_check=dense,
+                                       safety_model="paper")).solve()
         wall = time.perf_counter() - t0
         out.append({"i": i, "mission": sc.mission, "status": res.status, "wall": wall,
                     "it": res.iterations, "fuel": res.fuel_mps, "lin": res.time_linearize_s,
