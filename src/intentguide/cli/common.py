@@ -264,6 +264,15 @@ MISSED_HELP = ("also certify the free drift when any burn is missed (from the st
                "before it, navigation error only)")
 
 
+# the solve options of `plan` and `solve` (one definition each, shared)
+DRIFT_ORBITS_OPTION: Any = typer.Option(
+    None, "--drift-orbits", help="passive-safety horizon H [chief orbits] of free drift after "
+    "every burn, in (0, 32] (default: the scenario's, 1; 16 = a day at the ISS-like chief)")
+SAFETY_MODEL_OPTION: Any = typer.Option("separation", "--safety-model", help=SAFETY_MODEL_HELP)
+REGIONS_OPTION: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP)
+MISSED_OPTION: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
+
+
 def scp_settings(safety_model: str, waypoint_regions: str, missed_burn_safe: bool) -> Any:
     """The SCP settings of the CLI's solve options (`scp.solver.operator_settings`)."""
     from ..scp.solver import operator_settings

@@ -17,10 +17,11 @@ from ..limits import MAX_MC, MAX_SEARCH, MAX_WORKERS
 from ..safety.draws import MC_DRAWS_PLAN
 from ..vocab import BEHAVIOR_IDS
 from .common import (
+    DRIFT_ORBITS_OPTION,
     EXIT_CODES_HELP,
-    MISSED_HELP,
-    REGIONS_HELP,
-    SAFETY_MODEL_HELP,
+    MISSED_OPTION,
+    REGIONS_OPTION,
+    SAFETY_MODEL_OPTION,
     check_size,
     check_workers,
     command,
@@ -212,16 +213,10 @@ def plan_cmd(
                                "--behaviors, --plan or --waypoints)"),
     workers: int = typer.Option(1, "--workers", help="processes evaluating the proposals, "
                                 f"at most {MAX_WORKERS}"),
-    drift_orbits: float | None = typer.Option(None, "--drift-orbits", help="passive-safety "
-                                              "horizon H [chief orbits] of free drift after "
-                                              "every burn, in (0, 32] (default: the "
-                                              "scenario's, 1; 16 = a day at the ISS-like "
-                                              "chief)"),
-    safety_model: str = typer.Option("separation", "--safety-model",
-                                     help=SAFETY_MODEL_HELP),
-    waypoint_regions: str | None = typer.Option(None, "--waypoint-regions",
-                                                help=REGIONS_HELP),
-    missed_burn_safe: bool = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP),
+    drift_orbits: float | None = DRIFT_ORBITS_OPTION,
+    safety_model: str = SAFETY_MODEL_OPTION,
+    waypoint_regions: str | None = REGIONS_OPTION,
+    missed_burn_safe: bool = MISSED_OPTION,
     mc: int = typer.Option(MC_DRAWS_PLAN, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none, at "
                            f"most {MAX_MC})"),

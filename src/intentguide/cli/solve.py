@@ -9,12 +9,13 @@ from typing import TYPE_CHECKING
 import typer
 
 from .common import (
+    DRIFT_ORBITS_OPTION,
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
-    MISSED_HELP,
-    REGIONS_HELP,
-    SAFETY_MODEL_HELP,
+    MISSED_OPTION,
+    REGIONS_OPTION,
+    SAFETY_MODEL_OPTION,
     check_out_file,
     command,
     console,
@@ -57,16 +58,10 @@ def solve_cmd(
                                      "waypoints against its admissible sequence)"),
     out: Path = typer.Option(..., "--out", help="trajectory JSON to write"),
     plot: Path | None = typer.Option(None, "--plot", help="also draw the trajectory (PNG)"),
-    drift_orbits: float | None = typer.Option(None, "--drift-orbits", help="passive-safety "
-                                              "horizon H [chief orbits] of free drift after "
-                                              "every burn, in (0, 32] (default: the "
-                                              "scenario's, 1; 16 = a day at the ISS-like "
-                                              "chief)"),
-    safety_model: str = typer.Option("separation", "--safety-model",
-                                     help=SAFETY_MODEL_HELP),
-    waypoint_regions: str | None = typer.Option(None, "--waypoint-regions",
-                                                help=REGIONS_HELP),
-    missed_burn_safe: bool = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP),
+    drift_orbits: float | None = DRIFT_ORBITS_OPTION,
+    safety_model: str = SAFETY_MODEL_OPTION,
+    waypoint_regions: str | None = REGIONS_OPTION,
+    missed_burn_safe: bool = MISSED_OPTION,
 ) -> None:
     """Chance-constrained safe SCP through the waypoints; writes a trajectory JSON.
 
