@@ -203,6 +203,7 @@ def part_pipeline(a) -> str:
     lines = []
     t0 = time.perf_counter()
     mc_rows = []
+    detail: list[str] = []
     for h in horizons:
         jobs = [(a.seed, i, h, True) for i in range(a.cases)]
         with ProcessPoolExecutor(a.workers) as ex:
@@ -217,10 +218,13 @@ def part_pipeline(a) -> str:
         lines.append(f"| {h:g} | {ok}/{len(rows)} = {100 * ok / len(rows):.1f} % "
                      f"({lo:.0f}-{hi:.0f}) | {parts} | {_pct(walls, 50):.1f} / "
                      f"{_pct(walls, 90):.1f} |")
-        sols = [r["sol"] for r in rows if r["sol"] is not None][:a.mc_plans]
-        for j, sol in enumerate(sols):
-            k, n = truth_mc(sol, a.draws, 5000 + j, missed=True)
+        sols = [r for r in rows if r["sol"] is not None][:a.mc_plans]
+        for j, r in enumerate(sols):
+            k, n = truth_mc(r["sol"], a.draws, 5000 + j, missed=True)
             mc_rows.append((h, k, n))
+            if k:
+                detail.append(f"scenario {r['i']} ({r['mission']}, "
+                              f"{', '.join(r['sol'].plan.b_seq)}): {k} of {n:,} draws")
     wall = time.perf_counter() - t0
     mc = collections.defaultdict(lambda: [0, 0, 0])
     for h, k, n in mc_rows:
@@ -242,7 +246,8 @@ def part_pipeline(a) -> str:
         "|---|---|---|---|", *lines, "",
         f"Nonlinear-truth Monte Carlo of converged plans ({a.draws} draws per burn, after "
         "each burn and with each burn missed, 3-D range at 100 epochs per orbit):", "",
-        "| horizon [orbits] | plans | keep-out entries / draws |", "|---|---|---|", *mc_lines])
+        "| horizon [orbits] | plans | keep-out entries / draws |", "|---|---|---|", *mc_lines,
+        *(["", "Plans with entries: " + "; ".join(detail) + "."] if detail else [])])
 
 
 def main() -> None:
