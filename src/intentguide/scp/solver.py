@@ -634,8 +634,12 @@ class SCPSolver:
         self.active = list(self.regions)
         sub, self.sub = self.sub, self.sub_region
         try:
+            # a failed pinned phase has already raised the penalty weight: its waypoints
+            # were the obstacle, so the region phase goes on at that weight
+            weight = (hist[-1].weight if pinned.status != "converged" and hist
+                      else self.cfg.weight)
             st = LoopState(pinned.x.copy(), pinned.u.copy(), 0.0, 0.0, self.cfg.trust_radius_m,
-                           self.cfg.weight, pinned.iterations)
+                           weight, pinned.iterations)
             region = self._finish(st, tm, hist, warm_safe=False)
         finally:
             self.sub = sub
