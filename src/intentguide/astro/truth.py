@@ -471,6 +471,18 @@ class _Hermite:
         return v
 
 
+def osculating_pairs(chief: KeplerElements, t_s: np.ndarray, roe_m: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """ECI states (k, 6) each of the chief at epochs t_s (k,) and of a deputy at the mean
+    qnsROE roe_m (k, 6) from it, both mapped mean -> osculating (`mean_to_osculating`): the
+    starts of truth drifts of planned states (`propagate_pairs`, owner = arange(k))."""
+    chief_oe = chief.at(np.asarray(t_s, float))
+    both = mean_to_osculating(np.concatenate([chief_oe, roe_to_oe(chief_oe, roe_m)]))
+    eci = oe_to_eci(both)
+    k = chief_oe.shape[0]
+    return eci[:k], eci[k:]
+
+
 def propagate_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarray,
                     t_eval: np.ndarray, steps_per_orbit: int = PAIRS_STEPS_PER_ORBIT,
                     chunk: int = PAIRS_CHUNK) -> tuple[np.ndarray, np.ndarray]:

@@ -273,12 +273,6 @@ REGIONS_OPTION: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP
 MISSED_OPTION: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
 
 
-def scp_settings(safety_model: str, waypoint_regions: str, missed_burn_safe: bool) -> Any:
-    """The SCP settings of the CLI's solve options (`scp.solver.operator_settings`)."""
-    from ..scp.solver import operator_settings
-
-    return operator_settings(safety_model, waypoint_regions, missed_burn_safe)
-
 
 # --- trajectory files ----------------------------------------------------------------
 def _shape(traj: dict[str, Any], key: str, rows: int, cols: int | None) -> None:

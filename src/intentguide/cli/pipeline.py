@@ -26,7 +26,6 @@ from .common import (
     check_workers,
     command,
     console,
-    scp_settings,
     with_drift_orbits,
 )
 
@@ -240,6 +239,7 @@ def plan_cmd(
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
     from ..scp.certify import solution_safety, write_safety
+    from ..scp.solver import operator_settings
 
     check_plan_out(out, force)
     sc = with_drift_orbits(load_scenario(scenario), drift_orbits)
@@ -269,7 +269,7 @@ def plan_cmd(
     from .background import Background
 
     regions = waypoint_regions or ("none" if wps_override is not None else "learned")
-    cfg = scp_settings(safety_model, regions, missed_burn_safe)
+    cfg = operator_settings(safety_model, regions, missed_burn_safe)
     result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(cfg), plan_override,
                           wps_override, verify=False, search=search, workers=workers)
     files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",

@@ -20,7 +20,6 @@ from .common import (
     command,
     console,
     fmt_value,
-    scp_settings,
     with_drift_orbits,
 )
 
@@ -71,6 +70,7 @@ def solve_cmd(
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
     from ..scp.api import solve
+    from ..scp.solver import operator_settings
 
     check_out_file(out)
     check_out_file(plot, "--plot")
@@ -83,7 +83,7 @@ def solve_cmd(
         check_waypoints(sc, pl, wps, warnings=warnings)
     else:
         check_waypoints_alone(sc, wps, warnings)
-    cfg = scp_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
+    cfg = operator_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
     sol = measure(solve(sc, wps, pl, cfg))
     for line in warnings:
         print(line, file=sys.stderr)

@@ -43,9 +43,7 @@ def drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndar
     execution error of the separation model (no burn, no error; covariance.exe_cov)."""
     k = x.shape[0]
     gam = control_matrix(chief, t_s)
-    rho = np.linalg.norm(np.einsum("jab,jb->ja", rtn_map(chief, t_s)[:, :3, :], x), axis=1)
-    exe = np.einsum("jab,jbc,jdc->jad", gam, exe_cov(u, burn_only), gam)
-    S0 = nav_cov(rho, beta) + exe * np.asarray(with_exe, float)[:, None, None]
+    S0 = start_covariance(chief, t_s, x, u, with_exe, beta, burn_only)
     L = np.linalg.cholesky(S0 + CHOLESKY_JITTER_M2 * np.eye(6))
     y = (x + np.einsum("jab,jb->ja", gam, u))[:, None, :] \
         + np.einsum("jab,jmb->jma", L, rng.standard_normal((k, n, 6)))
@@ -108,7 +106,7 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     errors of metres). Process noise is not drawn: it models unmodelled accelerations,
     and the truth integrates the dynamics themselves."""
     from ..astro.roe import oe_to_eci, roe_to_oe
-    from ..astro.truth import mean_to_osculating, min_range_pairs
+    from ..astro.truth import min_range_pairs, osculating_pairs
 
     k = x.shape[0]
     if k == 0 or n == 0:
@@ -118,10 +116,8 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     S0 = start_covariance(chief, t_s, x, u, with_exe, beta, burn_only)
     L = np.linalg.cholesky(S0 + CHOLESKY_JITTER_M2 * np.eye(6))
     dx = np.einsum("jab,jmb->jma", L, rng.standard_normal((k, n, 6)))  # (k, n, 6)
+    c_eci, d_eci = osculating_pairs(chief, t_s, starts)
     chief_oe = chief.at(t_s)
-    both = mean_to_osculating(np.concatenate([chief_oe, roe_to_oe(chief_oe, starts)]))
-    eci = oe_to_eci(both)
-    c_eci, d_eci = eci[:k], eci[k:]
     h = 1e-2                                                    # m of qnsROE
     jac = np.empty((k, 6, 6))
     for i in range(6):

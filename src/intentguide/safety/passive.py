@@ -458,15 +458,7 @@ def constraint_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarra
     DriftGrid.evaluate to rounding (tests)."""
     ev = _NodeData(chief, t_nodes_s, x, u, koz, beta, drift_orbits, samples_per_orbit, q,
                    model)
-    n = ev.n
-    c = np.empty((ev.J, n + 1))
-    f = np.empty((ev.J, n + 1))
-    step = max(1, _CHUNK_SAMPLES // max(ev.J, 1))
-    idx = np.arange(n + 1)
-    for a in range(0, n + 1, step):
-        blk = np.broadcast_to(idx[a:a + step], (ev.J, min(step, n + 1 - a)))
-        c[:, a:a + step], f[:, a:a + step] = ev.values(blk)
-    return c, f
+    return ev.blocks(np.broadcast_to(np.arange(ev.n + 1), (ev.J, ev.n + 1)))
 
 
 def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
@@ -499,11 +491,7 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
     coarse = np.arange(0, n + 1, factor)
     if coarse[-1] != n:
         coarse = np.append(coarse, n)
-    cc, fc = np.empty((J, coarse.size)), np.empty((J, coarse.size))
-    step = max(1, _CHUNK_SAMPLES // max(J, 1))
-    for a in range(0, coarse.size, step):
-        blk = np.broadcast_to(coarse[a:a + step], (J, min(step, coarse.size - a)))
-        cc[:, a:a + step], fc[:, a:a + step] = ev.values(blk)
+    cc, fc = ev.blocks(np.broadcast_to(coarse, (J, coarse.size)))
     pad = np.pad(cc, ((0, 0), (1, 1)), constant_values=-np.inf)
     left, mid, right = pad[:, :-2], pad[:, 1:-1], pad[:, 2:]
     is_max = (mid >= left) & (mid >= right)
@@ -527,12 +515,9 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
         rows.append(win)
     width = max(r.size for r in rows)
     idx = np.stack([np.pad(r, (0, width - r.size), mode="edge") for r in rows])
-    step = max(1, _CHUNK_SAMPLES // max(J, 1))
-    for a in range(0, width, step):
-        blk = idx[:, a:a + step]
-        cv, fv = ev.values(blk)
-        np.put_along_axis(c, blk, cv, axis=1)
-        np.put_along_axis(f, blk, fv, axis=1)
+    cv, fv = ev.blocks(idx)
+    np.put_along_axis(c, idx, cv, axis=1)
+    np.put_along_axis(f, idx, fv, axis=1)
     return c, f
 
 
@@ -561,6 +546,15 @@ class _NodeData:
         self.exe_on[-1] = 0.0                                          # no burn at node N
         self.Q = _process_cov_cached(tuple(chief.as_array()), T, self.n,
                                      PROCESS_NOISE_RATE_M2PS)
+
+    def blocks(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`values` at idx (J, E), in blocks of about _CHUNK_SAMPLES (node, sample) pairs
+        (memory bounded at any horizon)."""
+        c, f = np.empty(idx.shape), np.empty(idx.shape)
+        step = max(1, _CHUNK_SAMPLES // max(self.J, 1))
+        for a in range(0, idx.shape[1], step):
+            c[:, a:a + step], f[:, a:a + step] = self.values(idx[:, a:a + step])
+        return c, f
 
     def values(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(c, f) (J, E) at the drift samples idx (J, E) of each node."""

@@ -31,9 +31,9 @@ import numpy as np
 from scipy.special import ndtr  # norm.sf(q) = ndtr(-q); scipy.stats costs ~1 s to import
 
 from ..astro.elements import KeplerElements
-from ..astro.roe import eci_to_rtn_relative, oe_to_eci, roe_to_oe
+from ..astro.roe import eci_to_rtn_relative
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import mean_to_osculating, propagate_pairs
+from ..astro.truth import osculating_pairs, propagate_pairs
 from .covariance import MIN_IMPULSE_MPS, Q_SIGMA
 from .koz import KeepOutZone
 from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
@@ -87,12 +87,8 @@ def _truth_arcs(chief: KeplerElements, t_start_s: np.ndarray, starts: np.ndarray
                 tau_s: np.ndarray) -> np.ndarray:
     """Truth RTN positions (k, T, 3) of free drifts from mean qnsROE starts (k, 6) at
     epochs t_start_s (k,), sampled at drift offsets tau (T,)."""
-    chief_oe = chief.at(t_start_s)                                     # (k, 6)
-    dep_oe = roe_to_oe(chief_oe, starts)
-    both = mean_to_osculating(np.concatenate([chief_oe, dep_oe]))
-    eci = oe_to_eci(both)
-    k = starts.shape[0]
-    c, d = propagate_pairs(eci[:k], eci[k:], np.arange(k), tau_s)
+    c_eci, d_eci = osculating_pairs(chief, t_start_s, starts)
+    c, d = propagate_pairs(c_eci, d_eci, np.arange(starts.shape[0]), tau_s)
     rho, _ = eci_to_rtn_relative(c, d)                                 # (T, k, 3)
     return np.swapaxes(rho, 0, 1)
 

@@ -43,8 +43,7 @@ def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int
     if not np.allclose(ts, np.arange(ts.size) * sc.dt_s):
         raise InputError("trajectory.t_s", "expected nodes j*dt_s, j = 0..N")
     return _safety(sc, ts, x, u, str(t.status), mc, seed, truth, drift_orbits,
-                   trajectory_model(traj),
-                   bool((traj.get("solver") or {}).get("missed_burn_safe", False)))
+                   *solved_with(traj))
 
 
 def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
@@ -56,12 +55,15 @@ def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
                    truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe)
 
 
-def trajectory_model(traj: dict[str, Any]) -> str:
-    """The safety model a trajectory dict was solved under (`solver.safety_model`; absent:
-    the default model, which is never stricter than the paper's, so a file written before
-    the key existed verifies as it did)."""
-    model = (traj.get("solver") or {}).get("safety_model", SAFETY_MODEL_DEFAULT)
-    return check_model(model, "trajectory.solver.safety_model")
+def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
+    """(safety model, missed-burn rows) a trajectory dict was solved under
+    (`solver.safety_model`, `solver.missed_burn_safe`; absent: the default model, which is
+    never stricter than the paper's, so a file written before the keys existed verifies as
+    it did, and no missed-burn rows)."""
+    solver = traj.get("solver") or {}
+    model = check_model(solver.get("safety_model", SAFETY_MODEL_DEFAULT),
+                        "trajectory.solver.safety_model")
+    return model, bool(solver.get("missed_burn_safe", False))
 
 
 def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: str, mc: int,

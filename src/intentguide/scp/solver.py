@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -258,7 +259,7 @@ class Phase:
     grid: DriftGrid
     margin: float
 
-    @property
+    @cached_property
     def missed(self) -> DriftGrid:
         """The grid of the missed-burn rows: the same samples, no execution error (the
         burn is not made; the rows are evaluated at u = 0)."""
@@ -319,6 +320,7 @@ class SCPSolver:
         self.warm: Any
         self.regions = list(prob.wp_regions or [None] * len(prob.wp_nodes))
         self._memo: list[tuple[DriftGrid, tuple[bytes, bytes], np.ndarray]] = []
+        self._opt = Phase("optimizer", self.grid, 0.0)  # one object: its grids memoise
         self.active: list[WaypointRegion | None] = [None] * len(self.regions)  # this phase's
         self.sub_region: Any = None
         if self.cfg.backend == "clarabel":
@@ -360,12 +362,15 @@ class SCPSolver:
         is the final waypoint itself). Its constraint c = 1 - f(z) + q sigma depends on the
         free variables only through sigma: an impulse does not move the position, so the
         range that scales the navigation covariance is z's, and Sigma_exe(u) >= Sigma_exe(0)
-        = (0.3 mm/s)^2 I for every u (Gates: both stds are at least 0.3 mm/s). sigma is
-        therefore smallest at u = 0, and c(z, u = 0) > 0 proves that no solver can satisfy
-        the chance constraint there (c > 1 - f alone: the deterministic drift enters the
-        keep-out zone)."""
+        for every u (the paper's model: (0.3 mm/s)^2 I, both Gates stds are at least 0.3
+        mm/s; the separation model: 0, no burn). sigma is therefore smallest at u = 0, and
+        c(z, u = 0) > 0 proves that no solver can satisfy the chance constraint there (c >
+        1 - f alone: the deterministic drift enters the keep-out zone). With missed-burn
+        rows, a pinned waypoint's own state is the start of its missed burn's drift and is
+        checked the same way."""
         p = self.prob
         J = p.N + 1
+        u0 = np.zeros((p.N, 3))
         x = np.zeros((J, 6))
         nodes: dict[int, str] = {}
         for k, jk in enumerate(p.wp_nodes):
@@ -376,23 +381,23 @@ class SCPSolver:
         if self.active[-1] is None:
             x[p.N] = p.wp_states_m[-1]
             nodes[p.N] = f"waypoint {len(p.wp_nodes)} (final)"
-        if not nodes:
-            return ""
-        ev = self.grid.evaluate(x, np.zeros((p.N, 3)))
-        g = self.grid
-        if self.cfg.missed_burn_safe:  # the waypoint's own state, burn there missed
-            xm = np.zeros((J, 6))
+        missed: dict[int, str] = {}
+        xm = np.zeros((J, 6))
+        if self.cfg.missed_burn_safe:
             for k, jk in enumerate(p.wp_nodes):
                 if self.active[k] is None and jk < p.N:
                     xm[jk] = p.wp_states_m[k]
-                    nodes[jk] = f"waypoint {k + 1}'s state with its burn missed"
-            evm = self._optimizer_phase().missed.evaluate(xm, np.zeros((p.N, 3)))
-            ev = {k: np.where(np.isin(np.arange(J), [jk for jk in p.wp_nodes
-                                                    if jk < p.N])[:, None], evm[k], ev[k])
-                  for k in ("c", "f")}
+                    missed[jk] = f"waypoint {k + 1}'s state with its burn missed"
+        if not nodes and not missed:
+            return ""
+        g = self.grid
+        checks = [(nodes, g.evaluate(x, u0))]
+        if missed:
+            checks.append((missed, self._optimizer_phase().missed.evaluate(xm, u0)))
         within = f" within {g.drift_orbits:g} orbit(s) of free drift"
         msgs = []
-        for j, what in sorted(nodes.items()):
+        for j, what, ev in sorted(((j, what, ev) for rows, ev in checks
+                                   for j, what in rows.items()), key=lambda r: r[0]):
             f_min = float(ev["f"][j].min())
             c_max = float(ev["c"][j].max())
             if f_min < 1.0:
@@ -413,7 +418,7 @@ class SCPSolver:
         ph = phase or self._optimizer_phase()
         c = self._values(ph.grid, x, u).max(axis=1)
         if self.cfg.missed_burn_safe:
-            c = np.maximum(c, ph.missed.evaluate(x, np.zeros_like(u))["c"].max(axis=1))
+            c = np.maximum(c, self._values(ph.missed, x, np.zeros_like(u)).max(axis=1))
         return np.maximum(c + ph.margin, 0.0)
 
     def _values(self, grid: DriftGrid, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -424,7 +429,7 @@ class SCPSolver:
             if g is grid and k == key:
                 return c
         c = grid.evaluate(x, u)["c"]
-        self._memo = [(grid, key, c), *self._memo[:2]]
+        self._memo = [(grid, key, c), *self._memo[:3]]
         return c
 
     def merit(self, x: np.ndarray, u: np.ndarray, w: float, phase: Phase | None = None
@@ -433,7 +438,7 @@ class SCPSolver:
         return fuel(u) + w * float(v.sum()), float(v.max())
 
     def _optimizer_phase(self) -> Phase:
-        return Phase("optimizer", self.grid, 0.0)
+        return self._opt
 
     # --- 1. linearise ------------------------------------------------------------------
     def _linearize(self, x: np.ndarray, u: np.ndarray, phase: Phase | None = None):
@@ -446,7 +451,7 @@ class SCPSolver:
         a_x, a_u, c = lin["dc_dx"], lin["dc_du"], lin["c"]
         if self.cfg.missed_burn_safe:   # rows of the drift from x_j with burn j missed
             miss, u0 = ph.missed, np.zeros_like(u)
-            selm = np.argpartition(-miss.evaluate(x, u0)["c"], k - 1, axis=1)[:, :k]
+            selm = np.argpartition(-self._values(miss, x, u0), k - 1, axis=1)[:, :k]
             lm = miss.evaluate(x, u0, grad=True, select=selm)
             a_x = np.concatenate([a_x, lm["dc_dx"]], axis=1)
             a_u = np.concatenate([a_u, np.zeros_like(lm["dc_du"])], axis=1)

@@ -35,16 +35,16 @@ import numpy as np
 from scipy.special import ndtr  # standard normal CDF; scipy.stats costs ~1 s to import
 
 from ..astro.elements import KeplerElements
-from ..astro.roe import eci_to_rtn_relative, oe_to_eci, roe_to_oe
+from ..astro.roe import eci_to_rtn_relative
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import mean_to_osculating, propagate_pairs, propagate_relative
+from ..astro.truth import osculating_pairs, propagate_pairs, propagate_relative
 from ..errors import InputError
 from ..safety.covariance import Q_SIGMA
 from ..safety.montecarlo import monte_carlo
 from ..safety.passive import DENSE_FACTOR, SAMPLES_PER_ORBIT, DriftGrid, dense_values
 from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model
-from .certify import koz_of, trajectory_model
+from .certify import koz_of, solved_with
 
 if TYPE_CHECKING:  # api imports the solver: `intentguide verify FILE` does not need it
     from .api import Solution
@@ -122,14 +122,11 @@ def truth_drift_arcs(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     gam = control_matrix(chief, t_s)
     post = x.copy()
     post[:-1] += np.einsum("jab,jb->ja", gam[:-1], u)
-    chief_oe = chief.at(t_s)                                   # (J, 6) mean elements
-    dep_oe = roe_to_oe(chief_oe, post)
-    both = mean_to_osculating(np.concatenate([chief_oe, dep_oe]))
-    eci = oe_to_eci(both)
+    c_eci, d_eci = osculating_pairs(chief, t_s, post)
     T = chief.period_s * drift_orbits
     n = max(2, int(np.ceil(n_eval * drift_orbits)))
     tau = np.unique(np.concatenate([np.linspace(0.0, T, n), [dt]]))
-    c, d = propagate_pairs(eci[:J], eci[J:], np.arange(J), tau)   # (n, J, 6) each
+    c, d = propagate_pairs(c_eci, d_eci, np.arange(J), tau)   # (n, J, 6) each
     rho, _ = eci_to_rtn_relative(c, d)                        # (n, J, 3)
     k = int(np.searchsorted(tau, dt))
     return {"tau_s": tau, "rtn_m": np.swapaxes(rho, 0, 1), "step_rtn_m": rho[k, :-1]}
@@ -144,8 +141,7 @@ def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
            for w in (traj.get("waypoints") or {}).get("waypoints") or []]
     stored = (traj.get("metrics") or {}).get("fuel_mps")
     return _verify(sc, t_s, x, u, wps, stored, str(traj.get("status")), mc, seed, truth,
-                   trajectory_model(traj),
-                   bool((traj.get("solver") or {}).get("missed_burn_safe", False)))
+                   *solved_with(traj))
 
 
 def verify_solution(sol: Solution, mc: int = 0, seed: int = 0, truth: bool = True,
