@@ -23,16 +23,18 @@ def _blocks(page: str, lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", (DOCS / page).read_text(), re.S)
 
 
-@pytest.mark.parametrize("k", range(2))
+@pytest.mark.parametrize("k", range(3))
 def test_api_examples_run(k, tmp_path, capsys):
     blocks = _blocks("API.md", "python")
-    assert len(blocks) == 2
+    assert len(blocks) == 3
     if k == 0:
         assert len(blocks[0].strip().splitlines()) == 5  # "plan a scenario in five lines"
     exec(compile(blocks[k], f"docs/API.md block {k}", "exec"), {"OUT": tmp_path})
     printed = capsys.readouterr().out.split()
     assert printed[0] == "converged"
-    if k == 1:
+    if k == 1:  # the plan job: converged and verified, its fuel printed
+        assert printed[1] == "True" and float(printed[2]) > 0
+    if k == 2:
         assert printed[1] == "True"  # the independent verification passed
         assert (tmp_path / "trajectory.png").read_bytes()[:4] == b"\x89PNG"
         traj = json.loads((tmp_path / "trajectory.json").read_text())

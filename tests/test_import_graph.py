@@ -12,11 +12,14 @@ PKG = Path(__file__).resolve().parents[1] / "src" / "intentguide"
 # Lowest first (style.md). errors, vocab, seeds, gitinfo (the code version) and limits (the
 # resource limits of the front ends) are the base;
 # schemas (the file formats) check against astro's constants; plotting draws trajectories
-# and their metrics; export and serve are front ends beside the CLI.
+# and their metrics; jobs are the use cases every front end calls (plan, solve); export
+# writes the interchange formats; serve (the console's API) and the CLI are front ends, the
+# CLI on top (it starts the server).
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "vocab", "seeds", "gitinfo", "limits"), ("astro",), ("schemas",), ("scenario",),
     ("safety",), ("scp",), ("metrics",), ("plotting",),
-    ("data",), ("learning",), ("pipeline",), ("eval",), ("export", "serve", "cli"),
+    ("data",), ("learning",), ("pipeline",), ("eval",), ("jobs",), ("export",), ("serve",),
+    ("cli",),
 )
 RANK = {name: i for i, names in enumerate(LAYERS) for name in names}
 

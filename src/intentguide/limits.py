@@ -4,6 +4,9 @@ request can ask for. A value beyond its limit is bad input naming the flag or ke
 
 from __future__ import annotations
 
+DEFAULT_SEARCH = 8
+"""`plan --search` / `search` K unless one is given: the decision stage evaluates K
+proposals (docs/BENCHMARKS.md, "Decision latency"); 1 is the paper's single answer."""
 MAX_SEARCH = 16
 """Largest `plan --search` / `search` K: the decision stage evaluates K plans (about 1.1 s
 for K = 8 at load 2; docs/BENCHMARKS.md, "Decision latency")."""

@@ -132,7 +132,8 @@ class Scenario(_Strict):
         "passive-safety horizon H: free drift after every burn [chief orbits]"))
     koz_semi_axes_rtn_m: Vec3 | None = Field(None, description=(
         "RTN-aligned keep-out ellipsoid semi-axes [m]; when given it replaces the sphere "
-        "r_koz_m for passive safety (r_koz_m stays the metrics' keep-out radius)"))
+        "r_koz_m for passive safety and the safety-margin metric (r_koz_m stays the "
+        "radius of the observation region)"))
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
 
@@ -393,6 +394,35 @@ def read_json(path: str | Path, prefix: str) -> Any:
 def read_model(path: str | Path, model: type[M], prefix: str) -> M:
     """A file of `model`'s schema, its JSON types taken strictly (parse_model)."""
     return parse_model(read_json(path, prefix), model, prefix, strict=True)
+
+
+def _shape(traj: dict[str, Any], key: str, rows: int, cols: int | None, prefix: str) -> None:
+    v = traj[key]
+    if not isinstance(v, list) or len(v) != rows:
+        got = len(v) if isinstance(v, list) else type(v).__name__
+        raise InputError(f"{prefix}.{key}", f"expected {rows} rows, got {got}")
+    if cols is None:
+        return
+    for j, row in enumerate(v):
+        if not isinstance(row, list) or len(row) != cols:
+            raise InputError(f"{prefix}.{key}[{j}]", f"expected a list of {cols} numbers")
+
+
+def trajectory_data(data: Any, prefix: str = "trajectory") -> dict[str, Any]:
+    """Decoded trajectory JSON (intentguide.trajectory/1, a file's or a request body's) as
+    its dict, its schema, scenario and array shapes checked (InputError naming the field
+    otherwise): the one reader of a trajectory for every front end."""
+    traj = parse_model(data, Trajectory, prefix, strict=True)
+    parse_model(traj.scenario, Scenario, f"{prefix}.scenario", strict=True)
+    n = len(traj.t_s) - 1
+    if n < 1:
+        raise InputError(f"{prefix}.t_s", f"expected N+1 >= 2 epochs, got {n + 1}")
+    for key, rows, cols in (("roe_m", n + 1, 6), ("dv_rtn_mps", n, 3), ("rtn_m", n + 1, 3),
+                            ("rtn_mps", n + 1, 3)):
+        _shape(data, key, rows, cols, prefix)
+    if "truth_rtn_m" in data:
+        _shape(data, "truth_rtn_m", n + 1, 3, prefix)
+    return data
 
 
 def default_scenario() -> Scenario:

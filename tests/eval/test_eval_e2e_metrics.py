@@ -107,7 +107,7 @@ def test_grid_answers_spread_over_each_sequence():
 
 
 def test_search_k_is_the_shipped_default():
-    from intentguide.cli.pipeline import DEFAULT_SEARCH
+    from intentguide.limits import DEFAULT_SEARCH
     assert SEARCH_K == DEFAULT_SEARCH
 
 

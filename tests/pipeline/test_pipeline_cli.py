@@ -124,9 +124,9 @@ def test_plan_with_operator_overrides(tmp_path):
 
 
 def test_plan_figures_are_those_drawn_inline(tmp_path, monkeypatch):
-    """The figures `plan` renders in its forked worker (cli.background) are byte-equal to
+    """The figures `plan` renders in its forked worker (jobs.background) are byte-equal to
     the inline path's and to what plot_trajectory / plot_safety draw from the files."""
-    from intentguide.cli.background import INLINE_ENV
+    from intentguide.jobs.background import INLINE_ENV
     from intentguide.plotting import plot_trajectory
     from intentguide.safety.figure import plot_safety
     from intentguide.scp.certify import trajectory_safety

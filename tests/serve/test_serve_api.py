@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from intentguide.astro.constants import MU_M3PS2
-from intentguide.cli.pipeline import DEFAULT_SEARCH
+from intentguide.limits import DEFAULT_SEARCH
 from intentguide.pipeline import (
     HeuristicReasoner,
     HeuristicWaypointer,

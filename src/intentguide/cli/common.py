@@ -104,6 +104,12 @@ def user_message(exc: InputError) -> str:
     return f"{flag_of(exc.field)}: {expected}"
 
 
+def user_line(text: str) -> str:
+    """A library line for the terminal (a warning, a note): option names in backticks
+    become the CLI's flags, as in `user_message`."""
+    return _QUOTED.sub(lambda m: FLAGS.get(m.group(1), m.group(0)), text)
+
+
 DEBUG_ENV = "INTENTGUIDE_DEBUG"
 """Set to 1 to see the Python traceback of an internal error instead of its one line."""
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
@@ -238,21 +244,6 @@ def check_workers(workers: int) -> None:
     check_size("--workers", workers, MAX_WORKERS, "worker processes")
 
 
-def with_drift_orbits(scenario: Any, drift_orbits: float | None) -> Any:
-    """The scenario with `--drift-orbits H` applied (None: the scenario's own horizon);
-    InputError `drift_orbits` outside (0, DRIFT_ORBITS_MAX]."""
-    import math
-
-    from ..safety.passive import DRIFT_ORBITS_MAX
-
-    if drift_orbits is None:
-        return scenario
-    if not (math.isfinite(drift_orbits) and 0.0 < drift_orbits <= DRIFT_ORBITS_MAX):
-        raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] chief "
-                         f"orbits (got {drift_orbits!r})")
-    return scenario.model_copy(update={"drift_orbits": float(drift_orbits)})
-
-
 SAFETY_MODEL_HELP = ("passive-safety model: separation (the best separating plane per "
                      "drift sample, execution error only where a burn is made) | paper "
                      "(the supplement's quadratic row, the fixed execution error at every "
@@ -275,35 +266,12 @@ MISSED_OPTION: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
 
 
 # --- trajectory files ----------------------------------------------------------------
-def _shape(traj: dict[str, Any], key: str, rows: int, cols: int | None) -> None:
-    v = traj[key]
-    if not isinstance(v, list) or len(v) != rows:
-        got = len(v) if isinstance(v, list) else type(v).__name__
-        raise InputError(f"trajectory.{key}", f"expected {rows} rows, got {got}")
-    if cols is None:
-        return
-    for j, row in enumerate(v):
-        if not isinstance(row, list) or len(row) != cols:
-            raise InputError(f"trajectory.{key}[{j}]", f"expected a list of {cols} numbers")
-
-
 def read_trajectory(path: str | Path) -> dict[str, Any]:
-    """A trajectory JSON file (intentguide.trajectory/1) as a dict, its schema, scenario and
-    array shapes checked (InputError naming the field otherwise)."""
-    from ..schemas import Scenario, Trajectory, parse_model, read_json
+    """A trajectory JSON file (intentguide.trajectory/1) as a dict, checked as every front
+    end checks one (`schemas.trajectory_data`)."""
+    from ..schemas import read_json, trajectory_data
 
-    data = read_json(path, "trajectory")
-    traj = parse_model(data, Trajectory, "trajectory", strict=True)
-    parse_model(traj.scenario, Scenario, "trajectory.scenario", strict=True)
-    n = len(traj.t_s) - 1
-    if n < 1:
-        raise InputError("trajectory.t_s", f"expected N+1 >= 2 epochs, got {n + 1}")
-    for key, rows, cols in (("roe_m", n + 1, 6), ("dv_rtn_mps", n, 3), ("rtn_m", n + 1, 3),
-                            ("rtn_mps", n + 1, 3)):
-        _shape(data, key, rows, cols)
-    if "truth_rtn_m" in data:
-        _shape(data, "truth_rtn_m", n + 1, 3)
-    return data
+    return trajectory_data(read_json(path, "trajectory"))
 
 
 def fmt_value(v: Any) -> str:

@@ -13,20 +13,20 @@ from typing import Any
 import typer
 
 from ..errors import InputError
+from ..jobs.plan import DEFAULT_MC, DEFAULT_SEARCH
 from ..limits import MAX_MC, MAX_SEARCH, MAX_WORKERS
-from ..safety.draws import MC_DRAWS_PLAN
 from ..vocab import BEHAVIOR_IDS
 from .common import (
     DRIFT_ORBITS_OPTION,
     EXIT_CODES_HELP,
+    EXIT_NOT_CONVERGED,
+    EXIT_OK,
     MISSED_OPTION,
     REGIONS_OPTION,
     SAFETY_MODEL_OPTION,
-    check_size,
-    check_workers,
     command,
     console,
-    with_drift_orbits,
+    user_line,
 )
 
 
@@ -84,10 +84,6 @@ def summary_rows(result: Any) -> list[tuple[str, str]]:
 
 TOP_CANDIDATES = 5
 """Candidates shown in the terminal summary."""
-DEFAULT_SEARCH = 8
-"""Default `--search` K (docs/BENCHMARKS.md, "Decision latency")."""
-
-
 def candidate_rows(decision: Any, top: int = TOP_CANDIDATES) -> list[list[str]]:
     """Rows of the candidates table: the chosen one first, then the others in the order
     of the selection (`pipeline.selection`), non-converged ones last by rank."""
@@ -157,29 +153,6 @@ def clear_run_files(out: Path) -> None:
             p.unlink()
 
 
-def search_note(search: int, result: Any) -> str | None:
-    """The line printed when --search K asked for more proposals than the scenario has
-    admissible answers (the decision stage evaluated them all); None otherwise."""
-    if result.plan_source != "reasoner" or result.waypoints_source != "waypointer":
-        return None  # an override: the one candidate, no search
-    n = len(result.decision.proposals)
-    if n >= search:
-        return None
-    answers = result.decision.answers
-    what = (f"the scenario has {answers} admissible answers" if answers is not None
-            else f"the reasoner found {n} distinct admissible plans")
-    return f"note: --search {search} clipped to {n}: {what}"
-
-
-def plan_exit_code(result: Any) -> int:
-    """0 converged and (where run) verified, else 3 (interfaces.md "Exit codes")."""
-    from .common import EXIT_NOT_CONVERGED, EXIT_OK
-
-    ver = result.verification
-    ok = result.status == "converged" and (ver is None or ver.passed)
-    return EXIT_OK if ok else EXIT_NOT_CONVERGED
-
-
 @command("plan", epilog=EXIT_CODES_HELP)
 def plan_cmd(
     scenario: str = typer.Option(..., "--scenario", help="scenario JSON file, or 'default'"),
@@ -216,7 +189,7 @@ def plan_cmd(
     safety_model: str = SAFETY_MODEL_OPTION,
     waypoint_regions: str | None = REGIONS_OPTION,
     missed_burn_safe: bool = MISSED_OPTION,
-    mc: int = typer.Option(MC_DRAWS_PLAN, "--mc", help="Monte Carlo draws per burn of the "
+    mc: int = typer.Option(DEFAULT_MC, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none, at "
                            f"most {MAX_MC})"),
 ) -> None:
@@ -226,52 +199,26 @@ def plan_cmd(
 
     A run that does not converge (or fails verification) still writes its files, with its
     status, and exits 3."""
-    from ..pipeline import (
-        SCPStageSolver,
-        make_reasoner,
-        make_waypointer,
-        parse_behaviors,
-        parse_intent,
-        plan_from_behaviors,
-        run_pipeline,
-    )
-    from ..pipeline.record import run_record
+    from ..jobs import plan as run_plan
+    from ..jobs import plan_request
+    from ..pipeline import parse_behaviors
     from ..scenario.inputs import load_scenario
-    from ..schemas import Plan, Waypoints, read_model, write_json_atomic
-    from ..scp.certify import solution_safety, write_safety
-    from ..scp.solver import operator_settings
+    from ..schemas import Plan, Waypoints, read_model, write_bytes_atomic, write_json_atomic
+    from ..scp.certify import write_safety
 
     check_plan_out(out, force)
-    sc = with_drift_orbits(load_scenario(scenario), drift_orbits)
-    prio = parse_intent(intent, sc)
-    if seed < 0:
-        raise InputError("--seed", f"must be a non-negative integer (got {seed})")
-    check_size("--search", search, MAX_SEARCH, "proposals")
-    check_workers(workers)
-    check_size("--mc", mc, MAX_MC, "draws per burn", zero_ok=True)
-    reasoner = make_reasoner(reasoning, seed)
-    wpt = make_waypointer(waypointer, seed)
-    if behaviors is not None and plan is not None:
-        raise InputError("--plan", "give either --behaviors or --plan, not both")
-    plan_override = None
-    if behaviors is not None:
-        plan_override = plan_from_behaviors(sc, parse_behaviors(behaviors))
-    elif plan is not None:
-        plan_override = read_model(plan, Plan, "plan")
-    wps_override = read_model(waypoints, Waypoints, "waypoints") if waypoints else None
-
-    from dataclasses import replace
-
-    from ..pipeline.run import verify_measured
-    from ..plotting import trajectory_png
-    from ..safety.figure import safety_png
-    from ..schemas import write_bytes_atomic
-    from .background import Background
-
-    regions = waypoint_regions or ("none" if wps_override is not None else "learned")
-    cfg = operator_settings(safety_model, regions, missed_burn_safe)
-    result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(cfg), plan_override,
-                          wps_override, verify=False, search=search, workers=workers)
+    sc = load_scenario(scenario)
+    request = plan_request(
+        sc, intent=intent, reasoning=reasoning, waypointer=waypointer,
+        behaviors=parse_behaviors(behaviors) if behaviors is not None else None,
+        plan=read_model(plan, Plan, "plan") if plan is not None else None,
+        waypoints=read_model(waypoints, Waypoints, "waypoints") if waypoints else None,
+        seed=seed, search=search, workers=workers, verify=verify, mc=mc,
+        drift_orbits=drift_orbits, safety_model=safety_model,
+        waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe)
+    outcome = run_plan(request, figures=True)
+    result, traj, safety = outcome.result, outcome.trajectory, outcome.safety
+    assert safety is not None  # the CLI always writes safety.json
     files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",
              "trajectory": out / "trajectory.json", "candidates": out / "candidates.json",
              "safety": out / "safety.json", "safety_plot": out / "safety.png",
@@ -279,50 +226,30 @@ def plan_cmd(
     if html:
         files["html"] = out / "trajectory.html"
     files["run"] = out / "run.json"
-    traj = result.trajectory.to_json()  # the file's JSON, made here only
-    with Background() as figures:  # drawn in a forked process beside the checks below
-        traj_png = figures.submit(trajectory_png, traj)  # the figure needs no verification
-        if verify:
-            result = replace(result, verification=verify_measured(result.trajectory))
-        safety = solution_safety(result.trajectory.solution, mc=mc, seed=seed)
-        safety_fig = figures.submit(safety_png, safety)
-        if result.verification is not None:
-            traj = {**traj, "verification": result.verification.to_dict()}
-        rows = summary_rows(result)
-        rows.append(("guarantee", str(safety["guarantee"])))
-        page = None
-        if html:
-            from ..pipeline.html import trajectory_html
+    rows = summary_rows(result)
+    rows.append(("guarantee", str(safety["guarantee"])))
+    page = None
+    if html:
+        from ..pipeline.html import trajectory_html
 
-            page = trajectory_html(traj, rows)
-        pngs = traj_png.result(), safety_fig.result()  # a failed figure fails before writing
+        page = trajectory_html(traj, rows)
 
     clear_run_files(out)
-    write_bytes_atomic(files["plot"], pngs[0])
-    write_safety(safety, out, png=pngs[1])
+    write_bytes_atomic(files["plot"], outcome.figures["trajectory"])
+    write_safety(safety, out, png=outcome.figures["safety"])
     if page is not None:
         write_bytes_atomic(files["html"], page.encode())
     write_json_atomic(files["plan"], result.plan)
     write_json_atomic(files["waypoints"], result.waypoints)
     write_json_atomic(files["trajectory"], traj)
-    write_json_atomic(files["candidates"], result.decision.candidates_json())
-    write_json_atomic(files["run"], run_record(
-        argv=["intentguide", *sys.argv[1:]], scenario=scenario, intent=prio, seed=seed,
-        reasoner=reasoner.name, waypointer=wpt.name, plan_override=plan_override,
-        plan_from_behaviors=bool(behaviors), plan_file=plan, waypoints_override=wps_override,
-        waypoints_file=waypoints, result=result, files=files, search=search, workers=workers,
-        drift_orbits=sc.drift_orbits, mc=mc, models={
-            "reasoner": (getattr(reasoner, "model_dir", None)
-                         if plan_override is None else None),
-            "waypointer": (getattr(wpt, "model_dir", None)
-                           if wps_override is None else None)}))
+    write_json_atomic(files["candidates"], outcome.candidates_json())
+    write_json_atomic(files["run"], outcome.run_record(
+        ["intentguide", *sys.argv[1:]], scenario, files, plan_file=plan,
+        waypoints_file=waypoints))
     _print_summary(rows)
     _print_candidates(result.decision)
-    note = search_note(search, result)
-    if note is not None:
-        print(note, file=sys.stderr)
-    for line in result.ood_warnings():  # features outside the learned stages' training
-        print(line, file=sys.stderr)
+    for line in outcome.warnings:  # the search note, features outside the training ranges
+        print(user_line(line), file=sys.stderr)
     for p in files.values():
         console.print(f"wrote {p}", markup=False)
-    raise typer.Exit(code=plan_exit_code(result))
+    raise typer.Exit(code=EXIT_OK if outcome.ok else EXIT_NOT_CONVERGED)

@@ -20,7 +20,7 @@ from .common import (
     command,
     console,
     fmt_value,
-    with_drift_orbits,
+    user_line,
 )
 
 if TYPE_CHECKING:  # the solver stack is imported by the verb, not at CLI start
@@ -65,29 +65,22 @@ def solve_cmd(
     """Chance-constrained safe SCP through the waypoints; writes a trajectory JSON.
 
     A run that does not converge still writes its file (with its status) and exits 3."""
-    from ..metrics.trajectory import measure
-    from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
+    from ..jobs import solve, solve_request
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
-    from ..scp.api import solve
-    from ..scp.solver import operator_settings
 
     check_out_file(out)
     check_out_file(plot, "--plot")
-    sc = with_drift_orbits(load_scenario(scenario), drift_orbits)
-    wps = read_model(waypoints, Waypoints, "waypoints")
-    pl = read_model(plan, Plan, "plan") if plan is not None else None
-    warnings: list[str] = []   # the operator's waypoints: off a domain box is solved, said
-    if pl is not None:
-        check_plan(sc, pl)
-        check_waypoints(sc, pl, wps, warnings=warnings)
-    else:
-        check_waypoints_alone(sc, wps, warnings)
-    cfg = operator_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
-    sol = measure(solve(sc, wps, pl, cfg))
-    for line in warnings:
-        print(line, file=sys.stderr)
-    traj = sol.to_json()  # the file's JSON, made here only
+    request = solve_request(
+        load_scenario(scenario), read_model(waypoints, Waypoints, "waypoints"),
+        read_model(plan, Plan, "plan") if plan is not None else None,
+        drift_orbits=drift_orbits, safety_model=safety_model,
+        waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe)
+    outcome = solve(request)
+    sol = outcome.solution
+    for line in outcome.warnings:
+        print(user_line(line), file=sys.stderr)
+    traj = outcome.trajectory
     write_json_atomic(out, traj)
     _summary(sol)
     if sol.status != "converged":
@@ -97,4 +90,4 @@ def solve_cmd(
 
         plot_trajectory(traj, plot)
     console.print(f"wrote {out}", markup=False)
-    raise typer.Exit(code=EXIT_OK if sol.status == "converged" else EXIT_NOT_CONVERGED)
+    raise typer.Exit(code=EXIT_OK if outcome.ok else EXIT_NOT_CONVERGED)

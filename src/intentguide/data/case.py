@@ -86,7 +86,8 @@ def solve_case(scenario: Scenario, plan: Plan, waypointer: CaseWaypointer,
         wps = waypointer(scenario, plan)
         sol = solve(scenario, wps, plan, settings or PAPER_SETTINGS)
         m = (compute_metrics(chief_elements(scenario), sol.t_s, sol.roe_m, sol.dv_rtn_mps,
-                             scenario.r_koz_m) if sol.dv_rtn_mps.shape[0] > 0 else None)
+                             scenario.r_koz_m, koz_semi_axes_m=scenario.koz_semi_axes_rtn_m)
+             if sol.dv_rtn_mps.shape[0] > 0 else None)
     except OUTCOME_ERRORS as exc:
         return _error(exc, wps, t0, unexpected=False)
     except Exception as exc:  # the one catch-all: recorded, counted by ErrorRateGuard

@@ -71,6 +71,7 @@ from ..data.case import UNEXPECTED_ERRORS_KEY, CaseResult, solve_case
 from ..data.reasoning import candidate_rng, sample_candidates
 from ..data.shards import TableSpec, generate_shards, read_sharded
 from ..errors import InputError
+from ..limits import DEFAULT_SEARCH
 from ..metrics.ranking import converged, wins_metric
 from ..pipeline.decision import DecisionEngine, decide
 from ..pipeline.selection import oriented, strict_best
@@ -94,9 +95,8 @@ SEARCHES = ("neural+search/neural", "heuristic+search/neural")
 REFERENCES = ("exhaustive/neural", "oracle/neural", "random/neural")
 ROWS = PIPELINES + SEARCHES + REFERENCES
 READINGS = ("strict", "tolerance")
-SEARCH_K = 8
-"""K of the search rows: the shipped `plan --search` default (cli.pipeline.DEFAULT_SEARCH;
-a test checks they agree)."""
+SEARCH_K = DEFAULT_SEARCH
+"""K of the search rows: the shipped `plan --search` default (`limits.DEFAULT_SEARCH`)."""
 GRID_TF_VALUES = 6
 """t_f values per sequence of the exhaustive grid (module docstring)."""
 PAPER = {  # paper Table rages_e2e: heur/heur, heur/neural, neural/heur, neural/neural

@@ -62,6 +62,7 @@ from ..data.reasoning import candidate_rng, sample_candidates
 from ..data.shards import TableSpec, generate_shards, read_sharded
 from ..errors import InputError
 from ..learning.distribution import out_of_distribution
+from ..limits import DEFAULT_SEARCH
 from ..metrics.compute import REWARD_LAMBDA, reward
 from ..metrics.ranking import wins_metric
 from ..scenario.domains import domain_scale
@@ -82,8 +83,6 @@ from .e2e import _rate
 SCHEMA = "intentguide.generalisation-eval/1"
 DEFAULT_SEED = 1515
 DEFAULT_CASES = 200
-DEFAULT_SEARCH = 8
-"""Proposals of the decision stage (the `plan` verb's default --search)."""
 START_OFFSET_M = 5.0
 """Distance [m] of the off-centre row's x0 from its domain: the start-state tolerance
 (not on main yet; issue 15 brief: 5 m)."""

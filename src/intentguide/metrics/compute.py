@@ -8,7 +8,9 @@ On nodes j = 0..N with pre-impulse states x_j and impulses u_j (j < N):
   rho_j <= r_koz + DELTA_R_OBS_M (the whole contiguous interval between them, including
   nodes that leave the region in between), 0 if no node enters; observation_steps =
   j2 - j1 + 1 (0 if none). As in the paper, a longer window makes R_o more negative.
-- safety_margin_m = min range over the controlled trajectory minus r_koz. Between nodes
+- safety_margin_m = min range over the controlled trajectory minus r_koz (with a keep-out
+  ellipsoid in force, the smallest distance beyond it along the ray from the chief,
+  `ellipsoid_margins`). Between nodes
   the state drifts freely from the post-impulse state: x(t) = Phi(t, t_j)(x_j + Gamma(t_j)
   u_j), sampled at t_j + s (t_{j+1} - t_j) / S, s = 0..S-1 (S = samples_per_step >= 10 by
   default), plus the final node x_N. The paper's node-only min_j rho(x_j) is never smaller.
@@ -68,15 +70,44 @@ def dense_ranges(chief: KeplerElements, t_s: np.ndarray, roe_m: np.ndarray,
     """(times (N S + 1,), ranges (N S + 1,)) of the controlled trajectory, free drift
     between nodes from each post-impulse state, plus the final node. Batched, no loops."""
     t = np.asarray(t_s, float)
+    ts, xs = _dense_states(chief, t, roe_m, dv_rtn_mps, samples_per_step)
+    ranges = node_ranges(chief, ts, xs)                                  # (N, S)
+    rho_n = node_ranges(chief, t[-1:], roe_m[-1:])
+    return np.concatenate([ts.ravel(), t[-1:]]), np.concatenate([ranges.ravel(), rho_n])
+
+
+def _dense_states(chief: KeplerElements, t_s: np.ndarray, roe_m: np.ndarray,
+                  dv_rtn_mps: np.ndarray, samples_per_step: int
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(sample times (N, S), free-drift states (N, S, 6)) between the nodes."""
+    t = np.asarray(t_s, float)
     S = int(samples_per_step)
     frac = np.arange(S) / S
     ts = t[:-1, None] + frac[None, :] * np.diff(t)[:, None]             # (N, S)
     post = roe_m[:-1] + np.einsum("nij,nj->ni", control_matrix(chief, t[:-1]), dv_rtn_mps)
     phi = stm_j2(chief, t[:-1, None], ts)                                # (N, S, 6, 6)
-    xs = np.einsum("nsij,nj->nsi", phi, post)                            # (N, S, 6)
-    ranges = node_ranges(chief, ts, xs)                                  # (N, S)
-    rho_n = node_ranges(chief, t[-1:], roe_m[-1:])
-    return np.concatenate([ts.ravel(), t[-1:]]), np.concatenate([ranges.ravel(), rho_n])
+    return ts, np.einsum("nsij,nj->nsi", phi, post)                      # (N, S, 6)
+
+
+def dense_positions(chief: KeplerElements, t_s: np.ndarray, roe_m: np.ndarray,
+                    dv_rtn_mps: np.ndarray, samples_per_step: int = SAMPLES_PER_STEP
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(times (N S + 1,), RTN positions (N S + 1, 3) [m]) of the samples of `dense_ranges`."""
+    t = np.asarray(t_s, float)
+    ts, xs = _dense_states(chief, t, roe_m, dv_rtn_mps, samples_per_step)
+    pos = np.einsum("...ij,...j->...i", rtn_map(chief, ts)[..., :3, :], xs)  # (N, S, 3)
+    pos_n = np.einsum("...ij,...j->...i", rtn_map(chief, t[-1:])[..., :3, :], roe_m[-1:])
+    return np.concatenate([ts.ravel(), t[-1:]]), np.concatenate([pos.reshape(-1, 3), pos_n])
+
+
+def ellipsoid_margins(pos_m: np.ndarray, semi_axes_m: Any) -> np.ndarray:
+    """Distance [m] of each RTN position beyond an RTN-aligned keep-out ellipsoid, along
+    the ray from the chief: |p| (1 - 1 / ||p / axes||) (negative inside; for a sphere of
+    radius r, |p| - r)."""
+    p = np.asarray(pos_m, float)
+    rng = np.linalg.norm(p, axis=-1)
+    scaled = np.linalg.norm(p / np.asarray(semi_axes_m, float), axis=-1)
+    return rng - rng / np.maximum(scaled, 1e-300)
 
 
 def _arrays(t_s: Any, roe_m: Any, dv_rtn_mps: Any) -> tuple[np.ndarray, ...]:
@@ -104,23 +135,32 @@ def _arrays(t_s: Any, roe_m: Any, dv_rtn_mps: Any) -> tuple[np.ndarray, ...]:
 
 def compute_metrics(chief: KeplerElements, t_s: Any, roe_m: Any, dv_rtn_mps: Any,
                     r_koz_m: float, lam: float = REWARD_LAMBDA,
-                    samples_per_step: int = SAMPLES_PER_STEP) -> dict[str, float | int]:
+                    samples_per_step: int = SAMPLES_PER_STEP,
+                    koz_semi_axes_m: Any = None) -> dict[str, float | int]:
     """Metrics of one trajectory (module docstring); keys as `schemas.Metrics`.
 
-    t_s (N+1,), roe_m (N+1, 6) pre-impulse qnsROE [m], dv_rtn_mps (N, 3), N >= 1.
+    t_s (N+1,), roe_m (N+1, 6) pre-impulse qnsROE [m], dv_rtn_mps (N, 3), N >= 1. With
+    `koz_semi_axes_m` (the scenario's keep-out ellipsoid, in force for safety) the safety
+    margin is measured beyond that ellipsoid (`ellipsoid_margins`), else beyond the sphere
+    r_koz_m; the observation region stays the sphere r_koz_m + DELTA_R_OBS_M.
     """
     t, x, u = _arrays(t_s, roe_m, dv_rtn_mps)
     if samples_per_step < 1:
         raise ValueError("samples_per_step must be at least 1")
     fuel = float(np.linalg.norm(u, axis=1).sum())
     obs, obs_steps = observation_reward(node_ranges(chief, t, x), r_koz_m)
-    _, dense = dense_ranges(chief, t, x, u, samples_per_step)
+    if koz_semi_axes_m is None:
+        _, dense = dense_ranges(chief, t, x, u, samples_per_step)
+        margin = float(dense.min() - r_koz_m)
+    else:
+        _, pos = dense_positions(chief, t, x, u, samples_per_step)
+        margin = float(ellipsoid_margins(pos, koz_semi_axes_m).min())
     return {
         "fuel_mps": fuel,
         "time_s": float(t[-1] - t[0]),
         "observation": obs,
         "observation_steps": obs_steps,
-        "safety_margin_m": float(dense.min() - r_koz_m),
+        "safety_margin_m": margin,
         "reward": reward(fuel, obs, lam),
         "reward_lambda": float(lam),
     }
@@ -142,4 +182,5 @@ def metrics_from_trajectory(traj: dict[str, Any], lam: float = REWARD_LAMBDA,
             raise InputError(f"trajectory.{key}", "is required")
     scenario = parse_model(traj["scenario"], Scenario, "trajectory.scenario")
     return compute_metrics(chief_of(scenario), traj["t_s"], traj["roe_m"],
-                           traj["dv_rtn_mps"], scenario.r_koz_m, lam, samples_per_step)
+                           traj["dv_rtn_mps"], scenario.r_koz_m, lam, samples_per_step,
+                           scenario.koz_semi_axes_rtn_m)

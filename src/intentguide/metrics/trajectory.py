@@ -44,7 +44,8 @@ def trajectory_dict(scenario: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.nd
                     solver: dict[str, Any] | None = None, with_metrics: bool = True,
                     **extra: Any) -> dict[str, Any]:
     """Trajectory JSON (intentguide.trajectory/1) from node states and impulses."""
-    metrics = (compute_metrics(chief_elements(scenario), t_s, x, u, scenario.r_koz_m)
+    metrics = (compute_metrics(chief_elements(scenario), t_s, x, u, scenario.r_koz_m,
+                               koz_semi_axes_m=scenario.koz_semi_axes_rtn_m)
                if with_metrics and u.shape[0] > 0 else None)
     return _trajectory_json(scenario, t_s, x, u, status, plan, waypoints, solver, metrics,
                             **extra)
@@ -55,7 +56,8 @@ def solution_metrics(sol: Solution) -> dict[str, float | int] | None:
     if sol.dv_rtn_mps.shape[0] == 0:
         return None
     return compute_metrics(chief_elements(sol.scenario), sol.t_s, sol.roe_m, sol.dv_rtn_mps,
-                           sol.scenario.r_koz_m)
+                           sol.scenario.r_koz_m,
+                           koz_semi_axes_m=sol.scenario.koz_semi_axes_rtn_m)
 
 
 def solution_json(sol: Solution) -> dict[str, Any]:

@@ -238,9 +238,11 @@ class Decision(Generic[OutcomeT]):
         return self.proposals[self.attempt].plan.reasoning
 
     def candidates(self) -> list[dict[str, Any]]:
-        """The candidates.json entries, in proposal-rank order."""
+        """The candidates.json entries, in proposal-rank order; a candidate that did not
+        converge has no metrics (its iterate's numbers are no results)."""
         return [{"b_seq": list(p.plan.b_seq), "tf_s": p.plan.tf_s, "rank": p.rank,
-                 "score": p.score, "status": t.status, "metrics": t.metrics,
+                 "score": p.score, "status": t.status,
+                 "metrics": t.metrics if t.status == "converged" else None,
                  "diagnosis": _diagnosis(t)}
                 for p, t in zip(self.proposals, self.trajectories, strict=True)]
 

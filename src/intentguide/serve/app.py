@@ -286,15 +286,15 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
 
     async def verify(request: Request) -> Response:
         data = await body(request)
-        return JSONResponse(await console.run(service.verify, data, str(console.work_dir)))
+        return JSONResponse(await console.run(service.verify, data))
 
     async def safety(request: Request) -> Response:
         data = await body(request)
-        return JSONResponse(await console.run(service.safety, data, str(console.work_dir)))
+        return JSONResponse(await console.run(service.safety, data))
 
     async def export(request: Request) -> Response:
         data = await body(request)
-        blob, media, name = await console.run(service.export, data, str(console.work_dir))
+        blob, media, name = await console.run(service.export, data)
         return Response(blob, media_type=media,
                         headers={"Content-Disposition": f'attachment; filename="{name}"'})
 

@@ -17,18 +17,12 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from functools import lru_cache
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ..errors import InputError
+from ..jobs.plan import DEFAULT_STAGE, MAX_SEED
 from ..limits import MAX_MC, MAX_SAMPLES_PER_STEP, MAX_SEARCH
 
-if TYPE_CHECKING:  # the solver stack is imported by the handlers that solve
-    from ..metrics.trajectory import MeasuredSolution
-
-DEFAULT_STAGE = "neural"
-MAX_SEED = 2**32 - 1
 FAN_STRIDE = 4
 """Every FAN_STRIDE-th drift sample of the safety report's arcs goes to the page's drift
 fan (the report samples 240 per orbit; 60 draw the same curve)."""
@@ -71,19 +65,6 @@ SOLVE_KEYS = ("safety_model", "waypoint_regions", "missed_burn_safe")
 """The solver options of a plan or solve body (`scp.solver.operator_settings`)."""
 
 
-def _settings_of(body: dict[str, Any], regions: str) -> Any:
-    """The SCP settings of a plan or solve body: `safety_model` (default separation),
-    `waypoint_regions` (default `regions`), `missed_burn_safe` (default false)."""
-    from ..scp.solver import operator_settings
-
-    model = body.get("safety_model", "separation")
-    wr = body.get("waypoint_regions", regions)
-    for k, v in (("safety_model", model), ("waypoint_regions", wr)):
-        if not isinstance(v, str):
-            raise InputError(k, f"expected a string, got {type(v).__name__}")
-    return operator_settings(model, wr, _bool(body, "missed_burn_safe", False))
-
-
 def _known_keys(body: dict[str, Any], allowed: tuple[str, ...]) -> None:
     for k in body:
         if k not in allowed:
@@ -101,9 +82,11 @@ def parse_strict(data: Any, model: Any, prefix: str) -> Any:
 
 # --- scenario, intent ----------------------------------------------------------------
 def scenario_of(body: dict[str, Any]) -> Any:
-    """The body's `scenario`: an object (intentguide.scenario/1) or "default". File paths are
-    not accepted: the console's page reads a file in the browser and posts its content."""
-    from ..schemas import Scenario, default_scenario
+    """The body's `scenario`: an object (intentguide.scenario/1, in any input form a file
+    may take: mean or osculating elements, ECI, TLE; an ROE, RTN or ECI deputy) or
+    "default". File paths are not accepted: the page reads a file and posts its content."""
+    from ..scenario.inputs import parse_scenario
+    from ..schemas import default_scenario
 
     if "scenario" not in body:
         raise InputError("scenario", "is required (an intentguide.scenario/1 object or "
@@ -114,21 +97,20 @@ def scenario_of(body: dict[str, Any]) -> Any:
     if isinstance(spec, str):
         raise InputError("scenario", "expected an object or \"default\" (file paths are not "
                          "accepted: post the file's content)")
-    return parse_strict(spec, Scenario, "scenario")
+    return parse_scenario(spec)  # every input form of a scenario file (docs/FORMATS.md)
 
 
-def intent_of(body: dict[str, Any], scenario: Any) -> list[str]:
-    """The body's `intent` (a list, or the comma-separated CLI form), else the scenario's."""
-    from ..pipeline import parse_intent
-
+def intent_of(body: dict[str, Any]) -> list[str] | str | None:
+    """The body's `intent` as given (a list of metric names or the comma-separated CLI
+    form; None: the scenario's), checked by `jobs.plan_request`."""
     v = body.get("intent")
     if isinstance(v, list):
         if not all(isinstance(m, str) for m in v):
             raise InputError("intent", "expected a list of metric names")
-        v = ",".join(v)
-    elif v is not None and not isinstance(v, str):
+        return list(v)
+    if v is not None and not isinstance(v, str):
         raise InputError("intent", f"expected a list of metric names, got {json.dumps(v)[:40]}")
-    return parse_intent(v, scenario)
+    return v
 
 
 # --- describe ------------------------------------------------------------------------
@@ -183,57 +165,40 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
 
 
 # --- plan, solve, verify ----------------------------------------------------------------
-@lru_cache(maxsize=16)
-def _reasoner(name: str, seed: int) -> Any:
-    """A registered reasoner, loaded once per process (the neural model takes seconds)."""
-    from ..pipeline import make_reasoner
-
-    return make_reasoner(name, seed)
-
-
-@lru_cache(maxsize=16)
-def _waypointer(name: str, seed: int) -> Any:
-    from ..pipeline import make_waypointer
-
-    return make_waypointer(name, seed)
-
-
 def warm_up(reasoner: str = DEFAULT_STAGE, waypointer: str = DEFAULT_STAGE) -> None:
     """Load the default stages in this process (the pool's initializer)."""
-    _reasoner(reasoner, 0)
-    _waypointer(waypointer, 0)
+    from ..jobs.plan import reasoner_stage, waypointer_stage
+
+    reasoner_stage(reasoner, 0)
+    waypointer_stage(waypointer, 0)
 
 
-def _plan_override(body: dict[str, Any], scenario: Any) -> Any:
-    from ..pipeline import plan_from_behaviors
-    from ..schemas import Plan
+def _behaviors_of(body: dict[str, Any]) -> list[str] | None:
+    """The body's `behaviors` (a list of names or the comma-separated CLI form)."""
+    beh = body.get("behaviors")
+    if beh is None:
+        return None
+    if isinstance(beh, str):
+        from ..pipeline import parse_behaviors
 
-    beh, plan = body.get("behaviors"), body.get("plan")
-    if beh is not None and plan is not None:
-        raise InputError("plan", "give either behaviors or plan, not both")
-    if beh is not None:
-        if isinstance(beh, str):
-            from ..pipeline import parse_behaviors
-
-            beh = parse_behaviors(beh)
-        if not isinstance(beh, list) or not beh or not all(isinstance(b, str) for b in beh):
-            raise InputError("behaviors", "expected a non-empty list of behaviour names")
-        return plan_from_behaviors(scenario, beh, field="behaviors")
-    return parse_strict(plan, Plan, "plan") if plan is not None else None
+        beh = parse_behaviors(beh)
+    if not isinstance(beh, list) or not beh or not all(isinstance(b, str) for b in beh):
+        raise InputError("behaviors", "expected a non-empty list of behaviour names")
+    return beh
 
 
 def default_search() -> int:
     """The CLI's default `plan --search` K (one number for both front ends)."""
-    from ..cli.pipeline import DEFAULT_SEARCH
+    from ..limits import DEFAULT_SEARCH
 
-    return int(DEFAULT_SEARCH)
+    return DEFAULT_SEARCH
 
 
 def default_mc() -> int:
-    """Monte Carlo draws per burn of a plan's safety report: `plan`'s (scp.certify)."""
-    from ..scp.certify import MC_DRAWS_PLAN
+    """Monte Carlo draws per burn of a plan's safety report (`jobs.plan.DEFAULT_MC`)."""
+    from ..jobs.plan import DEFAULT_MC
 
-    return int(MC_DRAWS_PLAN)
+    return int(DEFAULT_MC)
 
 
 def decision_of(decision: Any) -> dict[str, Any]:
@@ -270,15 +235,6 @@ def safety_answer(report: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any
     return json_safe(report_json(report)), drift_fan(report)
 
 
-def solution_safety_of(sol: MeasuredSolution, mc: int, seed: int
-                       ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """`safety_answer` of a solve over its scenario's drift horizon
-    (`scp.certify.solution_safety`, seeded Monte Carlo of mc draws)."""
-    from ..scp.certify import solution_safety
-
-    return safety_answer(solution_safety(sol.solution, mc=mc, seed=seed))
-
-
 def safety_of(traj: dict[str, Any], mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
     """`safety_answer` of a posted trajectory dict over its scenario's drift horizon
     (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws)."""
@@ -296,111 +252,100 @@ def views_of(traj: dict[str, Any]) -> dict[str, Any]:
     return {"t_s": t.tolist(), "rtn_m": p.tolist(), "waypoint_nodes": waypoint_nodes(traj)}
 
 
-def with_verification(traj: dict[str, Any], report: Any) -> dict[str, Any]:
-    """The trajectory JSON with its verification record, as `plan` writes trajectory.json
-    (what `export` reads to refuse a plan that failed verification); as it is when not
-    verified."""
-    from ..schemas import json_safe
-
-    return traj if report is None else {**traj, "verification": json_safe(report.to_dict())}
-
-
 def _dump(model: Any) -> dict[str, Any]:
     from ..schemas import dump
 
     return dump(model)
 
 
-def _safety_fields(body: dict[str, Any], default: bool) -> tuple[bool, int]:
-    """(compute the safety report, its Monte Carlo draws) of a plan or solve body."""
-    want = _bool(body, "safety", default)
-    return want, _int(body, "mc", default_mc(), 0, MAX_MC)
+def _solver_options(body: dict[str, Any]) -> dict[str, Any]:
+    """The solver options of a plan or solve body, as `jobs` takes them."""
+    out: dict[str, Any] = {}
+    for k in ("safety_model", "waypoint_regions"):
+        if k in body:
+            if not isinstance(body[k], str):
+                raise InputError(k, f"expected a string, got {type(body[k]).__name__}")
+            out[k] = body[k]
+    out["missed_burn_safe"] = _bool(body, "missed_burn_safe", False)
+    return out
+
+
+def _views(traj: dict[str, Any], safety: dict[str, Any] | None) -> tuple[Any, dict[str, Any]]:
+    """(the safety report as strict JSON or None, the page's views of the trajectory)."""
+    report, fan = safety_answer(safety) if safety is not None else (None, None)
+    return report, {**views_of(traj), "drift_fan": fan}
 
 
 def plan(body: dict[str, Any]) -> dict[str, Any]:
-    """Intent -> plan -> waypoints -> trajectory (`pipeline.run_pipeline`, the decision
-    stage over `search` proposals), with the operator's overrides (`behaviors` or `plan`,
-    `waypoints`: then the one candidate), the independent verification and the safety
-    report (`mc` draws, seeded by `seed`). Bad input is an InputError before anything is
-    solved; non-convergence is the trajectory's status."""
-    from ..pipeline import SCPStageSolver, run_pipeline
-    from ..schemas import Waypoints, json_safe
+    """The plan job (`jobs.plan`) of a body: the CLI's `plan` with the same defaults, the
+    operator's overrides (`behaviors` or `plan`, `waypoints`: then the one candidate), the
+    verification and the safety report (`mc` draws seeded by `seed`). Bad input is an
+    InputError before anything is solved; a plan that did not converge carries its status
+    and diagnosis and `metrics` null."""
+    from ..jobs import plan as run_plan
+    from ..jobs import plan_request
+    from ..schemas import Plan, Waypoints, json_safe
 
-    t0 = time.perf_counter()
     body = _obj(body, "body")
     _known_keys(body, ("scenario", "intent", "reasoning", "waypointer", "seed", "behaviors",
                        "plan", "waypoints", "search", "verify", "safety", "mc", *SOLVE_KEYS))
     sc = scenario_of(body)
-    intent = intent_of(body, sc)
-    seed = _int(body, "seed", 0, 0, MAX_SEED)
-    search = _int(body, "search", default_search(), 1, MAX_SEARCH)
     names = stage_names()
-    rname = _choice(body, "reasoning", DEFAULT_STAGE, names["reasoners"])
-    wname = _choice(body, "waypointer", DEFAULT_STAGE, names["waypointers"])
-    verify = _bool(body, "verify", True)
-    want_safety, mc = _safety_fields(body, True)
-    plan_override = _plan_override(body, sc)
-    wps_override = (parse_strict(body["waypoints"], Waypoints, "waypoints")
-                    if body.get("waypoints") is not None else None)
-    reasoner, waypointer = _reasoner(rname, seed), _waypointer(wname, seed)  # cached
-    cfg = _settings_of(body, "none" if wps_override is not None else "learned")
-    res = run_pipeline(sc, intent, reasoner, waypointer, SCPStageSolver(cfg), plan_override,
-                       wps_override, verify=verify, search=search, workers=1)
-    traj = with_verification(res.trajectory.to_json(), res.verification)  # made here only
-    t1 = time.perf_counter()
-    safety, fan = (solution_safety_of(res.trajectory, mc, seed) if want_safety
-                   else (None, None))
-    overridden = plan_override is not None or wps_override is not None
-    return {"plan": _dump(res.plan), "waypoints": _dump(res.waypoints), "trajectory": traj,
-            "candidates": json_safe(_dump(res.decision.candidates_json())),
-            "decision": json_safe(decision_of(res.decision)),
-            "verification": traj.get("verification"),
-            "safety": safety, "views": {**views_of(traj), "drift_fan": fan},
-            "stages": {"reasoner": "operator" if plan_override is not None else rname,
-                       "waypointer": "operator" if wps_override is not None else wname,
-                       "solver": "scp"},
-            "search": 1 if overridden else search, "mc": mc if want_safety else 0,
-            "warnings": res.ood_warnings(),
-            "seed": seed, "wall_s": time.perf_counter() - t0,
-            "safety_wall_s": time.perf_counter() - t1 if want_safety else 0.0}
+    if body.get("behaviors") is not None and body.get("plan") is not None:
+        raise InputError("plan", "give either behaviors or a plan, not both")
+    request = plan_request(
+        sc, intent=intent_of(body),
+        reasoning=_choice(body, "reasoning", DEFAULT_STAGE, names["reasoners"]),
+        waypointer=_choice(body, "waypointer", DEFAULT_STAGE, names["waypointers"]),
+        behaviors=_behaviors_of(body),
+        plan=parse_strict(body["plan"], Plan, "plan") if body.get("plan") is not None
+        else None,
+        waypoints=(parse_strict(body["waypoints"], Waypoints, "waypoints")
+                   if body.get("waypoints") is not None else None),
+        seed=_int(body, "seed", 0, 0, MAX_SEED),
+        search=_int(body, "search", default_search(), 1, MAX_SEARCH),
+        verify=_bool(body, "verify", True), safety=_bool(body, "safety", True),
+        mc=_int(body, "mc", default_mc(), 0, MAX_MC), **_solver_options(body))
+    out = run_plan(request)
+    safety, views = _views(out.trajectory, out.safety)
+    return {"plan": _dump(out.result.plan), "waypoints": _dump(out.result.waypoints),
+            "trajectory": out.trajectory,
+            "candidates": json_safe(_dump(out.candidates_json())),
+            "decision": json_safe(decision_of(out.result.decision)),
+            "status": out.status, "diagnosis": out.diagnosis,
+            "metrics": out.metrics, "verification": out.trajectory.get("verification"),
+            "safety": safety, "views": views, "stages": out.stages, "search": out.search,
+            "mc": request.mc if request.safety else 0, "warnings": out.warnings,
+            "seed": request.seed, "wall_s": out.wall_s, "safety_wall_s": out.safety_wall_s}
 
 
 def solve(body: dict[str, Any]) -> dict[str, Any]:
-    """The SCP through given waypoints (the CLI's `solve`: checked against the plan when one
-    is given, else each waypoint against the domain it names); with `safety` true also the
-    safety report (`mc` draws, `seed`)."""
-    from ..metrics.trajectory import measure
-    from ..pipeline import verify_measured
-    from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
+    """The solve job (`jobs.solve`) of a body: the SCP through given waypoints (checked
+    against the plan when one is given, else each against the domain it names); with
+    `safety` true also the safety report (`mc` draws, `seed`)."""
+    from ..jobs import solve as run_solve
+    from ..jobs import solve_request
     from ..schemas import Plan, Waypoints
-    from ..scp.api import solve as scp_solve
 
-    t0 = time.perf_counter()
     body = _obj(body, "body")
     _known_keys(body, ("scenario", "plan", "waypoints", "verify", "safety", "mc", "seed",
                        *SOLVE_KEYS))
     sc = scenario_of(body)
     if body.get("waypoints") is None:
         raise InputError("waypoints", "is required (an intentguide.waypoints/1 object)")
-    wps = parse_strict(body["waypoints"], Waypoints, "waypoints")
-    pl = parse_strict(body["plan"], Plan, "plan") if body.get("plan") is not None else None
-    verify = _bool(body, "verify", False)
-    seed = _int(body, "seed", 0, 0, MAX_SEED)
-    want_safety, mc = _safety_fields(body, False)
-    warnings: list[str] = []   # the operator's waypoints: off a domain box is solved, said
-    if pl is not None:
-        check_plan(sc, pl)
-        check_waypoints(sc, pl, wps, warnings=warnings)
-    else:
-        check_waypoints_alone(sc, wps, warnings)
-    sol = measure(scp_solve(sc, wps, pl, _settings_of(body, "none")))
-    solve_s = time.perf_counter() - t0
-    traj = with_verification(sol.to_json(), verify_measured(sol) if verify else None)
-    safety, fan = solution_safety_of(sol, mc, seed) if want_safety else (None, None)
-    return {"trajectory": traj, "views": {**views_of(traj), "drift_fan": fan},
-            "verification": traj.get("verification"),
-            "safety": safety, "mc": mc if want_safety else 0, "seed": seed,
-            "warnings": warnings, "solve_s": solve_s, "wall_s": time.perf_counter() - t0}
+    request = solve_request(
+        sc, parse_strict(body["waypoints"], Waypoints, "waypoints"),
+        parse_strict(body["plan"], Plan, "plan") if body.get("plan") is not None else None,
+        verify=_bool(body, "verify", False), safety=_bool(body, "safety", False),
+        mc=_int(body, "mc", default_mc(), 0, MAX_MC), seed=_int(body, "seed", 0, 0, MAX_SEED),
+        **_solver_options(body))
+    out = run_solve(request)
+    safety, views = _views(out.trajectory, out.safety)
+    return {"trajectory": out.trajectory, "views": views, "status": out.status,
+            "metrics": out.metrics, "verification": out.trajectory.get("verification"),
+            "safety": safety, "mc": request.mc if request.safety else 0,
+            "seed": request.seed, "warnings": out.warnings, "solve_s": out.solve_s,
+            "wall_s": out.wall_s}
 
 
 def verification(traj: dict[str, Any], mc: int, seed: int) -> dict[str, Any]:
@@ -412,40 +357,30 @@ def verification(traj: dict[str, Any], mc: int, seed: int) -> dict[str, Any]:
     return json_safe(verify_trajectory(traj, mc=mc, seed=seed).to_dict())
 
 
-def trajectory_of(body: dict[str, Any], work_dir: Path) -> dict[str, Any]:
+def trajectory_of(body: dict[str, Any]) -> dict[str, Any]:
     """The body's `trajectory`, checked exactly as the CLI checks a trajectory file
-    (`cli.common.read_trajectory`: schema, scenario, array shapes) by handing it a temporary
-    copy in the server's own folder; removed at once."""
-    import tempfile
-
-    from ..cli.common import read_trajectory
+    (`schemas.trajectory_data`: schema, scenario, array shapes)."""
+    from ..schemas import trajectory_data
 
     if "trajectory" not in body:
         raise InputError("trajectory", "is required (an intentguide.trajectory/1 object)")
-    fd, tmp = tempfile.mkstemp(prefix="trajectory.", suffix=".json", dir=work_dir)
-    p = Path(tmp)
-    try:
-        with open(fd, "w") as fh:
-            json.dump(body["trajectory"], fh, allow_nan=True)
-        return read_trajectory(p)
-    finally:
-        p.unlink(missing_ok=True)
+    return trajectory_data(body["trajectory"])
 
 
-def verify(body: dict[str, Any], work_dir: str) -> dict[str, Any]:
+def verify(body: dict[str, Any]) -> dict[str, Any]:
     """Independent verification of a posted trajectory (the CLI's `verify --mc M --seed S`)."""
     t0 = time.perf_counter()
     body = _obj(body, "body")
     _known_keys(body, ("trajectory", "mc", "seed"))
     mc = _int(body, "mc", 0, 0, MAX_MC)
     seed = _int(body, "seed", 0, 0, MAX_SEED)
-    traj = trajectory_of(body, Path(work_dir))
+    traj = trajectory_of(body)
     out = verification(traj, mc, seed)
     out["mc"], out["seed"], out["wall_s"] = mc, seed, time.perf_counter() - t0
     return out
 
 
-def safety(body: dict[str, Any], work_dir: str) -> dict[str, Any]:
+def safety(body: dict[str, Any]) -> dict[str, Any]:
     """The safety report of a posted trajectory (the CLI's safety.json:
     `scp.certify.trajectory_safety`, `mc` draws per burn seeded by `seed`) and its fan."""
     t0 = time.perf_counter()
@@ -453,7 +388,7 @@ def safety(body: dict[str, Any], work_dir: str) -> dict[str, Any]:
     _known_keys(body, ("trajectory", "mc", "seed"))
     mc = _int(body, "mc", default_mc(), 0, MAX_MC)
     seed = _int(body, "seed", 0, 0, MAX_SEED)
-    traj = trajectory_of(body, Path(work_dir))
+    traj = trajectory_of(body)
     report, fan = safety_of(traj, mc, seed)
     return {"safety": report, "drift_fan": fan, "mc": mc, "seed": seed,
             "wall_s": time.perf_counter() - t0}
@@ -515,7 +450,7 @@ def _positive(body: dict[str, Any], key: str, default: float) -> float:
     return float(v)
 
 
-def export(body: dict[str, Any], work_dir: str) -> tuple[bytes, str, str]:
+def export(body: dict[str, Any]) -> tuple[bytes, str, str]:
     """(file bytes, media type, file name) of a posted trajectory in `format` (and `part`);
     OEM and OPM take absolute times from the scenario's epoch_utc (required). A trajectory
     that is not a valid plan raises `export.ExportRefused` unless `allow_unverified`, and
@@ -539,7 +474,7 @@ def export(body: dict[str, Any], work_dir: str) -> tuple[bytes, str, str]:
         "mass_kg": _positive(body, "mass_kg", DEFAULT_MASS_KG),
         "isp_s": _positive(body, "isp_s", DEFAULT_ISP_S)}
     allow = _bool(body, "allow_unverified", False)
-    traj = trajectory_of(body, Path(work_dir))
+    traj = trajectory_of(body)
     opts["notes"] = [] if fmt in AS_IS_FORMATS else export_notes(traj, allow)
     name = "trajectory" if part == parts[0] else f"trajectory.{part}"
     return write(traj, part, opts).encode(), media, f"{name}.{suffix}"

@@ -260,6 +260,7 @@ async function runPlan(withSequence) {
     const r = await api("/api/plan", body);
     Object.assign(state, {plan: r.plan, waypoints: r.waypoints, trajectory: r.trajectory,
                           candidates: r.candidates, decision: r.decision,
+                          diagnosis: r.diagnosis, warnings: r.warnings,
                           verification: r.verification, safety: r.safety,
                           fan: r.views.drift_fan, views: r.views, dirty: false});
     showError("");
@@ -283,6 +284,8 @@ async function resolve() {
     const latency = (performance.now() - t0) / 1000;
     Object.assign(state, {trajectory: r.trajectory, views: r.views, verification: null,
                           safety: null, fan: null, candidates: null, decision: null,
+                          diagnosis: r.trajectory.solver ? r.trajectory.solver.diagnosis : "",
+                          warnings: r.warnings,
                           dirty: false});
     showError("");
     renderAll();
@@ -343,13 +346,25 @@ function renderExports() {
 }
 
 function renderSummary() {
-  const p = state.plan, t = state.trajectory, m = t.metrics || {};
+  const p = state.plan, t = state.trajectory;
+  // an iterate that did not converge has no results: status and diagnosis, no budgets
+  const converged = t.status === "converged", m = converged ? (t.metrics || {}) : {};
   $("reason").textContent = p.reasoning || "–";
   const dt = state.scenario.dt_s;
   $("plan-meta").textContent = `behaviours: ${p.b_seq.join(", ")} [${p.source}] · t_f ${fmt(p.tf_s)} s `
     + `(${fmt(p.tf_s / 3600)} h, N = ${Math.round(p.tf_s / dt)}) · waypoints [${state.waypoints.source}] `
     + `· status ${t.status}${t.solver && t.solver.conic_solves !== undefined
-      ? ` (${t.solver.conic_solves} conic solve(s), ${t.solver.iterations} SCP iterations)` : ""}`;
+      ? ` (${t.solver.conic_solves} conic solve(s), ${t.solver.iterations} SCP iterations)` : ""}`
+    + (converged ? "" : `: ${state.diagnosis || t.status}`);
+  // the lines the CLI prints on stderr: a clipped search, features outside the training
+  // ranges, an operator's waypoint off its box
+  const wl = $("warnings");
+  wl.innerHTML = "";
+  for (const w of state.warnings || []) {
+    const li = document.createElement("li");
+    li.textContent = w;
+    wl.appendChild(li);
+  }
   const tl = $("timeline");
   tl.innerHTML = "";
   const total = state.waypoints.waypoints.reduce((a, w) => a + w.steps, 0);
@@ -377,7 +392,7 @@ function renderSummary() {
     c.className = "num";
     c.id = `budget-${key}`;
     c.dataset.key = key;
-    c.textContent = fmt(m[key]);
+    c.textContent = converged ? fmt(m[key]) : "– (not converged)";
     tr.insertCell().textContent = unit;
   }
   const cb = $("candidates").tBodies[0];
@@ -390,7 +405,7 @@ function renderSummary() {
     const tr = cb.insertRow();
     tr.className = i === chosen ? "chosen" : "";
     tr.dataset.index = String(i);
-    const cm = c.metrics || {};
+    const cm = (c.status === "converged" && c.metrics) || {};
     const cells = [i === chosen ? "✔ chosen" : "", c.rank, c.b_seq.join(", "),
                    fmt(c.tf_s / 3600), c.status, fmt(cm.fuel_mps), fmt(cm.time_s / 3600),
                    cm.observation === undefined ? "–" : `${fmt(cm.observation)} (${cm.observation_steps})`,
@@ -442,8 +457,10 @@ function renderSafety() {
   const lines = [
     `keep-out ${ko[0] === ko[1] && ko[1] === ko[2] ? `sphere r = ${fmt(ko[0])} m` : `ellipsoid R/T/N ${ko.map(fmt).join(" / ")} m`}, `
       + `drift ${fmt(s.drift_orbits)} orbit(s) after each of ${s.n_burns} burns`,
-    `chance constraint on the dense grid (${s.dense_grid_samples} samples): max c = ${fmt(s.max_c_dense)} `
-      + (s.chance_constraint_holds ? "≤ 0 ✓" : "> 0 ✗"),
+    s.status !== "converged"
+      ? `chance constraint not certified: the solver's status is ${s.status} (the numbers below are the free drift of its last iterate)`
+      : `chance constraint on the dense grid (${s.dense_grid_samples} samples): max c = ${fmt(s.max_c_dense)} `
+        + (s.chance_constraint_holds ? "≤ 0 ✓" : "> 0 ✗"),
     `worst after a burn: node ${w.node}, min range ${fmt(w.min_range_m)} m, d = ${fmt(w.min_distance_ratio)} (${s.truth ? "J2 truth" : "linear"})`,
     wm ? `burn missed (reported, not guaranteed): node ${wm.node}, min range ${fmt(wm.min_range_m)} m, d = ${fmt(wm.min_distance_ratio)}` : "no burn to miss",
     mc ? `Monte Carlo: ${mc.draws_per_burn} draws per burn (seed ${mc.seed}): p = ${fmt(mc.p_trajectory)}, 95 % CI ${fmt(mc.ci_trajectory[0])}–${fmt(mc.ci_trajectory[1])}; design risk ${fmt(s.design_risk_per_sample)} per sample`

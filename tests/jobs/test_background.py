@@ -1,4 +1,4 @@
-"""cli.background: the forked figure worker gives the inline result, propagates a
+"""jobs.background: the forked figure worker gives the inline result, propagates a
 failure, survives a dead worker, and can be switched off."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import os
 
 import pytest
 
-from intentguide.cli import background
-from intentguide.cli.background import INLINE_ENV, Background
+from intentguide.jobs import background
+from intentguide.jobs.background import INLINE_ENV, Background
 
 PARENT = os.getpid()
 

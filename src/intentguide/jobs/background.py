@@ -1,9 +1,9 @@
-"""Work that `plan` hands to one forked process while it goes on: the figures.
+"""Work that the plan job hands to one forked process while it goes on: the figures.
 
 Rendering the two figures (matplotlib's import, the trajectory figure, the safety figure)
 was about 40 % of a `plan` run's CPU time after the decision, in series with the
 verification and the safety report, which do not need them (docs/BENCHMARKS.md, "plan
-wall time"). `Background` runs them in one worker process forked from the CLI (it shares
+wall time"). `Background` runs them in one worker process forked from the caller (it shares
 the loaded modules and costs a few milliseconds), so the second core draws while the
 first verifies. The functions return bytes; every file is still written by the caller,
 in its order and atomically.

@@ -1,0 +1,281 @@
+"""The main job, written once for every front end: a checked plan request in, a plan outcome
+out.
+
+`plan_request` takes what a front end parsed (the scenario in any input form already
+resolved by `scenario.inputs`, the intent, the overrides, the options) and checks every
+option against its limit; `plan` runs the three stages with the decision stage
+(`pipeline.run_pipeline`), the independent verification, the safety report and, when
+asked, the figures, and collects the warnings a user must see. The CLI's `plan` and the
+console's `/api/plan` call these two functions and only format the outcome (files and a
+table; a JSON answer), so the same request gives the same plan, status, metrics, warnings
+and candidates whichever front end asked. Every default (the search K, the Monte Carlo
+draws, the waypoint regions) is set here.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SEARCH, MAX_WORKERS
+from ..safety.draws import MC_DRAWS_PLAN
+from ..schemas import Plan, Scenario, Waypoints
+
+DEFAULT_MC = MC_DRAWS_PLAN
+"""Monte Carlo draws per burn of a plan's safety report."""
+DEFAULT_STAGE = "neural"
+"""The reasoning and waypoint stages used unless another is named (the shipped models)."""
+MAX_SEED = 2**32 - 1
+SAFETY_MODEL_DEFAULT = "separation"
+
+
+def check_count(name: str, value: int, lo: int, hi: int, what: str) -> None:
+    """InputError `name` unless lo <= value <= hi (an integer option's limit)."""
+    if value < lo:
+        raise InputError(name, f"must be {'a non-negative' if lo == 0 else 'a positive'} "
+                         f"integer (got {value})")
+    if value > hi:
+        raise InputError(name, f"at most {hi:,}{' ' + what if what else ''} (got {value:,})")
+
+
+def with_drift_orbits(scenario: Scenario, drift_orbits: float | None) -> Scenario:
+    """The scenario with the passive-safety horizon H [chief orbits] applied (None: the
+    scenario's own); InputError `drift_orbits` outside (0, DRIFT_ORBITS_MAX]."""
+    from ..safety.passive import DRIFT_ORBITS_MAX
+
+    if drift_orbits is None:
+        return scenario
+    if not (math.isfinite(drift_orbits) and 0.0 < drift_orbits <= DRIFT_ORBITS_MAX):
+        raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] chief "
+                         f"orbits (got {drift_orbits!r})")
+    return scenario.model_copy(update={"drift_orbits": float(drift_orbits)})
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """A checked plan request (`plan_request` builds it): the scenario (canonical form, the
+    horizon applied), the intent, the stages, the operator's overrides and the options."""
+
+    scenario: Scenario
+    intent: tuple[str, ...]
+    reasoning: str = DEFAULT_STAGE
+    waypointer: str = DEFAULT_STAGE
+    plan: Plan | None = None                 # the operator's plan (or from `behaviors`)
+    behaviors: tuple[str, ...] | None = None  # the operator's behaviours, when given so
+    waypoints: Waypoints | None = None       # the operator's waypoints
+    seed: int = 0
+    search: int = DEFAULT_SEARCH
+    workers: int = 1
+    verify: bool = True
+    safety: bool = True
+    mc: int = DEFAULT_MC
+    safety_model: str = SAFETY_MODEL_DEFAULT
+    waypoint_regions: str = "learned"
+    missed_burn_safe: bool = False
+
+    @property
+    def overridden(self) -> bool:
+        """An operator's plan or waypoints: the one candidate, no search."""
+        return self.plan is not None or self.waypoints is not None
+
+
+def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = None,
+                 reasoning: str = DEFAULT_STAGE, waypointer: str = DEFAULT_STAGE,
+                 behaviors: Sequence[str] | None = None, plan: Plan | None = None,
+                 waypoints: Waypoints | None = None, seed: int = 0,
+                 search: int = DEFAULT_SEARCH, workers: int = 1, verify: bool = True,
+                 safety: bool = True, mc: int = DEFAULT_MC,
+                 drift_orbits: float | None = None,
+                 safety_model: str = SAFETY_MODEL_DEFAULT,
+                 waypoint_regions: str | None = None,
+                 missed_burn_safe: bool = False) -> PlanRequest:
+    """The checked request of a plan (InputError naming the field: `intent`, `behaviors`,
+    `plan`, `seed`, `search`, `workers`, `mc`, `drift_orbits`, `reasoning`, `waypointer`,
+    `safety_model`, `waypoint_regions`). The intent is a list of metric names or the
+    comma-separated form (None: the scenario's); waypoint regions default to "learned",
+    and to "none" (pinned) with the operator's waypoints."""
+    from ..pipeline import parse_intent, plan_from_behaviors
+    from ..scp.solver import operator_settings
+
+    sc = with_drift_orbits(scenario, drift_orbits)
+    text = intent if intent is None or isinstance(intent, str) else ",".join(intent)
+    prio = parse_intent(text, sc)
+    check_count("seed", seed, 0, MAX_SEED, "")
+    check_count("search", search, 1, MAX_SEARCH, "proposals")
+    check_count("workers", workers, 1, MAX_WORKERS, "worker processes")
+    check_count("mc", mc, 0, MAX_MC, "draws per burn")
+    reasoner_stage(reasoning, seed)  # InputError `reasoning` / `waypointer` naming the
+    waypointer_stage(waypointer, seed)  # registered stages; loaded once per process
+    if behaviors is not None and plan is not None:
+        raise InputError("plan", "give either behaviors or a plan, not both")
+    if behaviors is not None:
+        plan = plan_from_behaviors(sc, list(behaviors), field="behaviors")
+    regions = waypoint_regions or ("none" if waypoints is not None else "learned")
+    operator_settings(safety_model, regions, missed_burn_safe)  # checks the names
+    return PlanRequest(sc, tuple(prio), reasoning, waypointer, plan,
+                       tuple(behaviors) if behaviors is not None else None, waypoints,
+                       seed, search, workers, verify, safety, mc, safety_model, regions,
+                       missed_burn_safe)
+
+
+@lru_cache(maxsize=16)
+def reasoner_stage(name: str, seed: int) -> Any:
+    """A registered reasoner, loaded once per process (the neural model takes seconds)."""
+    from ..pipeline import make_reasoner
+
+    return make_reasoner(name, seed)
+
+
+@lru_cache(maxsize=16)
+def waypointer_stage(name: str, seed: int) -> Any:
+    """A registered waypointer, loaded once per process."""
+    from ..pipeline import make_waypointer
+
+    return make_waypointer(name, seed)
+
+
+@dataclass
+class PlanOutcome:
+    """What a plan produced, for any front end to format: the pipeline's typed result
+    (its verification filled in when asked), the trajectory JSON with its verification
+    record, the safety report (None when not asked), the warnings a user must see, the
+    figures (PNG bytes by name, when asked) and the wall times."""
+
+    request: PlanRequest
+    result: Any                       # pipeline.run.PipelineResult
+    trajectory: dict[str, Any]
+    safety: dict[str, Any] | None
+    warnings: list[str] = field(default_factory=list)
+    figures: dict[str, bytes] = field(default_factory=dict)
+    wall_s: float = 0.0
+    safety_wall_s: float = 0.0
+
+    @property
+    def status(self) -> str:
+        return str(self.result.status)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    @property
+    def ok(self) -> bool:
+        """Converged and, where run, verified (exit code 0; else 3)."""
+        ver = self.result.verification
+        return self.converged and (ver is None or ver.passed)
+
+    @property
+    def metrics(self) -> dict[str, Any] | None:
+        """The plan's metrics, None unless it converged (an iterate's numbers are no
+        results)."""
+        return self.result.trajectory.metrics if self.converged else None
+
+    @property
+    def diagnosis(self) -> str:
+        return "" if self.converged else str(self.result.trajectory.diagnosis or self.status)
+
+    @property
+    def stages(self) -> dict[str, str]:
+        r = self.request
+        return {"reasoner": "operator" if r.plan is not None else r.reasoning,
+                "waypointer": "operator" if r.waypoints is not None else r.waypointer,
+                "solver": "scp"}
+
+    @property
+    def search(self) -> int:
+        """The proposals asked for (1 with an operator's plan or waypoints)."""
+        return 1 if self.request.overridden else self.request.search
+
+    def candidates_json(self) -> Any:
+        """candidates.json (intentguide.candidates/1)."""
+        return self.result.decision.candidates_json()
+
+    def run_record(self, argv: Sequence[str], scenario: str, files: dict[str, Path],
+                   plan_file: Path | None = None,
+                   waypoints_file: Path | None = None) -> dict[str, Any]:
+        """run.json of this outcome (`pipeline.record.run_record`)."""
+        from ..pipeline.record import run_record
+
+        r = self.request
+        rs = reasoner_stage(r.reasoning, r.seed)
+        ws = waypointer_stage(r.waypointer, r.seed)
+        return run_record(
+            argv=argv, scenario=scenario, intent=r.intent, seed=r.seed,
+            reasoner=rs.name, waypointer=ws.name, plan_override=r.plan,
+            plan_from_behaviors=r.behaviors is not None, plan_file=plan_file,
+            waypoints_override=r.waypoints, waypoints_file=waypoints_file,
+            result=self.result, files=files, search=r.search, workers=r.workers,
+            drift_orbits=r.scenario.drift_orbits, mc=r.mc if r.safety else 0, models={
+                "reasoner": getattr(rs, "model_dir", None) if r.plan is None else None,
+                "waypointer": (getattr(ws, "model_dir", None)
+                               if r.waypoints is None else None)})
+
+
+def search_note(request: PlanRequest, result: Any) -> str | None:
+    """The line a user reads when the search asked for more proposals than the scenario has
+    admissible answers (the decision stage evaluated them all); None otherwise. The option
+    is named in backticks, as in an InputError, so each front end shows its own name."""
+    if request.overridden:
+        return None  # the one candidate, no search
+    n = len(result.decision.proposals)
+    if n >= request.search:
+        return None
+    answers = result.decision.answers
+    what = (f"the scenario has {answers} admissible answers" if answers is not None
+            else f"the reasoner found {n} distinct admissible plans")
+    return f"note: `search` {request.search} clipped to {n}: {what}"
+
+
+def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
+    """Run a checked plan request (module docstring). Non-convergence and a failed
+    verification are the outcome's status; bad input is an InputError raised before
+    anything is solved. With `figures` the trajectory and safety figures are drawn in a
+    forked worker beside the verification (`jobs.background`)."""
+    from ..pipeline import SCPStageSolver, run_pipeline
+    from ..pipeline.run import verify_measured
+    from ..schemas import json_safe
+    from ..scp.certify import solution_safety
+    from ..scp.solver import operator_settings
+    from .background import Background
+
+    t0 = time.perf_counter()
+    r = request
+    reasoner = reasoner_stage(r.reasoning, r.seed)
+    waypointer = waypointer_stage(r.waypointer, r.seed)
+    cfg = operator_settings(r.safety_model, r.waypoint_regions, r.missed_burn_safe)
+    result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
+                          SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
+                          search=r.search, workers=r.workers)
+    traj = result.trajectory.to_json()  # the trajectory JSON, made here only
+    if result.trajectory.status != "converged":
+        traj["metrics"] = None  # an iterate's numbers are no results, in every front end
+    pngs: dict[str, Any] = {}
+    safety = None
+    with Background() as bg:
+        if figures:
+            from ..plotting import trajectory_png
+
+            pngs["trajectory"] = bg.submit(trajectory_png, traj)  # needs no verification
+        if r.verify:
+            ver = verify_measured(result.trajectory)
+            result = replace(result, verification=ver)
+            traj = {**traj, "verification": json_safe(ver.to_dict())}
+        t1 = time.perf_counter()
+        if r.safety:
+            safety = solution_safety(result.trajectory.solution, mc=r.mc, seed=r.seed)
+            if figures:
+                from ..safety.figure import safety_png
+
+                pngs["safety"] = bg.submit(safety_png, safety)
+        t2 = time.perf_counter()
+        drawn = {k: v.result() for k, v in pngs.items()}  # a failed figure fails here
+    note = search_note(r, result)
+    warnings = ([note] if note is not None else []) + result.ood_warnings()
+    return PlanOutcome(r, result, traj, safety, warnings, drawn,
+                       time.perf_counter() - t0, t2 - t1)

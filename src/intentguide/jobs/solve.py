@@ -1,0 +1,112 @@
+"""The optimizer's job for every front end: given waypoints (and optionally the plan they
+follow), the chance-constrained SCP, its metrics, optionally the independent verification
+and the safety report. The CLI's `solve` and the console's `/api/solve` call
+`solve_request` and `solve` and only format the outcome.
+
+The operator's waypoints are checked against the plan when one is given, else each against
+the domain it names; a waypoint outside its domain's box is solved, and said in a warning.
+Waypoints stay pinned unless the request says otherwise (`waypoint_regions`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..schemas import Plan, Scenario, Waypoints
+from .plan import DEFAULT_MC, MAX_SEED, SAFETY_MODEL_DEFAULT, check_count, with_drift_orbits
+
+
+@dataclass(frozen=True)
+class SolveRequest:
+    scenario: Scenario
+    waypoints: Waypoints
+    plan: Plan | None
+    settings: Any                  # scp.solver.SCPSettings
+    warnings: tuple[str, ...]      # the waypoints' checks (off a domain box)
+    verify: bool = False
+    safety: bool = False
+    mc: int = DEFAULT_MC
+    seed: int = 0
+
+
+def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = None, *,
+                  drift_orbits: float | None = None,
+                  safety_model: str = SAFETY_MODEL_DEFAULT,
+                  waypoint_regions: str | None = None, missed_burn_safe: bool = False,
+                  verify: bool = False, safety: bool = False, mc: int = DEFAULT_MC,
+                  seed: int = 0) -> SolveRequest:
+    """The checked request of a solve (InputError naming the field)."""
+    from ..limits import MAX_MC
+    from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
+    from ..scp.solver import operator_settings
+
+    sc = with_drift_orbits(scenario, drift_orbits)
+    check_count("seed", seed, 0, MAX_SEED, "")
+    check_count("mc", mc, 0, MAX_MC, "draws per burn")
+    warnings: list[str] = []
+    if plan is not None:
+        check_plan(sc, plan)
+        check_waypoints(sc, plan, waypoints, warnings=warnings)
+    else:
+        check_waypoints_alone(sc, waypoints, warnings)
+    cfg = operator_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
+    return SolveRequest(sc, waypoints, plan, cfg, tuple(warnings), verify, safety, mc, seed)
+
+
+@dataclass
+class SolveOutcome:
+    """The measured solve (`metrics.trajectory.MeasuredSolution`), its trajectory JSON
+    (with the verification record when verified), the safety report (None unless asked)
+    and the warnings."""
+
+    request: SolveRequest
+    solution: Any
+    trajectory: dict[str, Any]
+    verification: Any
+    safety: dict[str, Any] | None
+    warnings: list[str] = field(default_factory=list)
+    solve_s: float = 0.0
+    wall_s: float = 0.0
+
+    @property
+    def status(self) -> str:
+        return str(self.solution.status)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    @property
+    def ok(self) -> bool:
+        """Converged and, where run, verified (exit code 0; else 3)."""
+        return self.converged and (self.verification is None or self.verification.passed)
+
+    @property
+    def metrics(self) -> dict[str, Any] | None:
+        """The metrics, None unless the solve converged."""
+        return self.solution.metrics if self.converged else None
+
+
+def solve(request: SolveRequest) -> SolveOutcome:
+    """Run a checked solve request (module docstring); non-convergence is a status."""
+    from ..metrics.trajectory import measure
+    from ..pipeline.run import verify_measured
+    from ..schemas import json_safe
+    from ..scp.api import solve as scp_solve
+    from ..scp.certify import solution_safety
+
+    t0 = time.perf_counter()
+    r = request
+    sol = measure(scp_solve(r.scenario, r.waypoints, r.plan, r.settings))
+    solve_s = time.perf_counter() - t0
+    traj = sol.to_json()  # the trajectory JSON, made here only
+    if sol.status != "converged":
+        traj["metrics"] = None  # an iterate's numbers are no results, in every front end
+    ver = verify_measured(sol) if r.verify else None
+    if ver is not None:
+        traj = {**traj, "verification": json_safe(ver.to_dict())}
+    safety = solution_safety(sol.solution, mc=r.mc, seed=r.seed) if r.safety else None
+    return SolveOutcome(r, sol, traj, ver, safety, list(r.warnings), solve_s,
+                        time.perf_counter() - t0)
