@@ -216,3 +216,25 @@ def test_plan_needs_an_intent(tmp_path, files):
     out = tmp_path / "out"
     line = _bad(_cli("plan", "--scenario", files["no_intent"], "--out", out), "--intent", out)
     assert "the scenario has no intent" in line
+
+
+def test_candidates_table_explains_its_columns():
+    """The terminal's candidates table says what each column means and names the
+    behaviours behind the ids it shows (only those)."""
+    from intentguide.cli.pipeline import CANDIDATE_COLUMNS, candidates_caption
+    from intentguide.vocab import BEHAVIOR_IDS
+
+    class Dec:
+        def candidates(self):
+            return [{"b_seq": ["drift_minus_v", "station_keeping"], "status": "converged"},
+                    {"b_seq": ["drift_plus_v"], "status": "infeasible"}]
+
+        def display_order(self):
+            return [1, 0]
+
+    text = candidates_caption(Dec())
+    for b in ("drift_minus_v", "station_keeping", "drift_plus_v"):
+        assert f"{BEHAVIOR_IDS[b]} {b}" in text
+    assert "log-likelihood" in text and "proposal rank" in text and "R_o" in text
+    assert "score" not in CANDIDATE_COLUMNS and "log-lik" in CANDIDATE_COLUMNS
+    assert "Table-2" not in text

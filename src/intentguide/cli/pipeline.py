@@ -101,14 +101,34 @@ def candidate_rows(decision: Any, top: int = TOP_CANDIDATES) -> list[list[str]]:
     return rows
 
 
+CANDIDATE_COLUMNS = ("", "#", "log-lik", "behaviours", "t_f [h]", "fuel [m/s]",
+                     "R_o (steps)", "margin [m]", "status")
+"""Columns of the terminal's candidates table (`candidates_caption` explains them)."""
+
+
+def candidates_caption(decision: Any, top: int = TOP_CANDIDATES) -> str:
+    """What the columns of the candidates table mean, with the behaviour ids it uses."""
+    from ..vocab import BEHAVIOR_IDS
+
+    cands = decision.candidates()
+    used = sorted({b for i in decision.display_order()[:top] for b in cands[i]["b_seq"]},
+                  key=lambda b: BEHAVIOR_IDS[b])
+    ids = ", ".join(f"{BEHAVIOR_IDS[b]} {b}" for b in used)
+    return ("* = chosen; # = proposal rank (0 = the reasoner's first answer); log-lik = the "
+            "reasoner's log-likelihood of the answer [nats] (- for the heuristic); "
+            f"behaviours by id ({ids}); R_o = observation (closer to 0 is better) and its "
+            "window in steps; margin = distance beyond the keep-out zone; metrics of a plan "
+            "that did not converge are not shown")
+
+
 def _print_candidates(decision: Any) -> None:
     from rich.markup import escape
     from rich.table import Table
 
     n = len(decision.candidates())
-    table = Table(title=escape(f"candidates (top {min(n, TOP_CANDIDATES)} of {n} evaluated; "
-                  "b_seq as Table-2 ids, t_f [h], fuel [m/s], R_o (steps), margin [m])"))
-    for col in ("", "#", "score", "b_seq", "t_f", "fuel", "R_o (n)", "margin", "status"):
+    table = Table(title=escape(f"candidates (top {min(n, TOP_CANDIDATES)} of {n} evaluated)"),
+                  caption=escape(candidates_caption(decision)))
+    for col in CANDIDATE_COLUMNS:
         table.add_column(col, no_wrap=True)
     for row in candidate_rows(decision):
         table.add_row(*(escape(v) for v in row))
