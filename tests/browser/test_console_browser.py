@@ -337,6 +337,22 @@ def test_console_session(server, browser):
     _check_page_against(drv, r2)
     _shot(drv, "02-intent-fuel-first")
 
+    # 2b. adopt another row of the candidates table: the operator's plan is that candidate
+    cands = r2["candidates"]["candidates"]
+    row = next(r for r in drv.find_elements("css selector", "#candidates tbody tr")
+               if r.find_elements("css selector", "button.adopt")
+               and cands[int(r.get_attribute("data-index"))]["status"] == "converged")
+    pick_c = cands[int(row.get_attribute("data-index"))]
+    drv.execute_script("window.__rev = document.body.dataset.revision")
+    row.find_element("css selector", "button.adopt").click()
+    _wait(drv, "return document.body.dataset.revision !== window.__rev", "the adopted plan")
+    assert _error(drv) == ""
+    adopted = _state(drv, "plan")
+    assert (adopted["b_seq"], adopted["tf_s"], adopted["source"]) == (
+        pick_c["b_seq"], pick_c["tf_s"], "operator")
+    assert _state(drv, "trajectory")["metrics"]["fuel_mps"] == pytest.approx(
+        pick_c["metrics"]["fuel_mps"], rel=1e-6)  # the same plan as the candidate evaluated
+
     # 3. a keep-out ellipsoid and a 2-orbit drift horizon; override the behaviour
     # sequence with another admissible one
     drv.execute_script("window.__described = window.consoleState.describeCount || 0")
@@ -354,11 +370,18 @@ def test_console_session(server, browser):
     from selenium.webdriver.support.ui import Select
 
     Select(drv.find_element("id", "seq-select")).select_by_value(str(pick))
+    # the operator's time of flight, in steps, inside the sequence's admissible range
+    dt = _state(drv, "scenario")["dt_s"]
+    lo_n, hi_n = (round(seqs[pick][k] / dt) for k in ("tf_min_s", "tf_max_s"))
+    n_steps = (lo_n + hi_n) // 2 + (1 if (lo_n + hi_n) // 2 < hi_n else 0)
+    assert f"{lo_n}–{hi_n} steps" in drv.find_element("id", "tf-range").text
+    _type(drv, "tf-steps", n_steps)
     _click_and_wait(drv, "btn-plan-seq")
     assert _error(drv) == ""
     plan3 = _state(drv, "plan")
     assert plan3["b_seq"] == seqs[pick]["b_seq"] and plan3["source"] == "operator"
-    r3 = api.post("/api/plan", json={**_plan_body(drv), "behaviors": seqs[pick]["b_seq"]}).json()
+    assert plan3["tf_s"] == n_steps * dt
+    r3 = api.post("/api/plan", json={**_plan_body(drv), "plan": plan3}).json()
     _check_page_against(drv, r3)
     assert r3["safety"]["keep_out"]["semi_axes_rtn_m"] == list(KOZ_AXES_M)
     assert r3["safety"]["drift_orbits"] == 2.0
@@ -401,7 +424,7 @@ def test_console_session(server, browser):
                                        "seed": body["seed"]}).json()
     _check_safety(drv, s4["safety"])
     assert drv.find_elements("css selector", "#candidates tbody tr td")[0].get_attribute(
-        "colspan") == "10"  # an operator re-solve evaluates no candidates
+        "colspan") == "11"  # an operator re-solve evaluates no candidates
     ver = api.post("/api/verify", json={"trajectory": r4["trajectory"]}).json()
     assert drv.find_element("id", "verification").get_attribute("data-passed") == str(
         ver["passed"]).lower()
@@ -435,6 +458,21 @@ def test_console_session(server, browser):
     Select(drv.find_element("id", "png-view")).select_by_value("plot-rt")
     drv.find_element("id", "btn-png").click()
     assert _downloaded(drv, "plot-rt.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # 6. the views have legends; the waypoint numbers fit their fields; a changed input
+    # marks every result out of date at once
+    for pid in ("plot-rt", "plot-nt", "plot-rn", "plot-range"):
+        assert drv.execute_script(f"return document.getElementById('{pid}').layout.showlegend")
+    names = drv.execute_script("return document.getElementById('plot-rt').data.map(t => t.name)")
+    assert any(n.startswith("keep-out") for n in names) and "waypoints" in names
+    clipped = drv.execute_script(
+        "return [...document.querySelectorAll('#wp-table input')]"
+        ".filter(e => e.scrollWidth > e.clientWidth).map(e => e.id)")
+    assert clipped == []
+    assert drv.find_element("id", "stale").get_attribute("hidden") is not None
+    _type(drv, "seed", 3)
+    assert _state(drv, "stale") is True
+    assert drv.find_element("id", "stale").is_displayed()
+    _shot(drv, "06-inputs-changed-out-of-date")
     severe = [e for e in drv.get_log("browser") if e["level"] == "SEVERE"
               and "status of 422" not in e["message"]]  # the bad value typed in step 0
     assert severe == [], severe

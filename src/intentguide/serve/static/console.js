@@ -31,6 +31,7 @@ const state = {
   safety: null,        // intentguide.safety/1 report
   fan: null,           // the report's drift arcs (views.drift_fan)
   dirty: false,        // waypoints edited since the last solve
+  stale: false,        // an input changed since the results were computed
   describeCount: 0,    // scenario checks answered (or refused) so far
 };
 window.consoleState = state;
@@ -44,6 +45,22 @@ function setBusy(text) {
   $("activity").textContent = text || "";
   for (const id of ["btn-plan", "btn-plan-seq"]) $(id).disabled = !!text;
   $("btn-resolve").disabled = !!text || !state.waypoints;
+}
+
+// Results computed from other inputs than the ones on the page are marked out of date at
+// once (any change of the scenario, the intent, the stages or a waypoint), until the next
+// plan or re-solve.
+function markStale() {
+  if (!state.trajectory) return;
+  state.stale = true;
+  document.body.classList.add("stale");
+  $("stale").hidden = false;
+}
+
+function clearStale() {
+  state.stale = false;
+  document.body.classList.remove("stale");
+  $("stale").hidden = true;
 }
 
 function bump() { document.body.dataset.revision = String(Number(document.body.dataset.revision) + 1); }
@@ -134,6 +151,14 @@ async function describeScenario() {
   }
 }
 
+// The admissible t_f range of the chosen sequence, beside the operator's t_f field.
+function renderTfRange() {
+  const s = state.describe && state.describe.sequences[Number($("seq-select").value)];
+  const dt = state.scenario ? state.scenario.dt_s : 900;
+  $("tf-range").textContent = s ? `(${fmt(s.tf_min_s / 3600)}–${fmt(s.tf_max_s / 3600)} h, `
+    + `${Math.round(s.tf_min_s / dt)}–${Math.round(s.tf_max_s / dt)} steps)` : "";
+}
+
 function renderDescribe() {
   const d = state.describe;
   const x0 = d.x0;
@@ -151,6 +176,7 @@ function renderDescribe() {
     sel.appendChild(o);
   });
   $("btn-plan-seq").disabled = d.sequences.length === 0;
+  renderTfRange();
   const box = $("export-buttons");
   if (!box.childElementCount) {
     for (const [f, part, label] of EXPORTS) {
@@ -221,12 +247,14 @@ function dropMetric(from, to) {
   const [m] = state.intent.splice(from, 1);
   state.intent.splice(to, 0, m);
   renderIntent();
+  markStale();
 }
 
 function moveMetric(i, dir) {
   const j = i + dir;
   [state.intent[i], state.intent[j]] = [state.intent[j], state.intent[i]];
   renderIntent();
+  markStale();
 }
 
 // --- plan / solve --------------------------------------------------------------------
@@ -241,7 +269,28 @@ function integerField(id, field) {
   return v;
 }
 
-async function runPlan(withSequence) {
+// The operator's time of flight [s] from the t_f [h] or the steps N field (null: neither
+// given); the server checks it against the sequence's admissible range.
+function operatorTf() {
+  const h = $("tf-h").value.trim(), n = $("tf-steps").value.trim();
+  if (h !== "" && n !== "") throw new Error("plan.tf_s: give t_f in hours or in steps, not both");
+  if (n !== "") return integerField("tf-steps", "plan.tf_s (steps)") * state.scenario.dt_s;
+  if (h === "") return null;
+  const v = Number(h);
+  if (!Number.isFinite(v) || v <= 0) {
+    $("tf-h").classList.add("bad");
+    throw new Error("plan.tf_s: expected a positive number of hours");
+  }
+  $("tf-h").classList.remove("bad");
+  return v * 3600;
+}
+
+function operatorPlan(bSeq, tfS) {
+  return {schema: "intentguide.plan/1", tf_s: tfS, b_seq: bSeq, source: "operator",
+          reasoning: `The operator's choice: ${bSeq.join(", ")} over ${fmt(tfS / 3600)} h.`};
+}
+
+async function runPlan(withSequence, adopted) {
   let sc, body;
   try {
     sc = readScenario();
@@ -252,8 +301,12 @@ async function runPlan(withSequence) {
   if (withSequence) {
     const s = state.describe && state.describe.sequences[Number($("seq-select").value)];
     if (!s) { showError("behaviors: choose an admissible sequence"); return; }
-    body.behaviors = s.b_seq;
+    let tf;
+    try { tf = operatorTf(); } catch (e) { showError(e.message); return; }
+    if (tf === null) body.behaviors = s.b_seq;  // t_f at the midpoint of the range
+    else body.plan = operatorPlan(s.b_seq, tf);
   }
+  if (adopted) body.plan = operatorPlan(adopted.b_seq, adopted.tf_s);
   setBusy(withSequence ? "planning with the chosen sequence…" : "planning…");
   const t0 = performance.now();
   try {
@@ -264,6 +317,7 @@ async function runPlan(withSequence) {
                           verification: r.verification, safety: r.safety,
                           fan: r.views.drift_fan, views: r.views, dirty: false});
     showError("");
+    clearStale();
     renderAll();
     $("latency").textContent = `plan: ${fmt((performance.now() - t0) / 1000)} s`;
   } catch (e) {
@@ -288,6 +342,7 @@ async function resolve() {
                           warnings: r.warnings,
                           dirty: false});
     showError("");
+    clearStale();
     renderAll();
     $("latency").textContent = `re-solve: ${fmt(latency)} s round trip (solver ${fmt(r.trajectory.solver.wall_s)} s)`;
     $("latency").dataset.seconds = String(latency);
@@ -412,6 +467,16 @@ function renderSummary() {
                    fmt(cm.safety_margin_m), fmt(c.score)];
     for (const v of cells) tr.insertCell().textContent = String(v);
     if (c.diagnosis) tr.title = c.diagnosis;
+    const cell = tr.insertCell();
+    if (i !== chosen) {  // the operator may adopt any other evaluated plan
+      const b = document.createElement("button");
+      b.type = "button";
+      b.textContent = "adopt";
+      b.className = "adopt";
+      b.title = `plan with ${c.b_seq.join(", ")} over ${fmt(c.tf_s / 3600)} h (the operator's choice)`;
+      b.addEventListener("click", () => runPlan(false, {b_seq: c.b_seq, tf_s: c.tf_s}));
+      cell.appendChild(b);
+    }
   }
   const d = state.decision;
   const operator = state.plan.source === "operator" || state.waypoints.source === "operator";
@@ -423,7 +488,7 @@ function renderSummary() {
   if (!cands.length) {
     const tr = cb.insertRow();
     const c = tr.insertCell();
-    c.colSpan = 10;
+    c.colSpan = 11;
     c.textContent = "operator re-solve: no candidates were evaluated (press Plan to run the decision)";
   }
 }
@@ -499,6 +564,7 @@ function setWaypoint(k, dl, v) {
   w.roe_m = x;
   state.waypoints.source = "operator";
   state.dirty = true;
+  markStale();
   renderWaypointTable();
   renderDomains();
   $("latency").textContent = "waypoints edited: press Re-solve";
@@ -648,6 +714,18 @@ function kozShapes(ax, ix, iy) {
   return shapes;
 }
 
+const LEGEND = {orientation: "h", x: 0, y: -0.22, yanchor: "top", font: {size: 10},
+                bgcolor: "rgba(255,255,255,0.7)"};
+
+// The keep-out zone's outline in a projection, as a legend entry (the filled shape is a
+// layout shape, which a legend does not list).
+function kozOutline(ax, ix, iy) {
+  const th = Array.from({length: 65}, (_, k) => (2 * Math.PI * k) / 64);
+  return {x: th.map((a) => ax[ix] * Math.cos(a)), y: th.map((a) => ax[iy] * Math.sin(a)),
+          mode: "lines", name: `keep-out (${kozLabel(ax)})`, hoverinfo: "skip",
+          line: {color: "#d33", width: 1}};
+}
+
 function renderPlots() {
   const t = state.trajectory, v = state.views;
   const r = t.scenario.r_koz_m;
@@ -678,8 +756,9 @@ function renderPlots() {
        marker: {color: "#1f9d55", size: 8}},
       {x: column(wpts, ix), y: column(wpts, iy), mode: "markers", name: "waypoints",
        marker: {color: "#d9822b", size: 9, symbol: "diamond", line: {color: "#000", width: 0.5}}},
-    ], {title: {text: title, font: {size: 12}}, margin: {l: 50, r: 10, t: 30, b: 40}, showlegend: false,
-        shapes: kozShapes(ax, ix, iy),
+      kozOutline(ax, ix, iy),
+    ], {title: {text: title, font: {size: 12}}, margin: {l: 50, r: 10, t: 30, b: 80}, showlegend: true,
+        legend: LEGEND, shapes: kozShapes(ax, ix, iy),
         xaxis: {title: {text: `${AXES[ix]} [m]`}},
         yaxis: {title: {text: `${AXES[iy]} [m]`}, scaleanchor: "x", scaleratio: 1}}, cfg);
   }
@@ -695,7 +774,7 @@ function renderPlots() {
      line: {color: "#d33", dash: "dash"}},
   ], {title: {text: `range over time, r_koz = ${fmt(r)} m (min margin ${fmt(t.metrics ? t.metrics.safety_margin_m : null)} m)`,
               font: {size: 12}},
-      margin: {l: 50, r: 10, t: 30, b: 40}, showlegend: false,
+      margin: {l: 50, r: 10, t: 30, b: 80}, showlegend: true, legend: LEGEND,
       xaxis: {title: {text: "time [h]"}}, yaxis: {title: {text: "range [m]"}, rangemode: "tozero"}}, cfg);
 }
 
@@ -781,6 +860,13 @@ async function start() {
   for (const el of document.querySelectorAll("#scenario-panel input, #mission")) {
     if (el.type !== "file") el.addEventListener("change", describeScenario);
   }
+  // any input the results depend on marks them out of date as soon as it changes
+  for (const el of document.querySelectorAll(
+    "#scenario-panel input, #scenario-panel select, #stages-panel input, #stages-panel select")) {
+    el.addEventListener("input", markStale);
+    el.addEventListener("change", markStale);
+  }
+  $("seq-select").addEventListener("change", renderTfRange);
   $("scenario-file").addEventListener("change", async (ev) => {
     const f = ev.target.files[0];
     if (!f) return;
@@ -791,6 +877,7 @@ async function start() {
       state.describe = dd;
       showError("");
       renderDescribe();
+      markStale();
     } catch (e) { showError(e instanceof SyntaxError ? `scenario: not valid JSON (${e.message})` : e.message); }
   });
   $("btn-default").addEventListener("click", async () => {
@@ -798,6 +885,7 @@ async function start() {
     fillScenario(dd.scenario);
     state.describe = dd;
     renderDescribe();
+    markStale();
   });
   $("btn-plan").addEventListener("click", () => runPlan(false));
   $("btn-plan-seq").addEventListener("click", () => runPlan(true));
