@@ -236,5 +236,5 @@ def test_candidates_table_explains_its_columns():
     for b in ("drift_minus_v", "station_keeping", "drift_plus_v"):
         assert f"{BEHAVIOR_IDS[b]} {b}" in text
     assert "log-likelihood" in text and "proposal rank" in text and "R_o" in text
-    assert "score" not in CANDIDATE_COLUMNS and "log-lik" in CANDIDATE_COLUMNS
+    assert "score" not in CANDIDATE_COLUMNS and "logL" in CANDIDATE_COLUMNS
     assert "Table-2" not in text

@@ -101,8 +101,7 @@ def candidate_rows(decision: Any, top: int = TOP_CANDIDATES) -> list[list[str]]:
     return rows
 
 
-CANDIDATE_COLUMNS = ("", "#", "log-lik", "behaviours", "t_f [h]", "fuel [m/s]",
-                     "R_o (steps)", "margin [m]", "status")
+CANDIDATE_COLUMNS = ("", "#", "logL", "seq", "t_f", "fuel", "R_o (n)", "margin", "status")
 """Columns of the terminal's candidates table (`candidates_caption` explains them)."""
 
 
@@ -114,11 +113,12 @@ def candidates_caption(decision: Any, top: int = TOP_CANDIDATES) -> str:
     used = sorted({b for i in decision.display_order()[:top] for b in cands[i]["b_seq"]},
                   key=lambda b: BEHAVIOR_IDS[b])
     ids = ", ".join(f"{BEHAVIOR_IDS[b]} {b}" for b in used)
-    return ("* = chosen; # = proposal rank (0 = the reasoner's first answer); log-lik = the "
+    return ("* = chosen; # = proposal rank (0 = the reasoner's first answer); logL = the "
             "reasoner's log-likelihood of the answer [nats] (- for the heuristic); "
-            f"behaviours by id ({ids}); R_o = observation (closer to 0 is better) and its "
-            "window in steps; margin = distance beyond the keep-out zone; metrics of a plan "
-            "that did not converge are not shown")
+            f"seq = the behaviours by id ({ids}); t_f [h]; fuel [m/s]; R_o = observation "
+            "(closer to 0 is better) and its window n in steps; margin = distance beyond the "
+            "keep-out "
+            "zone [m]; a plan that did not converge shows no metrics")
 
 
 def _print_candidates(decision: Any) -> None:
