@@ -15,6 +15,7 @@ from . import (  # noqa: F401  (importing a verb module registers its verbs)
     evaluate,
     export,
     generalisation,
+    intent,
     metrics,
     pipeline,
     plot,

@@ -94,10 +94,10 @@ class Intent(_Closed):
 
     schema_: Literal["intentguide.intent/1"] = Field(INTENT_SCHEMA, alias="schema")
     priority: list[Metric] = Field(min_length=1, max_length=4)
-    limits: Limits = Field(default_factory=Limits)
-    ties: Ties = Field(default_factory=Ties)
+    limits: Limits = Field(default_factory=lambda: Limits.model_validate({}))
+    ties: Ties = Field(default_factory=lambda: Ties.model_validate({}))
     mission: Mission | None = None
-    terminal: Terminal = Field(default_factory=Terminal)
+    terminal: Terminal = Field(default_factory=lambda: Terminal.model_validate({}))
     required_behaviors: list[Behavior] = Field(default_factory=list)
     forbidden_behaviors: list[Behavior] = Field(default_factory=list)
     forbidden_domains: list[Domain] = Field(default_factory=list)
@@ -192,4 +192,4 @@ def _field_error(prefix: str, err: ValidationError) -> InputError:
 
 def plain_intent(order: list[str]) -> Intent:
     """The intent of a metric order alone (`--intent a,b,c,d`, a scenario's intent)."""
-    return Intent(priority=list(order))  # type: ignore[arg-type]
+    return Intent.model_validate({"priority": list(order)})

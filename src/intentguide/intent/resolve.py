@@ -1,0 +1,63 @@
+"""One reader of an intent for every front end (`resolve_intent`): a metric order (the
+command line's `--intent a,b,c,d`, a list, the scenario's), an intent object
+(`intentguide.intent/1`) or `{"text": "..."}` (the parser, `parse.parse_text`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ..errors import InputError
+from ..schemas import Scenario
+from ..vocab import METRICS
+from .model import Intent, plain_intent
+from .parse import Parsed, parse_text
+
+
+def metric_order(value: str | list[str] | None, scenario: Scenario) -> list[str]:
+    """A permutation of the four metrics from `a,b,c,d` or a list, else the scenario's
+    intent; InputError `intent` if neither, or if it is not a permutation."""
+    if value is None:
+        if scenario.intent is None:
+            raise InputError("intent", f"is required: the scenario has no intent (give a "
+                             f"permutation of {','.join(METRICS)})")
+        return list(scenario.intent)
+    text = ",".join(value) if isinstance(value, list) else value
+    names = [m.strip() for m in text.split(",")]
+    if sorted(names) != sorted(METRICS):
+        raise InputError("intent", f"expected a permutation of {','.join(METRICS)}, "
+                         f"got {text!r}")
+    return names
+
+
+def scenario_units(scenario: Scenario) -> tuple[float, float]:
+    """(chief period [s], dt [s]) of a scenario: the units of orbits and of observation
+    times in words."""
+    from ..scenario.context import ScenarioContext
+
+    return ScenarioContext.of(scenario).period_s, float(scenario.dt_s)
+
+
+def parse_for(text: str, scenario: Scenario) -> Parsed:
+    """`parse.parse_text` with the scenario's chief period and dt."""
+    return parse_text(text, *scenario_units(scenario))
+
+
+def resolve_intent(value: Any, scenario: Scenario) -> Intent:
+    """The intent of what a front end was given (module docstring); None: the scenario's
+    metric order. InputError naming the field (`intent`, `intent.limits.max_dv_mps`,
+    `intent.text` when the parser abstains)."""
+    if value is None or isinstance(value, str):
+        return plain_intent(metric_order(value, scenario))
+    if isinstance(value, list):
+        if not all(isinstance(m, str) for m in value):
+            raise InputError("intent", "expected a list of metric names")
+        return plain_intent(metric_order(value, scenario))
+    if isinstance(value, Mapping):
+        if set(value) == {"text"}:
+            if not isinstance(value["text"], str):
+                raise InputError("intent.text", "expected a string")
+            return parse_for(value["text"], scenario).intent
+        return Intent.from_json(value)
+    raise InputError("intent", "expected a list of metric names, an intent object or "
+                     "{\"text\": \"...\"}")

@@ -1,0 +1,140 @@
+"""Scoring of the parser against a gold set (docs/RESULTS.md, "Intent parser"): exact-file
+match, slot precision / recall / F1 and abstention precision / recall.
+
+A gold line is `{"text": ..., "intent": {partial intent object}}` (omitted keys: unset;
+`limits.max_tf_orbits`: orbits of the chief period, converted here) or
+`{"text": ..., "abstain": "<why>"}`. Two intents match exactly when their files agree on
+every key but `text`, with the priority compared as the full order it means (`Intent.order`)
+and numbers to a relative 1e-9. A slot is one set key: the order (when not the default),
+each limit, each tie band, the mission, the terminal domain and side, each required or
+forbidden behaviour, each forbidden domain, max_phases."""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
+
+
+@dataclass(frozen=True)
+class GoldItem:
+    text: str
+    intent: Intent | None      # None: must abstain
+    why: str = ""
+
+
+def load_gold(path: str | Path, period_s: float) -> list[GoldItem]:
+    """The gold items of a JSON-lines file (module docstring)."""
+    out = []
+    for k, line in enumerate(Path(path).read_text().splitlines()):
+        if not line.strip():
+            continue
+        row = json.loads(line)
+        if "abstain" in row:
+            out.append(GoldItem(row["text"], None, str(row["abstain"])))
+            continue
+        d = json.loads(json.dumps(row["intent"]))
+        lim = d.setdefault("limits", {})
+        if "max_tf_orbits" in lim:
+            lim["max_tf_s"] = lim.pop("max_tf_orbits") * period_s
+        d.setdefault("priority", list(DEFAULT_ORDER))
+        d["schema"] = INTENT_SCHEMA
+        out.append(GoldItem(row["text"], Intent.from_json(d, f"gold line {k + 1}")))
+    return out
+
+
+def slots(intent: Intent) -> set[tuple[str, Any]]:
+    """The set slots of an intent (module docstring), numbers rounded to 9 significant
+    digits."""
+    out: set[tuple[str, Any]] = set()
+    if intent.order != list(DEFAULT_ORDER):
+        out.add(("order", tuple(intent.order)))
+    for k, v in intent.limits.given().items():
+        out.add((f"limits.{k}", float(f"{v:.9g}")))
+    for k, v in intent.ties.model_dump().items():
+        if v:
+            out.add((f"ties.{k}", float(f"{v:.9g}")))
+    if intent.mission is not None:
+        out.add(("mission", intent.mission))
+    for k in ("domain", "side"):
+        v = getattr(intent.terminal, k)
+        if v is not None:
+            out.add((f"terminal.{k}", v))
+    out |= {("required_behaviors", b) for b in intent.required_behaviors}
+    out |= {("forbidden_behaviors", b) for b in intent.forbidden_behaviors}
+    out |= {("forbidden_domains", d) for d in intent.forbidden_domains}
+    if intent.max_phases is not None:
+        out.add(("max_phases", intent.max_phases))
+    return out
+
+
+@dataclass
+class Score:
+    items: int
+    answerable: int
+    must_abstain: int
+    exact: float
+    slot_precision: float
+    slot_recall: float
+    slot_f1: float
+    abstain_precision: float
+    abstain_recall: float
+    median_ms: float
+    p95_ms: float
+    failures: list[str]
+
+    def row(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "failures"}
+
+
+def _ratio(a: int, b: int) -> float:
+    return a / b if b else math.nan
+
+
+def score(items: Sequence[GoldItem], parse: Callable[[str], Intent]) -> Score:
+    """Run `parse` (text -> Intent, raising InputError to abstain) over the items."""
+    exact = tp = n_pred = n_gold = 0
+    abst_right = abst_total = 0
+    times: list[float] = []
+    failures: list[str] = []
+    for it in items:
+        t0 = time.perf_counter()
+        try:
+            got: Intent | None = parse(it.text)
+            why = ""
+        except InputError as exc:
+            got, why = None, str(exc)
+        times.append(time.perf_counter() - t0)
+        if got is None:
+            abst_total += 1
+            abst_right += it.intent is None
+        if it.intent is None:
+            if got is not None:
+                failures.append(f"should abstain ({it.why}): {it.text!r}")
+            continue
+        gs = slots(it.intent)
+        ps = slots(got) if got is not None else set()
+        tp += len(gs & ps)
+        n_gold += len(gs)
+        n_pred += len(ps)
+        if got is not None and gs == ps:
+            exact += 1
+        else:
+            failures.append(f"{it.text!r}: " + (f"abstained: {why}" if got is None else
+                            f"missing {sorted(gs - ps)}, extra {sorted(ps - gs)}"))
+    answerable = sum(it.intent is not None for it in items)
+    must = len(items) - answerable
+    p, r = _ratio(tp, n_pred), _ratio(tp, n_gold)
+    ms = sorted(1e3 * t for t in times)
+    return Score(len(items), answerable, must, _ratio(exact, answerable), p, r,
+                 2 * p * r / (p + r) if p + r else 0.0, _ratio(abst_right, abst_total),
+                 _ratio(abst_right, must), statistics.median(ms),
+                 ms[min(len(ms) - 1, int(0.95 * len(ms)))], failures)

@@ -1,0 +1,99 @@
+"""The parser of words against the development gold set (its held-out part is scored by
+benchmarks/bench_intent_parse.py and recorded in docs/RESULTS.md), the units, and the
+`intent` verb's output."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from intentguide.intent import Abstain, parse_text
+from intentguide.intent.resolve import scenario_units
+from intentguide.intent.score import load_gold, score, slots
+from intentguide.schemas import default_scenario
+
+GOLD = Path(__file__).resolve().parents[1] / "fixtures" / "intent_gold"
+PERIOD_S, DT_S = scenario_units(default_scenario())
+
+
+def _parse(text: str):
+    return parse_text(text, PERIOD_S, DT_S).intent
+
+
+def test_gold_set_size_and_split():
+    dev = load_gold(GOLD / "dev.jsonl", PERIOD_S)
+    held = load_gold(GOLD / "heldout.jsonl", PERIOD_S)
+    assert len(dev) + len(held) >= 300
+    assert sum(i.intent is None for i in dev + held) >= 30
+    assert not {i.text for i in dev} & {i.text for i in held}
+
+
+def test_development_set_is_parsed():
+    s = score(load_gold(GOLD / "dev.jsonl", PERIOD_S), _parse)
+    assert s.exact >= 0.95, s.failures
+    assert s.slot_f1 >= 0.97 and s.abstain_recall >= 0.95 and s.abstain_precision >= 0.95
+    assert s.median_ms < 50.0
+
+
+@pytest.mark.parametrize(("text", "key", "value"), [
+    ("at most 3 cm/s", "max_dv_mps", 0.03),
+    ("at most 30 mm/s", "max_dv_mps", 0.03),
+    ("fuel at most 0.03", "max_dv_mps", 0.03),
+    ("within 12 h", "max_tf_s", 43200.0),
+    ("within 720 minutes", "max_tf_s", 43200.0),
+    ("within 2 days", "max_tf_s", 172800.0),
+    ("within 3 orbits", "max_tf_s", 3 * PERIOD_S),
+    ("in at most 40 steps", "max_tf_steps", 40),
+    ("margin at least 0.01 km", "min_margin_m", 10.0),
+    ("never closer than 60 m", "min_range_m", 60.0),
+    ("observe for at least 2 hours", "min_observation_steps", 8),
+])
+def test_units(text, key, value):
+    assert getattr(_parse(text).limits, key) == pytest.approx(value, rel=1e-12)
+
+
+@pytest.mark.parametrize("text", [
+    "done within 12", "margin at least 3 cm/s", "fuel at most 10 m", "dock",
+    "enter the keep-out zone", "fuel first and time first", "comfort first", "",
+    "at least 5 cm/s of fuel",
+])
+def test_abstains_in_one_line(text):
+    with pytest.raises(Abstain) as err:
+        _parse(text)
+    assert err.value.field == "intent.text" and "\n" not in str(err.value)
+
+
+def test_negation_and_ordinals():
+    assert _parse("fuel does not matter").order == ["time", "observation", "safety_margin",
+                                                    "fuel"]
+    assert _parse("time second, safety first").priority == ["safety_margin", "time"]
+    assert _parse("first safety, second observation, last fuel").order == [
+        "safety_margin", "observation", "time", "fuel"]
+
+
+def test_deterministic():
+    t = "flyby, no station keeping, end behind, within 10 hours, fuel within 5 % is a tie"
+    a, b = _parse(t), _parse(t)
+    assert a == b and slots(a) == slots(b) and a.text == t
+
+
+def test_cli_intent_json_and_slots(cli):
+    text = "safety first, then fuel; at most 3 cm/s; done within 12 hours"
+    r = cli("intent", text, "--json")
+    assert r.exit_code == 0, r.stderr
+    got = json.loads(r.stdout)
+    assert got["schema"] == "intentguide.intent/1" and got["text"] == text
+    assert got["priority"] == ["safety_margin", "fuel"]
+    assert got["limits"]["max_dv_mps"] == pytest.approx(0.03)
+    assert got["limits"]["max_tf_s"] == 43200
+    r = cli("intent", text)
+    assert r.exit_code == 0 and r.stdout.startswith("understood as:")
+    assert "limits.max_dv_mps: 0.03 m/s" in r.stdout
+
+
+def test_cli_intent_abstains(cli):
+    r = cli("intent", "dock with the target", "--json")
+    assert r.exit_code == 2 and r.stdout == ""
+    assert len(r.stderr.strip().splitlines()) == 1 and "dock" in r.stderr
