@@ -84,6 +84,7 @@ FLAGS: dict[str, str] = {
     "samples_per_step": "--samples-per-step", "search": "--search", "mass_kg": "--mass-kg",
     "isp_s": "--isp-s", "drift_orbits": "--drift-orbits", "mc": "--mc",
     "safety_model": "--safety-model", "waypoint_regions": "--waypoint-regions",
+    "intent_file": "--intent-file",
 }
 _FIELD = re.compile(r"^([a-z_0-9]+)(\[.*)?$")
 _QUOTED = re.compile(r"`([a-z_0-9]+)`")

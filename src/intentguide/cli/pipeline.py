@@ -186,6 +186,12 @@ def plan_cmd(
     intent: str | None = typer.Option(None, "--intent", help="priorities, most important "
                                       "first, e.g. fuel,time,observation,safety_margin "
                                       "(default: the scenario's intent)"),
+    intent_file: str | None = typer.Option(None, "--intent-file", help="the intent as an "
+                                           "intentguide.intent/1 file: priority, limits, "
+                                           "tie bands, mission, rules"),
+    intent_text: str | None = typer.Option(None, "--intent-text", help="the intent in "
+                                           "words (see `intentguide intent`); what was "
+                                           "understood is printed first"),
     reasoning: str = typer.Option("neural", "--reasoning",
                                   help="reasoning stage: neural (shipped model) | heuristic"),
     waypointer: str = typer.Option("neural", "--waypointer",
@@ -231,7 +237,6 @@ def plan_cmd(
         make_reasoner,
         make_waypointer,
         parse_behaviors,
-        parse_intent,
         plan_from_behaviors,
         run_pipeline,
     )
@@ -243,7 +248,14 @@ def plan_cmd(
 
     check_plan_out(out, force)
     sc = with_drift_orbits(load_scenario(scenario), drift_orbits)
-    prio = parse_intent(intent, sc)
+    if sum(v is not None for v in (intent, intent_file, intent_text)) > 1:
+        raise InputError("--intent", "give one of --intent, --intent-file, --intent-text")
+    from ..intent.resolve import front_end_intent
+
+    prio, wanted, understood = front_end_intent(intent, intent_file, intent_text, sc)
+    if understood:
+        console.print("understood as:\n" + "\n".join(f"  {x}" for x in understood),
+                      markup=False)
     if seed < 0:
         raise InputError("--seed", f"must be a non-negative integer (got {seed})")
     check_size("--search", search, MAX_SEARCH, "proposals")
@@ -271,7 +283,8 @@ def plan_cmd(
     regions = waypoint_regions or ("none" if wps_override is not None else "learned")
     cfg = operator_settings(safety_model, regions, missed_burn_safe)
     result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(cfg), plan_override,
-                          wps_override, verify=False, search=search, workers=workers)
+                          wps_override, verify=False, search=search, workers=workers,
+                          wanted=wanted)
     files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",
              "trajectory": out / "trajectory.json", "candidates": out / "candidates.json",
              "safety": out / "safety.json", "safety_plot": out / "safety.png",

@@ -61,3 +61,19 @@ def resolve_intent(value: Any, scenario: Scenario) -> Intent:
         return Intent.from_json(value)
     raise InputError("intent", "expected a list of metric names, an intent object or "
                      "{\"text\": \"...\"}")
+
+
+def front_end_intent(order: str | None, file: str | None, text: str | None,
+                     scenario: Scenario) -> tuple[list[str], Intent | None, list[str]]:
+    """(metric order, intent file or None, understood-as lines) of the command line's
+    three forms, at most one given: a metric order (None: the scenario's; the intent is
+    then None and the decision exactly the lexicographic one), an intent file, words."""
+    from ..schemas import read_json
+
+    if file is not None:
+        wanted = Intent.from_json(read_json(file, "intent_file"))
+        return wanted.order, wanted, []
+    if text is not None:
+        parsed = parse_for(text, scenario)
+        return parsed.intent.order, parsed.intent, parsed.understood
+    return metric_order(order, scenario), None, []

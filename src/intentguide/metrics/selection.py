@@ -76,25 +76,38 @@ Candidate = Outcome | Mapping[str, Any]
 
 
 def strict_best(candidates: Sequence[Candidate], intent: Sequence[str],
-                observation: str = "operator", exclude: int | None = None) -> int | None:
+                observation: str = "operator", exclude: int | None = None,
+                among: Sequence[int] | None = None,
+                bands: Mapping[str, float] | None = None) -> int | None:
     """Index of the strict lexicographic best converged candidate (values `tied` on a
     metric are decided by the next one), ties after every metric to the lowest index;
     None if none converged. `exclude`: an index left out (the runner-up is the best
-    without the chosen)."""
+    without the chosen); `among`: only these indices (the plans that meet an intent's
+    limits); `bands`: per-metric tie bands (`in_band`)."""
     if sorted(intent) != sorted(METRICS):
         raise InputError("intent", f"expected a permutation of {', '.join(METRICS)}")
-    alive = [i for i, c in enumerate(candidates) if converged(c) and i != exclude]
-    return _best(candidates, alive, intent, observation)
+    pool = range(len(candidates)) if among is None else among
+    alive = [i for i in pool if converged(candidates[i]) and i != exclude]
+    return _best(candidates, alive, intent, observation, bands)
+
+
+def in_band(value: float, best: float, band: float) -> bool:
+    """value counts as equal to the best within a relative tie band (an intent's
+    `ties`: "fuel within 5 % counts as equal"), or `tied` at float noise."""
+    if tied(value, best):
+        return True
+    return band > 0.0 and math.isfinite(best) and value >= best - band * abs(best)
 
 
 def _best(candidates: Sequence[Candidate], alive: list[int], intent: Sequence[str],
-          observation: str) -> int | None:
+          observation: str, bands: Mapping[str, float] | None = None) -> int | None:
     for m in intent:
         if len(alive) <= 1:
             break
         value = {i: oriented(metrics_of(candidates[i]), m, observation) for i in alive}
         best = max(value.values())
-        alive = [i for i in alive if tied(value[i], best)]
+        band = float((bands or {}).get(m, 0.0))
+        alive = [i for i in alive if in_band(value[i], best, band)]
     return alive[0] if alive else None
 
 

@@ -32,11 +32,14 @@ from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
 from ..errors import InputError
+from ..intent.limits import Admit, Pruning, allowed_answers, broken_rules, with_mission
+from ..intent.model import Intent
 from ..learning.reasoning.propose import Proposal
 from ..metrics.trajectory import MeasuredSolution
 from ..schemas import CANDIDATES_SCHEMA, Candidates, Plan, Scenario
 from ..seeds import REASONER_STAGE
 from .explain import explain
+from .limits import LimitReport, select_within
 from .overrides import check_plan_override, check_waypoints_override
 from .selection import Outcome, best_attempt, strict_best, strict_order
 from .stages import HeuristicReasoner, Solver, Waypointer, stage_rng
@@ -54,11 +57,16 @@ distinct plans (a scenario may have fewer distinct admissible answers than K).""
 
 
 # --- propose -------------------------------------------------------------------------------
-def heuristic_proposals(reasoner: HeuristicReasoner, scenario: Scenario, k: int
-                        ) -> list[Proposal]:
+def heuristic_proposals(reasoner: HeuristicReasoner, scenario: Scenario, k: int,
+                        admit: Admit | None = None) -> list[Proposal]:
     """The first k distinct plans of the heuristic reasoner's seeded stream: proposal 0 is
-    `reasoner.plan` (the same generator state), the next ones continue the stream."""
+    `reasoner.plan` (the same generator state), the next ones continue the stream. With
+    an intent's answer filter `admit`: k distinct answers it allows, drawn uniformly from
+    them by the same seeded stream."""
     from ..scenario.heuristics import heuristic_plan
+
+    if admit is not None:
+        return _admitted_heuristic(reasoner, scenario, k, admit)
 
     first = reasoner.plan(scenario, list(scenario.intent or []))
     rng = stage_rng(reasoner.seed, REASONER_STAGE)
@@ -77,6 +85,28 @@ def heuristic_proposals(reasoner: HeuristicReasoner, scenario: Scenario, k: int
     return out
 
 
+def _admitted_heuristic(reasoner: HeuristicReasoner, scenario: Scenario, k: int,
+                        admit: Admit) -> list[Proposal]:
+    from ..scenario.admissibility import start_sequences
+    from ..scenario.context import ScenarioContext
+
+    start, specs = start_sequences(scenario)
+    ctx = ScenarioContext.of(scenario)
+    allowed = [(s, n) for s in specs for n in range(ctx.n_range(s)[0], ctx.n_range(s)[1] + 1)
+               if admit(s, n)]
+    rng = stage_rng(reasoner.seed, REASONER_STAGE)
+    what = "any mission" if scenario.mission is None else f"the {scenario.mission} mission"
+    out = []
+    for r, j in enumerate(rng.permutation(len(allowed))[:k]):
+        spec, n = allowed[int(j)]
+        out.append(Proposal(Plan.model_validate({
+            "schema": "intentguide.plan/1", "tf_s": n * ctx.dt_s, "b_seq": list(spec.b_seq),
+            "reasoning": (f"Random admissible behaviour sequence from domain {start!r} for "
+                          f"{what} within the intent's rules (heuristic baseline)."),
+            "source": "heuristic"}), r, None))
+    return out
+
+
 @dataclass
 class Proposed:
     proposals: list[Proposal]
@@ -85,25 +115,36 @@ class Proposed:
 
 
 def proposals(reasoner: Any, scenario: Scenario, intent: Sequence[str], k: int,
-              on_first: Callable[[Plan], None] | None = None) -> Proposed:
+              on_first: Callable[[Plan], None] | None = None,
+              admit: Admit | None = None) -> Proposed:
     """K ranked proposals of a reasoner (module docstring, 1.). `on_first(plan)`: called
     with proposal 0 (exactly the plan it returns at rank 0) before the others are ranked,
     by a reasoner whose `propose` takes it (the neural one: its greedy answer is decoded
-    before the admissible set is scored)."""
+    before the admissible set is scored). `admit`: an intent's answer filter
+    (`intent.limits.AnswerFilter`); the reasoners propose only answers it allows."""
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise InputError("search", f"must be a positive integer (got {k!r})")
     t0 = time.perf_counter()
     if hasattr(reasoner, "propose"):
-        extra = ({"on_first": on_first} if on_first is not None
-                 and "on_first" in inspect.signature(reasoner.propose).parameters else {})
+        params = inspect.signature(reasoner.propose).parameters
+        extra: dict[str, Any] = ({"on_first": on_first} if on_first is not None
+                                 and "on_first" in params else {})
+        if admit is not None:
+            if "admit" not in params:
+                raise InputError("intent", f"reasoner {getattr(reasoner, 'name', '?')!r} "
+                                 "cannot restrict its answers to the intent's rules")
+            extra["admit"] = admit
         got = reasoner.propose(scenario, list(intent), k, **extra)
         return Proposed(list(got.proposals), got.answers, time.perf_counter() - t0)
     if isinstance(reasoner, HeuristicReasoner):
-        ps = heuristic_proposals(reasoner, scenario, k)
+        ps = heuristic_proposals(reasoner, scenario, k, admit)
         return Proposed(ps, None, time.perf_counter() - t0)
     if k != 1:
         raise InputError("search", f"reasoner {getattr(reasoner, 'name', '?')!r} proposes "
                          "one plan: use `search` 1")
+    if admit is not None:
+        raise InputError("intent", f"reasoner {getattr(reasoner, 'name', '?')!r} cannot "
+                         "restrict its answer to the intent's rules")
     return Proposed([Proposal(reasoner.plan(scenario, list(intent)), 0, None)], None,
                     time.perf_counter() - t0)
 
@@ -213,6 +254,12 @@ class Decision(Generic[OutcomeT]):
     reason: str
     answers: int | None = None
     timings_s: dict[str, float] = field(default_factory=dict)
+    limits: LimitReport | None = None   # an intent with limits or tie bands
+
+    @property
+    def satisfied(self) -> bool:
+        """False when converged plans were evaluated but none meets every limit."""
+        return self.limits is None or self.limits.satisfied
 
     @property
     def status(self) -> str:
@@ -239,18 +286,24 @@ class Decision(Generic[OutcomeT]):
 
     def candidates(self) -> list[dict[str, Any]]:
         """The candidates.json entries, in proposal-rank order."""
+        miss = self.limits.misses if self.limits is not None else {}
         return [{"b_seq": list(p.plan.b_seq), "tf_s": p.plan.tf_s, "rank": p.rank,
                  "score": p.score, "status": t.status, "metrics": t.metrics,
-                 "diagnosis": _diagnosis(t)}
-                for p, t in zip(self.proposals, self.trajectories, strict=True)]
+                 "diagnosis": (_diagnosis(t) or ("misses " + "; ".join(
+                     x.text() for x in miss[i]) if miss.get(i) else ""))}
+                for i, (p, t) in enumerate(zip(self.proposals, self.trajectories,
+                                               strict=True))]
 
     def display_order(self) -> list[int]:
         """Indices of the candidates for a table (the CLI's and the console's): the chosen
         first, then the converged in the strict lexicographic order of the intent (ties at
-        float noise decided by the next metric, `selection.strict_order`), then the
-        non-converged by rank."""
+        float noise decided by the next metric, `selection.strict_order`; under limits,
+        those that meet them first), then the non-converged by rank."""
         cands = self.candidates()
         order = strict_order(cands, self.intent)
+        if self.limits is not None:  # the plans that meet every limit first
+            order = ([i for i in order if not self.limits.misses.get(i)]
+                     + [i for i in order if self.limits.misses.get(i)])
         if self.chosen in order:
             order = [self.chosen] + [i for i in order if i != self.chosen]
         return order + [i for i in range(len(cands)) if i not in order]
@@ -273,6 +326,33 @@ def select(proposals_: Sequence[Proposal], trajectories: Sequence[Outcome],
     cands = list(trajectories)
     chosen = strict_best(cands, intent, "operator")
     paper = strict_best(cands, intent, "paper")
+    return _decided(proposals_, cands, chosen, paper, intent)
+
+
+def select_for(proposals_: Sequence[Proposal], trajectories: Sequence[Outcome],
+               order: Sequence[str], wanted: Intent | None, r_koz_m: float,
+               pruning: Pruning | None = None
+               ) -> tuple[int | None, int | None, int, str, LimitReport | None]:
+    """`select` under an intent's limits and tie bands (`limits.select_within`); a plain
+    metric order (`Intent.is_plain`) selects exactly as `select`. No converged plan meets
+    every limit: chosen None, the attempt the closest plan."""
+    if wanted is None or (wanted.is_plain() and pruning is None):
+        return (*select(proposals_, trajectories, order), None)
+    cands = list(trajectories)
+    got = select_within(cands, order, wanted, r_koz_m, pruning,
+                        [p.rank for p in proposals_])
+    paper = strict_best(cands, order, "paper")
+    if got is None:
+        return (*_decided(proposals_, cands, None, paper, order), None)
+    chosen, reason, report = got
+    if not report.satisfied:
+        return None, paper, chosen, reason, report
+    return chosen, paper, chosen, reason, report
+
+
+def _decided(proposals_: Sequence[Proposal], cands: list[Outcome], chosen: int | None,
+             paper: int | None, intent: Sequence[str]
+             ) -> tuple[int | None, int | None, int, str]:
     if chosen is None:
         attempt = best_attempt(cands)
         assert attempt is not None
@@ -283,19 +363,45 @@ def select(proposals_: Sequence[Proposal], trajectories: Sequence[Outcome],
     return chosen, paper, chosen, explain(cands, chosen, intent)
 
 
-def single_decision(plan: Plan, trajectory: OutcomeT, intent: Sequence[str]
+def single_decision(plan: Plan, trajectory: OutcomeT, intent: Sequence[str],
+                    wanted: Intent | None = None, r_koz_m: float = 0.0
                     ) -> Decision[OutcomeT]:
-    """The Decision of one plan evaluated elsewhere (an operator's plan or waypoints)."""
+    """The Decision of one plan evaluated elsewhere (an operator's plan or waypoints);
+    `wanted`: the intent whose measured limits it must meet."""
     prop = [Proposal(plan, 0, None)]
-    chosen, paper, attempt, reason = select(prop, [trajectory], intent)
-    return Decision(list(intent), prop, [trajectory], chosen, paper, attempt, reason)
+    chosen, paper, attempt, reason, lim = select_for(prop, [trajectory], intent, wanted,
+                                                     r_koz_m)
+    return Decision(list(intent), prop, [trajectory], chosen, paper, attempt, reason,
+                    limits=lim)
+
+
+def check_plan_rules(scenario: Scenario, plan: Plan, wanted: Intent) -> None:
+    """InputError naming the first of the intent's rules (known before solving) that an
+    operator's plan breaks (`intent.limits.broken_rules`)."""
+    from ..scenario.admissibility import check_plan
+
+    spec = check_plan(scenario, plan)
+    broken = broken_rules(wanted, spec, round(plan.tf_s / scenario.dt_s), scenario.dt_s)
+    if broken:
+        raise InputError(f"intent.{broken[0]}", "the given plan breaks it "
+                         f"({', '.join(plan.b_seq)}, t_f {plan.tf_s:g} s)")
 
 
 def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any,
-           engine: DecisionEngine[OutcomeT], k: int) -> Decision[OutcomeT]:
+           engine: DecisionEngine[OutcomeT], k: int, wanted: Intent | None = None
+           ) -> Decision[OutcomeT]:
     """Propose k, evaluate, select, explain (module docstring); the scenario's intent is
-    set to `intent`. Non-convergence is a status of the Decision, not an error."""
+    set to `intent`. Non-convergence is a status of the Decision, not an error. `wanted`:
+    the operator's intent file: its mission replaces the scenario's, its rules known
+    before solving prune the proposals (InputError naming the rule when no admissible
+    answer is left), its measured limits and tie bands act in the selection."""
     intent = list(intent)
+    admit: Admit | None = None
+    pruning: Pruning | None = None
+    if wanted is not None:
+        scenario = with_mission(scenario, wanted)
+        if wanted.restricts_plans():
+            admit, pruning = allowed_answers(scenario, wanted)
     scenario = scenario.model_copy(update={"intent": intent})
     started: dict[int, Future[OutcomeT]] = {}
 
@@ -305,7 +411,7 @@ def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any,
 
     try:
         got = proposals(reasoner, scenario, intent, k,
-                        on_first=first if engine.parallel and k > 1 else None)
+                        on_first=first if engine.parallel and k > 1 else None, admit=admit)
         for p in got.proposals:  # admissible by construction for the shipped reasoners
             check_plan_override(scenario, p.plan)
     except BaseException:
@@ -315,8 +421,9 @@ def decide(scenario: Scenario, intent: Sequence[str], reasoner: Any,
     t1 = time.perf_counter()
     trajs = engine.evaluate(scenario, [p.plan for p in got.proposals], started)
     t2 = time.perf_counter()
-    chosen, paper, attempt, reason = select(got.proposals, trajs, intent)
+    chosen, paper, attempt, reason, lim = select_for(got.proposals, trajs, intent, wanted,
+                                                     scenario.r_koz_m, pruning)
     t3 = time.perf_counter()
     return Decision(intent, got.proposals, trajs, chosen, paper, attempt, reason, got.answers,
                     {"propose_s": got.propose_s, "evaluate_s": t2 - t1, "select_s": t3 - t2,
-                     "total_s": got.propose_s + (t3 - t1)})
+                     "total_s": got.propose_s + (t3 - t1)}, lim)

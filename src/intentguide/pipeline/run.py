@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError
+from ..intent.model import Intent
 from ..metrics.trajectory import MeasuredSolution
 from ..schemas import Plan, Scenario, Waypoints
 from ..scp.verify import VerifyReport
@@ -39,22 +40,21 @@ class PipelineResult:
 
     @property
     def status(self) -> str:
+        """The trajectory's status; "no plan satisfies" when converged plans were
+        evaluated but none meets every limit of the intent (`decision.satisfied`)."""
+        if self.decision is not None and not self.decision.satisfied:
+            from .limits import NO_PLAN
+
+            return NO_PLAN
         return self.trajectory.status
 
 
 def parse_intent(text: str | None, scenario: Scenario) -> list[str]:
     """Intent from `--intent a,b,c,d`, else the scenario's; InputError `intent` if neither
-    or if it is not a permutation of the four metrics."""
-    if text is None:
-        if scenario.intent is None:
-            raise InputError("intent", f"is required: the scenario has no intent (give a "
-                             f"permutation of {','.join(METRICS)})")
-        return list(scenario.intent)
-    names = [m.strip() for m in text.split(",")]
-    if sorted(names) != sorted(METRICS):
-        raise InputError("intent", f"expected a permutation of {','.join(METRICS)}, "
-                         f"got {text!r}")
-    return names
+    or if it is not a permutation of the four metrics (`intent.metric_order`)."""
+    from ..intent.resolve import metric_order
+
+    return metric_order(text, scenario)
 
 
 def check_start(scenario: Scenario) -> None:
@@ -116,21 +116,37 @@ def learned_out_of_distribution(scenario: Scenario, reasoner: Any, waypointer: A
 def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
                  waypointer: Waypointer, solver: Solver, plan_override: Plan | None = None,
                  waypoints_override: Waypoints | None = None, verify: bool = True,
-                 search: int = 1, workers: int = 1) -> PipelineResult:
+                 search: int = 1, workers: int = 1, wanted: Intent | None = None
+                 ) -> PipelineResult:
     """Run the three stages (module docstring). Non-convergence is a status, not an error;
     bad input (an inadmissible plan, waypoints that do not fit it) is an InputError.
 
     Without overrides the reasoner's `search` proposals go through the decision stage
     (`decision.decide`, `workers` processes; search = 1 is the paper's single answer);
-    an operator's plan or waypoints is the one candidate."""
-    from .decision import DecisionEngine, StageEvaluator, decide, single_decision
+    an operator's plan or waypoints is the one candidate.
+
+    `wanted`: the operator's intent file (`intent.Intent`, e.g. from `--intent-file` or
+    `--intent-text`; `intent` is then its full order): its mission, rules and limits act in
+    the decision (`decision.decide`); an operator's plan must keep its rules and its
+    trajectory its measured limits."""
+    from ..intent.limits import with_mission
+    from .decision import (
+        DecisionEngine,
+        StageEvaluator,
+        check_plan_rules,
+        decide,
+        single_decision,
+    )
+
+    if wanted is not None:
+        scenario = with_mission(scenario, wanted)
 
     if plan_override is None and waypoints_override is None:
         if sorted(intent) != sorted(METRICS):
             raise InputError("intent", f"expected a permutation of {','.join(METRICS)}")
         check_start(scenario)
         with DecisionEngine(StageEvaluator(waypointer, solver), workers) as engine:
-            dec = decide(scenario, intent, reasoner, engine, search)
+            dec = decide(scenario, intent, reasoner, engine, search, wanted)
         traj = dec.trajectory
         ver = verify_measured(traj) if verify else None
         return PipelineResult(dec.plan, traj.waypoints, traj, ver, "reasoner", "waypointer", dec,
@@ -139,6 +155,8 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
     warnings: list[str] = []
     scenario, plan, wps = prepare(scenario, intent, reasoner, waypointer, plan_override,
                                   waypoints_override, warnings)
+    if wanted is not None:
+        check_plan_rules(scenario, plan, wanted)
     # an operator's waypoints stay where they were given (the solver's settings say whether
     # a stage's waypoints may move)
     traj = (solver.pinned() if waypoints_override is not None else solver).solve(
@@ -147,7 +165,7 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
     return PipelineResult(plan, traj.waypoints, traj, ver,
                           "override" if plan_override is not None else "reasoner",
                           "override" if waypoints_override is not None else "waypointer",
-                          single_decision(plan, traj, intent),
+                          single_decision(plan, traj, intent, wanted, scenario.r_koz_m),
                           learned_out_of_distribution(scenario, reasoner, waypointer,
                                                       plan_override, waypoints_override),
                           warnings)

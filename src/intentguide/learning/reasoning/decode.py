@@ -62,8 +62,10 @@ class _Node:
         self.leaf: tuple[str, SequenceSpec, int] | None = None
 
 
-def decision_trie(scenario: Scenario, domain: str) -> _Node:
-    """Character trie of `{tf},"b_seq":[...]}\\n` for every admissible (sequence, N)."""
+def decision_trie(scenario: Scenario, domain: str, admit: Any = None) -> _Node:
+    """Character trie of `{tf},"b_seq":[...]}\\n` for every admissible (sequence, N);
+    `admit(spec, N)`: an intent's answer filter (`intent.limits.AnswerFilter`), the
+    answers it excludes are masked."""
     ctx = ScenarioContext.of(scenario)
     period, dt = ctx.period_s, ctx.dt_s
     specs = admissible_sequences(scenario.mission, domain, period_s=period, dt_s=dt)
@@ -74,6 +76,8 @@ def decision_trie(scenario: Scenario, domain: str) -> _Node:
     for spec in specs:
         lo, hi = (round(v / dt) for v in tf_range_s(spec, period, dt))
         for n in range(lo, hi + 1):
+            if admit is not None and not admit(spec, n):
+                continue
             s = tail_string(n * dt, spec.b_seq)
             node = root
             node.count += 1
@@ -250,10 +254,11 @@ class Decoder:
                                                           device=logits.device)
         return allowed[int(logits.index_select(0, idx).argmax())]
 
-    def _trie(self, scenario: Scenario, domain: str) -> _Node:
-        key = (scenario.mission, domain, ScenarioContext.of(scenario).period_s, scenario.dt_s)
+    def _trie(self, scenario: Scenario, domain: str, admit: Any = None) -> _Node:
+        key = (scenario.mission, domain, ScenarioContext.of(scenario).period_s, scenario.dt_s,
+               None if admit is None else admit.key)
         if key not in self._tries:
-            self._tries[key] = decision_trie(scenario, domain)
+            self._tries[key] = decision_trie(scenario, domain, admit)
         return self._tries[key]
 
     def _allowed_at(self, node: _Node) -> list[int]:
@@ -262,13 +267,15 @@ class Decoder:
             got = self._allowed[id(node)] = self.table.allowed(node)
         return got
 
-    def reason_prefix(self, scenario: Scenario, intent: Sequence[str]) -> ReasonPrefix:
+    def reason_prefix(self, scenario: Scenario, intent: Sequence[str], admit: Any = None
+                      ) -> ReasonPrefix:
         """Phases 1-2 and the forced head of phase 3 (module docstring): the greedy reason
-        and the model state right before the decision's first token."""
+        and the model state right before the decision's first token; `admit`: an intent's
+        answer filter (`decision_trie`)."""
         from ...scenario.admissibility import x0_domain
 
         t0 = time.perf_counter()
-        root = self._trie(scenario, x0_domain(scenario))
+        root = self._trie(scenario, x0_domain(scenario), admit)
         logits, past = self._forward(self._encode(self.prompt_text(scenario, intent)
                                                   + f"{THINK}\n"), None)
         forwards, new = 1, 0

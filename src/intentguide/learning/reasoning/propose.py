@@ -248,21 +248,27 @@ def likelihood_order(scores: Sequence[float], first: int, k: int) -> list[int]:
 
 def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
             order: str = "diverse", greedy: Any = None,
-            on_first: Callable[[Plan], None] | None = None) -> Proposals:
+            on_first: Callable[[Plan], None] | None = None, admit: Any = None) -> Proposals:
     """The top k answers (module docstring); k >= 1. `greedy`: the decoder's constrained
     greedy answer for this scenario and intent when the caller already has it (it is not
     decoded again; the evaluation of the reasoner passes its own). `on_first(plan)` is
     called with the rank-0 plan (the greedy answer, always proposal 0) as soon as it is
     decoded, before the other answers are scored, so that a caller can start evaluating
-    it meanwhile (`pipeline.decision.decide`); the result does not depend on it."""
+    it meanwhile (`pipeline.decision.decide`); the result does not depend on it.
+    `admit(spec, N)`: an intent's answer filter (`intent.limits.AnswerFilter`): only the
+    answers it allows are decoded (the constrained decoder's trie masks the others) and
+    scored."""
     if k < 1:
         raise ValueError("k must be >= 1")
     if order not in ORDERS:
         raise ValueError(f"order must be one of {ORDERS}")
     answers = admissible_answers(scenario)
+    if admit is not None:
+        answers = [a for a in answers if admit(a.spec, a.n_steps)]
     dt = scenario.dt_s
     t0 = time.perf_counter()
-    pre = decoder.reason_prefix(scenario, list(intent))
+    pre = (decoder.reason_prefix(scenario, list(intent)) if admit is None
+           else decoder.reason_prefix(scenario, list(intent), admit=admit))
     if greedy is None:  # the greedy answer first: it is proposal 0 whatever the scores
         greedy = decoder.decode(scenario, list(intent), prefix=pre)
     key0 = (tuple(greedy.b_seq or ()), round((greedy.tf_s or 0.0) / dt))

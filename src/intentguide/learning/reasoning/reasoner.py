@@ -63,13 +63,15 @@ class NeuralReasoner:
         return self.last.plan()
 
     def propose(self, scenario: Scenario, intent: Sequence[str], k: int,
-                on_first: Any = None) -> Any:
+                on_first: Any = None, admit: Any = None) -> Any:
         """The top k admissible answers by the model's log-likelihood, rank 0 the greedy
-        answer of `plan` (`propose.propose`, `on_first` as there): a `propose.Proposals`."""
+        answer of `plan` (`propose.propose`, `on_first` and `admit` as there): a
+        `propose.Proposals`."""
         from .propose import propose
 
         with self._threads():
-            return propose(self.decoder, scenario, list(intent), k, on_first=on_first)
+            return propose(self.decoder, scenario, list(intent), k, on_first=on_first,
+                           admit=admit)
 
 
 RUNTIMES = ("auto", "numpy", "lean", "transformers")
