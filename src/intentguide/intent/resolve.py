@@ -77,3 +77,30 @@ def front_end_intent(order: str | None, file: str | None, text: str | None,
         parsed = parse_for(text, scenario)
         return parsed.intent.order, parsed.intent, parsed.understood
     return metric_order(order, scenario), None, []
+
+
+def request_intent(value: Mapping[str, Any], scenario: Scenario
+                   ) -> tuple[list[str], Intent, list[str]]:
+    """(metric order, intent, understood-as lines) of an API body's `intent` object: an
+    intent file's object, or `{"text": "..."}` (the parser; its lines)."""
+    if isinstance(value, Mapping) and set(value) == {"text"} \
+            and isinstance(value["text"], str):
+        parsed = parse_for(value["text"], scenario)
+        return parsed.intent.order, parsed.intent, parsed.understood
+    wanted = resolve_intent(value, scenario)
+    return wanted.order, wanted, []
+
+
+def parse_answer(body: Any, scenario: Scenario) -> dict[str, Any]:
+    """The answer of the API's `/api/intent`: `{"intent": <the intent object>, "understood":
+    [lines]}` of a body `{"text": "...", "scenario": ... (optional)}`; InputError
+    `intent.text` when the parser abstains."""
+    if not isinstance(body, Mapping):
+        raise InputError("body", "expected a JSON object {\"text\": \"...\"}")
+    for k in body:
+        if k not in ("text", "scenario"):
+            raise InputError(str(k), "unknown field (expected text, scenario)")
+    if not isinstance(body.get("text"), str):
+        raise InputError("text", "is required: the intent in words (a string)")
+    parsed = parse_for(body["text"], scenario)
+    return {"intent": parsed.intent.to_json(), "understood": parsed.understood}

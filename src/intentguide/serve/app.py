@@ -2,8 +2,8 @@
 
 - `/` the page, `/static/*` its HTML/JS/CSS, `/vendor/plotly.min.js` the plotly.js bundled
   with the `plotly` Python package (copied into the server's folder at start; never a CDN).
-- `/api/health`, `/api/describe`, `/api/plan`, `/api/solve`, `/api/verify`, `/api/safety`,
-  `/api/export`
+- `/api/health`, `/api/describe`, `/api/intent` (words -> the intent object; 422 when the
+  parser abstains), `/api/plan`, `/api/solve`, `/api/verify`, `/api/safety`, `/api/export`
   (interfaces.md, "Command line"); the work is done by `service`, the library's one bridge.
 - Only requests to the bound address: a `Host` header other than the bound host and port
   (for a loopback bind: localhost, 127.0.0.1 or [::1] at the port) is a 400 naming `Host`
@@ -278,6 +278,14 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         data = await body(request) if request.method == "POST" else {}
         return JSONResponse(await run_in_threadpool(service.describe, data))
 
+    async def intent(request: Request) -> Response:
+        from ..intent.resolve import parse_answer
+
+        data = await body(request)
+        sc = service.scenario_of(data) if isinstance(data, dict) and "scenario" in data \
+            else service.scenario_of({"scenario": "default"})
+        return JSONResponse(await run_in_threadpool(parse_answer, data, sc))
+
     async def plan(request: Request) -> Response:
         return JSONResponse(await console.run(service.plan, await body(request)))
 
@@ -344,6 +352,7 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         Mount("/static", StaticFiles(directory=STATIC_DIR), name="static"),
         Route("/api/health", health),
         Route("/api/describe", describe, methods=["GET", "POST"]),
+        Route("/api/intent", intent, methods=["POST"]),
         Route("/api/plan", plan, methods=["POST"]),
         Route("/api/solve", solve, methods=["POST"]),
         Route("/api/verify", verify, methods=["POST"]),

@@ -331,7 +331,10 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     _known_keys(body, ("scenario", "intent", "reasoning", "waypointer", "seed", "behaviors",
                        "plan", "waypoints", "search", "verify", "safety", "mc", *SOLVE_KEYS))
     sc = scenario_of(body)
-    intent = intent_of(body, sc)
+    from ..intent.resolve import request_intent  # an intent object or {"text": ...}
+
+    intent, wanted, understood = (request_intent(body["intent"], sc) if isinstance(
+        body.get("intent"), dict) else (intent_of(body, sc), None, []))
     seed = _int(body, "seed", 0, 0, MAX_SEED)
     search = _int(body, "search", default_search(), 1, MAX_SEARCH)
     names = stage_names()
@@ -345,7 +348,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     reasoner, waypointer = _reasoner(rname, seed), _waypointer(wname, seed)  # cached
     cfg = _settings_of(body, "none" if wps_override is not None else "learned")
     res = run_pipeline(sc, intent, reasoner, waypointer, SCPStageSolver(cfg), plan_override,
-                       wps_override, verify=verify, search=search, workers=1)
+                       wps_override, verify=verify, search=search, workers=1, wanted=wanted)
     traj = with_verification(res.trajectory.to_json(), res.verification)  # made here only
     t1 = time.perf_counter()
     safety, fan = (solution_safety_of(res.trajectory, mc, seed) if want_safety
@@ -361,6 +364,8 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
                        "solver": "scp"},
             "search": 1 if overridden else search, "mc": mc if want_safety else 0,
             "warnings": res.ood_warnings(),
+            "intent": wanted.to_json() if wanted is not None else None,
+            "understood": understood, "status": res.status,
             "seed": seed, "wall_s": time.perf_counter() - t0,
             "safety_wall_s": time.perf_counter() - t1 if want_safety else 0.0}
 
