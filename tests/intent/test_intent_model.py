@@ -76,3 +76,15 @@ def test_resolve_every_form():
     assert err.value.field == "intent.text"
     with pytest.raises(InputError, match="intent"):
         resolve_intent(3, sc)
+
+
+def test_formats_example_is_a_valid_intent_file():
+    import json
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "FORMATS.md").read_text()
+    block = re.search(r"```json\n(\{\"schema\": \"intentguide.intent/1\".*?)```", text, re.S)
+    assert block is not None
+    it = Intent.from_json(json.loads(block.group(1)))
+    assert it == Intent.from_json(EXAMPLE | {"text": it.text})

@@ -97,3 +97,19 @@ def test_cli_intent_abstains(cli):
     r = cli("intent", "dock with the target", "--json")
     assert r.exit_code == 2 and r.stdout == ""
     assert len(r.stderr.strip().splitlines()) == 1 and "dock" in r.stderr
+
+
+def test_readme_intent_command(cli):
+    import re
+    import shlex
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    line = re.search(r'^intentguide intent ".*"$', readme, re.M)
+    assert line is not None
+    args = shlex.split(line.group(0))[1:]
+    r = cli(*args)
+    assert r.exit_code == 0, r.stderr
+    assert r.stdout.startswith("understood as:")
+    for want in ("priority: safety_margin > fuel", "limits.max_tf_s: 43200 s",
+                 "limits.max_dv_mps: 0.03 m/s"):
+        assert want in r.stdout, r.stdout

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from typer.testing import CliRunner
 
 from intentguide.cli import app
@@ -47,3 +48,19 @@ def test_api_plan_bad_intent_object(bad):
     bad("/api/plan", {"scenario": "default", "intent": {"schema": "intentguide.intent/1",
                                                         "priority": ["speed"]}},
         "intent.priority[0]")
+
+
+@pytest.mark.slow
+def test_api_and_cli_words_give_the_same_plan(client, fast, tmp_path):
+    """Parity: the same words and settings through the API and through `plan`."""
+    body = {"scenario": "default", "intent": {"text": TEXT}, "search": 2, "verify": False,
+            "safety": False, **fast}
+    api = client.post("/api/plan", json=body).json()
+    out = tmp_path / "run"
+    CliRunner().invoke(app, ["plan", "--scenario", "default", "--intent-text", TEXT,
+                             "--reasoning", "heuristic", "--waypointer", "heuristic",
+                             "--seed", "0", "--search", "2", "--no-verify", "--mc", "0",
+                             "--out", str(out)], catch_exceptions=False)
+    plan = json.loads((out / "plan.json").read_text())
+    assert (plan["b_seq"], plan["tf_s"]) == (api["plan"]["b_seq"], api["plan"]["tf_s"])
+    assert plan["reasoning"] == api["decision"]["reason"]

@@ -24,6 +24,7 @@ const AS_IS_FORMATS = ["json"];
 const state = {
   scenario: null,      // intentguide.scenario/1 as edited
   intent: [],          // metric names, most important first
+  intentFile: null,    // intentguide.intent/1 understood from words (its order: `intent`)
   describe: null,      // /api/describe answer for the scenario
   plan: null, waypoints: null, trajectory: null, candidates: null, views: null,
   decision: null,      // the decision stage: reason, chosen, the table's order
@@ -229,6 +230,39 @@ function moveMetric(i, dir) {
   renderIntent();
 }
 
+// The words -> /api/intent: the order fills the list above; the limits and rules are
+// kept (state.intentFile) and sent with the plan, the order as the list shows it.
+async function understandIntent() {
+  const text = $("intent-text").value;
+  try {
+    const sc = readScenario();
+    const got = await api("/api/intent", {text, scenario: sc});
+    state.intentFile = got.intent;
+    const full = got.intent.priority.concat(METRICS_DEFAULT.filter(
+      (m) => !got.intent.priority.includes(m)));
+    state.intent = full;
+    renderIntent();
+    $("intent-understood").textContent = "understood as:\n" + got.understood.join("\n");
+    showError("");
+  } catch (e) {
+    state.intentFile = null;
+    $("intent-understood").textContent = "";
+    showError(e.message);
+  }
+}
+
+function clearIntentText() {
+  state.intentFile = null;
+  $("intent-text").value = "";
+  $("intent-understood").textContent = "";
+}
+
+function intentOfRequest() {
+  return state.intentFile ? {...state.intentFile, priority: state.intent.slice()} : state.intent;
+}
+
+const METRICS_DEFAULT = ["fuel", "time", "observation", "safety_margin"];
+
 // --- plan / solve --------------------------------------------------------------------
 function integerField(id, field) {
   const el = $(id);
@@ -245,7 +279,7 @@ async function runPlan(withSequence) {
   let sc, body;
   try {
     sc = readScenario();
-    body = {scenario: sc, intent: state.intent, reasoning: $("reasoning").value,
+    body = {scenario: sc, intent: intentOfRequest(), reasoning: $("reasoning").value,
             waypointer: $("waypointer").value, seed: integerField("seed", "seed"),
             search: integerField("search", "search"), mc: integerField("mc", "mc")};
   } catch (e) { showError(e.message); return; }
@@ -782,6 +816,8 @@ async function start() {
     state.describe = dd;
     renderDescribe();
   });
+  $("btn-intent-text").addEventListener("click", understandIntent);
+  $("btn-intent-clear").addEventListener("click", clearIntentText);
   $("btn-plan").addEventListener("click", () => runPlan(false));
   $("btn-plan-seq").addEventListener("click", () => runPlan(true));
   $("btn-resolve").addEventListener("click", resolve);
