@@ -123,9 +123,8 @@ def _nothing_left(intent: Intent, answers: Sequence[tuple[SequenceSpec, int]],
     mission = scenario.mission or "any mission"
     # the rule that alone decides it: every answer that keeps the other rules breaks it
     for rule in PLAN_RULES:
-        rest = [(a, b) for a, b in zip(answers, broken, strict=True)
-                if b and set(b) == {rule}]
-        if not rest or any(not b for b in broken):
+        rest = [(a, b) for a, b in zip(answers, broken, strict=True) if set(b) == {rule}]
+        if not rest:
             continue
         if rule == "limits.max_tf_s":
             n = min(s_n[1] for s_n, _ in rest)

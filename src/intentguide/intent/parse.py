@@ -418,8 +418,6 @@ def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] 
     return None, None
 
 
-_KIND_UNITS = {"dv": "speed", "margin": "distance", "range": "distance", "tf": "time",
-               "obs": "time"}
 _KIND_OF_UNIT = {"speed": "dv", "time": "tf", "orbits": "tf", "steps": "tf",
                  "obs_steps": "obs"}
 _LIMIT_WORDS = {"dv": "a delta-v", "margin": "a margin", "range": "a range",
