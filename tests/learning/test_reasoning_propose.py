@@ -190,3 +190,38 @@ def test_diverse_proposals_of_the_model(reasoner):
     scores = [score.get((a.spec.b_seq, a.n_steps * sc.dt_s)) or 0.0 for a in answers]
     assert picked == diverse_order(answers, scores, picked[0], 8)
     _check_diverse(answers, scores, picked[0], 8, picked)
+
+
+def _masked():
+    from intentguide.intent import Intent
+    from intentguide.intent.limits import allowed_answers, broken_rules
+
+    sc = default_scenario()
+    wanted = Intent.from_json({"schema": "intentguide.intent/1", "priority": ["fuel"],
+                               "limits": {"max_tf_s": 43200}, "terminal": {"side": "-v"}})
+    admit, _ = allowed_answers(sc, wanted)
+    allowed = {(a.spec.b_seq, a.n_steps) for a in admissible_answers(sc)
+               if not broken_rules(wanted, a.spec, a.n_steps, sc.dt_s)}
+    return sc, wanted, admit, allowed
+
+
+def test_an_intents_rules_mask_the_decision_trie():
+    """The constrained decoding under an intent's answer filter: the trie holds exactly
+    the allowed answers."""
+    from intentguide.learning.reasoning.decode import decision_trie
+    from intentguide.scenario.admissibility import x0_domain
+
+    sc, _, admit, allowed = _masked()
+    trie = {(spec.b_seq, n) for _, spec, n in _leaves(decision_trie(sc, x0_domain(sc),
+                                                                    admit))}
+    assert trie == allowed and 0 < len(allowed) < len(admissible_answers(sc))
+
+
+@pytest.mark.slow
+def test_an_intents_rules_mask_the_proposals(reasoner):
+    """The greedy answer and every proposal of the model keep the intent's rules."""
+    sc, wanted, admit, allowed = _masked()
+    got = reasoner.propose(sc, wanted.order, 4, admit=admit)
+    assert got.answers == len(allowed)
+    for p in got.proposals:
+        assert (tuple(p.plan.b_seq), round(p.plan.tf_s / sc.dt_s)) in allowed
