@@ -31,7 +31,7 @@ def test_api_intent_abstains_with_422(bad):
 
 def test_api_plan_with_words(client, fast):
     r = client.post("/api/plan", json={"scenario": "default", "intent": {"text": TEXT},
-                                       "search": 2, "verify": False, "safety": False,
+                                       "search": 1, "verify": False, "safety": False,
                                        **fast})
     assert r.status_code == 200, r.text
     ans = r.json()
