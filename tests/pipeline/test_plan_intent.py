@@ -82,6 +82,7 @@ def test_plan_intent_bad_input(tmp_path, args, field):
     assert res.exit_code == 2, res.stdout
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {field}"), res.stderr
+    assert res.stdout == ""
     assert not out.exists() or not any(out.iterdir())
     if field.endswith("max_tf_s"):
         assert "takes" in lines[0]

@@ -253,9 +253,6 @@ def plan_cmd(
     from ..intent.resolve import front_end_intent
 
     prio, wanted, understood = front_end_intent(intent, intent_file, intent_text, sc)
-    if understood:
-        console.print("understood as:\n" + "\n".join(f"  {x}" for x in understood),
-                      markup=False)
     if seed < 0:
         raise InputError("--seed", f"must be a non-negative integer (got {seed})")
     check_size("--search", search, MAX_SEARCH, "proposals")
@@ -282,6 +279,9 @@ def plan_cmd(
 
     regions = waypoint_regions or ("none" if wps_override is not None else "learned")
     cfg = operator_settings(safety_model, regions, missed_burn_safe)
+    if understood:  # the words as understood, before planning
+        console.print("understood as:\n" + "\n".join(f"  {x}" for x in understood),
+                      markup=False)
     result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(cfg), plan_override,
                           wps_override, verify=False, search=search, workers=workers,
                           wanted=wanted)

@@ -72,11 +72,23 @@ def front_end_intent(order: str | None, file: str | None, text: str | None,
 
     if file is not None:
         wanted = Intent.from_json(read_json(file, "intent_file"))
+        check_rules(wanted, scenario)
         return wanted.order, wanted, []
     if text is not None:
         parsed = parse_for(text, scenario)
+        check_rules(parsed.intent, scenario)
         return parsed.intent.order, parsed.intent, parsed.understood
     return metric_order(order, scenario), None, []
+
+
+def check_rules(wanted: Intent, scenario: Scenario) -> None:
+    """InputError now when the intent's rules leave no admissible answer for the scenario
+    (`limits.allowed_answers`, what the decision would refuse), before anything is
+    printed or solved."""
+    from .limits import allowed_answers, with_mission
+
+    if wanted.restricts_plans():
+        allowed_answers(with_mission(scenario, wanted), wanted)
 
 
 def request_intent(value: Mapping[str, Any], scenario: Scenario
