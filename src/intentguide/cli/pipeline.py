@@ -179,6 +179,12 @@ def plan_cmd(
     intent: str | None = typer.Option(None, "--intent", help="priorities, most important "
                                       "first, e.g. fuel,time,observation,safety_margin "
                                       "(default: the scenario's intent)"),
+    intent_file: str | None = typer.Option(None, "--intent-file", help="the intent as an "
+                                           "intentguide.intent/1 file: priority, limits, "
+                                           "tie bands, mission, rules"),
+    intent_text: str | None = typer.Option(None, "--intent-text", help="the intent in "
+                                           "words (see `intentguide intent`); what was "
+                                           "understood is printed first"),
     reasoning: str = typer.Option("neural", "--reasoning",
                                   help="reasoning stage: neural (shipped model) | heuristic"),
     waypointer: str = typer.Option("neural", "--waypointer",
@@ -228,14 +234,23 @@ def plan_cmd(
 
     check_plan_out(out, force)
     sc = load_scenario(scenario)
+    if sum(v is not None for v in (intent, intent_file, intent_text)) > 1:
+        raise InputError("--intent", "give one of --intent, --intent-file, --intent-text")
+    from ..intent.resolve import front_end_intent
+
+    order, wanted, understood = front_end_intent(intent, intent_file, intent_text, sc)
     request = plan_request(
-        sc, intent=intent, reasoning=reasoning, waypointer=waypointer,
+        sc, intent=order, wanted=wanted, understood=understood, reasoning=reasoning,
+        waypointer=waypointer,
         behaviors=parse_behaviors(behaviors) if behaviors is not None else None,
         plan=read_model(plan, Plan, "plan") if plan is not None else None,
         waypoints=read_model(waypoints, Waypoints, "waypoints") if waypoints else None,
         seed=seed, search=search, workers=workers, verify=verify, mc=mc,
         drift_orbits=drift_orbits, safety_model=safety_model,
         waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe)
+    if understood:  # the words as understood, before planning
+        console.print("understood as:\n" + "\n".join(f"  {x}" for x in understood),
+                      markup=False)
     outcome = run_plan(request, figures=True)
     result, traj, safety = outcome.result, outcome.trajectory, outcome.safety
     assert safety is not None  # the CLI always writes safety.json

@@ -78,6 +78,8 @@ class PlanRequest:
     safety_model: str = SAFETY_MODEL_DEFAULT
     waypoint_regions: str = "learned"
     missed_burn_safe: bool = False
+    wanted: Any = None                       # intent.Intent: limits, tie bands, rules
+    understood: tuple[str, ...] = ()         # the parser's lines when given in words
 
     @property
     def overridden(self) -> bool:
@@ -86,6 +88,7 @@ class PlanRequest:
 
 
 def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = None,
+                 wanted: Any = None, understood: Sequence[str] = (),
                  reasoning: str = DEFAULT_STAGE, waypointer: str = DEFAULT_STAGE,
                  behaviors: Sequence[str] | None = None, plan: Plan | None = None,
                  waypoints: Waypoints | None = None, seed: int = 0,
@@ -98,8 +101,10 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
     """The checked request of a plan (InputError naming the field: `intent`, `behaviors`,
     `plan`, `seed`, `search`, `workers`, `mc`, `drift_orbits`, `reasoning`, `waypointer`,
     `safety_model`, `waypoint_regions`). The intent is a list of metric names or the
-    comma-separated form (None: the scenario's); waypoint regions default to "learned",
-    and to "none" (pinned) with the operator's waypoints."""
+    comma-separated form (None: the scenario's), `wanted` the operator's intent object
+    (`intent.Intent`: limits, tie bands, rules; from a file, an API object or words, whose
+    parser lines are `understood`); waypoint regions default to "learned", and to "none"
+    (pinned) with the operator's waypoints."""
     from ..pipeline import parse_intent, plan_from_behaviors
     from ..scp.solver import operator_settings
 
@@ -121,7 +126,7 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
     return PlanRequest(sc, tuple(prio), reasoning, waypointer, plan,
                        tuple(behaviors) if behaviors is not None else None, waypoints,
                        seed, search, workers, verify, safety, mc, safety_model, regions,
-                       missed_burn_safe)
+                       missed_burn_safe, wanted, tuple(understood))
 
 
 @lru_cache(maxsize=16)
@@ -162,23 +167,31 @@ class PlanOutcome:
 
     @property
     def converged(self) -> bool:
-        return self.status == "converged"
+        """The trajectory converged (it may still miss a limit of the intent: `status`)."""
+        return self.result.trajectory.status == "converged"
 
     @property
     def ok(self) -> bool:
-        """Converged and, where run, verified (exit code 0; else 3)."""
+        """A plan: converged, within every limit and, where run, verified (exit code 0;
+        else 3)."""
         ver = self.result.verification
-        return self.converged and (ver is None or ver.passed)
+        return self.status == "converged" and (ver is None or ver.passed)
 
     @property
     def metrics(self) -> dict[str, Any] | None:
-        """The plan's metrics, None unless it converged (an iterate's numbers are no
+        """The trajectory's metrics, None unless it converged (an iterate's numbers are no
         results)."""
         return self.result.trajectory.metrics if self.converged else None
 
     @property
     def diagnosis(self) -> str:
-        return "" if self.converged else str(self.result.trajectory.diagnosis or self.status)
+        """Why this is not a plan: the solver's diagnosis, or the limits the closest plan
+        misses ("no plan satisfies: ..."); empty for a plan."""
+        if self.status == "converged":
+            return ""
+        if self.converged:  # every converged candidate misses a limit
+            return str(self.result.decision.reason)
+        return str(self.result.trajectory.diagnosis or self.status)
 
     @property
     def stages(self) -> dict[str, str]:
@@ -251,7 +264,7 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     cfg = operator_settings(r.safety_model, r.waypoint_regions, r.missed_burn_safe)
     result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
                           SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
-                          search=r.search, workers=r.workers)
+                          search=r.search, workers=r.workers, wanted=r.wanted)
     traj = result.trajectory.to_json()  # the trajectory JSON, made here only
     if result.trajectory.status != "converged":
         traj["metrics"] = None  # an iterate's numbers are no results, in every front end

@@ -290,11 +290,15 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     _known_keys(body, ("scenario", "intent", "reasoning", "waypointer", "seed", "behaviors",
                        "plan", "waypoints", "search", "verify", "safety", "mc", *SOLVE_KEYS))
     sc = scenario_of(body)
+    from ..intent.resolve import request_intent  # an intent object or {"text": ...}
+
+    order, wanted, understood = (request_intent(body["intent"], sc) if isinstance(
+        body.get("intent"), dict) else (intent_of(body), None, []))
     names = stage_names()
     if body.get("behaviors") is not None and body.get("plan") is not None:
         raise InputError("plan", "give either behaviors or a plan, not both")
     request = plan_request(
-        sc, intent=intent_of(body),
+        sc, intent=order, wanted=wanted, understood=understood,
         reasoning=_choice(body, "reasoning", DEFAULT_STAGE, names["reasoners"]),
         waypointer=_choice(body, "waypointer", DEFAULT_STAGE, names["waypointers"]),
         behaviors=_behaviors_of(body),
@@ -316,7 +320,8 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
             "metrics": out.metrics, "verification": out.trajectory.get("verification"),
             "safety": safety, "views": views, "stages": out.stages, "search": out.search,
             "mc": request.mc if request.safety else 0, "warnings": out.warnings,
-            "seed": request.seed, "wall_s": out.wall_s, "safety_wall_s": out.safety_wall_s}
+            "intent": wanted.to_json() if wanted is not None else None,
+            "understood": list(understood), "seed": request.seed, "wall_s": out.wall_s, "safety_wall_s": out.safety_wall_s}
 
 
 def solve(body: dict[str, Any]) -> dict[str, Any]:
