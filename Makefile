@@ -60,7 +60,7 @@ schemas: $(STAMP)
 MODELS := src/intentguide/assets/models
 WORKERS ?= 2
 
-# The waypointer learns from the paper's distribution and a broad one (issue 15: chief orbit,
+# The waypointer learns from the paper's distribution and a broad one (chief orbit,
 # r_koz and beta over wider ranges; scenario.sampling).
 train-waypointer: $(STAMP)
 	$(BIN)/intentguide datagen --count 50000 --seed 1 --out data/rollouts --workers $(WORKERS)

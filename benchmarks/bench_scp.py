@@ -1,4 +1,4 @@
-"""SCP benchmark (issue: safe trajectory optimizer).
+"""SCP benchmark (the safe trajectory optimizer).
 
 On heuristic cases from a fixed seed (all three missions), one core: success rate, median
 and p90 wall time per full solve, iterations, fuel, time split between linearisation and
@@ -8,7 +8,7 @@ the cvxpy problem every SCP iteration (the baseline) and (b) cvxpy DPP parameter
 (finer drift grid, nonlinear truth, Monte Carlo). The same run reports the default
 backend without the dense check-and-tighten pass (the cost of the dense guarantee).
 
-Issue 14 sections (each recorded in its own block of docs/BENCHMARKS.md):
+Passive-safety sections (each recorded in its own block of docs/BENCHMARKS.md):
 --horizons 1,2,3,5: SCP success, fuel and time for each passive-safety horizon on the same
 cases; --mc-timing: the safety report's Monte Carlo time per plan against the draws N.
 
@@ -143,7 +143,7 @@ def main() -> None:
     lines.append("")
     tight = sum(r["tight"] for r in results[base])
     dense_share = sum(r["dense"] for r in results[base]) / sum(r["wall"] for r in results[base])
-    lines.append(f"The dense guarantee (issue 14): the clarabel row includes the dense "
+    lines.append(f"The dense guarantee: the clarabel row includes the dense "
                  f"check-and-tighten pass ({100 * dense_share:.0f} % of its time; "
                  f"{tight} of {len(items)} cases needed tightening rounds); the row "
                  f"'dense pass off' is the same solver without it (tau = 0 and the "

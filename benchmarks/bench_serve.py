@@ -1,4 +1,4 @@
-"""Console load benchmark (issue 16): `intentguide serve` on a loopback port, N plan requests
+"""Console load benchmark: `intentguide serve` on a loopback port, N plan requests
 from C concurrent clients, while a separate client polls /api/health.
 
 Bounded: a fixed number of requests, a per-request timeout and an overall deadline; only

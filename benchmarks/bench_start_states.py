@@ -1,4 +1,4 @@
-"""Start states from navigation (issue 12, item 1): plans from perturbed x0, in process.
+"""Start states from navigation: plans from perturbed x0, in process.
 
 `perturbed` (the 300 table): scenario i of `sample_scenario(seed, i)`, i < --n, with
 x0 + N(0, sigma^2) on all six qnsROE components, the noise drawn from
@@ -114,7 +114,7 @@ def run_offsets(n: int, seed: int, offsets: tuple[float, ...]) -> dict:
 
 def perturbed_table(r: dict, n: int, seed: int, sigma_m: float, search: int, cmd: str) -> str:
     cols = [*STATUSES, "refused"]
-    lines = ["## Start states from navigation: 300 perturbed scenarios (issue 12)", "",
+    lines = ["## Start states from navigation: 300 perturbed scenarios", "",
              f"`{cmd}` ({today()}; {machine()}; load average {load()} at the end; "
              f"{r['wall_s']:.0f} s).", "",
              f"Scenarios `sample_scenario({seed}, i)`, i < {n}, x0 + N(0, ({sigma_m:g} m)^2) on "
@@ -135,7 +135,7 @@ def perturbed_table(r: dict, n: int, seed: int, sigma_m: float, search: int, cmd
 
 
 def offsets_table(r: dict, n: int, seed: int, offsets: tuple[float, ...], cmd: str) -> str:
-    lines = ["## Start-state tolerance: SCP convergence vs x0 offset (issue 12)", "",
+    lines = ["## Start-state tolerance: SCP convergence vs x0 offset", "",
              f"`{cmd}` ({today()}; {machine()}; load average {load()} at the end; "
              f"{r['wall_s']:.0f} s).", "",
              f"Scenarios `sample_scenario({seed}, i)`, i < {n}: plan and waypoints from the "

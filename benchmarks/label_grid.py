@@ -1,4 +1,4 @@
-"""Is the grid of the reasoning labels fine enough? (issue 13, "Better supervision")
+"""Is the grid of the reasoning labels fine enough?
 
 The labels of `reasoning-data --labels grid` are the strict lexicographic best over every
 admissible sequence x `--tf-grid` (6) t_f values spread evenly over the sequence's N range.

@@ -1,4 +1,4 @@
-"""Does the reasoning label depend on the chief's argument of latitude? (issue 13)
+"""Does the reasoning label depend on the chief's argument of latitude?
 
 The paper's prompt states x0 (qnsROE), r_koz, beta and the intent, not where the chief is
 on its orbit. The ROE fix the chaser's relative orbit; the chief's mean argument of

@@ -36,9 +36,9 @@ from intentguide.astro.elements import KeplerElements
 ROOT = Path(__file__).resolve().parents[1]
 OUT_MD = ROOT / "docs" / "VALIDATION.md"
 COMMAND = ".venv/bin/python -m benchmarks.validate_dynamics"
-# The passive-safety section of VALIDATION.md (issue 14) is measured by the tests it
+# The passive-safety section of VALIDATION.md is measured by the tests it
 # names, not by this script; it is kept verbatim when the file is rewritten.
-SAFETY_SECTION = "## Passive safety (issue 14)"
+SAFETY_SECTION = "## Passive safety"
 
 # Default chief (interfaces.md, scenario JSON); only the mean anomaly varies.
 CHIEF = dict(a_m=6738140.0, e=5.581e-4, i_rad=math.radians(51.64),

@@ -1,9 +1,11 @@
-"""Code rules of issue 11 checked on the source: library errors name fields, not CLI flags;
-no catch-all exception handler that keeps going, except in the one case runner."""
+"""Code rules checked on the source: library errors name fields, not CLI flags;
+no catch-all exception handler that keeps going, except in the one case runner; no issue
+numbers in the code, tests, benchmarks and docs."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "intentguide"
@@ -73,3 +75,29 @@ def test_no_catch_all_outside_the_case_runner():
                 found.append(f"{path}:{node.lineno}")
     assert runner == 1 and top == 1
     assert not found, "catch-all handlers that keep going: " + ", ".join(found)
+
+
+ROOT = PKG.parents[1]
+ISSUE_REF = re.compile(r"\bissues?[-_ ]*(?:no\.? ?)?#?\d+", re.I)
+TEXT_SUFFIXES = {".py", ".md", ".html", ".js", ".css", ".jinja", ".toml", ".txt", ".cfg"}
+
+
+def _issue_references() -> list[str]:
+    files = [ROOT / "README.md", ROOT / "CHANGELOG.md", ROOT / "Makefile"]
+    for folder in ("src", "tests", "benchmarks", "docs"):
+        files += [p for p in (ROOT / folder).rglob("*") if p.suffix in TEXT_SUFFIXES]
+    out = []
+    for p in files:
+        for n, line in enumerate(p.read_text(errors="replace").splitlines(), 1):
+            out += [f"{p.relative_to(ROOT)}:{n}: {m.group(0)!r}" for m in ISSUE_REF.finditer(line)]
+    return out
+
+
+def test_no_issue_numbers_in_code_or_docs():
+    """Code, tests, benchmarks and docs say what a thing is or does, not which issue brought
+    it: no "issue" followed by a number (the CHANGELOG included)."""
+    for sample in ("(issue " + "12)", "the Issue-" + "13 note", "issues #" + "4"):
+        assert ISSUE_REF.search(sample), sample  # the pattern sees the forms in use
+    assert not ISSUE_REF.search("the issue's targets")
+    found = _issue_references()
+    assert not found, "issue numbers:\n" + "\n".join(found)

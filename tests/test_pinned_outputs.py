@@ -1,21 +1,21 @@
 """Pinned outputs: a small datagen run, reasoning rollouts (neural waypointer) and their
 examples, a waypoint evaluation and an end-to-end evaluation give the content hashes and
 numbers recorded in tests/fixtures/pinned_outputs.json, computed on the code before the
-issue-11 refactor (880d6a3). A refactor that changes any number fails here.
+refactor of 880d6a3. A refactor that changes any number fails here.
 
-Intended changes since: the decision stage (issue 13) made the neural reasoner's plan
+Intended changes since: the decision stage made the neural reasoner's plan
 reason the checked, measured reason and the registry's neural waypointer numpy; the e2e
 per-case content hash changed with it, every e2e table number stayed the same (re-pinned);
-the certifiable passive safety of issue 14 (tau = 0, process noise by drift time, the dense
+the certifiable passive safety (tau = 0, process noise by drift time, the dense
 check-and-tighten pass) moved fuel and rewards in the 8th-9th digit and every content hash,
-statuses unchanged (re-pinned); the e2e table of the issue-13 follow-up (strict and
-tolerance readings, the search / exhaustive rows, P's outcomes in the per-case file)
+statuses unchanged (re-pinned); the e2e table's strict and
+tolerance readings ( the search / exhaustive rows, P's outcomes in the per-case file)
 changed the e2e schema and content hash; every old cell is unchanged in the tolerance
 reading (re-pinned, e2e entry only); the diverse proposal order of the decision stage
-(issue 13: every sequence covered, near-copies of a proposed t_f suppressed) changed the
+(every sequence covered, near-copies of a proposed t_f suppressed) changed the
 neural+search row's choices only (re-pinned, e2e entry only); the reasoner retrained on
-grid labels (issue 13) changed the neural rows' choices (re-pinned, e2e entry only); the
-waypointer retrained on the paper's and the broad distribution (issue 15) changed the
+grid labels changed the neural rows' choices (re-pinned, e2e entry only); the
+waypointer retrained on the paper's and the broad distribution changed the
 neural waypointer's outputs: the rollouts (neural waypointer), waypoint-eval (neural
 methods) and e2e entries were re-pinned; datagen (heuristic waypoints) and the examples
 are unchanged; the reasoner retrained on 2,500 scenarios labelled through that waypointer
@@ -24,7 +24,7 @@ inference moved to the numpy backend in float64 rounded to float32 for every cal
 torch float32 forward gave other last bits on an AMD machine than on the Intel one the pins
 were made on): rollout fuel moved in the 9th digit, the waypoint-eval rewards in the 9th,
 the e2e table is unchanged; rollouts, waypoints_eval and the e2e content hash re-pinned;
-datagen and the examples are unchanged. The domains scaled above r_koz = 40 m (issue 15)
+datagen and the examples are unchanged. The domains scaled above r_koz = 40 m
 change nothing here (every pinned case has r_koz <= 40 m). Prompt layout 2 (the examples'
 user message states the chief's mean argument of latitude) changed the examples' shard
 hashes; the reasoner retrained on it changed the neural rows' choices (re-pinned: examples

@@ -1,4 +1,4 @@
-"""Issue 12 (CLI part) and the passive-safety wiring of issue 14: output paths checked
+"""CLI hardening and the passive-safety wiring: output paths checked
 before any work, plan's --force, exit codes 0/3/2/1 without tracebacks, run.json
 provenance, plan --drift-orbits/--mc writing safety.json, verify --out."""
 

@@ -1,4 +1,4 @@
-"""`describe`, and `plan` / `solve` on start states from navigation (issue 12): a perturbed
+"""`describe`, and `plan` / `solve` on start states from navigation: a perturbed
 x0 plans; a far, unsafe or uncappable start is one line, exit 2, no output."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Done-when of issue 15 (parts 1-2): a scenario given by a TLE and an epoch plans end to
+"""A scenario given by a TLE and an epoch plans end to
 end (`intentguide plan`) and exports an OEM that the independent reader (`oem`) parses,
 with states matching the truth propagator and the TLE's SGP4 state at the epoch."""
 

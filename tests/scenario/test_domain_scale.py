@@ -1,4 +1,4 @@
-"""Table 1 scaled with the keep-out radius (`scenario.domains`, issue 15): the paper's
+"""Table 1 scaled with the keep-out radius (`scenario.domains`): the paper's
 domains exactly up to 40 m, every range times r_koz / 40 m above it, so a keep-out sphere
 of 100 m does not swallow the passively safe domains; consistent at every call site that
 checks, samples or parametrises a domain state."""

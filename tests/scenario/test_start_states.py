@@ -1,4 +1,4 @@
-"""Start states from navigation (issue 12, item 1): x0's domain within the x0 tolerance,
+"""Start states from navigation: x0's domain within the x0 tolerance,
 waypoints exact, the real cause when no sequence fits (dt_s / chief period against the
 N_max cap), the keep-out refusal of an unsafe x0, and perturbed states planned end to end
 with the SCP starting from the exact x0."""

@@ -1,4 +1,4 @@
-"""Issue 14 at the solver: the horizon changes what is enforced, the keep-out ellipsoid is
+"""Passive safety at the solver: the horizon changes what is enforced, the keep-out ellipsoid is
 enforced and checked, and the dense guarantee (c <= 0 on the verification grid and on a
 grid 4x finer, no tolerance) holds on converged solutions."""
 
@@ -132,7 +132,7 @@ def test_dense_guarantee_on_three_hundred_cases():
 
 def test_without_the_dense_pass_some_solutions_violate_between_samples():
     """The reason for the pass: the optimizer's 50 samples per orbit miss close approaches
-    between them (issue 14: 5 of 47 had c > 0 at 2000 samples)."""
+    between them (5 of 47 had c > 0 at 2000 samples)."""
     worst = -np.inf
     for i in range(6, 12):
         sc, _pl, wp = _heuristic_case(i)

@@ -1,5 +1,5 @@
 """`intentguide evaluate generalisation`: the learned and heuristic stages on shifted
-scenario distributions (issue 15, 3.), resumable like datagen."""
+scenario distributions, resumable like datagen."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 frozen waypoint generator and the SCP.
 
 Two candidate sets (`RolloutsConfig.candidate_set`):
-- "grid" (the default, issue 13 "Better supervision"): the scenario's admissible grid,
+- "grid" (the default): the scenario's admissible grid,
   every admissible sequence x `tf_grid` N values spread evenly over its N range
   (`scenario.admissibility.tf_grid`; median 12 candidates), so the label of an intent is
   the best over the whole admissible set, not over a random draw the model never sees;

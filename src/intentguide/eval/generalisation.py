@@ -1,4 +1,4 @@
-"""How far the learned stages generalise (issue 15, 3.): the learned and the heuristic
+"""How far the learned stages generalise: the learned and the heuristic
 stages on shifted scenario distributions, one table row per shift.
 
 Case i of row r (seed S): the scenario `sample_scenario(S, i)` (the training sampler),
@@ -26,7 +26,7 @@ Per case:
 A plan or decision the scenario rules out (InputError, e.g. x0 in no domain) is a failed
 case with status "inadmissible". A case whose start is not clear of the keep-out zone
 (x0 or its one-orbit free drift inside it, `safety.start.check_start_clear`: `plan`
-refuses such a start, issue 12; the r_koz rows shift r_koz under a drawn x0, scaled by
+refuses such a start; the r_koz rows shift r_koz under a drawn x0, scaled by
 the growth of the domains, `domains.domain_scale`: x0 keeps its place relative to its
 box) is not a
 planning problem: every status is "start_unsafe" and the rates leave it out (counted per
@@ -84,15 +84,15 @@ SCHEMA = "intentguide.generalisation-eval/1"
 DEFAULT_SEED = 1515
 DEFAULT_CASES = 200
 START_OFFSET_M = 5.0
-"""Distance [m] of the off-centre row's x0 from its domain: the start-state tolerance
-(not on main yet; issue 15 brief: 5 m)."""
+"""Distance [m] of the off-centre row's x0 from its domain, inside the start-state
+tolerance `domains.X0_TOL_M`."""
 OFFSET_STREAM = 15
 """Stream of (seed, i) drawing the off-centre row's offset direction."""
 NEAR_EQUATORIAL_I_DEG = 0.5
 """The "inclination 0" row's inclination [deg]: qnsROE are singular at i = 0 (dix, diy
 scale with sin i; `Scenario` refuses i = 0), so the row is near-equatorial."""
 WP_TOL_SUCCESS_PCT = 95.0
-"""A learned waypointer below this SCP success on a row degrades (issue 15)."""
+"""A learned waypointer below this SCP success on a row degrades."""
 WAYPOINTERS = ("heuristic", "neural")
 REASONERS = ("heuristic", "neural")
 
@@ -340,7 +340,7 @@ def summarize(table: pa.Table) -> dict[str, Any]:
 
 
 def degradation(s: dict[str, Any]) -> list[str]:
-    """Which learned stage degrades on a row (issue 15 thresholds); a row whose every case
+    """Which learned stage degrades on a row (WP_TOL_SUCCESS_PCT, the heuristic); a row whose every case
     is inadmissible (no plan can be formed) is no stage's degradation."""
     if s["cases"] == 0:
         return ["no clear start"]

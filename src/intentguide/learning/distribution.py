@@ -1,5 +1,5 @@
 """The training distribution of the shipped learned stages, as data, and the check that
-names every feature of a scenario outside it (issue 15, 2.).
+names every feature of a scenario outside it.
 
 The shipped reasoner was trained on scenarios of the paper's distribution of
 `scenario.sampling.sample_scenario` (reasoning rollouts, seed 2): the ISS-like chief

@@ -1,6 +1,6 @@
 """The start state against the keep-out zone: a deputy whose initial range, or whose free
 drift from x0 over one chief orbit, lies inside the scenario's keep-out zone (sphere
-r_koz_m or the ellipsoid koz_semi_axes_rtn_m) cannot be planned from (issue 12: `plan`
+r_koz_m or the ellipsoid koz_semi_axes_rtn_m) cannot be planned from (`plan`
 and `solve` refuse it; the passive-safety constraints hold only after the first burn).
 
 The drift is the linear J2 model of the SCP: x(t) = Phi(t, 0) x0 (Koenig et al. 2017),

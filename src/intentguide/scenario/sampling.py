@@ -11,7 +11,7 @@ Case `index` of `seed` draws, from its own generator
    start domains (Table 3); 6. x0 uniform in the sequence's start domain, random E/I sign;
 7. the intent, a random permutation of the four metrics. dt is 900 s.
 
-`distribution="broad"` (issue 15: the broadened training distribution of the shipped
+`distribution="broad"` (the broadened training distribution of the shipped
 waypointer) draws from the same per-case generator, in this order: the chief's mean
 anomaly uniform on [0, 360) deg, altitude uniform in BROAD_ALTITUDE_KM, inclination
 uniform in BROAD_INCLINATION_DEG, eccentricity uniform in BROAD_ECCENTRICITY (RAAN and

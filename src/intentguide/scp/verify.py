@@ -54,7 +54,7 @@ DYN_RESIDUAL_M = 1e-3          # conic solver accuracy (~1e-8 relative) on state
 WAYPOINT_RESIDUAL_M = 1e-3
 FUEL_REL = 1e-9
 FINE_FACTOR = DENSE_FACTOR     # verification drift grid / optimizer drift grid
-FINE_C_TOL = 0.0               # c on the fine grid: no tolerance (issue 14)
+FINE_C_TOL = 0.0               # c on the fine grid: no tolerance (the dense guarantee)
 # truth vs linear, one step from each node, with truth.mean_to_osculating (all elements):
 # measured worst 0.255 m on the first 10 solved heuristic cases (i = 1-11) of
 # sample_scenario(20261213, i), rng default_rng([20261213, i, 1]), scp.api.solve

@@ -3,7 +3,7 @@
 Choice (paper, "Reasoning model": the candidate that best serves the ordered intent), by
 one of two selections over the converged candidates (None when none converged: the
 example is dropped and counted):
-- "strict" (with the grid candidate set, issue 13): `metrics.selection.strict_best`, the
+- "strict" (with the grid candidate set): `metrics.selection.strict_best`, the
   decision stage's own rule (no tolerance, observation in the operator reading), so the
   label is what `plan` would choose had it solved the whole grid;
 - "tolerance" (the paper's M = 4 labelling): `metrics.ranking.lexicographic_best` with

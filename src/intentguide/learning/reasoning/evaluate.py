@@ -12,7 +12,7 @@ On the test split (scenarios never seen in training), for each example:
   (b_seq, t_f);
 - proposals (`propose.propose`, the decision stage's order): recall@K, how often the
   label (b_seq, t_f) is among the model's first K proposals, K in RECALL_K (with grid
-  labels, issue 13: is the grid-best among what `plan --search K` would solve?).
+  labels: is the grid-best among what `plan --search K` would solve?).
 """
 
 from __future__ import annotations
