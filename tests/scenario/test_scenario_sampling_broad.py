@@ -1,4 +1,4 @@
-"""The broadened scenario distribution (the waypointer's training data): its draws stay in the stated
+"""The broadened scenario distribution (waypointer training): its draws stay in the stated
 ranges, cover them, depend only on (seed, index), derive dt from the chief period with the
 paper's steps per orbit, and always give a start clear of the keep-out zone."""
 

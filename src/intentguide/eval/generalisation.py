@@ -340,8 +340,8 @@ def summarize(table: pa.Table) -> dict[str, Any]:
 
 
 def degradation(s: dict[str, Any]) -> list[str]:
-    """Which learned stage degrades on a row (WP_TOL_SUCCESS_PCT, the heuristic); a row whose every case
-    is inadmissible (no plan can be formed) is no stage's degradation."""
+    """Which learned stage degrades on a row (below WP_TOL_SUCCESS_PCT or the heuristic); a row
+    whose every case is inadmissible (no plan can be formed) is no stage's degradation."""
     if s["cases"] == 0:
         return ["no clear start"]
     if s["inadmissible"] == s["cases"]:
