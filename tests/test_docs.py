@@ -79,3 +79,35 @@ def test_no_citation_of_files_users_do_not_have():
         text = p.read_text()
         for name in ("interfaces.md", "dynamics.md", "learning.md", ".tex"):
             assert name not in text, (p.name, name)
+
+
+def _slug(heading: str) -> str:
+    """The anchor GitHub gives a markdown heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+@pytest.mark.parametrize("page", ["RESULTS.md", "BENCHMARKS.md"])
+def test_results_pages_open_with_a_table_of_headline_numbers(page):
+    """The first section is one table of the current numbers; each row gives its command
+    and links to a section of the same page."""
+    text = (DOCS / page).read_text()
+    anchors = {_slug(h) for h in re.findall(r"^#{2,4} (.+)$", text, re.M)}
+    first = re.search(r"^## (.+)$", text, re.M)
+    assert first and first.group(1) == "Headline numbers", page
+    body = text[first.end():text.index("\n## ", first.end())]
+    rows = [r for r in body.splitlines() if r.startswith("| ") and not r.startswith("| number")]
+    assert len(rows) >= 5, page
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert len(cells) == 4, row
+        assert cells[2].startswith("`"), row  # the command
+        link = re.fullmatch(r"\[[^\]]+\]\(#([^)]+)\)", cells[3])
+        assert link, row
+        assert link.group(1) in anchors, (page, link.group(1))
+
+
+def test_slug_matches_githubs_anchors():
+    assert _slug("Search K (`benchmarks/search_k.py`)") == "search-k-benchmarkssearch_kpy"
+    assert _slug('End-to-end evaluation (paper Table "rages_e2e")') == \
+        "end-to-end-evaluation-paper-table-rages_e2e"
