@@ -321,7 +321,8 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
             "safety": safety, "views": views, "stages": out.stages, "search": out.search,
             "mc": request.mc if request.safety else 0, "warnings": out.warnings,
             "intent": wanted.to_json() if wanted is not None else None,
-            "understood": list(understood), "seed": request.seed, "wall_s": out.wall_s, "safety_wall_s": out.safety_wall_s}
+            "understood": list(understood), "seed": request.seed, "wall_s": out.wall_s,
+            "safety_wall_s": out.safety_wall_s}
 
 
 def solve(body: dict[str, Any]) -> dict[str, Any]:
