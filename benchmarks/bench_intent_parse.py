@@ -1,7 +1,8 @@
 """The intent parser on its gold set (docs/RESULTS.md, "Intent parser"): exact-file
 match, slot precision / recall / F1, abstention precision / recall and the parse time per
-text, on the held-out part (never tuned on) and the development part, with the default
-scenario's chief period and dt (the units of orbits and of observation times).
+text, on each part of the gold set (`intent.score.GOLD_PARTS`: heldout2, the clean held-out
+part by another author; heldout, the first held-out part; dev, the development part), with
+the default scenario's chief period and dt (the units of orbits and of observation times).
 
     python -m benchmarks.bench_intent_parse --record
     python -m benchmarks.bench_intent_parse --part dev --failures
@@ -15,12 +16,12 @@ from pathlib import Path
 from benchmarks._record import machine, record, today
 from intentguide.intent import parse_for
 from intentguide.intent.resolve import scenario_units
-from intentguide.intent.score import load_gold, score
+from intentguide.intent.score import GOLD_PARTS, load_gold, score
 from intentguide.schemas import default_scenario
 
 GOLD = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "intent_gold"
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
-PARTS = ("heldout", "dev")
+PARTS = GOLD_PARTS
 
 
 def run(part: str):  # type: ignore[no-untyped-def]
@@ -43,11 +44,11 @@ def table(scores: dict[str, object]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--part", choices=(*PARTS, "both"), default="both")
+    ap.add_argument("--part", choices=(*PARTS, "all"), default="all")
     ap.add_argument("--failures", action="store_true", help="print every miss")
     ap.add_argument("--record", action="store_true", help="write the table into RESULTS.md")
     args = ap.parse_args()
-    parts = PARTS if args.part == "both" else (args.part,)
+    parts = PARTS if args.part == "all" else (args.part,)
     scores = {p: run(p) for p in parts}
     text = table(scores)
     print(text)

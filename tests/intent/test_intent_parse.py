@@ -1,4 +1,4 @@
-"""The parser of words against the development gold set (its held-out part is scored by
+"""The parser of words against the development gold set (its held-out parts are scored by
 benchmarks/bench_intent_parse.py and recorded in docs/RESULTS.md), the units, and the
 `intent` verb's output."""
 

@@ -8,11 +8,16 @@ passes that each consume the words they place:
 2. tie bands ("fuel within 5 % counts as equal");
 3. domains (forbidden, terminal), the V-bar axis, the terminal side (+V-bar, ahead, ...);
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
-   (required: include, with, use; forbidden: no, without, avoid, never);
+   (required: include, with, use, "... are required"; forbidden: no, without, avoid,
+   never, neither ... nor, "... is not allowed"); one cue covers a list of names ("avoid
+   X and Y", "no X, Y or Z"); a required choice ("X or Y is required") abstains;
 5. the largest number of phases; the mission;
 6. quantities (a number and its unit: m, km, mm/s, cm/s, m/s, s, min, h, days, orbits,
-   steps), each bound to the limit its nearest cue word names (fuel, margin, range,
-   observation, deadline ...) or, without one, to its unit's kind;
+   steps; the unit may come before the number: "observation steps at least 4", "duration
+   in hours: under 12"), each bound to the limit its nearest cue word names (fuel, margin,
+   range, observation, deadline ...; a label before a colon counts: "margin: 11 m") or,
+   without one, to its unit's kind; the other cue words of that limit next to it are its
+   own ("a margin of at least 15 m beyond the keep-out zone");
 7. the priority: metric words (synonyms: propellant, delta-v, clearance, quick, inspect,
    look at, ...) with ordinals (first, second, last, then, above all) and negation
    ("fuel does not matter": last).
@@ -55,12 +60,21 @@ _NUMBER_WORDS = {w: str(i) for i, w in enumerate(
     "zero one two three four five six seven eight nine ten eleven twelve thirteen fourteen "
     "fifteen sixteen seventeen eighteen nineteen twenty".split())}
 _NUMBER_WORDS.update({"thirty": "30", "forty": "40", "fifty": "50", "sixty": "60"})
+_SPACING: tuple[tuple[str, str], ...] = (
+    (r"[\u2010-\u2015]", "-"), (r"[\u2018\u2019]", "'"), (r"\s+", " "))
+_NAME_WORDS = {"plus": r"(?:plus|\+)", "minus": r"(?:minus|-)", "vbar": r"v[\s_-]?bar",
+               "rn": r"r[\s_-]?n"}
+_NAMES = tuple((re.compile(r"(?<![\w+-])" + r"[\s_-]*".join(
+    _NAME_WORDS.get(w, w) for w in b.split("_")) + r"\b"), b)
+    for b in sorted(BEHAVIORS, key=len, reverse=True))
+"""Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`: one token each."""
 _REWRITES: tuple[tuple[str, str], ...] = (
-    (r"[\u2010-\u2015]", "-"), (r"[\u2018\u2019]", "'"), (r"\s+", " "),
     (r"\bhalf an? (day|hour|orbit)\b", r"0.5 \1"), (r"\ban? (day|hour|orbit)\b", r"1 \1"),
     (r"\bcentimet(?:re|er)s? per second\b", "cm/s"),
     (r"\bmillimet(?:re|er)s? per second\b", "mm/s"), (r"\bmet(?:re|er)s? per second\b", "m/s"),
     (r"\bkilomet(?:re|er)s?\b", "km"), (r"\bmet(?:re|er)s?\b", "m"),
+    (r"\bcentimet(?:re|er)s?\b", "cm"), (r"\bmillimet(?:re|er)s?\b", "mm"),
+    (r"(?<![\w/])(mm|cm|m) ?(?:/|per) ?(?:s|sec|second)\b", r"\1/s"),
     (r"(\d)\s*%", r"\1 percent"), (r"\bper ?cent\b", "percent"),
     (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\+v side\b|\bthe \+v side\b", "+vbar"),
     (r"(?<![\w+-])-\s?v[\s-]?bar\b|\bminus v[\s-]?bar\b|-v side\b|\bthe -v side\b", "-vbar"),
@@ -75,14 +89,15 @@ _REWRITES: tuple[tuple[str, str], ...] = (
 
 def normalise(text: str) -> str:
     s = text.lower()
+    for pat, rep in _SPACING:
+        s = re.sub(pat, rep, s)
+    for name, b in _NAMES:
+        s = name.sub(b, s)
     for pat, rep in _REWRITES:
         s = re.sub(pat, rep, s)
     s = re.sub(r"\b(" + "|".join(_NUMBER_WORDS) + r")\b",
                lambda m: _NUMBER_WORDS[m.group(1)], s)
     s = re.sub(r"\bsafety_margin\b", "safety", s)
-    for b in BEHAVIORS:  # behaviour names written with spaces or hyphens: one token
-        words = b.split("_")
-        s = re.sub(r"\b" + r"[\s_-]".join(words) + r"\b", b, s)
     return s.strip()
 
 
@@ -99,23 +114,27 @@ _UNITS: dict[str, tuple[str, float]] = {   # unit -> (kind, factor to the file's
     "hours": ("time", 3600.0), "day": ("time", 86400.0), "days": ("time", 86400.0),
     "orbit": ("orbits", 1.0), "orbits": ("orbits", 1.0), "step": ("steps", 1.0),
     "steps": ("steps", 1.0), "observation steps": ("obs_steps", 1.0),
+    "revolution": ("orbits", 1.0), "revolutions": ("orbits", 1.0), "revs": ("orbits", 1.0),
 }
 _UNIT_RE = "|".join(sorted((re.escape(u) for u in _UNITS), key=len, reverse=True))
 _QUANTITY = re.compile(NUM + r"(?:\s*(" + _UNIT_RE + r")(?![\w/]))?")
 UPPER = r"at most|no more than|not more than|up to|under|below|less than|within|max(?:imum)?" \
-        r"|no longer than|in under|in less than|before|by"
-LOWER = r"at least|no less than|not less than|above|more than|over|min(?:imum)?|beyond" \
-        r"|outside|(?:no|not|never) closer than"
+        r"|no longer than|in under|in less than|before|by|fewer than"
+LOWER = r"at least|no less than|not less than|no fewer than|not fewer than|above|more than" \
+        r"|over|min(?:imum)?|beyond|outside|(?:no|not|never) closer than"
 _CUES: dict[str, str] = {   # limit cue -> limit kind
-    r"fuel budget|budget|fuel|propellant|deltav|spend": "dv",
-    r"safety margin|keepout margin|margin|clearance|beyond the keepout(?: zone| sphere)?"
-    r"|outside the keepout(?: zone| sphere)?": "margin",
+    r"fuel budget|budget|(?:fuel|propellant|deltav)(?: use| usage| consumption)?|consumption"
+    r"|spend": "dv",
+    r"safety margin|keepout margin|margin|clearance|(?:beyond|outside|from|clear of|away from"
+    r"|off|past|to) (?:the )?(?:(?:edge|boundary|surface) of the )?keepout(?: zone| sphere"
+    r"| region| boundary| radius| ellipsoid| volume)?": "margin",
     r"minimum range|range|distance|(?:no|not|never) closer than|closer than|away from|away"
     r"|from the (?:target|chief)"
     r"|from it": "range",
-    r"observation|observe|inspect|look at|view|watch|see": "obs",
-    r"time of flight|duration|deadline|done|finish(?:ed)?|complete(?:d)?|takes?|within"
-    r"|no longer than|in": "tf",
+    r"observation time|observation window|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
+    r"|watch\w*|see|seeing": "obs",
+    r"time of flight|(?:flight|transfer|travel|total|mission) time|time|duration|deadline|done"
+    r"|finish(?:ed)?|complete(?:d)?|takes?|within|no longer than|in": "tf",
 }
 _METRIC_WORDS: dict[str, str] = {
     r"fuel|propellant|deltav|cheap\w*|economical\w*|efficient\w*": "fuel",
@@ -140,7 +159,7 @@ important matters matter matters above all mostly primarily get done do make
 target chief deputy on in at from also both very really phase phases one save stay about
 take have has by should must can plan: give us lot whole overall possible: way
 while them they their route path solution option amount amounts use using spend
-count counts equal same tie ties treat
+count counts equal same tie ties treat limit limits constraint constraints total behaviour
 """.split())
 _ORDINALS = (("first", 1), ("1st", 1), ("above all", 1), ("most important", 1),
              ("mostly", 1), ("primarily", 1), ("matters most", 1), ("second", 2),
@@ -156,14 +175,18 @@ class _Text:
 
     s: str
     clauses: list[tuple[int, int]]
+    after_colon: set[int] = field(default_factory=set)   # clause starts after a ":"
 
     @classmethod
     def of(cls, s: str) -> _Text:
         cuts = [0]
+        colons = set()
         for m in re.finditer(r"[;,:.]|\bthen\b|\band\b|\bbut\b|\bwith\b|\bafter that\b", s):
             cuts += [m.start(), m.end()]
+            if m.group(0) == ":":
+                colons.add(m.end())
         cuts.append(len(s))
-        return cls(s, [(cuts[i], cuts[i + 1]) for i in range(0, len(cuts), 2)])
+        return cls(s, [(cuts[i], cuts[i + 1]) for i in range(0, len(cuts), 2)], colons)
 
     def take(self, a: int, b: int) -> None:
         self.s = self.s[:a] + " " * (b - a) + self.s[b:]
@@ -173,6 +196,13 @@ class _Text:
             if a <= pos < b:
                 return a, b
         return pos, pos
+
+    def labelled(self, pos: int) -> tuple[int, int]:
+        """The clause of `pos` with the label before a colon: "margin in m: at least 15"."""
+        a, b = self.clause(pos)
+        if a in self.after_colon and a >= 2:
+            a = self.clause(a - 2)[0]
+        return a, b
 
 
 class _Builder:
@@ -247,11 +277,11 @@ def _domains(t: _Text, out: _Builder) -> None:
         return got
 
     for m in re.finditer(r"\b(?:avoid|stay out of|never (?:go to|enter|visit)|no|not|forbid"
-                         r"\w*|keep out of|stay away from|exclude|without)\s+(?:the\s+)?"
+                         r"\w*|keepout of|stay away from|exclude|without)\s+(?:the\s+)?"
                          r"domains?\s+" + _DOMAIN_LIST + r"\b", t.s):
         out.forbidden_domains += [d for d in letters(m) if d not in out.forbidden_domains]
         t.take(*m.span())
-    for m in re.finditer(r"\b(?:avoid|stay off|keep off|stay away from|away from|off)\s+"
+    for m in re.finditer(r"\b(?:avoid|stay off|keep off|keepout of|stay away from|away from|off)\s+"
                          r"(?:the\s+)?vbar axis\b", t.s):
         out.forbidden_domains += [d for d in ("c", "e") if d not in out.forbidden_domains]
         t.take(*m.span())
@@ -295,55 +325,82 @@ def _terminal(out: _Builder, key: str, value: str, said: str) -> None:
     out.notes[f"terminal.{key}"] = f"from {said.strip()!r}"
 
 
-_FORBID = re.compile(r"\b(?:no|without|avoid\w*|never|forbid\w*|exclude|not|do_not use|"
-                     r"do_not|skip)\b")
+_FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not)(?: use| include)?|no"
+                     r"|without|avoid\w*|forbid\w*|exclude|skip|neither|ban|disallow\w*"
+                     r"|prohibit\w*)\b")
 _REQUIRE = re.compile(r"\b(?:include\w*|with|use|using|must use|require\w*|need\w*)\b")
+_REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
+                             r"|mandatory|compulsory|must be (?:used|included|in it))\b")
+_FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden|not allowed"
+                              r"|not permitted|banned|prohibited|excluded|off[\s-]limits"
+                              r"|(?:must|should|may) not be used)\b")
+_BEHAVIOUR_RE = re.compile(r"\b(" + "|".join(sorted(BEHAVIORS, key=len, reverse=True)) + r")\b")
+_LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor))\s*")
 
 
 def _behaviours(t: _Text, out: _Builder) -> None:
-    pat = re.compile(r"\b(" + "|".join(sorted(BEHAVIORS, key=len, reverse=True)) + r")\b")
-    found = list(pat.finditer(t.s))
-    required_after = re.compile(r"\s*(?:phase\s+)?(?:is|are)\s+(?:required|needed|a must)\b")
-    for k, m in enumerate(found):
-        # the list "X and Y": the cue before X applies to Y
-        start = m.start()
-        j = k
-        while j > 0 and _joined(t.s, found[j - 1], found[j]):
-            j -= 1
-            start = found[j].start()
-        a, b = t.clause(start)
-        lead = max(0, a - 8)  # the clause's separator too: "with", "but"
-        left = t.s[lead:start]
-        right = t.s[m.end():t.clause(m.start())[1]]
-        forbid, require = _last(_FORBID, left), _last(_REQUIRE, left)
-        rq = required_after.match(right)
-        cue: re.Match[str] | None
-        if forbid is not None and (require is None or forbid.end() >= require.start()):
-            which, cue = "forbidden", forbid
-        elif require is not None or rq:
-            which, cue = "required", require
+    """Each list of names ("X, Y and Z", "neither X nor Y") takes the cue said before it
+    ("avoid", "use") or after it ("... are forbidden", "... is required")."""
+    found = list(_BEHAVIOUR_RE.finditer(t.s))
+    groups: list[list[re.Match[str]]] = []
+    for m in found:
+        if groups and _LIST_JOIN.fullmatch(t.s[groups[-1][-1].end():m.start()]):
+            groups[-1].append(m)
         else:
-            raise Abstain(f"could not place behaviour {m.group(1)!r}: required or forbidden?")
-        lst = out.forbidden if which == "forbidden" else out.required
-        other = out.required if which == "forbidden" else out.forbidden
-        if m.group(1) in other:
-            raise Abstain(f"contradiction: {m.group(1)!r} is both required and forbidden")
-        if m.group(1) not in lst:
-            lst.append(m.group(1))
+            groups.append([m])
+    for group in groups:
+        first, final = group[0], group[-1]
+        a, _b = t.labelled(first.start())   # "forbidden behaviours: X, Y"
+        lead = max(0, a - 8)  # the clause's separator too: "with", "but"
+        left = t.s[lead:first.start()]
+        forbid, require = _last(_FORBID, left), _last(_REQUIRE, left)
+        cue: re.Match[str] | None = None
+        before: str | None = None
+        if forbid is not None and (require is None or forbid.end() >= require.start()):
+            before, cue = "forbidden", forbid
+        elif require is not None:
+            before, cue = "required", require
+        right = t.s[final.end():t.clause(final.start())[1]]
+        post = _FORBIDDEN_AFTER.match(right) or _REQUIRED_AFTER.match(right)
+        after = None if post is None else (
+            "forbidden" if post.re is _FORBIDDEN_AFTER else "required")
+        if before is None and after is None:
+            raise Abstain(f"could not place behaviour {first.group(1)!r}: required or "
+                          "forbidden?")
+        which: list[str] = [str(before or after)] * len(group)
+        joins = [t.s[p.end():q.start()] for p, q in zip(group, group[1:], strict=False)]
+        if "required" in which and any(re.search(r"\bor\b", j) for j in joins):
+            raise Abstain(f"could not place {t.s[first.start():final.end()]!r}: one of "
+                          "them is a choice, and the intent file requires each behaviour "
+                          "it names")
+        if after is not None and before is not None and after != before:
+            # "use X, Y is not allowed": the words after the list name its last part
+            cut = max((k for k in range(1, len(group)) if t.s[group[k - 1].end():
+                       group[k].start()].strip() == ","), default=None)
+            if cut is None:
+                raise Abstain(f"contradiction: {final.group(1)!r} is said to be both "
+                              f"{before} and {after}")
+            which = [before] * cut + [after] * (len(group) - cut)
+        for m, w in zip(group, which, strict=True):
+            lst = out.forbidden if w == "forbidden" else out.required
+            other = out.required if w == "forbidden" else out.forbidden
+            if m.group(1) in other:
+                raise Abstain(f"contradiction: {m.group(1)!r} is both required and forbidden")
+            if m.group(1) not in lst:
+                lst.append(m.group(1))
         if cue is not None:
             t.take(lead + cue.start(), lead + cue.end())
-        if rq:
-            t.take(m.end(), m.end() + rq.end())
-        t.take(*m.span())
+        if post is not None:
+            t.take(final.end(), final.end() + post.end())
+        for prev, m in zip(group, group[1:], strict=False):
+            t.take(prev.end(), m.start())   # the joining words
+        for m in group:
+            t.take(*m.span())
 
 
 def _last(pat: re.Pattern[str], text: str) -> re.Match[str] | None:
     got = list(pat.finditer(text))
     return got[-1] if got else None
-
-
-def _joined(s: str, prev: re.Match[str], cur: re.Match[str]) -> bool:
-    return re.fullmatch(r"\s*(?:,|and|or|,\s*and)\s*", s[prev.end():cur.start()]) is not None
 
 
 def _phases(t: _Text, out: _Builder) -> None:
@@ -380,11 +437,14 @@ def _missions(t: _Text, out: _Builder) -> None:
 
 
 def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | None:
-    a, b = t.clause(qa)
+    a, b = t.labelled(qa)
+    own = t.clause(qa)[0]
     best: tuple[int, str, tuple[int, int]] | None = None
     for pat, kind in _CUES.items():
         for m in re.finditer(r"\b(?:" + pat + r")\b", t.s[a:b]):
             s0, s1 = a + m.start(), a + m.end()
+            if s1 < own and not re.fullmatch(_GAP, t.s[s1:own]):
+                continue  # a label's cue only when the label ends with it: "margin:"
             if s1 <= qa:
                 d = qa - s1
             elif s0 >= qb:
@@ -425,11 +485,16 @@ _LIMIT_WORDS = {"dv": "a delta-v", "margin": "a margin", "range": "a range",
 
 
 def _quantities(t: _Text, out: _Builder) -> None:
+    s0 = t.s
     for m in list(_QUANTITY.finditer(t.s)):
         if not t.s[m.start():m.end()].strip():
             continue
         qa, qb = m.span()
         value, unit = _num(m.group(1)), m.group(2)
+        pre = None if unit is not None else _unit_before(t, qa)
+        if pre is not None:  # "observation steps at least 4", "time in hours: under 12"
+            unit = pre[0]
+            t.take(*pre[1])
         ukind, factor = _UNITS[unit] if unit else (None, 1.0)
         cue = _nearest_cue(t, qa, qb)
         kind = cue[0] if cue else None
@@ -459,25 +524,56 @@ def _quantities(t: _Text, out: _Builder) -> None:
                           f" ({m.group(0)!r})")
         if value <= 0 and kind != "margin":
             raise Abstain(f"{m.group(0)!r}: expected a positive value")
-        said = t.s[min(qa, cue[1][0]) if cue else qa:max(qb, cue[1][1]) if cue else qb].strip()
+        spans = [(qa, qb)] + [x for x in (cue[1] if cue else None, dspan,
+                                           pre[1] if pre else None) if x is not None]
+        lo, hi = min(x[0] for x in spans), max(x[1] for x in spans)
+        said = s0[lo:hi].strip() if pre is None else m.group(0) + " " + pre[0]
+        if pre is not None:
+            said = " ".join(s0[x[0]:x[1]].strip() for x in sorted(spans))
         _place(out, kind, value, unit, ukind, factor, said)
-        t.take(qa, qb)
-        if cue is not None:
-            t.take(*cue[1])
-            _take_adjacent(t, cue[0], cue[1][0])
-        if dspan is not None:
-            t.take(*dspan)
+        for x in spans:
+            t.take(*x)
+        _take_same_kind(t, kind, lo, hi)
 
 
-def _take_adjacent(t: _Text, kind: str, pos: int) -> None:
-    """Blank the cue words of the same kind right before a used cue ("finish within")."""
-    pats = "|".join(p for p, k in _CUES.items() if k == kind)
+_GAP = r"(?:\s+|\s*[:=]\s*|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|at)\b)*"
+
+
+def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
+    """Blank the other cue words of the limit just placed at [lo, hi): the ones of the
+    same kind next to it, with only joining words between ("finish within", "a margin of
+    at least 15 m beyond the keep-out zone", "fuel: at most 3 cm/s of delta-v")."""
+    pats = r"\b(?:" + "|".join(p for p, k in _CUES.items() if k == kind) + r")\b"
     while True:
-        m = re.search(r"\b(?:" + pats + r")\s*$", t.s[:pos])
+        m = re.search(pats + _GAP + r"$", t.s[:lo])
         if m is None or not m.group(0).strip():
+            break
+        t.take(m.start(), lo)
+        lo = m.start()
+    while True:
+        m = re.match(_GAP + pats, t.s[hi:])
+        if m is None:
             return
-        t.take(m.start(), m.end())
-        pos = m.start()
+        end = hi + m.end()
+        if not re.fullmatch(_GAP, t.s[end:t.clause(end - 1)[1]]):
+            return  # the cue starts another phrase: "3 cm/s fuel first"
+        t.take(hi, end)
+        hi = end
+
+
+def _unit_before(t: _Text, qa: int) -> tuple[str, tuple[int, int]] | None:
+    """A unit said before its bare number: "observation steps at least 4", "duration in
+    hours: under 12", "delta-v (cm/s) at most 3"."""
+    a, _ = t.labelled(qa)
+    left = t.s[a:qa]
+    cmp = re.search(r"\b(?:" + UPPER + "|" + LOWER + r")\s*(?:of\s+)?$", left)
+    if cmp is not None:
+        left = left[:cmp.start()]
+    m = re.search(r"(?<![\w'/])\(?\s*(?:(?:in|number of)\s+)?(" + _UNIT_RE + r")\s*\)?"
+                  r"\s*(?:[:=]|\b(?:is|are)\b)?\s*$", left)
+    if m is None or m.group(1) in ("mm", "cm"):
+        return None
+    return m.group(1), (a + m.start(), a + m.end())
 
 
 def _place(out: _Builder, kind: str, value: float, unit: str | None, ukind: str | None,

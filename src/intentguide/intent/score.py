@@ -2,12 +2,17 @@
 match, slot precision / recall / F1 and abstention precision / recall.
 
 A gold line is `{"text": ..., "intent": {partial intent object}}` (omitted keys: unset;
-`limits.max_tf_orbits`: orbits of the chief period, converted here) or
+`limits.max_tf_orbits`: orbits of the chief period, converted here to `max_tf_s`) or
 `{"text": ..., "abstain": "<why>"}`. Two intents match exactly when their files agree on
 every key but `text`, with the priority compared as the full order it means (`Intent.order`)
 and numbers to a relative 1e-9. A slot is one set key: the order (when not the default),
 each limit, each tie band, the mission, the terminal domain and side, each required or
-forbidden behaviour, each forbidden domain, max_phases."""
+forbidden behaviour, each forbidden domain, max_phases.
+
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout2`, written
+by another author who never saw the parser, after its tuning ended; `heldout`, written before
+the parser and never tuned on, but its misses were read and fixed in general, so it is no
+longer a clean held-out measure; `dev`, the development part the parser is tuned on."""
 
 from __future__ import annotations
 
@@ -22,6 +27,9 @@ from typing import Any
 
 from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
+
+GOLD_PARTS: tuple[str, ...] = ("heldout2", "heldout", "dev")
+"""The parts of the gold set, the clean held-out one first (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -43,8 +51,15 @@ def load_gold(path: str | Path, period_s: float) -> list[GoldItem]:
             continue
         d = json.loads(json.dumps(row["intent"]))
         lim = d.setdefault("limits", {})
-        if "max_tf_orbits" in lim:
-            lim["max_tf_s"] = lim.pop("max_tf_orbits") * period_s
+        if isinstance(lim, dict) and "max_tf_orbits" in lim:
+            where = f"gold line {k + 1}.limits.max_tf_orbits"
+            orbits = lim.pop("max_tf_orbits")
+            if isinstance(orbits, bool) or not isinstance(orbits, (int, float)) \
+                    or not 0 < orbits < math.inf:
+                raise InputError(where, "expected a positive number of chief orbits")
+            if "max_tf_s" in lim:
+                raise InputError(where, "expected max_tf_orbits or max_tf_s, not both")
+            lim["max_tf_s"] = orbits * period_s
         d.setdefault("priority", list(DEFAULT_ORDER))
         d["schema"] = INTENT_SCHEMA
         out.append(GoldItem(row["text"], Intent.from_json(d, f"gold line {k + 1}")))
