@@ -536,7 +536,7 @@ def _quantities(t: _Text, out: _Builder) -> None:
         _take_same_kind(t, kind, lo, hi)
 
 
-_GAP = r"(?:\s+|\s*[:=]\s*|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|at)\b)*"
+_GAP = r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|at)\b)*"
 
 
 def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
