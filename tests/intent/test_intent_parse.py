@@ -25,9 +25,12 @@ def _parse(text: str):
 def test_gold_set_size_and_split():
     dev = load_gold(GOLD / "dev.jsonl", PERIOD_S)
     held = load_gold(GOLD / "heldout.jsonl", PERIOD_S)
-    assert len(dev) + len(held) >= 300
+    held2 = load_gold(GOLD / "heldout2.jsonl", PERIOD_S)
+    assert len(dev) + len(held) >= 300 and len(held2) == 160
     assert sum(i.intent is None for i in dev + held) >= 30
-    assert not {i.text for i in dev} & {i.text for i in held}
+    assert sum(i.intent is None for i in held2) == 45
+    texts = [{i.text for i in part} for part in (dev, held, held2)]
+    assert not texts[0] & texts[1] and not texts[0] & texts[2] and not texts[1] & texts[2]
 
 
 def test_development_set_is_parsed():
