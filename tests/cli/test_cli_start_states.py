@@ -4,6 +4,7 @@ x0 plans; a far, unsafe or uncappable start is one line, exit 2, no output."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -106,3 +107,42 @@ def test_solve_refuses_unsafe_start(cli, write_json, scenario_dict, out_dir,
                                 out_dir / "t.json"), "scenario.x0_roe_m", out_dir)
     assert "r_koz_m = 50 m" in line
     assert np.isfinite(float(line.split("within ")[1].split(" m")[0]))
+
+
+def _stderr_of_real_runs(tmp_path, docs):
+    """stderr and exit code of `intentguide describe --scenario F` for each scenario dict,
+    each in a fresh interpreter with Python's default warning filters (the CLI runner
+    inside pytest would record the warnings instead of printing them)."""
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for k, d in enumerate(docs):
+        f = tmp_path / f"s{k}.json"
+        f.write_text(json.dumps(d))
+        res = subprocess.run([sys.executable, "-c", "from intentguide.cli import main; main()",
+                              "describe", "--scenario", str(f)], capture_output=True,
+                             text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": ""})
+        out.append((res.returncode, res.stderr))
+    return out
+
+
+def test_far_epochs_and_hyperbolic_states_are_one_line(tmp_path):
+    """A TLE far from ERFA's leap-second table and hyperbolic chief/deputy states: exactly
+    one line on stderr (no ERFA or numpy warning lines), exit 2."""
+    base = json.loads((Path(__file__).resolve().parents[2] / "examples"
+                       / "tle_case.json").read_text())
+    far = {**base, "epoch_utc": "2300-01-01T00:00:00Z"}
+    early = {**base, "epoch_utc": "1900-01-01T00:00:00Z"}
+    hyp_chief = {**base, "chief": {"form": "eci", "r_m": [6778137.0, 0, 0],
+                                   "v_mps": [0, 12000.0, 0]}}
+    hyp_deputy = {**base, "deputy": {"form": "rtn", "r_m": [0, 100, 0],
+                                     "v_mps": [0, 8000.0, 0]}}
+    fields = ["scenario.epoch_utc", "scenario.epoch_utc", "scenario.chief.v_mps",
+              "scenario.deputy.v_mps"]
+    got = _stderr_of_real_runs(tmp_path, [far, early, hyp_chief, hyp_deputy])
+    for (rc, err), field in zip(got, fields, strict=True):
+        assert rc == 2, err
+        assert err.count("\n") == 1 and err.startswith(f"error: {field}: "), err
+    assert "UTC - TAI is known only from 1960" in got[0][1]

@@ -71,17 +71,18 @@ def test_other_rows_change_only_their_feature():
 
 def test_rows_name_their_out_of_distribution_feature():
     # the reasoner was trained on the paper's distribution only; the waypointer on the
-    # paper's and the broad one, which covers every orbit, r_koz and beta row
+    # paper's and the broad one, which covers every orbit, r_koz and beta row; e = 1e-3
+    # is inside the reasoner's range (an STM effect below the prompt's x0 resolution)
     want = {"paper": set(), "inc_51.6deg": set(), "alt_400km": {"chief_altitude"},
             "alt_1200km": {"chief_altitude"}, "inc_0.5deg": {"chief_inclination"},
-            "ecc_0.001": {"chief_eccentricity"}, "ecc_0.01": {"chief_eccentricity"},
+            "ecc_0.001": set(), "ecc_0.01": {"chief_eccentricity"},
             "rkoz_10m": {"r_koz"}, "rkoz_100m": {"r_koz"}, "beta_3": {"beta"},
-            "x0_off_5m": {"x0_distance_to_domain"}}
+            "x0_off_5m": {"x0_offset"}}
     for row, feats in want.items():
         sc = shifted_scenario(SEED, 0, row)
         assert {o.feature for o in out_of_distribution(sc, ("reasoner",))} == feats, row
         wp = {o.feature for o in out_of_distribution(sc, ("waypointer",))}
-        assert wp == (feats & {"x0_distance_to_domain"}), row
+        assert wp == (feats & {"x0_offset"}), row
 
 
 def test_ood_cell_groups_by_stage():
@@ -132,7 +133,7 @@ def test_run_resumes_and_extends(tmp_path):
     assert set(res["rows"]) == set(rows)
     off = res["rows"]["x0_off_5m"]  # main has no start-state tolerance: x0 in no domain
     assert off["wp_neural_scp_success"]["k"] == 0
-    assert "waypointer:x0_distance_to_domain" in off["ood"]
+    assert "waypointer:x0_offset" in off["ood"]
     md = (tmp_path / "generalisation.md").read_text().splitlines()
     assert "| R: r_koz |" in next(ln for ln in md if ln.startswith("| rkoz_100m |"))
     first = (tmp_path / "cases" / "shard-00000.parquet").read_bytes()

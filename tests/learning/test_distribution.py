@@ -6,22 +6,37 @@ paper's and the broad one, as its model card says), every feature outside is nam
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from intentguide.cli import app
+from intentguide.astro.stm import rtn_map
 from intentguide.learning.distribution import (
+    REASONER_ECCENTRICITY_MAX,
     TRAINING_DISTRIBUTIONS,
     TRAINING_RANGES,
+    X0_RESOLUTION_M,
+    eccentricity_effect_m,
     out_of_distribution,
     scenario_features,
 )
 from intentguide.learning.waypoints import shipped_model_dir
 from intentguide.pipeline.run import learned_out_of_distribution
+from intentguide.scenario.context import chief_elements
+from intentguide.scenario.domains import distances
+from intentguide.scenario.inputs import load_scenario, resolve_scenario
 from intentguide.scenario.sampling import sample_scenario
-from intentguide.schemas import default_scenario
+from intentguide.schemas import DEFAULT_CHIEF, default_scenario
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def x0_range_m(sc) -> float:
+    return float(np.linalg.norm(rtn_map(chief_elements(sc.chief), np.array([0.0]))[0, :3]
+                                @ np.asarray(sc.x0_roe_m)))
 
 
 def test_training_cases_are_in_distribution():
@@ -82,12 +97,12 @@ def test_chief_and_start_features():
     moved = sc.model_copy(update={"chief": chief, "x0_roe_m": x0.tolist()})
     got = out_of_distribution(moved, ("reasoner",))
     assert [o.feature for o in got] == ["chief_altitude", "chief_inclination",
-                                        "chief_eccentricity", "steps_per_orbit",
-                                        "x0_distance_to_domain"]
-    assert got[-1].value == pytest.approx(5.0)
+                                        "chief_eccentricity", "steps_per_orbit", "x0_offset"]
+    # da 3 m off against a navigation std of 1e-4 per metre of its ~190 m range
+    assert got[-1].value == pytest.approx(3.0 / (1e-4 * x0_range_m(moved)), rel=1e-9)
     # the waypointer's broad training covers the orbit; dt kept at 900 s is outside
     got = out_of_distribution(moved, ("waypointer",))
-    assert [o.feature for o in got] == ["steps_per_orbit", "x0_distance_to_domain"]
+    assert [o.feature for o in got] == ["steps_per_orbit", "x0_offset"]
     far = sc.model_copy(update={"chief": sc.chief.model_copy(update={
         "a_m": sc.chief.a_m + 2000e3}), "r_koz_m": 150.0,
         "x0_roe_m": [3.75 * v for v in sc.x0_roe_m]})  # in the domains scaled for 150 m
@@ -134,3 +149,32 @@ def test_plan_warns_and_records(tmp_path):
                              catch_exceptions=False)
     assert res.exit_code == 0 and "warning:" not in res.stderr
     assert json.loads((tmp_path / "o2" / "run.json").read_text())["out_of_distribution"] == []
+
+
+def test_eccentricity_range_is_what_the_stm_cannot_tell_apart():
+    # the reasoner's e range ends where the STM's effect of e reaches half the prompt's
+    # x0 resolution (learning.distribution docstring): sharp to 5 %
+    assert eccentricity_effect_m(REASONER_ECCENTRICITY_MAX) <= X0_RESOLUTION_M
+    assert eccentricity_effect_m(REASONER_ECCENTRICITY_MAX * 1.05) > X0_RESOLUTION_M
+    lo, hi = next((r.lo, r.hi) for r in TRAINING_RANGES["reasoner"]
+                  if r.name == "chief_eccentricity")
+    assert (lo, hi) == (0.0, REASONER_ECCENTRICITY_MAX)
+    assert lo <= DEFAULT_CHIEF["e"] <= hi
+
+
+def test_real_iss_tle_and_state_starts_are_not_warned():
+    # the README's own TLE chief (mean e 1.44e-3), and the default scenario's start given
+    # as an RTN state from the linear map (x0 resolves 9 cm off domain b, 1.2 nav sigma)
+    assert out_of_distribution(load_scenario(EXAMPLES / "tle_case.json")) == []
+    sc = default_scenario()
+    y = rtn_map(chief_elements(sc.chief), np.array([0.0]))[0] @ np.asarray(sc.x0_roe_m)
+    data = {"schema": "intentguide.scenario/1", "chief": {"form": "mean", **DEFAULT_CHIEF},
+            "deputy": {"form": "rtn", "r_m": y[:3].tolist(), "v_mps": y[3:].tolist()},
+            "r_koz_m": 30.0, "beta": 1.0, "mission": "circumnavigation"}
+    rtn = resolve_scenario(data)
+    assert float(np.min(distances(np.asarray(rtn.x0_roe_m)))) > 0.05  # off the box
+    assert 0.5 < scenario_features(rtn)["x0_offset"] < 3.0
+    assert out_of_distribution(rtn) == []
+    # a start 1 m off in da is 50 navigation sigmas: still named
+    far = rtn.model_copy(update={"x0_roe_m": [1.0, *rtn.x0_roe_m[1:]]})
+    assert [o.feature for o in out_of_distribution(far, ("reasoner",))] == ["x0_offset"]
