@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from intentguide.cli import app
 from intentguide.astro.stm import rtn_map
+from intentguide.cli import app
 from intentguide.learning.distribution import (
     REASONER_ECCENTRICITY_MAX,
     TRAINING_DISTRIBUTIONS,
