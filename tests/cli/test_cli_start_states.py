@@ -109,40 +109,47 @@ def test_solve_refuses_unsafe_start(cli, write_json, scenario_dict, out_dir,
     assert np.isfinite(float(line.split("within ")[1].split(" m")[0]))
 
 
-def _stderr_of_real_runs(tmp_path, docs):
-    """stderr and exit code of `intentguide describe --scenario F` for each scenario dict,
-    each in a fresh interpreter with Python's default warning filters (the CLI runner
-    inside pytest would record the warnings instead of printing them)."""
+
+def _one_line_cases():
+    base = json.loads((Path(__file__).resolve().parents[2] / "examples"
+                       / "tle_case.json").read_text())
+    return [({**base, "epoch_utc": "2300-01-01T00:00:00Z"}, "scenario.epoch_utc"),
+            ({**base, "epoch_utc": "1900-01-01T00:00:00Z"}, "scenario.epoch_utc"),
+            ({**base, "chief": {"form": "eci", "r_m": [6778137.0, 0, 0],
+                                "v_mps": [0, 12000.0, 0]}}, "scenario.chief.v_mps"),
+            ({**base, "deputy": {"form": "rtn", "r_m": [0, 100, 0],
+                                 "v_mps": [0, 8000.0, 0]}}, "scenario.deputy.v_mps")]
+
+
+def test_far_epochs_and_hyperbolic_states_warn_nothing(cli, write_json):
+    """A TLE far from ERFA's leap-second table and hyperbolic chief/deputy states: one
+    error line naming the field, exit 2, and no Python warning on the way (ERFA's
+    "dubious year", numpy's overflow), which would print lines of its own."""
+    import warnings
+
+    for k, (doc, field) in enumerate(_one_line_cases()):
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            res = cli("describe", "--scenario", write_json(f"s{k}.json", doc))
+        assert res.exit_code == 2 and [str(w.message) for w in seen] == [], field
+        assert res.stderr.count("\n") == 1 and res.stderr.startswith(f"error: {field}: ")
+        if field == "scenario.epoch_utc":
+            assert "UTC - TAI is known only from 1960" in res.stderr
+
+
+@pytest.mark.slow
+def test_far_epochs_and_hyperbolic_states_are_one_line(tmp_path):
+    """The same through the console script in fresh interpreters, Python's default warning
+    filters in force (the CLI runner inside pytest records warnings instead)."""
     import os
     import subprocess
     import sys
 
-    out = []
-    for k, d in enumerate(docs):
+    for k, (doc, field) in enumerate(_one_line_cases()):
         f = tmp_path / f"s{k}.json"
-        f.write_text(json.dumps(d))
+        f.write_text(json.dumps(doc))
         res = subprocess.run([sys.executable, "-c", "from intentguide.cli import main; main()",
                               "describe", "--scenario", str(f)], capture_output=True,
                              text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": ""})
-        out.append((res.returncode, res.stderr))
-    return out
-
-
-def test_far_epochs_and_hyperbolic_states_are_one_line(tmp_path):
-    """A TLE far from ERFA's leap-second table and hyperbolic chief/deputy states: exactly
-    one line on stderr (no ERFA or numpy warning lines), exit 2."""
-    base = json.loads((Path(__file__).resolve().parents[2] / "examples"
-                       / "tle_case.json").read_text())
-    far = {**base, "epoch_utc": "2300-01-01T00:00:00Z"}
-    early = {**base, "epoch_utc": "1900-01-01T00:00:00Z"}
-    hyp_chief = {**base, "chief": {"form": "eci", "r_m": [6778137.0, 0, 0],
-                                   "v_mps": [0, 12000.0, 0]}}
-    hyp_deputy = {**base, "deputy": {"form": "rtn", "r_m": [0, 100, 0],
-                                     "v_mps": [0, 8000.0, 0]}}
-    fields = ["scenario.epoch_utc", "scenario.epoch_utc", "scenario.chief.v_mps",
-              "scenario.deputy.v_mps"]
-    got = _stderr_of_real_runs(tmp_path, [far, early, hyp_chief, hyp_deputy])
-    for (rc, err), field in zip(got, fields, strict=True):
-        assert rc == 2, err
-        assert err.count("\n") == 1 and err.startswith(f"error: {field}: "), err
-    assert "UTC - TAI is known only from 1960" in got[0][1]
+        assert res.returncode == 2, res.stderr
+        assert res.stderr.count("\n") == 1 and res.stderr.startswith(f"error: {field}: ")

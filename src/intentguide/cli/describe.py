@@ -29,8 +29,11 @@ def _print(rec: dict[str, Any], clearance: dict[str, Any]) -> None:
         dom.add_row(d["name"], _bounds(d["dlambda_m"]),
                     (f"|v| in {_bounds(d['dey_diy_m'][0])}" if d["safe"]
                      else _bounds(d["dey_diy_m"][0])),
-                    "yes" if d["safe"] else "no", f"{d['x0_distance_m']:.3g}{mark}")
+                    ("no" if not d["safe"] else "partly" if d["keep_out"] else "yes"),
+                    f"{d['x0_distance_m']:.3g}{mark}")
     console.print(dom)
+    for line in rec["keep_out"]:
+        console.print(line, markup=False)
     where = (f"domain {x0['domain']!r}" if x0["domain"] is not None else
              f"no domain (nearest {x0['nearest']!r})")
     console.print(f"x0 {x0['roe_m']} m: {where} at {x0['distance_m']:.3g} m "
@@ -63,12 +66,13 @@ def describe_cmd(
                                           "the start domain (default: X0_TOL_M = 10 m)"),
     as_json: bool = typer.Option(False, "--json", help="print the description as JSON"),
 ) -> None:
-    """The domains a-e with their bounds, x0's domain and distance, x0's one-orbit
-    keep-out clearance, and the admissible sequences with their t_f ranges."""
+    """The domains a-e with their bounds (and the part of each whose free drift enters the
+    keep-out zone), x0's domain and distance, x0's one-orbit keep-out clearance, and the
+    admissible sequences with their t_f ranges."""
     import numpy as np
 
     from ..errors import InputError
-    from ..safety.start import koz_of, start_clearance
+    from ..safety.start import koz_of, scenario_domain_overlaps, start_clearance
     from ..scenario.context import chief_elements
     from ..scenario.describe import describe_scenario
     from ..scenario.domains import X0_TOL_M, X0_TOL_MAX_M
@@ -84,6 +88,11 @@ def describe_cmd(
     clearance = {"ratio": c.ratio, "range_m": c.range_m, "t_s": c.t_s, "clear": c.clear,
                  "koz": koz_of(sc).to_dict()}
     rec["x0"]["clearance"] = clearance
+    overlaps = scenario_domain_overlaps(sc)
+    for d in rec["domains"]:
+        part = overlaps[d["name"]]
+        d["keep_out"] = None if part is None else part.to_dict()
+    rec["keep_out"] = [o.describe() for o in overlaps.values() if o is not None]
     if as_json:
         print(json.dumps(rec, indent=1))
         return

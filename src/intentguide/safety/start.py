@@ -4,17 +4,27 @@ r_koz_m or the ellipsoid koz_semi_axes_rtn_m) cannot be planned from (issue 12: 
 and `solve` refuse it; the passive-safety constraints hold only after the first burn).
 
 The drift is the linear J2 model of the SCP: x(t) = Phi(t, 0) x0 (Koenig et al. 2017),
-RTN position p(t) = Psi_pos(t) x(t) (D'Amico 2010), sampled densely over one orbit."""
+RTN position p(t) = Psi_pos(t) x(t) (D'Amico 2010), sampled densely over one orbit.
+
+The same test on the domain boxes (`domain_overlaps`) says which part of a domain of Table 1
+lies in the keep-out zone: for parallel E/I vectors (dey = diy = v, dex = dix = 0) the
+relative orbit's radial-normal section is a circle of radius |v|, and the along-track
+offset dlambda - 2 v cos u passes through 0 whenever |dlambda| <= 2 |v| (D'Amico &
+Montenbruck 2006), so a domain-a state comes within |v| of the chief every orbit: the part
+|v| < r_koz of domain a (a quarter of it from r_koz = 40 m on, the domains scaled by
+r_koz / 40 m above that) drifts into the sphere, and a waypoint there is infeasible."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from ..astro.elements import KeplerElements
-from ..astro.stm import free_drift_rtn
+from ..astro.stm import free_drift_rtn, rtn_map, stm_j2
 from ..errors import InputError
+from ..scenario.domains import DOMAIN_TOL_M, boxes, domain_of, domain_param_to_roe, domain_scale
 from ..schemas import Scenario
 from .koz import KeepOutZone
 
@@ -23,6 +33,12 @@ START_DRIFT_ORBITS = 1.0
 START_SAMPLES_PER_ORBIT = 2000
 """Drift samples per orbit: at 1 m ROE amplitude per 1e-3 orbit the sampled minimum of a
 >= 20 m zone is within 1e-4 of the true one (the range varies on the orbit scale)."""
+OVERLAP_GRID = (11, 101)
+"""(dlambda, |v|) grid points per domain box and E/I sign of `domain_overlaps`: |v| steps of
+1 % of its range, the crossing of the zone interpolated between them."""
+OVERLAP_SAMPLES_PER_ORBIT = 360
+"""Drift samples per orbit of `domain_overlaps` (the sampled minimum range of a domain-a
+state is within 1e-4 of |v|)."""
 
 
 def koz_of(scenario: Scenario) -> KeepOutZone:
@@ -76,3 +92,106 @@ def check_start_clear(scenario: Scenario, chief: KeplerElements) -> StartClearan
                          f"{c.ratio:.3g} < 1 within {START_DRIFT_ORBITS:g} chief orbit); "
                          f"give a start state whose free drift clears it")
     return c
+
+
+@dataclass(frozen=True)
+class DomainOverlap:
+    """The part of one domain box whose free drift over one orbit enters the keep-out zone:
+    `fraction` of the box's (dlambda, v) area, every such state with dlambda in
+    `dlambda_m` and |v| in `v_m` (v itself for the V-bar axis domains c, e) [m]."""
+
+    domain: str
+    fraction: float
+    dlambda_m: tuple[float, float]
+    v_m: tuple[float, float]
+
+    def part(self) -> str:
+        """'|v| 75 to 100 m, dlambda -12.5 to 12.5 m: 25 % of the box'."""
+        v = "v" if self.domain in ("c", "e") else "|v|"
+        share = f"{100 * self.fraction:.0f} %" if self.fraction >= 0.01 else "under 1 %"
+        return (f"{v} {self.v_m[0]:.4g} to {self.v_m[1]:.4g} m, dlambda "
+                f"{self.dlambda_m[0]:.4g} to {self.dlambda_m[1]:.4g} m: {share} of the box")
+
+    def describe(self) -> str:
+        return (f"domain {self.domain}: its part {self.part()} drifts into the keep-out "
+                "zone within one orbit: no passively safe waypoint there")
+
+    def to_dict(self) -> dict[str, object]:
+        return {"fraction": self.fraction, "dlambda_m": list(self.dlambda_m),
+                "v_m": list(self.v_m)}
+
+
+def _upper_crossing(v: np.ndarray, ratio: np.ndarray, enters: np.ndarray) -> float:
+    """The largest v at which a row of ratio(v) leaves the zone (ratio crosses 1 upward),
+    interpolated between the grid points around it (rows with an entering point)."""
+    best = -np.inf
+    for row, hit in zip(ratio, enters, strict=True):
+        if not hit.any():
+            continue
+        k = int(np.flatnonzero(hit)[-1])
+        if k + 1 == v.size:
+            return float(v[-1])
+        r0, r1 = row[k], row[k + 1]
+        best = max(best, float(v[k] + (1.0 - r0) / (r1 - r0) * (v[k + 1] - v[k])))
+    return best
+
+
+@lru_cache(maxsize=32)
+def domain_overlaps(chief: KeplerElements, koz: KeepOutZone, scale: float
+                    ) -> dict[str, DomainOverlap | None]:
+    """Per domain of Table 1 at `scale`, the part of its box whose free drift over one chief
+    orbit (linear J2 model) enters `koz`, or None when the whole box clears it (module
+    docstring), on an OVERLAP_GRID grid of each E/I sign; do not mutate."""
+    n_lam, n_v = OVERLAP_GRID
+    t = np.linspace(0.0, chief.period_s, OVERLAP_SAMPLES_PER_ORBIT + 1)
+    m = np.einsum("tij,tjk->tik", rtn_map(chief, t)[:, :3], stm_j2(chief, 0.0, t))
+    p = np.stack(np.meshgrid(np.linspace(0.0, 1.0, n_lam), np.linspace(0.0, 1.0, n_v),
+                             indexing="ij"), axis=-1)                     # (n_lam, n_v, 2)
+    mw = [m[:, i, :].T * np.sqrt(koz.weights()[i]) for i in range(3)]   # 3 x (6, T)
+    out: dict[str, DomainOverlap | None] = {}
+    for name, box in boxes(scale).items():
+        lam = box.dlambda_m[0] + p[:, 0, 0] * (box.dlambda_m[1] - box.dlambda_m[0])
+        v = box.ei_m[0] + p[0, :, 1] * (box.ei_m[1] - box.ei_m[0])
+        hits = []
+        for sign in ((1, -1) if box.safe else (1,)):
+            x = domain_param_to_roe(name, p, sign, scale).reshape(-1, 6)
+            d2 = sum((x @ mi) ** 2 for mi in mw)                           # (n_lam n_v, T)
+            ratio = np.sqrt(d2.min(axis=-1)).reshape(n_lam, n_v)
+            hits.append((ratio, ratio < 1.0))
+        enters = np.concatenate([h for _, h in hits])
+        if not enters.any():
+            out[name] = None
+            continue
+        rows, cols = np.nonzero(np.logical_or.reduce([h for _, h in hits]))
+        v_hi = max(_upper_crossing(v, r, h) for r, h in hits)
+        out[name] = DomainOverlap(name, float(enters.mean()),
+                                  (float(lam[rows.min()]), float(lam[rows.max()])),
+                                  (float(v[cols.min()]), v_hi))
+    return out
+
+
+def scenario_domain_overlaps(scenario: Scenario) -> dict[str, DomainOverlap | None]:
+    """`domain_overlaps` of the scenario's chief, keep-out zone and domain scale."""
+    from ..scenario.context import chief_elements
+
+    return domain_overlaps(chief_elements(scenario.chief), koz_of(scenario),
+                           domain_scale(scenario.r_koz_m))
+
+
+def waypoint_overlap_note(chief: KeplerElements, koz: KeepOutZone, r_koz_m: float,
+                          wp_roe_m: np.ndarray) -> str:
+    """Why a waypoint whose own free drift enters the zone cannot be made safe, when it lies
+    in the part of its domain that drifts into the zone (`domain_overlaps`): that part,
+    named; "" otherwise (a waypoint off every domain, or in a part that clears)."""
+    scale = domain_scale(r_koz_m)
+    name, _, _ = domain_of(np.asarray(wp_roe_m, float), DOMAIN_TOL_M, scale)
+    part = domain_overlaps(chief, koz, scale).get(name) if name is not None else None
+    if part is None:
+        return ""
+    x = np.asarray(wp_roe_m, float)
+    v = 0.5 * (x[3] + x[5])
+    v = v if name in ("c", "e") else abs(v)
+    if not part.v_m[0] <= v <= part.v_m[1]:
+        return ""
+    return (f" (the waypoint lies in the part of domain {name} whose free drift enters the "
+            f"keep-out zone: {part.part()})")

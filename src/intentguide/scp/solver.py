@@ -68,6 +68,7 @@ from ..safety.passive import (
     dense_values,
     interpolated_peak,
 )
+from ..safety.start import waypoint_overlap_note
 from .problem import ConicSolution, ConvexSubproblem, WaypointRegion
 
 WAYPOINT_REGIONS = ("learned", "all", "none")
@@ -373,14 +374,17 @@ class SCPSolver:
         u0 = np.zeros((p.N, 3))
         x = np.zeros((J, 6))
         nodes: dict[int, str] = {}
+        wp_of: dict[int, int] = {}  # node -> the waypoint whose state pins it
         for k, jk in enumerate(p.wp_nodes):
             if self.active[k] is not None:
                 continue
             x[jk - 1] = np.linalg.solve(self.phi[jk - 1], p.wp_states_m[k])
             nodes[jk - 1] = f"post-impulse state pinned by waypoint {k + 1}"
+            wp_of[jk - 1] = k
         if self.active[-1] is None:
             x[p.N] = p.wp_states_m[-1]
             nodes[p.N] = f"waypoint {len(p.wp_nodes)} (final)"
+            wp_of[p.N] = len(p.wp_nodes) - 1
         missed: dict[int, str] = {}
         xm = np.zeros((J, 6))
         if self.cfg.missed_burn_safe:
@@ -403,8 +407,10 @@ class SCPSolver:
             if f_min < 1.0:
                 bound = (f"< r_koz = {p.r_koz_m:g} m" if g.koz.is_sphere else
                          f"< 1 ({g.koz.describe()})")
+                note = (waypoint_overlap_note(p.chief, g.koz, p.r_koz_m,
+                                              p.wp_states_m[wp_of[j]]) if j in wp_of else "")
                 msgs.append(f"{what} (node {j}) drifts to {g.describe_distance(f_min)} "
-                            f"{bound}{within}")
+                            f"{bound}{within}{note}")
             elif c_max > self.cfg.violation_tol:
                 msgs.append(f"{what} (node {j}) drifts to {g.describe_distance(f_min)},"
                             f" inside the keep-out zone + 3 sigma{within} even at the "

@@ -138,11 +138,17 @@ def stage_names() -> dict[str, list[str]]:
     return {"reasoners": sorted(REASONERS), "waypointers": sorted(WAYPOINTERS)}
 
 
+def _keep_out(part: Any) -> dict[str, Any] | None:
+    """A domain's part inside the keep-out zone (`safety.start.DomainOverlap`) as JSON."""
+    return None if part is None else {**part.to_dict(), "text": part.describe()}
+
+
 def describe(body: dict[str, Any]) -> dict[str, Any]:
     """What an operator may choose for a scenario: the domains (Table 1 boxes), x0's domain
     and distance, the behaviours, the admissible sequences of the scenario's mission from
     x0's domain with their duration windows and t_f ranges (Table 3, phase windows), the
     stages and the export formats."""
+    from ..safety.start import scenario_domain_overlaps
     from ..scenario.context import ScenarioContext
     from ..scenario.domains import X0_TOL_M, boxes, distances, domain_of, domain_scale
     from ..schemas import dump
@@ -153,6 +159,7 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
     sc = scenario_of(body) if "scenario" in body else scenario_of({"scenario": "default"})
     scale = domain_scale(sc.r_koz_m)
     name, nearest, dist = domain_of(sc.x0_roe_m, X0_TOL_M, scale)
+    overlaps = scenario_domain_overlaps(sc)  # the part of each box inside the zone
     ctx = ScenarioContext.of(sc)
     seqs = []
     if name is not None:
@@ -170,7 +177,8 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
                                        map(float, distances(sc.x0_roe_m, scale)),
                                        strict=True))},
         "domains": [{"name": b.name, "dlambda_m": list(b.dlambda_m), "ei_m": list(b.ei_m),
-                     "safe": b.safe} for b in boxes(scale).values()],
+                     "safe": b.safe, "keep_out": _keep_out(overlaps[b.name])}
+                    for b in boxes(scale).values()],
         "domain_scale": scale,
         "behaviors": [{"name": k, "id": v} for k, v in BEHAVIOR_IDS.items()],
         "missions": list(MISSIONS), "metrics": list(METRICS),
