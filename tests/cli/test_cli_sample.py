@@ -82,7 +82,9 @@ def test_metrics_recomputed_equal_stored(cli, out_dir):
     stored = json.loads(out.read_text())["metrics"]
     res = cli("metrics", out, "--json")
     assert res.exit_code == 0, res.stderr
-    assert json.loads(res.stdout) == pytest.approx(stored, rel=1e-12, abs=1e-12)
+    got = json.loads(res.stdout)
+    assert (got.pop("burns"), got.pop("min_impulse_mps")) == (0, 1e-4)  # free drift
+    assert got == pytest.approx(stored, rel=1e-12, abs=1e-12)
     res = cli("metrics", out)
     assert res.exit_code == 0 and "safety_margin_m" in res.stdout
 

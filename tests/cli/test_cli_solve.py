@@ -52,7 +52,11 @@ def test_solve_writes_trajectory(cli, cases, out_dir, i, plan):
     assert sorted(p.name for p in out_dir.iterdir()) == ["t.json", "t.png"]
     # metrics recomputed from the file alone equal the stored ones
     res = cli("metrics", out, "--json")
-    assert json.loads(res.stdout) == pytest.approx(traj["metrics"], rel=1e-12, abs=1e-12)
+    got = json.loads(res.stdout)
+    # the burn count is the burn plan's (trajectory.json's burn_plan record)
+    assert got.pop("burns") == traj["burn_plan"]["n_burns"]
+    assert got.pop("min_impulse_mps") == traj["burn_plan"]["min_impulse_mps"]
+    assert got == pytest.approx(traj["metrics"], rel=1e-12, abs=1e-12)
 
 
 def test_solve_not_converged_still_writes(cli, cases, out_dir, monkeypatch):

@@ -12,3 +12,13 @@ two-body + J2 model. Inputs below it are refused (schemas.Chief, scenario/inputs
 DT_S = 900.0  # node spacing dt of every scenario [s] (Table 4)
 N_MAX = 100  # longest transfer [steps of dt] (Table 4: N_max)
 N_DRIFT = 50  # passive-safety drift samples per chief period (safety.passive, Table 4)
+
+# Burns (the Gates execution model, safety.covariance; the burn plan, scp.burns).
+MIN_IMPULSE_MPS = 1e-4
+"""Minimum impulse [m/s]: a third of the 0.3 mm/s fixed Gates execution error of any burn.
+The execution-error ramp of the separation model uses it (safety.covariance), and it is
+the default of the operator's minimum impulse (scp.burns): a smaller impulse is solver
+round-off, not executed."""
+MIN_IMPULSE_MAX_MPS = 1e-3
+"""Largest minimum impulse [m/s] an operator may set: above the fixed execution error of any
+burn, so that the setting removes round-off and impulse-bit residue, not manoeuvres."""

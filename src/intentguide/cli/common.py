@@ -16,6 +16,7 @@ import typer
 from rich.console import Console
 from typer._click import exceptions as click_exc  # typer vendors its own click
 
+from ..astro.constants import MIN_IMPULSE_MAX_MPS, MIN_IMPULSE_MPS
 from ..errors import InputError
 
 # rich_markup_mode=None: plain help text, so that units and examples in square brackets
@@ -84,6 +85,7 @@ FLAGS: dict[str, str] = {
     "samples_per_step": "--samples-per-step", "search": "--search", "mass_kg": "--mass-kg",
     "isp_s": "--isp-s", "drift_orbits": "--drift-orbits", "mc": "--mc",
     "safety_model": "--safety-model", "waypoint_regions": "--waypoint-regions",
+    "min_impulse_mps": "--min-impulse-mps",
 }
 _FIELD = re.compile(r"^([a-z_0-9]+)(\[.*)?$")
 _QUOTED = re.compile(r"`([a-z_0-9]+)`")
@@ -271,6 +273,12 @@ DRIFT_ORBITS_OPTION: Any = typer.Option(
 SAFETY_MODEL_OPTION: Any = typer.Option("separation", "--safety-model", help=SAFETY_MODEL_HELP)
 REGIONS_OPTION: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP)
 MISSED_OPTION: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
+MIN_IMPULSE_OPTION: Any = typer.Option(
+    None, "--min-impulse-mps", help="minimum impulse [m/s], in [0, "
+    f"{MIN_IMPULSE_MAX_MPS:g}]: smaller impulses are solver noise, removed from the burn "
+    "plan that is exported and counted (the kept burns retargeted to the waypoints, the "
+    f"trajectory re-verified; default {MIN_IMPULSE_MPS:g}, for export the trajectory's "
+    "recorded one)")
 
 
 

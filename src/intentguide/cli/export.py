@@ -1,8 +1,11 @@
 """Verb `export`: a trajectory JSON as a standard file (docs/FORMATS.md): CCSDS OEM 3.0
-(`oem`, KVN; `oem-xml`), CSV of the relative RTN states and burns (`csv`), or the
-maneuver plan as a CCSDS OPM 3.0 (`opm`). A trajectory that is not a valid plan (not
-converged, or failed verification: `export.validity`) is refused with exit 3 unless
---allow-unverified, and then each file says so in its first comment lines."""
+(`oem`, KVN; `oem-xml`), CSV of the relative RTN states and burns (`csv`), the burn table
+alone (`burns-csv`), or the maneuver plan as a CCSDS OPM 3.0 (`opm`). Every format flies
+the trajectory's burn plan (`scp.burns`: impulses below --min-impulse-mps removed, the
+states re-propagated and re-verified). A trajectory that is not a valid plan (not
+converged, failed verification, or a burn plan that fails re-verification:
+`export.validity`) is refused with exit 3 unless --allow-unverified, and then each file
+says so in its first comment lines."""
 
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ from ..errors import InputError
 from ..limits import MAX_SAMPLES_PER_STEP
 from .common import (
     EXIT_NOT_CONVERGED,
+    MIN_IMPULSE_OPTION,
     check_out_file,
     check_size,
     command,
@@ -22,7 +26,7 @@ from .common import (
     read_trajectory,
 )
 
-FORMATS = ("oem", "oem-xml", "csv", "opm")
+FORMATS = ("oem", "oem-xml", "csv", "burns-csv", "opm")
 
 
 def beside(out: Path, tag: str, default_suffix: str) -> Path:
@@ -37,7 +41,8 @@ def export_cmd(
                                       "propagate)"),
     fmt: str = typer.Option(..., "--format", help="oem (CCSDS OEM 3.0 KVN: deputy in --out, "
                             "chief in NAME.chief.oem) | oem-xml | csv (relative RTN "
-                            "states + NAME.burns.csv) | opm (maneuvers)"),
+                            "states + NAME.burns.csv) | burns-csv (the burn table: UTC, "
+                            "RTN delta-v, magnitude) | opm (maneuvers)"),
     out: Path = typer.Option(..., "--out", help="file to write"),
     samples_per_step: int = typer.Option(10, "--samples-per-step", help="oem: states per "
                                          "step between nodes (dense along the arcs), at "
@@ -46,6 +51,7 @@ def export_cmd(
                                   "MAN_DELTA_MASS"),
     isp_s: float = typer.Option(220.0, "--isp-s", help="opm: specific impulse, for "
                                 "MAN_DELTA_MASS"),
+    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
     allow_unverified: bool = typer.Option(False, "--allow-unverified", help="export a "
                                           "trajectory that did not converge or failed "
                                           "verification; the files then say so in a "
@@ -65,6 +71,7 @@ def export_cmd(
         relative_csv,
     )
     from ..schemas import write_bytes_atomic
+    from ..scp.burns import burn_plan, recorded_min_impulse
 
     if fmt not in FORMATS:
         raise InputError("--format", f"expected one of {', '.join(FORMATS)} (got {fmt!r})")
@@ -74,25 +81,30 @@ def export_cmd(
     check_size("--samples-per-step", samples_per_step, MAX_SAMPLES_PER_STEP,
                "states per step")
     traj = read_trajectory(trajectory)
+    plan = burn_plan(traj, recorded_min_impulse(traj) if min_impulse_mps is None
+                     else min_impulse_mps)
     try:
-        notes = export_notes(traj, allow_unverified)
+        notes = export_notes(traj, allow_unverified, plan)
     except ExportRefused as exc:  # read and understood, not a plan: exit 3, nothing written
         print(f"error: {exc.field}: {exc.reason}; nothing exported (pass --allow-unverified "
               "to export it anyway, marked in the file)", file=sys.stderr)
         raise typer.Exit(code=EXIT_NOT_CONVERGED) from None
     files: dict[Path, str] = {}
     if fmt == "csv":
-        files[out] = relative_csv(traj, notes)
-        files[beside(out, "burns", ".csv")] = burns_csv(traj, notes)
-    else:
-        eph = ephemeris_of(traj, samples_per_step)
+        files[out] = relative_csv(traj, notes, plan)
+        files[beside(out, "burns", ".csv")] = burns_csv(traj, notes, plan)
+    elif fmt == "burns-csv":
+        files[out] = burns_csv(traj, notes, plan)
+    else:  # the CCSDS headers also say what the burn plan removed
+        eph = ephemeris_of(traj, samples_per_step, plan)
+        comments = [*notes, plan.summary()]
         if fmt == "opm":
-            files[out] = opm_kvn(eph, mass_kg, isp_s, notes)
+            files[out] = opm_kvn(eph, mass_kg, isp_s, comments)
         else:  # one object per OEM: the deputy in --out, the chief beside it
             write = oem_xml if fmt == "oem-xml" else oem_kvn
-            files[out] = write(eph, "deputy", notes)
+            files[out] = write(eph, "deputy", comments)
             files[beside(out, "chief", ".oem" if fmt == "oem" else ".xml")] = write(
-                eph, "chief", notes)
+                eph, "chief", comments)
     written: list[Path] = []
     for path, text in files.items():  # every file built before the first is written
         try:
@@ -105,5 +117,6 @@ def export_cmd(
         written.append(path)
     for note in notes:
         print(note, file=sys.stderr)
+    console.print(plan.summary(), markup=False)
     for path in written:
         console.print(f"wrote {path}", markup=False)

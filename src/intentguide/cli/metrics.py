@@ -7,18 +7,28 @@ from pathlib import Path
 
 import typer
 
-from .common import command, console, read_trajectory
+from .common import MIN_IMPULSE_OPTION, command, console, read_trajectory
 
 
 @command("metrics")
 def metrics_cmd(
     trajectory: Path = typer.Argument(..., help="trajectory JSON file"),
     as_json: bool = typer.Option(False, "--json", help="print the metrics as JSON"),
+    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
 ) -> None:
-    """Metrics of a trajectory recomputed from its scenario, states and impulses alone."""
-    from ..metrics import metrics_from_trajectory
+    """Metrics of a trajectory recomputed from its scenario, states and impulses alone, and
+    its burn count: impulses of at least the minimum impulse (scp.burns)."""
+    import numpy as np
 
-    m = metrics_from_trajectory(read_trajectory(trajectory))
+    from ..metrics import metrics_from_trajectory
+    from ..scp.burns import burn_mask, check_min_impulse, recorded_min_impulse
+
+    traj = read_trajectory(trajectory)
+    mi = (recorded_min_impulse(traj) if min_impulse_mps is None
+          else check_min_impulse(min_impulse_mps, "--min-impulse-mps"))
+    m = metrics_from_trajectory(traj)
+    m["burns"] = int(burn_mask(np.asarray(traj.get("dv_rtn_mps") or [], float), mi).sum())
+    m["min_impulse_mps"] = mi
     if as_json:
         print(json.dumps(m, indent=1))
         return

@@ -19,6 +19,7 @@ from ..vocab import BEHAVIOR_IDS
 from .common import (
     DRIFT_ORBITS_OPTION,
     EXIT_CODES_HELP,
+    MIN_IMPULSE_OPTION,
     MISSED_OPTION,
     REGIONS_OPTION,
     SAFETY_MODEL_OPTION,
@@ -219,6 +220,7 @@ def plan_cmd(
     mc: int = typer.Option(MC_DRAWS_PLAN, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none, at "
                            f"most {MAX_MC})"),
+    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
 ) -> None:
     """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,
     trajectory.json, candidates.json, safety.json, safety.png, trajectory.png and run.json
@@ -238,6 +240,7 @@ def plan_cmd(
     from ..pipeline.record import run_record
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
+    from ..scp.burns import check_min_impulse, with_burn_plan
     from ..scp.certify import solution_safety, write_safety
     from ..scp.solver import operator_settings
 
@@ -249,6 +252,8 @@ def plan_cmd(
     check_size("--search", search, MAX_SEARCH, "proposals")
     check_workers(workers)
     check_size("--mc", mc, MAX_MC, "draws per burn", zero_ok=True)
+    if min_impulse_mps is not None:
+        check_min_impulse(min_impulse_mps, "--min-impulse-mps")
     reasoner = make_reasoner(reasoning, seed)
     wpt = make_waypointer(waypointer, seed)
     if behaviors is not None and plan is not None:
@@ -284,11 +289,14 @@ def plan_cmd(
         traj_png = figures.submit(trajectory_png, traj)  # the figure needs no verification
         if verify:
             result = replace(result, verification=verify_measured(result.trajectory))
-        safety = solution_safety(result.trajectory.solution, mc=mc, seed=seed)
+        safety = solution_safety(result.trajectory.solution, mc=mc, seed=seed,
+                                 min_impulse_mps=min_impulse_mps)
         safety_fig = figures.submit(safety_png, safety)
         if result.verification is not None:
             traj = {**traj, "verification": result.verification.to_dict()}
+        traj, burns = with_burn_plan(traj, min_impulse_mps)  # what is executed (scp.burns)
         rows = summary_rows(result)
+        rows.append(("burns", burns.summary().removeprefix("burns: ")))
         rows.append(("guarantee", str(safety["guarantee"])))
         page = None
         if html:

@@ -13,6 +13,7 @@ from .common import (
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
+    MIN_IMPULSE_OPTION,
     MISSED_OPTION,
     REGIONS_OPTION,
     SAFETY_MODEL_OPTION,
@@ -61,6 +62,7 @@ def solve_cmd(
     safety_model: str = SAFETY_MODEL_OPTION,
     waypoint_regions: str | None = REGIONS_OPTION,
     missed_burn_safe: bool = MISSED_OPTION,
+    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
 ) -> None:
     """Chance-constrained safe SCP through the waypoints; writes a trajectory JSON.
 
@@ -70,10 +72,13 @@ def solve_cmd(
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
     from ..scp.api import solve
+    from ..scp.burns import check_min_impulse, with_burn_plan
     from ..scp.solver import operator_settings
 
     check_out_file(out)
     check_out_file(plot, "--plot")
+    if min_impulse_mps is not None:
+        check_min_impulse(min_impulse_mps, "--min-impulse-mps")
     sc = with_drift_orbits(load_scenario(scenario), drift_orbits)
     wps = read_model(waypoints, Waypoints, "waypoints")
     pl = read_model(plan, Plan, "plan") if plan is not None else None
@@ -87,9 +92,10 @@ def solve_cmd(
     sol = measure(solve(sc, wps, pl, cfg))
     for line in warnings:
         print(line, file=sys.stderr)
-    traj = sol.to_json()  # the file's JSON, made here only
+    traj, burns = with_burn_plan(sol.to_json(), min_impulse_mps)  # the file's JSON, made here
     write_json_atomic(out, traj)
     _summary(sol)
+    console.print(burns.summary(), markup=False)
     if sol.status != "converged":
         console.print(f"status {sol.status}: {sol.diagnosis}", markup=False)
     if plot is not None:

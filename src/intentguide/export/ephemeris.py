@@ -4,8 +4,10 @@ The linear model plans mean ROE; absolute states are what the planned impulses d
 real (osculating) orbits, so they come from the two-body + J2 truth (astro/truth.py),
 started from the scenario's osculating ECI states when its input gave them
 (scenario/inputs.py `start_states`) and otherwise from the mean elements
-(truth.initial_eci), with each RTN impulse applied to the deputy at its node. Between
-nodes the states are sampled `samples_per_step` times per step. The deputy's ephemeris is
+(truth.initial_eci), with each burn of the trajectory's burn plan (`scp.burns`: the
+impulses of at least the minimum impulse, retargeted) applied to the deputy at its node in
+the chief's RTN frame. Between nodes the states are sampled `samples_per_step` times per
+step. The deputy's ephemeris is
 cut at every burn into arcs (a velocity jump must not be interpolated across: CCSDS
 502.0-B-3, OEM segments at discontinuities); an arc starts with the post-impulse state.
 """
@@ -24,10 +26,8 @@ from ..errors import InputError
 from ..scenario.inputs import start_states
 from ..schemas import Scenario, parse_model
 from ..scp.api import chief_elements
+from ..scp.burns import BurnPlan, burn_plan, recorded_min_impulse
 
-MIN_BURN_MPS = 1e-9
-"""Impulses below this norm are not burns (not applied, no arc break): at most 1e-9 m/s x
-3 x (a few 1e4 s) ~ 1e-4 m of drift over a plan."""
 DEFAULT_SAMPLES_PER_STEP = 10
 
 
@@ -53,6 +53,7 @@ class Ephemeris:
     burns: list[Burn]
     t_nodes_s: np.ndarray
     source: str           # how the truth was started (for the files' comments)
+    plan: BurnPlan        # the burn plan whose burns the deputy flies
 
 
 def _dense_grid(t_nodes: np.ndarray, samples_per_step: int) -> np.ndarray:
@@ -61,9 +62,10 @@ def _dense_grid(t_nodes: np.ndarray, samples_per_step: int) -> np.ndarray:
     return np.concatenate([inner, t_nodes[-1:]])
 
 
-def ephemeris_of(traj: dict[str, Any], samples_per_step: int = DEFAULT_SAMPLES_PER_STEP
-                 ) -> Ephemeris:
-    """The truth ephemeris of a trajectory JSON dict (module docstring)."""
+def ephemeris_of(traj: dict[str, Any], samples_per_step: int = DEFAULT_SAMPLES_PER_STEP,
+                 plan: BurnPlan | None = None) -> Ephemeris:
+    """The truth ephemeris of a trajectory JSON dict (module docstring), flying `plan`
+    (None: the burn plan at the trajectory's recorded minimum impulse)."""
     if samples_per_step < 1:
         raise InputError("samples_per_step", f"must be a positive integer (got "
                          f"{samples_per_step})")
@@ -75,8 +77,9 @@ def ephemeris_of(traj: dict[str, Any], samples_per_step: int = DEFAULT_SAMPLES_P
     if dv.shape[0] != t_nodes.size - 1 or not np.all(np.isfinite(dv)):
         raise InputError("trajectory.dv_rtn_mps", f"expected {t_nodes.size - 1} finite rows "
                          "of 3 (one per node but the last)")
-    burns = [Burn(j, float(t_nodes[j]), dv[j]) for j in range(dv.shape[0])
-             if np.linalg.norm(dv[j]) >= MIN_BURN_MPS]
+    if plan is None:
+        plan = burn_plan(traj, recorded_min_impulse(traj))
+    burns = [Burn(int(j), float(t_nodes[j]), plan.dv_rtn_mps[j]) for j in plan.nodes]
     t = _dense_grid(t_nodes, samples_per_step)
     start = start_states(sc)
     res = propagate_relative(chief_elements(sc), np.asarray(sc.x0_roe_m, float), t,
@@ -93,4 +96,4 @@ def ephemeris_of(traj: dict[str, Any], samples_per_step: int = DEFAULT_SAMPLES_P
             seg[0, 3:] += rtn_basis(res.chief_eci[lo]).T @ post[t[lo]]
         arcs.append(Arc(t[lo:hi + 1], seg))
     epoch = Epoch.parse(sc.epoch_utc) if sc.epoch_utc is not None else None
-    return Ephemeris(sc, epoch, Arc(t, res.chief_eci), arcs, burns, t_nodes, source)
+    return Ephemeris(sc, epoch, Arc(t, res.chief_eci), arcs, burns, t_nodes, source, plan)

@@ -1,7 +1,9 @@
-"""CSV exports: the relative states at the nodes and the burn table, in the chief's RTN
-frame (R radial, T along-track, N orbit normal; not CCSDS LVLH). Columns carry units;
-`epoch_utc` (ISO 8601, Z) is present when the scenario has an epoch. `notes`
-(export.validity's warnings) come first, each a comment line starting with COMMENT_PREFIX."""
+"""CSV exports of a trajectory's burn plan (`scp.burns`: what is executed, the impulses
+below the minimum impulse removed and the states re-propagated): the relative states at
+the nodes and the burn table, in the chief's RTN frame (R radial, T along-track, N orbit
+normal; not CCSDS LVLH). Columns carry units; `epoch_utc` (ISO 8601, Z) is present when
+the scenario has an epoch. `notes` (export.validity's warnings, then the burn plan's
+summary) come first, each a comment line starting with COMMENT_PREFIX."""
 
 from __future__ import annotations
 
@@ -13,8 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..astro.epochs import Epoch
-from ..errors import InputError
-from .ephemeris import MIN_BURN_MPS
+from ..scp.burns import BurnPlan, burn_plan, recorded_min_impulse
 
 RELATIVE_COLUMNS = ("node", "t_s", "rtn_r_m", "rtn_t_m", "rtn_n_m", "rtn_vr_mps",
                     "rtn_vt_mps", "rtn_vn_mps")
@@ -37,19 +38,18 @@ def _write(header: list[str], rows: list[list[Any]], notes: Sequence[str]) -> st
     return buf.getvalue()
 
 
-def _array(traj: dict[str, Any], key: str, rows: int, cols: int) -> np.ndarray:
-    a = np.asarray(traj.get(key) or [], float)
-    if a.shape != (rows, cols) or not np.all(np.isfinite(a)):
-        raise InputError(f"trajectory.{key}", f"expected {rows} finite rows of {cols}")
-    return a
+def _plan(traj: dict[str, Any], plan: BurnPlan | None) -> BurnPlan:
+    """`plan`, or the burn plan at the trajectory's recorded minimum impulse."""
+    return plan if plan is not None else burn_plan(traj, recorded_min_impulse(traj))
 
 
-def relative_csv(traj: dict[str, Any], notes: Sequence[str] = ()) -> str:
-    """Planned relative states (the trajectory's rtn_m / rtn_mps: the linear model at the
-    nodes, pre-impulse)."""
-    t = np.asarray(traj.get("t_s") or [], float)
-    pos = _array(traj, "rtn_m", t.size, 3)
-    vel = _array(traj, "rtn_mps", t.size, 3)
+def relative_csv(traj: dict[str, Any], notes: Sequence[str] = (),
+                 plan: BurnPlan | None = None) -> str:
+    """Planned relative states of the burn plan at the nodes (the linear model,
+    pre-impulse; the trajectory's rtn_m / rtn_mps where nothing was removed)."""
+    plan = _plan(traj, plan)
+    t = plan.t_s
+    pos, vel = plan.rtn()
     ep = _epoch(traj)
     header = (["epoch_utc"] if ep else []) + list(RELATIVE_COLUMNS)
     stamps = ep.iso_list(t, zulu=True) if ep else []
@@ -58,17 +58,18 @@ def relative_csv(traj: dict[str, Any], notes: Sequence[str] = ()) -> str:
     return _write(header, rows, notes)
 
 
-def burns_csv(traj: dict[str, Any], notes: Sequence[str] = ()) -> str:
-    """One row per impulse of norm >= MIN_BURN_MPS: node, time, RTN delta-v, magnitude."""
-    t = np.asarray(traj.get("t_s") or [], float)
-    dv = _array(traj, "dv_rtn_mps", max(t.size - 1, 0), 3)
+def burns_csv(traj: dict[str, Any], notes: Sequence[str] = (),
+              plan: BurnPlan | None = None) -> str:
+    """The burn table a person could execute: one row per burn of the burn plan, its UTC
+    epoch (when the scenario has one), node, time since the start, RTN delta-v and
+    magnitude."""
+    plan = _plan(traj, plan)
     ep = _epoch(traj)
     header = (["epoch_utc"] if ep else []) + list(BURN_COLUMNS)
     rows = []
-    for j in range(dv.shape[0]):
-        mag = float(np.linalg.norm(dv[j]))
-        if mag < MIN_BURN_MPS:
-            continue
-        rows.append(([ep.iso(float(t[j]), zulu=True)] if ep else []) + [j, repr(float(t[j]))]
-                    + [repr(float(v)) for v in dv[j]] + [repr(mag)])
+    for j in plan.nodes:
+        dv = plan.dv_rtn_mps[j]
+        t_j = float(plan.t_s[j])
+        rows.append(([ep.iso(t_j, zulu=True)] if ep else []) + [int(j), repr(t_j)]
+                    + [repr(float(v)) for v in dv] + [repr(float(np.linalg.norm(dv)))])
     return _write(header, rows, notes)

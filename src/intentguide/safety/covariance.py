@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..astro.constants import MIN_IMPULSE_MPS
+
 NAV_SHAPE = np.array([0.1, 4.0, 2.0, 2.0, 2.0, 2.0]) * 1e-3  # s / beta [per m of range]
 EXE_MAG_PROP = 2e-3  # Gates magnitude proportional error [-]
 EXE_DIR_PROP = 3e-4  # Gates pointing proportional error [rad]
@@ -34,8 +36,8 @@ PROCESS_NOISE_M2 = 1e-6  # former per-sample process noise, times identity [m^2]
 PROCESS_NOISE_REF_S = 110.0  # the sample spacing it was added at (5505 s / 50) [s]
 PROCESS_NOISE_RATE_M2PS = PROCESS_NOISE_M2 / PROCESS_NOISE_REF_S  # Qc = rate * I [m^2/s]
 Q_SIGMA = 3.0  # q(Delta): 3-sigma, Delta = 1.35e-3 (one-sided normal)
-MIN_IMPULSE_MPS = 1e-4  # minimum impulse [m/s]: a third of the fixed Gates error; below it
-#                         the fixed execution term ramps to 0 (burn_only models)
+# MIN_IMPULSE_MPS (astro.constants): below it the fixed execution term ramps to 0
+# (burn_only models)
 
 
 def nav_std_coeffs(beta: float) -> np.ndarray:

@@ -15,11 +15,11 @@ the burn is missed (from x_j), over the horizon of H chief orbits,
   whole trajectory (a draw violates if any burn's drift after it does; the burns' errors
   are drawn independently), each with its Clopper-Pearson interval, beside the design
   risk (Delta = 1.35e-3 per drift sample, one-sided 3 sigma).
-A burn is an impulse above the minimum impulse (covariance.MIN_IMPULSE_MPS) in the
-separation model, above BURN_MIN_MPS in the paper's (whose fixed execution error applies to
-any impulse). What is guaranteed is `guarantee_sentence`; the missed-burn drifts are
-guaranteed too when the plan was solved with missed-burn rows (`missed_burn_safe`), else
-reported only.
+A burn is an impulse of at least the minimum impulse (`min_impulse_mps`, the operator's
+setting of `scp.burns`, default astro.constants.MIN_IMPULSE_MPS), in either safety model:
+the burns the report analyses are the burns that are executed and exported. What is
+guaranteed is `guarantee_sentence`; the missed-burn drifts are guaranteed too when the plan
+was solved with missed-burn rows (`missed_burn_safe`), else reported only.
 """
 
 from __future__ import annotations
@@ -46,7 +46,6 @@ from .passive import (
 )
 
 SAFETY_SCHEMA = "intentguide.safety/1"
-BURN_MIN_MPS = 1e-6            # an impulse below this is not a burn (conic accuracy ~1e-8)
 MC_SAMPLES_PER_ORBIT = 100     # Monte Carlo drift samples per orbit (2x the optimizer's)
 TRUTH_SAMPLES_PER_ORBIT = 240  # truth / linear comparison epochs per orbit of drift
 # Linear model vs truth along a free drift, per orbit of drift (docs/VALIDATION.md: the
@@ -114,7 +113,8 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                   seed: int = 0, truth: bool = True,
                   samples_per_orbit: int = SAMPLES_PER_ORBIT,
                   status: str = "converged", model: str = SAFETY_MODEL_DEFAULT,
-                  missed_burn_safe: bool = False) -> dict[str, Any]:
+                  missed_burn_safe: bool = False, min_impulse_mps: float = MIN_IMPULSE_MPS
+                  ) -> dict[str, Any]:
     """The report as a JSON-ready dict (module docstring); arcs for the figure under the
     private key "_arcs" (numpy arrays; dropped by `report_json`). `status` is the
     solver's: only a converged plan carries the guarantee; `model` the safety model it was
@@ -131,8 +131,8 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                              samples_per_orbit * DENSE_FACTOR, Q_SIGMA, model, missed=True)
         c_missed = cm.max(axis=1)
     dvn = np.linalg.norm(u, axis=1)
-    burn_min = BURN_MIN_MPS if model == "paper" else MIN_IMPULSE_MPS
-    burns = np.flatnonzero(dvn > burn_min)
+    burn_min = float(min_impulse_mps)
+    burns = np.flatnonzero((dvn > 0.0) & (dvn >= burn_min))
     gam = control_matrix(chief, t)
     post = x.copy()
     post[:-1] += np.einsum("jab,jb->ja", gam[:-1], u)

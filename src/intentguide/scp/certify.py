@@ -27,11 +27,15 @@ __all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety",
 
 
 def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int = 0,
-                      truth: bool = True, drift_orbits: float | None = None
-                      ) -> dict[str, Any]:
+                      truth: bool = True, drift_orbits: float | None = None,
+                      min_impulse_mps: float | None = None) -> dict[str, Any]:
     """Safety report of a trajectory dict (intentguide.trajectory/1), over the scenario's
-    horizon unless drift_orbits is given. Raises InputError (naming the field) on a
-    malformed trajectory; never on an unsafe one (that is the report's content)."""
+    horizon unless drift_orbits is given, its burns those of at least min_impulse_mps
+    (None: the trajectory's recorded setting, `scp.burns.recorded_min_impulse`). Raises
+    InputError (naming the field) on a malformed trajectory; never on an unsafe one (that
+    is the report's content)."""
+    from .burns import recorded_min_impulse
+
     t = parse_model(traj, Trajectory, "trajectory")
     sc = parse_model(t.scenario, Scenario, "trajectory.scenario")
     ts = np.asarray(t.t_s, float)
@@ -42,17 +46,25 @@ def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int
                          f"impulses, got {x.shape} and {u.shape}")
     if not np.allclose(ts, np.arange(ts.size) * sc.dt_s):
         raise InputError("trajectory.t_s", "expected nodes j*dt_s, j = 0..N")
+    wps = [(w["steps"], w["roe_m"])
+           for w in (traj.get("waypoints") or {}).get("waypoints") or []]
+    mi = recorded_min_impulse(traj) if min_impulse_mps is None else min_impulse_mps
     return _safety(sc, ts, x, u, str(t.status), mc, seed, truth, drift_orbits,
-                   *solved_with(traj))
+                   *solved_with(traj), wps=wps, min_impulse_mps=mi)
 
 
 def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
-                    truth: bool = True, drift_orbits: float | None = None
-                    ) -> dict[str, Any]:
+                    truth: bool = True, drift_orbits: float | None = None,
+                    min_impulse_mps: float | None = None) -> dict[str, Any]:
     """Safety report of an in-memory solution, over its scenario's horizon unless
-    drift_orbits is given (as `trajectory_safety`)."""
+    drift_orbits is given (as `trajectory_safety`; min_impulse_mps None: the default)."""
+    from .burns import MIN_IMPULSE_DEFAULT_MPS
+
+    wps = [(w.steps, w.roe_m) for w in sol.waypoints.waypoints]
+    mi = MIN_IMPULSE_DEFAULT_MPS if min_impulse_mps is None else min_impulse_mps
     return _safety(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, sol.status, mc, seed,
-                   truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe)
+                   truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe,
+                   wps=wps, min_impulse_mps=mi)
 
 
 def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
@@ -68,16 +80,33 @@ def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
 
 def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: str, mc: int,
             seed: int, truth: bool, drift_orbits: float | None, model: str,
-            missed: bool = False) -> dict[str, Any]:
+            missed: bool = False, *, wps: list[tuple[int, Any]],
+            min_impulse_mps: float) -> dict[str, Any]:
+    """The report of the arrays, with the burn plan's record (`scp.burns`) as `burn_plan`:
+    what is executed, re-propagated and re-verified."""
+    from .burns import plan_burns
+
     h = sc.drift_orbits if drift_orbits is None else float(drift_orbits)
     if not 0.0 < h <= DRIFT_ORBITS_MAX:
         raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] orbits "
                          f"(got {h!r})")
     if mc < 0:
         raise InputError("mc", f"must be >= 0 draws (got {mc})")
-    return safety_report(chief_elements(sc.chief), ts, x, u, koz_of(sc), sc.beta, h, mc=mc,
-                         seed=seed, truth=truth, status=status, model=model,
-                         missed_burn_safe=missed)
+    burns = plan_burns(sc, ts, x, u, wps, model, missed, min_impulse_mps)
+    report = safety_report(chief_elements(sc.chief), ts, x, u, koz_of(sc), sc.beta, h, mc=mc,
+                           seed=seed, truth=truth, status=status, model=model,
+                           missed_burn_safe=missed, min_impulse_mps=burns.min_impulse_mps)
+    report["burn_plan"] = burns.to_json(epoch_stamps(sc, ts))
+    return report
+
+
+def epoch_stamps(sc: Scenario, t_s: np.ndarray) -> list[str] | None:
+    """ISO 8601 UTC (Z) of each node when the scenario has an epoch, else None."""
+    if sc.epoch_utc is None:
+        return None
+    from ..astro.epochs import Epoch
+
+    return Epoch.parse(sc.epoch_utc).iso_list(np.asarray(t_s, float), zulu=True)
 
 
 def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True,

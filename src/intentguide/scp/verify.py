@@ -95,7 +95,10 @@ class VerifyReport:
                 + (f"  {c.detail}" if c.detail else "") for c in self.checks]
 
 
-def _arrays(traj: dict[str, Any]) -> tuple[Scenario, np.ndarray, np.ndarray, np.ndarray]:
+def trajectory_arrays(traj: dict[str, Any]
+                      ) -> tuple[Scenario, np.ndarray, np.ndarray, np.ndarray]:
+    """(scenario, t_s, pre-impulse qnsROE, impulses) of a trajectory JSON dict; InputError
+    naming the field on a malformed one."""
     t = parse_model(traj, Trajectory, "trajectory")
     sc = parse_model(t.scenario, Scenario, "trajectory.scenario")
     ts = np.asarray(t.t_s, float)
@@ -136,7 +139,7 @@ def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
                       truth: bool = True) -> VerifyReport:
     """The checks (module docstring) of a trajectory JSON dict: its arrays, its waypoints
     and its stored fuel metric (InputError naming the field on a malformed one)."""
-    sc, t_s, x, u = _arrays(traj)
+    sc, t_s, x, u = trajectory_arrays(traj)
     wps = [(w["steps"], w["roe_m"])
            for w in (traj.get("waypoints") or {}).get("waypoints") or []]
     stored = (traj.get("metrics") or {}).get("fuel_mps")
@@ -154,12 +157,23 @@ def verify_solution(sol: Solution, mc: int = 0, seed: int = 0, truth: bool = Tru
                    sol.result.missed_burn_safe)
 
 
+def verify_arrays(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
+                  wps: list[tuple[int, Any]], model: str, missed: bool = False,
+                  c_tol: float = FINE_C_TOL) -> VerifyReport:
+    """The model checks (dynamics, x0 and waypoint residuals, the chance constraint on the
+    fine drift grid with tolerance c_tol) of arrays that are not a solve's (a burn plan,
+    `scp.burns`): no stored fuel, no truth, no Monte Carlo."""
+    return _verify(sc, t_s, x, u, wps, None, "converged", 0, 0, False, model, missed, c_tol)
+
+
 def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
             wps: list[tuple[int, Any]], stored: float | None, status: str, mc: int,
-            seed: int, truth: bool, model: str, missed: bool = False) -> VerifyReport:
+            seed: int, truth: bool, model: str, missed: bool = False,
+            c_tol: float = FINE_C_TOL) -> VerifyReport:
     """The checks of the arrays (t_s (N+1,), pre-impulse qnsROE x (N+1, 6) [m], impulses
     u (N, 3) [m/s]), the waypoints (steps, roe_m) and the stored fuel metric, under the
-    safety model `model` the trajectory was solved with."""
+    safety model `model` the trajectory was solved with; c_tol: the fine grid's tolerance
+    on c (FINE_C_TOL for a solve)."""
     chief = chief_elements(sc.chief)
     koz = koz_of(sc)
     H = sc.drift_orbits
@@ -198,8 +212,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
     dist = (f"{koz.scale_m * d_min:.1f} m" if koz.is_sphere else
             f"keep-out distance ratio {d_min:.3f}")
     checks.append(Check(f"passive safety, {n_fine}-sample drift grid over {H:g} "
-                        f"orbit(s) (max c, {model} model)", cmax <= FINE_C_TOL, cmax,
-                        FINE_C_TOL,
+                        f"orbit(s) (max c, {model} model)", cmax <= c_tol, cmax, c_tol,
                         f"worst node {jw}, tau {iw * H * chief.period_s / (n_fine - 1):.0f}"
                         f" s; min deterministic {dist}; {koz.describe()}"))
     if missed:  # the plan was solved to be safe with any burn missed: that row as well
@@ -208,7 +221,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
         cm = float(c_m.max())
         checks.append(Check(f"passive safety with any burn missed, {n_fine}-sample drift "
                             f"grid over {H:g} orbit(s) (max c, {model} model)",
-                            cm <= FINE_C_TOL, cm, FINE_C_TOL,
+                            cm <= c_tol, cm, c_tol,
                             f"worst node {int(np.argmax(c_m.max(axis=1)))}"))
     # 3. nonlinear truth
     if truth:

@@ -67,8 +67,19 @@ def _choice(body: dict[str, Any], key: str, default: str, choices: Any) -> str:
     return v
 
 
-SOLVE_KEYS = ("safety_model", "waypoint_regions", "missed_burn_safe")
-"""The solver options of a plan or solve body (`scp.solver.operator_settings`)."""
+SOLVE_KEYS = ("safety_model", "waypoint_regions", "missed_burn_safe", "min_impulse_mps")
+"""The solver options of a plan or solve body (`scp.solver.operator_settings`) and the
+burn plan's minimum impulse (`scp.burns`)."""
+
+
+def min_impulse_of(body: dict[str, Any], default: float | None = None) -> float:
+    """The body's `min_impulse_mps` (`scp.burns.check_min_impulse`), else `default` (None:
+    the library's default)."""
+    from ..scp.burns import MIN_IMPULSE_DEFAULT_MPS, check_min_impulse
+
+    if body.get("min_impulse_mps") is None:
+        return MIN_IMPULSE_DEFAULT_MPS if default is None else default
+    return check_min_impulse(body["min_impulse_mps"], "min_impulse_mps")
 
 
 def _settings_of(body: dict[str, Any], regions: str) -> Any:
@@ -278,13 +289,15 @@ def safety_answer(report: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any
     return json_safe(report_json(report)), drift_fan(report)
 
 
-def solution_safety_of(sol: MeasuredSolution, mc: int, seed: int
+def solution_safety_of(sol: MeasuredSolution, mc: int, seed: int,
+                       min_impulse_mps: float | None = None
                        ) -> tuple[dict[str, Any], dict[str, Any]]:
     """`safety_answer` of a solve over its scenario's drift horizon
     (`scp.certify.solution_safety`, seeded Monte Carlo of mc draws)."""
     from ..scp.certify import solution_safety
 
-    return safety_answer(solution_safety(sol.solution, mc=mc, seed=seed))
+    return safety_answer(solution_safety(sol.solution, mc=mc, seed=seed,
+                                         min_impulse_mps=min_impulse_mps))
 
 
 def safety_of(traj: dict[str, Any], mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -333,6 +346,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     solved; non-convergence is the trajectory's status."""
     from ..pipeline import SCPStageSolver, run_pipeline
     from ..schemas import Waypoints, json_safe
+    from ..scp.burns import with_burn_plan
 
     t0 = time.perf_counter()
     body = _obj(body, "body")
@@ -355,14 +369,15 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     res = run_pipeline(sc, intent, reasoner, waypointer, SCPStageSolver(cfg), plan_override,
                        wps_override, verify=verify, search=search, workers=1)
     traj = with_verification(res.trajectory.to_json(), res.verification)  # made here only
+    traj = with_burn_plan(traj, min_impulse_of(body))[0]  # what is executed (scp.burns)
     t1 = time.perf_counter()
-    safety, fan = (solution_safety_of(res.trajectory, mc, seed) if want_safety
-                   else (None, None))
+    safety, fan = (solution_safety_of(res.trajectory, mc, seed, min_impulse_of(body))
+                   if want_safety else (None, None))
     overridden = plan_override is not None or wps_override is not None
     return {"plan": _dump(res.plan), "waypoints": _dump(res.waypoints), "trajectory": traj,
             "candidates": json_safe(_dump(res.decision.candidates_json())),
             "decision": json_safe(decision_of(res.decision)),
-            "verification": traj.get("verification"),
+            "verification": traj.get("verification"), "burns": traj["burn_plan"],
             "safety": safety, "views": {**views_of(traj), "drift_fan": fan},
             "stages": {"reasoner": "operator" if plan_override is not None else rname,
                        "waypointer": "operator" if wps_override is not None else wname,
@@ -382,6 +397,7 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
     from ..schemas import Plan, Waypoints
     from ..scp.api import solve as scp_solve
+    from ..scp.burns import with_burn_plan
 
     t0 = time.perf_counter()
     body = _obj(body, "body")
@@ -404,9 +420,11 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     sol = measure(scp_solve(sc, wps, pl, _settings_of(body, "none")))
     solve_s = time.perf_counter() - t0
     traj = with_verification(sol.to_json(), verify_measured(sol) if verify else None)
-    safety, fan = solution_safety_of(sol, mc, seed) if want_safety else (None, None)
+    traj = with_burn_plan(traj, min_impulse_of(body))[0]  # what is executed (scp.burns)
+    safety, fan = (solution_safety_of(sol, mc, seed, min_impulse_of(body)) if want_safety
+                   else (None, None))
     return {"trajectory": traj, "views": {**views_of(traj), "drift_fan": fan},
-            "verification": traj.get("verification"),
+            "verification": traj.get("verification"), "burns": traj["burn_plan"],
             "safety": safety, "mc": mc if want_safety else 0, "seed": seed,
             "warnings": warnings, "solve_s": solve_s, "wall_s": time.perf_counter() - t0}
 
@@ -475,27 +493,29 @@ def _export_json(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
 def _export_oem(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_kvn
 
-    return oem_kvn(ephemeris_of(traj, opts["samples_per_step"]), part, opts["notes"])
+    return oem_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
+                   [*opts["notes"], opts["plan"].summary()])
 
 
 def _export_oem_xml(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_xml
 
-    return oem_xml(ephemeris_of(traj, opts["samples_per_step"]), part, opts["notes"])
+    return oem_xml(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
+                   [*opts["notes"], opts["plan"].summary()])
 
 
 def _export_csv(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import burns_csv, relative_csv
 
-    notes = opts["notes"]
-    return relative_csv(traj, notes) if part == "states" else burns_csv(traj, notes)
+    write = relative_csv if part == "states" else burns_csv
+    return write(traj, opts["notes"], opts["plan"])
 
 
 def _export_opm(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, opm_kvn
 
-    return opm_kvn(ephemeris_of(traj, opts["samples_per_step"]), opts["mass_kg"],
-                   opts["isp_s"], opts["notes"])
+    return opm_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]),
+                   opts["mass_kg"], opts["isp_s"], [*opts["notes"], opts["plan"].summary()])
 
 
 Writer = Callable[[dict[str, Any], str, dict[str, Any]], str]
@@ -505,6 +525,7 @@ EXPORTERS: dict[str, Exporter] = {
     "oem": ("text/plain", ("deputy", "chief"), "oem", _export_oem),
     "oem-xml": ("application/xml", ("deputy", "chief"), "xml", _export_oem_xml),
     "csv": ("text/csv", ("states", "burns"), "csv", _export_csv),
+    "burns-csv": ("text/csv", ("burns",), "csv", _export_csv),
     "opm": ("text/plain", ("maneuvers",), "opm", _export_opm),
 }
 """Export formats: name -> (media type, parts (the first the default), suffix, writer),
@@ -531,10 +552,11 @@ def export(body: dict[str, Any], work_dir: str) -> tuple[bytes, str, str]:
     from ..export import export_notes
     from ..export.ephemeris import DEFAULT_SAMPLES_PER_STEP
     from ..export.opm import DEFAULT_ISP_S, DEFAULT_MASS_KG
+    from ..scp.burns import burn_plan, recorded_min_impulse
 
     body = _obj(body, "body")
     _known_keys(body, ("trajectory", "format", "part", "samples_per_step", "mass_kg",
-                       "isp_s", "allow_unverified"))
+                       "isp_s", "allow_unverified", "min_impulse_mps"))
     fmt = _choice(body, "format", "json", EXPORTERS)
     media, parts, suffix, write = EXPORTERS[fmt]
     part = body.get("part", parts[0])
@@ -548,7 +570,9 @@ def export(body: dict[str, Any], work_dir: str) -> tuple[bytes, str, str]:
         "isp_s": _positive(body, "isp_s", DEFAULT_ISP_S)}
     allow = _bool(body, "allow_unverified", False)
     traj = trajectory_of(body, Path(work_dir))
-    opts["notes"] = [] if fmt in AS_IS_FORMATS else export_notes(traj, allow)
+    if fmt not in AS_IS_FORMATS:  # the burn plan every other format flies (scp.burns)
+        opts["plan"] = burn_plan(traj, min_impulse_of(body, recorded_min_impulse(traj)))
+    opts["notes"] = [] if fmt in AS_IS_FORMATS else export_notes(traj, allow, opts["plan"])
     name = "trajectory" if part == parts[0] else f"trajectory.{part}"
     return write(traj, part, opts).encode(), media, f"{name}.{suffix}"
 

@@ -1,0 +1,262 @@
+"""The burn plan of a trajectory: the impulses a spacecraft executes, with those below the
+minimum impulse removed, and the trajectory they fly, re-propagated and re-verified.
+
+The SCP returns an impulse at every node; most are solver noise (the default plan: 45
+impulses, 27 of them between 1e-9 and 1e-4 m/s). One setting, the minimum impulse
+`min_impulse_mps` (default MIN_IMPULSE_DEFAULT_MPS = `safety.covariance.MIN_IMPULSE_MPS`,
+0.1 mm/s, a third of the fixed Gates execution error; operator settable within
+[0, MIN_IMPULSE_MAX_MPS]), decides what is a burn everywhere: the exports (OPM maneuvers,
+OEM segments, the CSV burn table), the safety report's burn count and the console's burn
+table. An impulse is a burn when its magnitude is positive and at least the minimum
+impulse.
+
+Cleaning (`burn_plan`):
+1. every impulse below the minimum impulse is set to zero;
+2. the kept burns are retargeted: the smallest correction (least squares, minimum norm) of
+   the kept burns that puts every waypoint back where the solve put it, in the linear J2
+   model (x_{j_k} = sum over earlier nodes of Phi(t_{j_k}, t_j) Gamma_j u_j plus the free
+   drift of x0: linear in the kept burns); when the kept burns cannot reach a waypoint (too
+   few of them before it), the removal stands and the waypoint error is reported;
+3. the states are re-propagated with the STM from x0 (x_{j+1} = Phi (x_j + Gamma u_j)), so
+   the burn plan is dynamically consistent, and re-verified (`verify.verify_arrays`: the
+   dynamics, x0 and waypoint residuals, and the chance constraint on the verification's
+   fine drift grid under the safety model the trajectory was solved with), the chance
+   constraint with the tolerance CLEAN_C_TOL: the solve leaves active rows at c = 0, and
+   moving a state by the millimetres of a removed impulse moves c by about that over the
+   zone's radius.
+When nothing is removed the burn plan is the solve itself (its own verification stands).
+The solver's trajectory.json stays as solved; the burn plan is derived from it whenever
+it is needed (export, safety report, API answers) and recorded where it is used: the
+exported files, `safety.json`'s `burn_plan` and the API's `burns`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..astro.constants import MIN_IMPULSE_MAX_MPS, MIN_IMPULSE_MPS
+from ..astro.elements import KeplerElements
+from ..astro.stm import control_matrix, rtn_map, stm_j2
+from ..errors import InputError
+from ..scenario.context import chief_elements
+from ..schemas import Scenario
+from .certify import solved_with
+from .verify import VerifyReport, trajectory_arrays, verify_arrays
+
+MIN_IMPULSE_DEFAULT_MPS = MIN_IMPULSE_MPS
+"""Default minimum impulse [m/s] (module docstring)."""
+CLEAN_C_TOL = 1e-4
+"""Tolerance on the chance constraint c (dimensionless: 1 is the zone's radius) of a burn
+plan that removed impulses: 1e-4 of the radius, 3 mm at 30 m (module docstring)."""
+RETARGET_TOL_M = 1e-6
+"""A waypoint is reached when the retargeted state is within this of it [m]."""
+
+
+def check_min_impulse(value: float, field: str = "min_impulse_mps") -> float:
+    """The minimum impulse as a float in [0, MIN_IMPULSE_MAX_MPS], else InputError."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
+            value) or not 0.0 <= value <= MIN_IMPULSE_MAX_MPS:
+        raise InputError(field, f"must be a number of m/s in [0, {MIN_IMPULSE_MAX_MPS:g}] "
+                         f"(got {value!r})")
+    return float(value)
+
+
+def burn_mask(u: np.ndarray, min_impulse_mps: float) -> np.ndarray:
+    """Which impulses (N, 3) are burns: magnitude > 0 and >= min_impulse_mps."""
+    mag = np.linalg.norm(np.asarray(u, float).reshape(-1, 3), axis=1)
+    return (mag > 0.0) & (mag >= min_impulse_mps)
+
+
+@dataclass
+class BurnPlan:
+    """What is executed (module docstring): impulses (N, 3) with zeros where no burn is
+    made, the re-propagated pre-impulse states (N + 1, 6) at the nodes t_s, what was
+    removed, whether the waypoints were kept, and the re-verification (None when nothing
+    was removed: the solve's own verification holds)."""
+
+    min_impulse_mps: float
+    t_s: np.ndarray
+    roe_m: np.ndarray
+    dv_rtn_mps: np.ndarray
+    removed: int
+    removed_mps: float
+    retargeted: bool
+    waypoint_error_m: float
+    verification: VerifyReport | None
+    chief: KeplerElements
+
+    @property
+    def nodes(self) -> np.ndarray:
+        return np.flatnonzero(burn_mask(self.dv_rtn_mps, self.min_impulse_mps))
+
+    @property
+    def changed(self) -> bool:
+        return self.removed > 0
+
+    @property
+    def passed(self) -> bool:
+        return self.verification is None or self.verification.passed
+
+    @property
+    def fuel_mps(self) -> float:
+        return float(np.sum(np.linalg.norm(self.dv_rtn_mps, axis=1)))
+
+    def rtn(self) -> tuple[np.ndarray, np.ndarray]:
+        """RTN positions and velocities (N + 1, 3) of the states (the linear map Psi)."""
+        y = np.einsum("jab,jb->ja", rtn_map(self.chief, self.t_s), self.roe_m)
+        return y[:, :3], y[:, 3:]
+
+    def problem(self) -> str | None:
+        """Why the burn plan is not a valid plan (a failed re-verification), or None."""
+        if self.passed:
+            return None
+        assert self.verification is not None
+        failed = [c.name for c in self.verification.checks if not c.passed]
+        return (f"with the {self.removed} impulses below the minimum impulse "
+                f"{self.min_impulse_mps:g} m/s removed the trajectory fails verification "
+                f"({'; '.join(failed)})")
+
+    def summary(self) -> str:
+        """One line for the terminal."""
+        n = int(self.nodes.size)
+        if not self.changed:
+            return (f"burns: {n} (minimum impulse {self.min_impulse_mps:g} m/s; no smaller "
+                    "impulse)")
+        kept = ("waypoints kept by retargeting the burns" if self.retargeted else
+                f"waypoints off by up to {self.waypoint_error_m:.3g} m")
+        ok = "re-verified" if self.passed else "FAILS re-verification"
+        return (f"burns: {n} (minimum impulse {self.min_impulse_mps:g} m/s: {self.removed} "
+                f"smaller impulses, {self.removed_mps:.3g} m/s in all, removed; {kept}; "
+                f"{ok})")
+
+    def rows(self, epoch_iso: list[str] | None = None) -> list[dict[str, Any]]:
+        """One record per burn: node, t_s, epoch_utc (when the scenario has an epoch:
+        `epoch_iso` holds one ISO text per node), RTN delta-v and magnitude."""
+        out = []
+        for j in self.nodes:
+            dv = self.dv_rtn_mps[j]
+            row: dict[str, Any] = {"node": int(j), "t_s": float(self.t_s[j])}
+            if epoch_iso is not None:
+                row["epoch_utc"] = epoch_iso[j]
+            row.update({"dv_rtn_mps": [float(v) for v in dv],
+                        "dv_mps": float(np.linalg.norm(dv))})
+            out.append(row)
+        return out
+
+    def to_json(self, epoch_iso: list[str] | None = None) -> dict[str, Any]:
+        return {"min_impulse_mps": self.min_impulse_mps, "n_burns": int(self.nodes.size),
+                "fuel_mps": self.fuel_mps, "removed": self.removed,
+                "removed_mps": self.removed_mps, "retargeted": self.retargeted,
+                "waypoint_error_m": self.waypoint_error_m, "passed": self.passed,
+                "verification": (None if self.verification is None
+                                 else self.verification.to_dict()),
+                "burns": self.rows(epoch_iso)}
+
+
+def _propagate(chief: KeplerElements, t_s: np.ndarray, x0: np.ndarray, u: np.ndarray
+               ) -> np.ndarray:
+    phi = stm_j2(chief, t_s[:-1], t_s[1:])
+    post = np.einsum("jab,jb->ja", control_matrix(chief, t_s[:-1]), u)
+    x = np.empty((t_s.size, 6))
+    x[0] = x0
+    for j in range(t_s.size - 1):
+        x[j + 1] = phi[j] @ (x[j] + post[j])
+    return x
+
+
+def _retarget(chief: KeplerElements, t_s: np.ndarray, x0: np.ndarray, u: np.ndarray,
+              keep: np.ndarray, wp_nodes: list[int], wp_states: np.ndarray,
+              min_impulse_mps: float) -> tuple[np.ndarray, bool]:
+    """u with the kept burns corrected (minimum norm) so that every waypoint is reached
+    (module docstring, step 2); (u, whether it reached them). A correction that would
+    take a kept burn below the minimum impulse is not made."""
+    kept = np.flatnonzero(keep)
+    if kept.size == 0 or not wp_nodes:
+        return u, False
+    gam = control_matrix(chief, t_s[kept])                              # (B, 6, 3)
+    rows, rhs = [], []
+    x = _propagate(chief, t_s, x0, u)
+    for jk, wk in zip(wp_nodes, wp_states, strict=True):
+        before = kept < jk
+        phi = stm_j2(chief, t_s[kept], np.full(kept.size, t_s[jk]))     # (B, 6, 6)
+        block = np.zeros((6, 3 * kept.size))
+        eff = np.einsum("bij,bjk->bik", phi, gam)                       # (B, 6, 3)
+        for b in np.flatnonzero(before):
+            block[:, 3 * b:3 * b + 3] = eff[b]
+        rows.append(block)
+        rhs.append(wk - x[jk])
+    a, r = np.vstack(rows), np.concatenate(rhs)
+    delta = np.linalg.lstsq(a, r, rcond=None)[0]
+    out = u.copy()
+    out[kept] += delta.reshape(-1, 3)
+    xr = _propagate(chief, t_s, x0, out)
+    err = max(float(np.max(np.abs(xr[jk] - wk))) for jk, wk in zip(wp_nodes, wp_states,
+                                                                      strict=True))
+    still = bool(np.all(burn_mask(out[kept], min_impulse_mps)))
+    return (out, True) if err <= RETARGET_TOL_M and still else (u, False)
+
+
+def plan_burns(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
+               wps: list[tuple[int, Any]], model: str, missed: bool,
+               min_impulse_mps: float = MIN_IMPULSE_DEFAULT_MPS) -> BurnPlan:
+    """The burn plan (module docstring) of a solve's arrays: nodes t_s (N+1,), pre-impulse
+    qnsROE x (N+1, 6) [m], impulses u (N, 3) [m/s], its waypoints (steps, roe_m), the
+    safety model and missed-burn rows it was solved with."""
+    min_impulse_mps = check_min_impulse(min_impulse_mps)
+    chief = chief_elements(sc.chief)
+    u = np.asarray(u, float).reshape(-1, 3)
+    keep = burn_mask(u, min_impulse_mps)
+    small = ~keep & (np.linalg.norm(u, axis=1) > 0.0)
+    removed = int(small.sum())
+    if removed == 0:
+        return BurnPlan(min_impulse_mps, t_s, x, u, 0, 0.0, True, 0.0, None, chief)
+    wp_nodes = [int(v) for v in np.cumsum([s for s, _ in wps])]
+    wp_states = np.array([np.asarray(w, float) for _, w in wps], float).reshape(-1, 6)
+    x0 = np.asarray(sc.x0_roe_m, float)
+    u_clean, reached = _retarget(chief, t_s, x0, np.where(keep[:, None], u, 0.0), keep,
+                                 wp_nodes, wp_states, min_impulse_mps)
+    x_clean = _propagate(chief, t_s, x0, u_clean)
+    err = max((float(np.max(np.abs(x_clean[j] - w))) for j, w in zip(wp_nodes, wp_states,
+                                                                       strict=True)),
+              default=0.0)
+    report = verify_arrays(sc, t_s, x_clean, u_clean, wps, model, missed, c_tol=CLEAN_C_TOL)
+    return BurnPlan(min_impulse_mps, t_s, x_clean, u_clean, removed,
+                    float(np.sum(np.linalg.norm(u[small], axis=1))), reached, err, report,
+                    chief)
+
+
+def burn_plan(traj: dict[str, Any], min_impulse_mps: float = MIN_IMPULSE_DEFAULT_MPS
+              ) -> BurnPlan:
+    """The burn plan of a trajectory JSON dict; InputError naming the field on a malformed
+    trajectory or minimum impulse."""
+    sc, t_s, x, u = trajectory_arrays(traj)
+    wps = [(w["steps"], w["roe_m"])
+           for w in (traj.get("waypoints") or {}).get("waypoints") or []]
+    return plan_burns(sc, t_s, x, u, wps, *solved_with(traj), min_impulse_mps)
+
+
+def recorded_min_impulse(traj: dict[str, Any]) -> float:
+    """The minimum impulse a trajectory's `burn_plan` record was made with (written by
+    `plan` and `solve`), else the default."""
+    rec = traj.get("burn_plan")
+    value = rec.get("min_impulse_mps") if isinstance(rec, dict) else None
+    if value is None:
+        return MIN_IMPULSE_DEFAULT_MPS
+    return check_min_impulse(value, "trajectory.burn_plan.min_impulse_mps")
+
+
+def with_burn_plan(traj: dict[str, Any], min_impulse_mps: float | None = None
+                   ) -> tuple[dict[str, Any], BurnPlan]:
+    """The trajectory JSON dict with its `burn_plan` record (what `plan` and `solve` write
+    into trajectory.json beside the solved arrays), and the plan (min_impulse_mps None:
+    the default)."""
+    from .certify import epoch_stamps
+
+    plan = burn_plan(traj, MIN_IMPULSE_DEFAULT_MPS if min_impulse_mps is None
+                     else min_impulse_mps)
+    sc = trajectory_arrays(traj)[0]
+    return {**traj, "burn_plan": plan.to_json(epoch_stamps(sc, plan.t_s))}, plan
