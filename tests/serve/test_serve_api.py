@@ -104,7 +104,7 @@ def test_describe_default_scenario(client):
                        dt_s=ctx.dt_s)  # admissible
         assert (s["tf_min_s"], s["tf_max_s"]) == (lo * sc.dt_s, hi * sc.dt_s)
     assert sorted(s["domains"][-1] for s in d["sequences"]) == list("bcde")
-    assert d["export_formats"] == ["json", "oem", "oem-xml", "csv", "opm"]
+    assert d["export_formats"] == ["json", "oem", "oem-xml", "csv", "burns-csv", "opm"]
     assert d["export_parts"]["oem"] == ["deputy", "chief"]
     assert d["search_default"] == DEFAULT_SEARCH and d["mc_default"] == MC_DRAWS_PLAN
     assert {"heuristic", "neural"} <= set(d["stages"]["reasoners"])
@@ -561,8 +561,10 @@ def test_export_csv_and_opm(client, epoch_traj):
     r = client.post("/api/export", json={"trajectory": epoch_traj, "format": "opm"})
     assert r.status_code == 200 and 'filename="trajectory.opm"' in \
         r.headers["content-disposition"]
-    n_burns = int((np.linalg.norm(np.asarray(epoch_traj["dv_rtn_mps"]), axis=1) > 1e-9).sum())
-    assert r.text.count("MAN_EPOCH_IGNITION") == n_burns > 0
+    # the burns of the burn plan: the impulses of at least the minimum impulse (scp.burns)
+    n_burns = int((np.linalg.norm(np.asarray(epoch_traj["dv_rtn_mps"]), axis=1) >= 1e-4).sum())
+    assert r.text.count("MAN_EPOCH_IGNITION") == n_burns == epoch_traj["burn_plan"]["n_burns"]
+    assert n_burns > 0
 
 
 def test_export_bad_input(bad, planned, epoch_traj):

@@ -95,16 +95,15 @@ def export_cmd(
         files[beside(out, "burns", ".csv")] = burns_csv(traj, notes, plan)
     elif fmt == "burns-csv":
         files[out] = burns_csv(traj, notes, plan)
-    else:  # the CCSDS headers also say what the burn plan removed
+    else:
         eph = ephemeris_of(traj, samples_per_step, plan)
-        comments = [*notes, plan.summary()]
         if fmt == "opm":
-            files[out] = opm_kvn(eph, mass_kg, isp_s, comments)
+            files[out] = opm_kvn(eph, mass_kg, isp_s, notes)
         else:  # one object per OEM: the deputy in --out, the chief beside it
             write = oem_xml if fmt == "oem-xml" else oem_kvn
-            files[out] = write(eph, "deputy", comments)
+            files[out] = write(eph, "deputy", notes)
             files[beside(out, "chief", ".oem" if fmt == "oem" else ".xml")] = write(
-                eph, "chief", comments)
+                eph, "chief", notes)
     written: list[Path] = []
     for path, text in files.items():  # every file built before the first is written
         try:

@@ -34,9 +34,11 @@ def _epoch(eph: Ephemeris) -> Epoch:
 
 
 def _comments(eph: Ephemeris, notes: Sequence[str] = ()) -> list[str]:
-    """The header's comments: `notes` first (export.validity's warnings), then where the
-    states come from."""
-    return [*notes, f"{VERSION_STRING}: chief and deputy states of the nonlinear two-body + J2 "
+    """The header's comments: `notes` first (export.validity's warnings), then the burn
+    plan's summary (what was removed below the minimum impulse) and where the states come
+    from."""
+    return [*notes, eph.plan.summary(),
+            f"{VERSION_STRING}: chief and deputy states of the nonlinear two-body + J2 "
             f"truth (intentguide.astro.truth), started from {eph.source}",
             f"deputy impulses applied at {len(eph.burns)} nodes; the deputy's segments "
             "break at each burn (post-impulse first state)",

@@ -42,7 +42,8 @@ def opm_kvn(eph: Ephemeris, mass_kg: float = DEFAULT_MASS_KG, isp_s: float = DEF
     if eph.burns and eph.burns[0].t_s == 0.0:  # the state before the first burn
         s0[3:] -= rtn_basis(eph.chief.states[0]).T @ eph.burns[0].dv_rtn_mps
     km = s0 / M_PER_KM
-    lines = [f"CCSDS_OPM_VERS = {OPM_VERSION}", *(f"COMMENT {c}" for c in notes),
+    lines = [f"CCSDS_OPM_VERS = {OPM_VERSION}",
+             *(f"COMMENT {c}" for c in [*notes, eph.plan.summary()]),
              f"COMMENT {VERSION_STRING}: deputy state at the epoch (nonlinear truth start, "
              f"from {eph.source}) and the planned impulses",
              f"CREATION_DATE = {utc_now_iso()}", f"ORIGINATOR = {ORIGINATOR}", "",

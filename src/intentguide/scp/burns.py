@@ -12,11 +12,14 @@ impulse.
 
 Cleaning (`burn_plan`):
 1. every impulse below the minimum impulse is set to zero;
-2. the kept burns are retargeted: the smallest correction (least squares, minimum norm) of
-   the kept burns that puts every waypoint back where the solve put it, in the linear J2
-   model (x_{j_k} = sum over earlier nodes of Phi(t_{j_k}, t_j) Gamma_j u_j plus the free
-   drift of x0: linear in the kept burns); when the kept burns cannot reach a waypoint (too
-   few of them before it), the removal stands and the waypoint error is reported;
+2. the kept burns are retargeted, in the linear J2 model (x_j = Phi(t_j, 0) x0 + the sum
+   over earlier nodes b of Phi(t_j, t_b) Gamma_b u_b: linear in the kept burns), so that
+   every waypoint is met where the solve put it: first the smallest correction (least
+   squares, minimum norm), and when that trajectory fails the re-verification, the
+   correction that keeps every state closest to the solve's (the waypoints weighted
+   WAYPOINT_WEIGHT); a correction that would take a kept burn below the minimum impulse is
+   not made. When no correction reaches the waypoints (too few kept burns before one),
+   the removal stands and the waypoint error is reported;
 3. the states are re-propagated with the STM from x0 (x_{j+1} = Phi (x_j + Gamma u_j)), so
    the burn plan is dynamically consistent, and re-verified (`verify.verify_arrays`: the
    dynamics, x0 and waypoint residuals, and the chance constraint on the verification's
@@ -33,6 +36,7 @@ exported files, `safety.json`'s `burn_plan` and the API's `burns`.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,6 +58,9 @@ CLEAN_C_TOL = 1e-4
 plan that removed impulses: 1e-4 of the radius, 3 mm at 30 m (module docstring)."""
 RETARGET_TOL_M = 1e-6
 """A waypoint is reached when the retargeted state is within this of it [m]."""
+WAYPOINT_WEIGHT = 1e6
+"""Weight of the waypoint rows in the state-tracking correction (module docstring): the
+waypoints are met to RETARGET_TOL_M while the other states follow the solve's."""
 
 
 def check_min_impulse(value: float, field: str = "min_impulse_mps") -> float:
@@ -168,36 +175,44 @@ def _propagate(chief: KeplerElements, t_s: np.ndarray, x0: np.ndarray, u: np.nda
     return x
 
 
-def _retarget(chief: KeplerElements, t_s: np.ndarray, x0: np.ndarray, u: np.ndarray,
-              keep: np.ndarray, wp_nodes: list[int], wp_states: np.ndarray,
-              min_impulse_mps: float) -> tuple[np.ndarray, bool]:
-    """u with the kept burns corrected (minimum norm) so that every waypoint is reached
-    (module docstring, step 2); (u, whether it reached them). A correction that would
-    take a kept burn below the minimum impulse is not made."""
+def _responses(chief: KeplerElements, t_s: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """d x_j / d u_b (J, 6, B, 3): Phi(t_j, t_b) Gamma(t_b) for j > b, else 0."""
+    J = t_s.size
+    tb = np.broadcast_to(t_s[kept][:, None], (kept.size, J))
+    tj = np.broadcast_to(t_s[None, :], (kept.size, J))
+    eff = np.einsum("bjik,bkl->bjil", stm_j2(chief, tb, tj), control_matrix(chief, t_s[kept]))
+    eff = eff * (np.arange(J)[None, :] > kept[:, None])[..., None, None]
+    return np.transpose(eff, (1, 2, 0, 3))
+
+
+def _retargets(chief: KeplerElements, t_s: np.ndarray, x0: np.ndarray, x_solved: np.ndarray,
+               u: np.ndarray, keep: np.ndarray, wp_nodes: list[int], wp_states: np.ndarray,
+               min_impulse_mps: float) -> Iterator[np.ndarray]:
+    """The candidate corrections of the kept burns (module docstring, step 2), each u with
+    every waypoint reached within RETARGET_TOL_M and every kept burn still at least the
+    minimum impulse, made when asked for: the minimum-norm correction, then the one that
+    keeps every state closest to the solve's (least squares, the waypoint rows weighted
+    WAYPOINT_WEIGHT)."""
     kept = np.flatnonzero(keep)
     if kept.size == 0 or not wp_nodes:
-        return u, False
-    gam = control_matrix(chief, t_s[kept])                              # (B, 6, 3)
-    rows, rhs = [], []
+        return
     x = _propagate(chief, t_s, x0, u)
-    for jk, wk in zip(wp_nodes, wp_states, strict=True):
-        before = kept < jk
-        phi = stm_j2(chief, t_s[kept], np.full(kept.size, t_s[jk]))     # (B, 6, 6)
-        block = np.zeros((6, 3 * kept.size))
-        eff = np.einsum("bij,bjk->bik", phi, gam)                       # (B, 6, 3)
-        for b in np.flatnonzero(before):
-            block[:, 3 * b:3 * b + 3] = eff[b]
-        rows.append(block)
-        rhs.append(wk - x[jk])
-    a, r = np.vstack(rows), np.concatenate(rhs)
-    delta = np.linalg.lstsq(a, r, rcond=None)[0]
-    out = u.copy()
-    out[kept] += delta.reshape(-1, 3)
-    xr = _propagate(chief, t_s, x0, out)
-    err = max(float(np.max(np.abs(xr[jk] - wk))) for jk, wk in zip(wp_nodes, wp_states,
-                                                                      strict=True))
-    still = bool(np.all(burn_mask(out[kept], min_impulse_mps)))
-    return (out, True) if err <= RETARGET_TOL_M and still else (u, False)
+    wp_rows = np.concatenate([np.arange(6 * j, 6 * j + 6) for j in wp_nodes])
+    w = np.ones(t_s.size * 6)
+    w[wp_rows] = WAYPOINT_WEIGHT
+    for tracking in (False, True):
+        if tracking:
+            a = _responses(chief, t_s, kept).reshape(t_s.size * 6, kept.size * 3)
+            lhs, rhs = a * w[:, None], (x_solved - x).reshape(-1) * w
+        else:  # only the waypoint nodes' responses
+            a = _responses(chief, t_s, kept)[wp_nodes].reshape(-1, kept.size * 3)
+            lhs, rhs = a, (wp_states - x[wp_nodes]).reshape(-1)
+        cand = u.copy()
+        cand[kept] += np.linalg.lstsq(lhs, rhs, rcond=None)[0].reshape(-1, 3)
+        xr = _propagate(chief, t_s, x0, cand)
+        if (float(np.max(np.abs(xr[wp_nodes] - wp_states))) <= RETARGET_TOL_M
+                and bool(np.all(burn_mask(cand[kept], min_impulse_mps)))):
+            yield cand
 
 
 def plan_burns(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
@@ -217,13 +232,24 @@ def plan_burns(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
     wp_nodes = [int(v) for v in np.cumsum([s for s, _ in wps])]
     wp_states = np.array([np.asarray(w, float) for _, w in wps], float).reshape(-1, 6)
     x0 = np.asarray(sc.x0_roe_m, float)
-    u_clean, reached = _retarget(chief, t_s, x0, np.where(keep[:, None], u, 0.0), keep,
-                                 wp_nodes, wp_states, min_impulse_mps)
-    x_clean = _propagate(chief, t_s, x0, u_clean)
+    u0 = np.where(keep[:, None], u, 0.0)
+    tried = []  # (u, states, report): the first candidate that re-verifies, else the last
+    for cand in _retargets(chief, t_s, x0, np.asarray(x, float), u0, keep, wp_nodes,
+                           wp_states, min_impulse_mps):
+        xc = _propagate(chief, t_s, x0, cand)
+        tried.append((cand, xc, verify_arrays(sc, t_s, xc, cand, wps, model, missed,
+                                              c_tol=CLEAN_C_TOL)))
+        if tried[-1][2].passed:
+            break
+    reached = bool(tried)
+    if not tried:  # no correction reaches the waypoints: the removal alone
+        xc = _propagate(chief, t_s, x0, u0)
+        tried.append((u0, xc, verify_arrays(sc, t_s, xc, u0, wps, model, missed,
+                                            c_tol=CLEAN_C_TOL)))
+    u_clean, x_clean, report = tried[-1]
     err = max((float(np.max(np.abs(x_clean[j] - w))) for j, w in zip(wp_nodes, wp_states,
                                                                        strict=True)),
               default=0.0)
-    report = verify_arrays(sc, t_s, x_clean, u_clean, wps, model, missed, c_tol=CLEAN_C_TOL)
     return BurnPlan(min_impulse_mps, t_s, x_clean, u_clean, removed,
                     float(np.sum(np.linalg.norm(u[small], axis=1))), reached, err, report,
                     chief)

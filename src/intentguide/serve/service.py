@@ -494,14 +494,14 @@ def _export_oem(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_kvn
 
     return oem_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
-                   [*opts["notes"], opts["plan"].summary()])
+                   opts["notes"])
 
 
 def _export_oem_xml(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_xml
 
     return oem_xml(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
-                   [*opts["notes"], opts["plan"].summary()])
+                   opts["notes"])
 
 
 def _export_csv(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
@@ -515,7 +515,7 @@ def _export_opm(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, opm_kvn
 
     return opm_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]),
-                   opts["mass_kg"], opts["isp_s"], [*opts["notes"], opts["plan"].summary()])
+                   opts["mass_kg"], opts["isp_s"], opts["notes"])
 
 
 Writer = Callable[[dict[str, Any], str, dict[str, Any]], str]

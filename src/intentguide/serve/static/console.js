@@ -312,6 +312,7 @@ async function resolve() {
 // --- summary -----------------------------------------------------------------------
 function renderAll() {
   renderSummary();
+  renderBurns();
   renderWaypointTable();
   renderVerification();
   renderSafety();
@@ -410,6 +411,25 @@ function renderSummary() {
     const c = tr.insertCell();
     c.colSpan = 10;
     c.textContent = "operator re-solve: no candidates were evaluated (press Plan to run the decision)";
+  }
+}
+
+// The burn plan a person executes (the trajectory's burn_plan: impulses below the minimum
+// impulse removed, the rest retargeted and re-verified; scp.burns).
+function renderBurns() {
+  const tb = $("burns").tBodies[0];
+  tb.innerHTML = "";
+  const b = state.trajectory && state.trajectory.burn_plan;
+  $("burns-note").textContent = !b ? "" : `(${b.n_burns} burns of at least ${fmt(b.min_impulse_mps)} m/s`
+    + (b.removed ? `; ${b.removed} smaller impulses (${fmt(b.removed_mps)} m/s in all) removed, `
+      + `${b.retargeted ? "waypoints kept" : `waypoints off by ${fmt(b.waypoint_error_m)} m`}, `
+      + `${b.passed ? "re-verified" : "FAILS re-verification"}` : "") + ")";
+  if (!b) return;
+  const num = (v) => Number(v).toPrecision(6);
+  for (const r of b.burns) {
+    const tr = tb.insertRow();
+    const cells = [r.node, r.epoch_utc || `${fmt(r.t_s)} s`, ...r.dv_rtn_mps.map(num), num(r.dv_mps)];
+    for (const v of cells) tr.insertCell().textContent = String(v);
   }
 }
 

@@ -1,0 +1,202 @@
+"""The burn plan (scp.burns): one minimum impulse decides what is a burn in the exports,
+the safety report, the metrics and the API; the impulses below it are removed, the kept
+burns retargeted to the waypoints and the states re-propagated, and the result
+re-verified.
+
+References: the states of a burn plan are checked against `astro.stm.propagate_linear`
+(the linear J2 model, an implementation apart from the burn plan's own recursion), the
+exports against the files they write (OPM maneuver blocks, OEM segments, the burn CSV)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from datetime import datetime, timedelta
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from intentguide.astro.stm import propagate_linear
+from intentguide.cli import app
+from intentguide.metrics.trajectory import measure
+from intentguide.scenario.context import chief_elements
+from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints
+from intentguide.schemas import default_scenario
+from intentguide.scp.api import solve
+from intentguide.scp.burns import (
+    MIN_IMPULSE_DEFAULT_MPS,
+    burn_plan,
+    with_burn_plan,
+)
+from intentguide.scp.certify import trajectory_safety
+
+EPOCH = "2026-12-15T12:00:00Z"
+STATE_TOL_M = 1e-6     # the two linear propagations agree to round-off
+
+
+@pytest.fixture(scope="module")
+def traj() -> dict:
+    """A converged heuristic solve of the default scenario, with an epoch (seed 3: 61
+    non-zero impulses, 49 of them below the default minimum impulse; removing them alone
+    breaks the chance constraint on the verification's fine grid, the retargeting that
+    follows the solve's states keeps it)."""
+    sc = default_scenario().model_copy(update={"epoch_utc": EPOCH})
+    rng = np.random.default_rng(3)
+    plan = heuristic_plan(sc, rng)
+    sol = measure(solve(sc, heuristic_waypoints(sc, plan, rng), plan))
+    assert sol.status == "converged"
+    return sol.to_json()
+
+
+def test_small_impulses_removed_states_propagated_waypoints_kept(traj):
+    u = np.asarray(traj["dv_rtn_mps"])
+    mag = np.linalg.norm(u, axis=1)
+    bp = burn_plan(traj)
+    assert bp.min_impulse_mps == MIN_IMPULSE_DEFAULT_MPS == 1e-4
+    small = (mag > 0) & (mag < 1e-4)
+    assert bp.removed == int(small.sum()) > 10
+    assert np.all(bp.dv_rtn_mps[small] == 0.0)
+    assert list(bp.nodes) == list(np.flatnonzero(mag >= 1e-4))
+    assert np.all(np.linalg.norm(bp.dv_rtn_mps[bp.nodes], axis=1) >= 1e-4)
+    # dynamically consistent: the linear J2 model from x0 with the burn plan's impulses
+    sc = default_scenario()
+    x = propagate_linear(chief_elements(sc.chief), np.asarray(sc.x0_roe_m), bp.t_s,
+                         bp.dv_rtn_mps)
+    np.testing.assert_allclose(bp.roe_m, x, atol=STATE_TOL_M)
+    nodes = np.cumsum([w["steps"] for w in traj["waypoints"]["waypoints"]])
+    want = np.array([w["roe_m"] for w in traj["waypoints"]["waypoints"]])
+    assert bp.retargeted
+    np.testing.assert_allclose(x[nodes], want, atol=STATE_TOL_M)
+    assert bp.passed and bp.problem() is None
+    assert {c.name.split(",")[0] for c in bp.verification.checks} >= {
+        "dynamics residual [m]", "waypoint residual [m]", "passive safety"}
+
+
+def test_removal_alone_would_fail_here(traj):
+    """Why the retargeting follows the solve's states: zeroing the small impulses and
+    meeting the waypoints by the smallest correction leaves c > 0 on the fine grid."""
+    from intentguide.scp import burns
+
+    calls = []
+    real = burns._retargets
+
+    def first_only(*args, **kwargs):
+        for cand in real(*args, **kwargs):
+            calls.append(1)
+            yield cand
+            return
+
+    burns._retargets = first_only
+    try:
+        bp = burns.burn_plan(traj)
+    finally:
+        burns._retargets = real
+    assert calls and not bp.passed
+    assert "passive safety" in bp.problem()
+
+
+def test_zero_keeps_every_impulse_and_a_large_one_is_refused(traj):
+    keep_all = burn_plan(traj, 0.0)
+    assert keep_all.removed == 0 and keep_all.verification is None
+    np.testing.assert_array_equal(keep_all.dv_rtn_mps, np.asarray(traj["dv_rtn_mps"]))
+    big = burn_plan(traj, 1e-3)  # removes real manoeuvres: the plan no longer holds
+    assert big.removed > 0 and not big.passed
+    assert big.problem().startswith(f"with the {big.removed} impulses below the minimum "
+                                    "impulse 0.001 m/s removed the trajectory fails")
+
+
+def _write(tmp_path: Path, traj: dict, name: str = "t.json") -> Path:
+    p = tmp_path / name
+    p.write_text(json.dumps(traj))
+    return p
+
+
+def _run(*args) -> object:
+    return CliRunner().invoke(app, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_every_count_and_the_burn_table_use_the_burn_plan(traj, tmp_path):
+    rec, bp = with_burn_plan(traj)
+    assert rec["dv_rtn_mps"] == traj["dv_rtn_mps"]   # the solve stays as solved
+    assert rec["burn_plan"]["n_burns"] == bp.nodes.size
+    f = _write(tmp_path, rec)
+    n = int(bp.nodes.size)
+    res = _run("export", f, "--format", "burns-csv", "--out", tmp_path / "b.csv")
+    assert res.exit_code == 0, res.stderr
+    rows = list(csv.DictReader((tmp_path / "b.csv").open()))
+    assert [int(r["node"]) for r in rows] == list(bp.nodes)
+    t_first = float(bp.t_s[bp.nodes[0]])  # UTC = the epoch + t (no leap second in between)
+    when = datetime(2026, 12, 15, 12) + timedelta(seconds=t_first)
+    assert rows[0]["epoch_utc"] == when.strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    assert float(rows[0]["t_s"]) == t_first
+    np.testing.assert_allclose([[float(r[k]) for k in ("dv_r_mps", "dv_t_mps", "dv_n_mps")]
+                                for r in rows], bp.dv_rtn_mps[bp.nodes], rtol=1e-15)
+    np.testing.assert_allclose([float(r["dv_mps"]) for r in rows],
+                               np.linalg.norm(bp.dv_rtn_mps[bp.nodes], axis=1), rtol=1e-15)
+    # the same count in the safety report and the metrics
+    rep = trajectory_safety(rec, mc=0, truth=False)
+    assert rep["n_burns"] == n and rep["burn_min_mps"] == 1e-4
+    assert rep["burn_plan"]["n_burns"] == n and rep["burn_plan"]["passed"]
+    got = json.loads(_run("metrics", f, "--json").stdout)
+    assert (got["burns"], got["min_impulse_mps"]) == (n, 1e-4)
+
+
+@pytest.mark.slow
+def test_opm_maneuvers_and_oem_segments_are_the_burn_plans(traj, tmp_path):
+    rec, bp = with_burn_plan(traj)
+    f = _write(tmp_path, rec)
+    n = int(bp.nodes.size)
+    res = _run("export", f, "--format", "opm", "--out", tmp_path / "m.opm",
+               "--samples-per-step", 1)
+    assert res.exit_code == 0, res.stderr
+    opm = (tmp_path / "m.opm").read_text()
+    assert opm.count("MAN_EPOCH_IGNITION") == n
+    assert f"COMMENT burns: {n} (minimum impulse 0.0001 m/s: {bp.removed} smaller" in opm
+    dv1 = [float(ln.split("=")[1].split()[0]) * 1e3 for ln in opm.splitlines()
+           if ln.startswith("MAN_DV_1")]
+    np.testing.assert_allclose(dv1, bp.dv_rtn_mps[bp.nodes, 0], rtol=0, atol=1e-12)
+    res = _run("export", f, "--format", "oem", "--out", tmp_path / "d.oem",
+               "--samples-per-step", 1)
+    assert res.exit_code == 0, res.stderr
+    later = int(np.sum(bp.t_s[bp.nodes] > 0))  # a burn at t = 0 opens the first segment
+    assert (tmp_path / "d.oem").read_text().count("META_START") == later + 1
+
+
+def test_the_setting_recorded_by_solve_is_the_exports_default(traj, tmp_path):
+    rec, bp = with_burn_plan(traj, 1e-6)
+    f = _write(tmp_path, rec)
+    res = _run("export", f, "--format", "burns-csv", "--out", tmp_path / "b.csv")
+    assert res.exit_code == 0, res.stderr
+    assert len(list(csv.DictReader((tmp_path / "b.csv").open()))) == bp.nodes.size
+    assert bp.nodes.size > burn_plan(traj).nodes.size
+    res = _run("export", f, "--format", "burns-csv", "--out", tmp_path / "c.csv",
+               "--min-impulse-mps", "1e-4")
+    assert len(list(csv.DictReader((tmp_path / "c.csv").open()))) == \
+        burn_plan(traj).nodes.size
+
+
+def test_a_burn_plan_that_fails_is_refused_unless_asked(traj, tmp_path):
+    f = _write(tmp_path, traj)
+    out = tmp_path / "b.csv"
+    res = _run("export", f, "--format", "burns-csv", "--out", out, "--min-impulse-mps", "1e-3")
+    assert res.exit_code == 3 and not out.exists()
+    assert res.stderr.count("\n") == 1
+    assert res.stderr.startswith("error: min_impulse_mps: with the ")
+    res = _run("export", f, "--format", "burns-csv", "--out", out, "--min-impulse-mps", "1e-3",
+               "--allow-unverified")
+    assert res.exit_code == 0
+    assert out.read_text().startswith("# WARNING: NOT A VALID PLAN: with the ")
+
+
+@pytest.mark.parametrize("value", ["0.5", "-1e-5", "nan"])
+def test_bad_minimum_impulse_is_one_line(traj, tmp_path, value):
+    f = _write(tmp_path, traj)
+    for verb in (["export", f, "--format", "csv", "--out", tmp_path / "x.csv"],
+                 ["metrics", f]):
+        res = _run(*verb, f"--min-impulse-mps={value}")
+        assert res.exit_code == 2 and res.stderr.count("\n") == 1
+        assert res.stderr.startswith("error: --min-impulse-mps: must be a number of m/s in "
+                                     "[0, 0.001]")
+    assert not (tmp_path / "x.csv").exists()
