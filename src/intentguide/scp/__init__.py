@@ -6,5 +6,6 @@
   `Solution` (JSON is made above, in `metrics.trajectory`).
 - `verify`: independent checks of a solution (`verify_solution`) or of a trajectory file
   (`verify_trajectory`). `certify`: its passive-safety report (`solution_safety`,
-  `trajectory_safety`).
+  `trajectory_safety`). `burns`: the burn plan that is executed (the impulses below the
+  minimum impulse removed, the kept burns retargeted, re-propagated and re-verified).
 """

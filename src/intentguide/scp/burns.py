@@ -48,8 +48,7 @@ from ..astro.stm import control_matrix, rtn_map, stm_j2
 from ..errors import InputError
 from ..scenario.context import chief_elements
 from ..schemas import Scenario
-from .certify import solved_with
-from .verify import VerifyReport, trajectory_arrays, verify_arrays
+from .verify import VerifyReport, solved_with, trajectory_arrays, verify_arrays
 
 MIN_IMPULSE_DEFAULT_MPS = MIN_IMPULSE_MPS
 """Default minimum impulse [m/s] (module docstring)."""
@@ -280,9 +279,16 @@ def with_burn_plan(traj: dict[str, Any], min_impulse_mps: float | None = None
     """The trajectory JSON dict with its `burn_plan` record (what `plan` and `solve` write
     into trajectory.json beside the solved arrays), and the plan (min_impulse_mps None:
     the default)."""
-    from .certify import epoch_stamps
-
     plan = burn_plan(traj, MIN_IMPULSE_DEFAULT_MPS if min_impulse_mps is None
                      else min_impulse_mps)
     sc = trajectory_arrays(traj)[0]
     return {**traj, "burn_plan": plan.to_json(epoch_stamps(sc, plan.t_s))}, plan
+
+
+def epoch_stamps(sc: Scenario, t_s: np.ndarray) -> list[str] | None:
+    """ISO 8601 UTC (Z) of each node when the scenario has an epoch, else None."""
+    if sc.epoch_utc is None:
+        return None
+    from ..astro.epochs import Epoch
+
+    return Epoch.parse(sc.epoch_utc).iso_list(np.asarray(t_s, float), zulu=True)

@@ -13,16 +13,18 @@ import numpy as np
 from ..errors import InputError
 from ..safety.draws import MC_DRAWS_PLAN, MC_DRAWS_VERIFY
 from ..safety.figure import plot_safety
-from ..safety.passive import DRIFT_ORBITS_MAX, SAFETY_MODEL_DEFAULT, check_model
+from ..safety.passive import DRIFT_ORBITS_MAX
 from ..safety.report import report_json, safety_report
 from ..safety.start import koz_of
 from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model, write_bytes_atomic, write_json_atomic
+from .burns import MIN_IMPULSE_DEFAULT_MPS, epoch_stamps, plan_burns, recorded_min_impulse
+from .verify import solved_with
 
-if TYPE_CHECKING:  # api imports the solver; verify imports this module
+if TYPE_CHECKING:  # api imports the solver: the safety report does not need it
     from .api import Solution
 
-__all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety",
+__all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety", "solved_with",
            "trajectory_safety", "write_safety"]
 
 
@@ -34,8 +36,6 @@ def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int
     (None: the trajectory's recorded setting, `scp.burns.recorded_min_impulse`). Raises
     InputError (naming the field) on a malformed trajectory; never on an unsafe one (that
     is the report's content)."""
-    from .burns import recorded_min_impulse
-
     t = parse_model(traj, Trajectory, "trajectory")
     sc = parse_model(t.scenario, Scenario, "trajectory.scenario")
     ts = np.asarray(t.t_s, float)
@@ -58,24 +58,11 @@ def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
                     min_impulse_mps: float | None = None) -> dict[str, Any]:
     """Safety report of an in-memory solution, over its scenario's horizon unless
     drift_orbits is given (as `trajectory_safety`; min_impulse_mps None: the default)."""
-    from .burns import MIN_IMPULSE_DEFAULT_MPS
-
     wps = [(w.steps, w.roe_m) for w in sol.waypoints.waypoints]
     mi = MIN_IMPULSE_DEFAULT_MPS if min_impulse_mps is None else min_impulse_mps
     return _safety(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, sol.status, mc, seed,
                    truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe,
                    wps=wps, min_impulse_mps=mi)
-
-
-def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
-    """(safety model, missed-burn rows) a trajectory dict was solved under
-    (`solver.safety_model`, `solver.missed_burn_safe`; absent: the default model, which is
-    never stricter than the paper's, so a file written before the keys existed verifies as
-    it did, and no missed-burn rows)."""
-    solver = traj.get("solver") or {}
-    model = check_model(solver.get("safety_model", SAFETY_MODEL_DEFAULT),
-                        "trajectory.solver.safety_model")
-    return model, bool(solver.get("missed_burn_safe", False))
 
 
 def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: str, mc: int,
@@ -84,8 +71,6 @@ def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: 
             min_impulse_mps: float) -> dict[str, Any]:
     """The report of the arrays, with the burn plan's record (`scp.burns`) as `burn_plan`:
     what is executed, re-propagated and re-verified."""
-    from .burns import plan_burns
-
     h = sc.drift_orbits if drift_orbits is None else float(drift_orbits)
     if not 0.0 < h <= DRIFT_ORBITS_MAX:
         raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] orbits "
@@ -98,15 +83,6 @@ def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: 
                            missed_burn_safe=missed, min_impulse_mps=burns.min_impulse_mps)
     report["burn_plan"] = burns.to_json(epoch_stamps(sc, ts))
     return report
-
-
-def epoch_stamps(sc: Scenario, t_s: np.ndarray) -> list[str] | None:
-    """ISO 8601 UTC (Z) of each node when the scenario has an epoch, else None."""
-    if sc.epoch_utc is None:
-        return None
-    from ..astro.epochs import Epoch
-
-    return Epoch.parse(sc.epoch_utc).iso_list(np.asarray(t_s, float), zulu=True)
 
 
 def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True,

@@ -41,10 +41,17 @@ from ..astro.truth import osculating_pairs, propagate_pairs, propagate_relative
 from ..errors import InputError
 from ..safety.covariance import Q_SIGMA
 from ..safety.montecarlo import monte_carlo
-from ..safety.passive import DENSE_FACTOR, SAMPLES_PER_ORBIT, DriftGrid, dense_values
+from ..safety.passive import (
+    DENSE_FACTOR,
+    SAFETY_MODEL_DEFAULT,
+    SAMPLES_PER_ORBIT,
+    DriftGrid,
+    check_model,
+    dense_values,
+)
+from ..safety.start import koz_of
 from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model
-from .certify import koz_of, solved_with
 
 if TYPE_CHECKING:  # api imports the solver: `intentguide verify FILE` does not need it
     from .api import Solution
@@ -93,6 +100,17 @@ class VerifyReport:
     def lines(self) -> list[str]:
         return [f"{'PASS' if c.passed else 'FAIL'}  {c.name}: {c.value:.6g} (limit {c.limit:.6g})"
                 + (f"  {c.detail}" if c.detail else "") for c in self.checks]
+
+
+def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
+    """(safety model, missed-burn rows) a trajectory dict was solved under
+    (`solver.safety_model`, `solver.missed_burn_safe`; absent: the default model, which is
+    never stricter than the paper's, so a file written before the keys existed verifies as
+    it did, and no missed-burn rows)."""
+    solver = traj.get("solver") or {}
+    model = check_model(solver.get("safety_model", SAFETY_MODEL_DEFAULT),
+                        "trajectory.solver.safety_model")
+    return model, bool(solver.get("missed_burn_safe", False))
 
 
 def trajectory_arrays(traj: dict[str, Any]
