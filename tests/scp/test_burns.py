@@ -200,3 +200,26 @@ def test_bad_minimum_impulse_is_one_line(traj, tmp_path, value):
         assert res.stderr.startswith("error: --min-impulse-mps: must be a number of m/s in "
                                      "[0, 0.001]")
     assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.slow
+def test_default_burn_plans_of_sampled_cases_reverify():
+    """Every converged heuristic solve of 30 scenarios of the paper's distribution (seed
+    2027; the operator's default safety settings) keeps a valid burn plan at the default
+    minimum impulse, its waypoints met."""
+    from intentguide.scenario.sampling import sample_scenario
+    from intentguide.scp.solver import operator_settings
+
+    cfg = operator_settings("separation", "none", False)
+    solved = 0
+    for i in range(30):
+        sc = sample_scenario(2027, i)
+        rng = np.random.default_rng([2027, i])
+        plan = heuristic_plan(sc, rng)
+        sol = measure(solve(sc, heuristic_waypoints(sc, plan, rng), plan, cfg))
+        if sol.status != "converged":
+            continue
+        solved += 1
+        bp = burn_plan(sol.to_json())
+        assert bp.removed > 0 and bp.retargeted and bp.passed, (i, bp.summary())
+    assert solved >= 20
