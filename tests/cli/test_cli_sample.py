@@ -83,7 +83,7 @@ def test_metrics_recomputed_equal_stored(cli, out_dir):
     res = cli("metrics", out, "--json")
     assert res.exit_code == 0, res.stderr
     got = json.loads(res.stdout)
-    assert (got.pop("burns"), got.pop("min_impulse_mps")) == (0, 1e-4)  # free drift
+    assert (got.pop("burns"), got.pop("min_impulse_mps")) == (0, 1e-6)  # free drift
     assert got == pytest.approx(stored, rel=1e-12, abs=1e-12)
     res = cli("metrics", out)
     assert res.exit_code == 0 and "safety_margin_m" in res.stdout

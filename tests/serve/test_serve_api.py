@@ -562,7 +562,7 @@ def test_export_csv_and_opm(client, epoch_traj):
     assert r.status_code == 200 and 'filename="trajectory.opm"' in \
         r.headers["content-disposition"]
     # the burns of the burn plan: the impulses of at least the minimum impulse (scp.burns)
-    n_burns = int((np.linalg.norm(np.asarray(epoch_traj["dv_rtn_mps"]), axis=1) >= 1e-4).sum())
+    n_burns = int((np.linalg.norm(np.asarray(epoch_traj["dv_rtn_mps"]), axis=1) >= 1e-6).sum())
     assert r.text.count("MAN_EPOCH_IGNITION") == n_burns == epoch_traj["burn_plan"]["n_burns"]
     assert n_burns > 0
 

@@ -15,10 +15,15 @@ N_DRIFT = 50  # passive-safety drift samples per chief period (safety.passive, T
 
 # Burns (the Gates execution model, safety.covariance; the burn plan, scp.burns).
 MIN_IMPULSE_MPS = 1e-4
-"""Minimum impulse [m/s]: a third of the 0.3 mm/s fixed Gates execution error of any burn.
-The execution-error ramp of the separation model uses it (safety.covariance), and it is
-the default of the operator's minimum impulse (scp.burns): a smaller impulse is solver
-round-off, not executed."""
+"""Minimum impulse [m/s] of the execution model: a third of the 0.3 mm/s fixed Gates
+execution error of any burn. The separation model's execution-error ramp uses it
+(safety.covariance): the optimizer takes a smaller impulse to carry less of the fixed
+error."""
+MIN_IMPULSE_DEFAULT_MPS = 1e-6
+"""Default of the operator's minimum impulse [m/s] (scp.burns): below it an impulse is the
+conic solver's round-off (1e-6 m/s moves a state by about 2 mm per orbit), so removing it
+leaves the plan valid (measured: the burn plans of 20 sampled heuristic solves at 3 orbits
+of drift all re-verify at 1e-6 m/s, 13 of 20 at MIN_IMPULSE_MPS, docs/CONCEPTS.md)."""
 MIN_IMPULSE_MAX_MPS = 1e-3
 """Largest minimum impulse [m/s] an operator may set: above the fixed execution error of any
 burn, so that the setting removes round-off and impulse-bit residue, not manoeuvres."""

@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from typer._click import exceptions as click_exc  # typer vendors its own click
 
-from ..astro.constants import MIN_IMPULSE_MAX_MPS, MIN_IMPULSE_MPS
+from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS, MIN_IMPULSE_MAX_MPS
 from ..errors import InputError
 
 # rich_markup_mode=None: plain help text, so that units and examples in square brackets
@@ -275,10 +275,11 @@ REGIONS_OPTION: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP
 MISSED_OPTION: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
 MIN_IMPULSE_OPTION: Any = typer.Option(
     None, "--min-impulse-mps", help="minimum impulse [m/s], in [0, "
-    f"{MIN_IMPULSE_MAX_MPS:g}]: smaller impulses are solver noise, removed from the burn "
-    "plan that is exported and counted (the kept burns retargeted to the waypoints, the "
-    f"trajectory re-verified; default {MIN_IMPULSE_MPS:g}, for export the trajectory's "
-    "recorded one)")
+    f"{MIN_IMPULSE_MAX_MPS:g}] (e.g. the thruster's minimum impulse bit): smaller impulses "
+    "are removed from the burn plan that is exported and counted (the kept burns "
+    "retargeted to the waypoints, the trajectory re-verified); default "
+    f"{MIN_IMPULSE_DEFAULT_MPS:g} (solver round-off), for export and metrics the "
+    "trajectory's recorded one")
 
 
 

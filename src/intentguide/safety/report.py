@@ -16,7 +16,7 @@ the burn is missed (from x_j), over the horizon of H chief orbits,
   are drawn independently), each with its Clopper-Pearson interval, beside the design
   risk (Delta = 1.35e-3 per drift sample, one-sided 3 sigma).
 A burn is an impulse of at least the minimum impulse (`min_impulse_mps`, the operator's
-setting of `scp.burns`, default astro.constants.MIN_IMPULSE_MPS), in either safety model:
+setting of `scp.burns`, default astro.constants.MIN_IMPULSE_DEFAULT_MPS), in either model:
 the burns the report analyses are the burns that are executed and exported. What is
 guaranteed is `guarantee_sentence`; the missed-burn drifts are guaranteed too when the plan
 was solved with missed-burn rows (`missed_burn_safe`), else reported only.
@@ -30,11 +30,12 @@ from typing import Any
 import numpy as np
 from scipy.special import ndtr  # norm.sf(q) = ndtr(-q); scipy.stats costs ~1 s to import
 
+from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS
 from ..astro.elements import KeplerElements
 from ..astro.roe import eci_to_rtn_relative
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from ..astro.truth import osculating_pairs, propagate_pairs
-from .covariance import MIN_IMPULSE_MPS, Q_SIGMA
+from .covariance import Q_SIGMA
 from .koz import KeepOutZone
 from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
 from .passive import (
@@ -113,7 +114,8 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                   seed: int = 0, truth: bool = True,
                   samples_per_orbit: int = SAMPLES_PER_ORBIT,
                   status: str = "converged", model: str = SAFETY_MODEL_DEFAULT,
-                  missed_burn_safe: bool = False, min_impulse_mps: float = MIN_IMPULSE_MPS
+                  missed_burn_safe: bool = False,
+                  min_impulse_mps: float = MIN_IMPULSE_DEFAULT_MPS
                   ) -> dict[str, Any]:
     """The report as a JSON-ready dict (module docstring); arcs for the figure under the
     private key "_arcs" (numpy arrays; dropped by `report_json`). `status` is the

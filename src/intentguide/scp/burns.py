@@ -1,11 +1,12 @@
 """The burn plan of a trajectory: the impulses a spacecraft executes, with those below the
 minimum impulse removed, and the trajectory they fly, re-propagated and re-verified.
 
-The SCP returns an impulse at every node; most are solver noise (the default plan: 45
-impulses, 27 of them between 1e-9 and 1e-4 m/s). One setting, the minimum impulse
-`min_impulse_mps` (default MIN_IMPULSE_DEFAULT_MPS = `safety.covariance.MIN_IMPULSE_MPS`,
-0.1 mm/s, a third of the fixed Gates execution error; operator settable within
-[0, MIN_IMPULSE_MAX_MPS]), decides what is a burn everywhere: the exports (OPM maneuvers,
+The SCP returns an impulse at nearly every node; many are solver noise (the default plan:
+45 impulses, 28 of them below 1e-6 m/s). One setting, the minimum impulse
+`min_impulse_mps` (default `astro.constants.MIN_IMPULSE_DEFAULT_MPS`, 1e-6 m/s, the
+solver's round-off; operator settable within [0, MIN_IMPULSE_MAX_MPS], e.g. to a
+thruster's minimum impulse bit, 1e-4 m/s being the execution model's
+`astro.constants.MIN_IMPULSE_MPS`), decides what is a burn everywhere: the exports (OPM maneuvers,
 OEM segments, the CSV burn table), the safety report's burn count and the console's burn
 table. An impulse is a burn when its magnitude is positive and at least the minimum
 impulse.
@@ -42,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from ..astro.constants import MIN_IMPULSE_MAX_MPS, MIN_IMPULSE_MPS
+from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS, MIN_IMPULSE_MAX_MPS
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from ..errors import InputError
@@ -50,8 +51,6 @@ from ..scenario.context import chief_elements
 from ..schemas import Scenario
 from .verify import VerifyReport, solved_with, trajectory_arrays, verify_arrays
 
-MIN_IMPULSE_DEFAULT_MPS = MIN_IMPULSE_MPS
-"""Default minimum impulse [m/s] (module docstring)."""
 CLEAN_C_TOL = 1e-4
 """Tolerance on the chance constraint c (dimensionless: 1 is the zone's radius) of a burn
 plan that removed impulses: 1e-4 of the radius, 3 mm at 30 m (module docstring)."""
