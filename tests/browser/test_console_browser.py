@@ -178,6 +178,12 @@ def _check_page_against(drv, api: dict) -> None:
         assert (row.get_attribute("class") == "chosen") == (i == api["candidates"]["chosen"])
     passed = drv.find_element("id", "verification").get_attribute("data-passed")
     assert passed == str(api["verification"]["passed"]).lower()
+    # the burn table: the burn plan's burns (scp.burns), node and magnitude
+    burns = [r.find_elements("css selector", "td")
+             for r in drv.find_elements("css selector", "#burns tbody tr")]
+    assert [int(c[0].text) for c in burns] == [b["node"] for b in api["burns"]["burns"]]
+    for c, b in zip(burns, api["burns"]["burns"], strict=True):
+        assert float(c[5].text) == pytest.approx(b["dv_mps"], rel=1e-5)
     _check_safety(drv, api["safety"])
 
 

@@ -3,9 +3,10 @@ the safety report, the metrics and the API; the impulses below it are removed, t
 burns retargeted to the waypoints and the states re-propagated, and the result
 re-verified.
 
-References: the states of a burn plan are checked against `astro.stm.propagate_linear`
-(the linear J2 model, an implementation apart from the burn plan's own recursion), the
-exports against the files they write (OPM maneuver blocks, OEM segments, the burn CSV)."""
+References: the states of a burn plan are checked against the linear J2 model by
+superposition of each burn's response (x_j = Phi(t_j, 0) x0 + sum of Phi(t_j, t_b) Gamma_b
+u_b), not the node-to-node recursion the burn plan propagates with; the exports against
+the files they write (OPM maneuver blocks, OEM segments, the burn CSV)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from intentguide.astro.stm import propagate_linear
+from intentguide.astro.stm import control_matrix, stm_j2
 from intentguide.cli import app
 from intentguide.metrics.trajectory import measure
 from intentguide.scenario.context import chief_elements
@@ -61,10 +62,17 @@ def test_small_impulses_removed_states_propagated_waypoints_kept(traj):
     assert np.all(bp.dv_rtn_mps[small] == 0.0)
     assert list(bp.nodes) == list(np.flatnonzero(mag >= MIB_MPS))
     assert np.all(np.linalg.norm(bp.dv_rtn_mps[bp.nodes], axis=1) >= MIB_MPS)
-    # dynamically consistent: the linear J2 model from x0 with the burn plan's impulses
+    # dynamically consistent: the linear J2 model from x0 with the burn plan's impulses, by
+    # superposition (x_j = Phi(t_j, 0) x0 + sum over b < j of Phi(t_j, t_b) Gamma_b u_b)
     sc = default_scenario()
-    x = propagate_linear(chief_elements(sc.chief), np.asarray(sc.x0_roe_m), bp.t_s,
-                         bp.dv_rtn_mps)
+    chief = chief_elements(sc.chief)
+    t = bp.t_s
+    x = np.einsum("jab,b->ja", stm_j2(chief, 0.0, t), np.asarray(sc.x0_roe_m))
+    gam = control_matrix(chief, t[:-1])
+    for b in bp.nodes:
+        later = np.arange(b + 1, t.size)
+        x[later] += np.einsum("jab,b->ja", stm_j2(chief, t[b], t[later]),
+                              gam[b] @ bp.dv_rtn_mps[b])
     np.testing.assert_allclose(bp.roe_m, x, atol=STATE_TOL_M)
     nodes = np.cumsum([w["steps"] for w in traj["waypoints"]["waypoints"]])
     want = np.array([w["roe_m"] for w in traj["waypoints"]["waypoints"]])

@@ -3,13 +3,13 @@ minimum impulse removed, and the trajectory they fly, re-propagated and re-verif
 
 The SCP returns an impulse at nearly every node; many are solver noise (the default plan:
 45 impulses, 28 of them below 1e-6 m/s). One setting, the minimum impulse
-`min_impulse_mps` (default `astro.constants.MIN_IMPULSE_DEFAULT_MPS`, 1e-6 m/s, the
-solver's round-off; operator settable within [0, MIN_IMPULSE_MAX_MPS], e.g. to a
-thruster's minimum impulse bit, 1e-4 m/s being the execution model's
-`astro.constants.MIN_IMPULSE_MPS`), decides what is a burn everywhere: the exports (OPM maneuvers,
-OEM segments, the CSV burn table), the safety report's burn count and the console's burn
-table. An impulse is a burn when its magnitude is positive and at least the minimum
-impulse.
+`min_impulse_mps`, decides what is a burn everywhere: the exports (OPM maneuvers, OEM
+segments, the CSV burn table), the safety report's burn count, `metrics` and the console's
+burn table. An impulse is a burn when its magnitude is positive and at least the minimum
+impulse. Default `astro.constants.MIN_IMPULSE_DEFAULT_MPS` (1e-6 m/s, the solver's
+round-off); an operator sets it within [0, MIN_IMPULSE_MAX_MPS], e.g. to a thruster's
+minimum impulse bit (the execution model's u_min is `astro.constants.MIN_IMPULSE_MPS`,
+1e-4 m/s).
 
 Cleaning (`burn_plan`):
 1. every impulse below the minimum impulse is set to zero;
@@ -29,9 +29,10 @@ Cleaning (`burn_plan`):
    moving a state by the millimetres of a removed impulse moves c by about that over the
    zone's radius.
 When nothing is removed the burn plan is the solve itself (its own verification stands).
-The solver's trajectory.json stays as solved; the burn plan is derived from it whenever
-it is needed (export, safety report, API answers) and recorded where it is used: the
-exported files, `safety.json`'s `burn_plan` and the API's `burns`.
+The solver's arrays in trajectory.json stay as solved; the burn plan is derived from them
+whenever it is needed and recorded where it is used: trajectory.json's and safety.json's
+`burn_plan` (`with_burn_plan`, written by `plan` and `solve`; its minimum impulse is the
+exports' default, `recorded_min_impulse`), the exported files and the API's `burns`.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ import numpy as np
 
 from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS, MIN_IMPULSE_MAX_MPS
 from ..astro.elements import KeplerElements
-from ..astro.stm import control_matrix, rtn_map, stm_j2
+from ..astro.stm import control_matrix, propagate_linear, rtn_map, stm_j2
 from ..errors import InputError
 from ..scenario.context import chief_elements
 from ..schemas import Scenario
@@ -164,13 +165,7 @@ class BurnPlan:
 
 def _propagate(chief: KeplerElements, t_s: np.ndarray, x0: np.ndarray, u: np.ndarray
                ) -> np.ndarray:
-    phi = stm_j2(chief, t_s[:-1], t_s[1:])
-    post = np.einsum("jab,jb->ja", control_matrix(chief, t_s[:-1]), u)
-    x = np.empty((t_s.size, 6))
-    x[0] = x0
-    for j in range(t_s.size - 1):
-        x[j + 1] = phi[j] @ (x[j] + post[j])
-    return x
+    return propagate_linear(chief, x0, t_s, u)
 
 
 def _responses(chief: KeplerElements, t_s: np.ndarray, kept: np.ndarray) -> np.ndarray:
