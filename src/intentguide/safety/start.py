@@ -136,38 +136,47 @@ def _upper_crossing(v: np.ndarray, ratio: np.ndarray, enters: np.ndarray) -> flo
     return best
 
 
-@lru_cache(maxsize=32)
-def domain_overlaps(chief: KeplerElements, koz: KeepOutZone, scale: float
-                    ) -> dict[str, DomainOverlap | None]:
-    """Per domain of Table 1 at `scale`, the part of its box whose free drift over one chief
-    orbit (linear J2 model) enters `koz`, or None when the whole box clears it (module
-    docstring), on an OVERLAP_GRID grid of each E/I sign; do not mutate."""
-    n_lam, n_v = OVERLAP_GRID
+@lru_cache(maxsize=8)
+def _drift_rows(chief: KeplerElements, koz: KeepOutZone) -> tuple[np.ndarray, ...]:
+    """Per RTN axis, the map (6, T) from a qnsROE state to its zone-scaled position over one
+    orbit of free drift (linear J2 model, OVERLAP_SAMPLES_PER_ORBIT samples)."""
     t = np.linspace(0.0, chief.period_s, OVERLAP_SAMPLES_PER_ORBIT + 1)
     m = np.einsum("tij,tjk->tik", rtn_map(chief, t)[:, :3], stm_j2(chief, 0.0, t))
+    return tuple(m[:, i, :].T * np.sqrt(koz.weights()[i]) for i in range(3))
+
+
+@lru_cache(maxsize=64)
+def domain_overlap(chief: KeplerElements, koz: KeepOutZone, scale: float, name: str
+                   ) -> DomainOverlap | None:
+    """The part of domain `name`'s box at `scale` whose free drift over one chief orbit
+    (linear J2 model) enters `koz`, or None when the whole box clears it (module
+    docstring), on an OVERLAP_GRID grid of each E/I sign."""
+    n_lam, n_v = OVERLAP_GRID
     p = np.stack(np.meshgrid(np.linspace(0.0, 1.0, n_lam), np.linspace(0.0, 1.0, n_v),
                              indexing="ij"), axis=-1)                     # (n_lam, n_v, 2)
-    mw = [m[:, i, :].T * np.sqrt(koz.weights()[i]) for i in range(3)]   # 3 x (6, T)
-    out: dict[str, DomainOverlap | None] = {}
-    for name, box in boxes(scale).items():
-        lam = box.dlambda_m[0] + p[:, 0, 0] * (box.dlambda_m[1] - box.dlambda_m[0])
-        v = box.ei_m[0] + p[0, :, 1] * (box.ei_m[1] - box.ei_m[0])
-        hits = []
-        for sign in ((1, -1) if box.safe else (1,)):
-            x = domain_param_to_roe(name, p, sign, scale).reshape(-1, 6)
-            d2 = sum((x @ mi) ** 2 for mi in mw)                           # (n_lam n_v, T)
-            ratio = np.sqrt(d2.min(axis=-1)).reshape(n_lam, n_v)
-            hits.append((ratio, ratio < 1.0))
-        enters = np.concatenate([h for _, h in hits])
-        if not enters.any():
-            out[name] = None
-            continue
-        rows, cols = np.nonzero(np.logical_or.reduce([h for _, h in hits]))
-        v_hi = max(_upper_crossing(v, r, h) for r, h in hits)
-        out[name] = DomainOverlap(name, float(enters.mean()),
-                                  (float(lam[rows.min()]), float(lam[rows.max()])),
-                                  (float(v[cols.min()]), v_hi))
-    return out
+    box = boxes(scale)[name]
+    lam = box.dlambda_m[0] + p[:, 0, 0] * (box.dlambda_m[1] - box.dlambda_m[0])
+    v = box.ei_m[0] + p[0, :, 1] * (box.ei_m[1] - box.ei_m[0])
+    hits = []
+    for sign in ((1, -1) if box.safe else (1,)):
+        x = domain_param_to_roe(name, p, sign, scale).reshape(-1, 6)
+        d2 = sum((x @ mi) ** 2 for mi in _drift_rows(chief, koz))      # (n_lam n_v, T)
+        ratio = np.sqrt(d2.min(axis=-1)).reshape(n_lam, n_v)
+        hits.append((ratio, ratio < 1.0))
+    enters = np.concatenate([h for _, h in hits])
+    if not enters.any():
+        return None
+    rows, cols = np.nonzero(np.logical_or.reduce([h for _, h in hits]))
+    v_hi = max(_upper_crossing(v, r, h) for r, h in hits)
+    return DomainOverlap(name, float(enters.mean()),
+                         (float(lam[rows.min()]), float(lam[rows.max()])),
+                         (float(v[cols.min()]), v_hi))
+
+
+def domain_overlaps(chief: KeplerElements, koz: KeepOutZone, scale: float
+                    ) -> dict[str, DomainOverlap | None]:
+    """`domain_overlap` of every domain of Table 1, in `vocab.DOMAINS` order."""
+    return {name: domain_overlap(chief, koz, scale, name) for name in boxes(scale)}
 
 
 def scenario_domain_overlaps(scenario: Scenario) -> dict[str, DomainOverlap | None]:
@@ -185,7 +194,7 @@ def waypoint_overlap_note(chief: KeplerElements, koz: KeepOutZone, r_koz_m: floa
     named; "" otherwise (a waypoint off every domain, or in a part that clears)."""
     scale = domain_scale(r_koz_m)
     name, _, _ = domain_of(np.asarray(wp_roe_m, float), DOMAIN_TOL_M, scale)
-    part = domain_overlaps(chief, koz, scale).get(name) if name is not None else None
+    part = domain_overlap(chief, koz, scale, name) if name is not None else None
     if part is None:
         return ""
     x = np.asarray(wp_roe_m, float)
