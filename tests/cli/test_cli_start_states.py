@@ -4,6 +4,7 @@ x0 plans; a far, unsafe or uncappable start is one line, exit 2, no output."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -106,3 +107,49 @@ def test_solve_refuses_unsafe_start(cli, write_json, scenario_dict, out_dir,
                                 out_dir / "t.json"), "scenario.x0_roe_m", out_dir)
     assert "r_koz_m = 50 m" in line
     assert np.isfinite(float(line.split("within ")[1].split(" m")[0]))
+
+
+
+def _one_line_cases():
+    base = json.loads((Path(__file__).resolve().parents[2] / "examples"
+                       / "tle_case.json").read_text())
+    return [({**base, "epoch_utc": "2300-01-01T00:00:00Z"}, "scenario.epoch_utc"),
+            ({**base, "epoch_utc": "1900-01-01T00:00:00Z"}, "scenario.epoch_utc"),
+            ({**base, "chief": {"form": "eci", "r_m": [6778137.0, 0, 0],
+                                "v_mps": [0, 12000.0, 0]}}, "scenario.chief.v_mps"),
+            ({**base, "deputy": {"form": "rtn", "r_m": [0, 100, 0],
+                                 "v_mps": [0, 8000.0, 0]}}, "scenario.deputy.v_mps")]
+
+
+def test_far_epochs_and_hyperbolic_states_warn_nothing(cli, write_json):
+    """A TLE far from ERFA's leap-second table and hyperbolic chief/deputy states: one
+    error line naming the field, exit 2, and no Python warning on the way (ERFA's
+    "dubious year", numpy's overflow), which would print lines of its own."""
+    import warnings
+
+    for k, (doc, field) in enumerate(_one_line_cases()):
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            res = cli("describe", "--scenario", write_json(f"s{k}.json", doc))
+        assert res.exit_code == 2 and [str(w.message) for w in seen] == [], field
+        assert res.stderr.count("\n") == 1 and res.stderr.startswith(f"error: {field}: ")
+        if field == "scenario.epoch_utc":
+            assert "UTC - TAI is known only from 1960" in res.stderr
+
+
+@pytest.mark.slow
+def test_far_epochs_and_hyperbolic_states_are_one_line(tmp_path):
+    """The same through the console script in fresh interpreters, Python's default warning
+    filters in force (the CLI runner inside pytest records warnings instead)."""
+    import os
+    import subprocess
+    import sys
+
+    for k, (doc, field) in enumerate(_one_line_cases()):
+        f = tmp_path / f"s{k}.json"
+        f.write_text(json.dumps(doc))
+        res = subprocess.run([sys.executable, "-c", "from intentguide.cli import main; main()",
+                              "describe", "--scenario", str(f)], capture_output=True,
+                             text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": ""})
+        assert res.returncode == 2, res.stderr
+        assert res.stderr.count("\n") == 1 and res.stderr.startswith(f"error: {field}: ")

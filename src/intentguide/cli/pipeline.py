@@ -21,6 +21,7 @@ from .common import (
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
+    MIN_IMPULSE_OPTION,
     MISSED_OPTION,
     REGIONS_OPTION,
     SAFETY_MODEL_OPTION,
@@ -218,6 +219,7 @@ def plan_cmd(
     mc: int = typer.Option(DEFAULT_MC, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none, at "
                            f"most {MAX_MC})"),
+    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
 ) -> None:
     """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,
     trajectory.json, candidates.json, safety.json, safety.png, trajectory.png and run.json
@@ -247,7 +249,8 @@ def plan_cmd(
         waypoints=read_model(waypoints, Waypoints, "waypoints") if waypoints else None,
         seed=seed, search=search, workers=workers, verify=verify, mc=mc,
         drift_orbits=drift_orbits, safety_model=safety_model,
-        waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe)
+        waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe,
+        min_impulse_mps=min_impulse_mps)
     if understood:  # the words as understood, before planning
         console.print("understood as:\n" + "\n".join(f"  {x}" for x in understood),
                       markup=False)
@@ -262,6 +265,7 @@ def plan_cmd(
         files["html"] = out / "trajectory.html"
     files["run"] = out / "run.json"
     rows = summary_rows(result)
+    rows.append(("burns", outcome.burns.summary().removeprefix("burns: ")))
     rows.append(("guarantee", str(safety["guarantee"])))
     page = None
     if html:

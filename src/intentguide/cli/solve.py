@@ -13,6 +13,7 @@ from .common import (
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
+    MIN_IMPULSE_OPTION,
     MISSED_OPTION,
     REGIONS_OPTION,
     SAFETY_MODEL_OPTION,
@@ -61,6 +62,7 @@ def solve_cmd(
     safety_model: str = SAFETY_MODEL_OPTION,
     waypoint_regions: str | None = REGIONS_OPTION,
     missed_burn_safe: bool = MISSED_OPTION,
+    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
 ) -> None:
     """Chance-constrained safe SCP through the waypoints; writes a trajectory JSON.
 
@@ -75,14 +77,17 @@ def solve_cmd(
         load_scenario(scenario), read_model(waypoints, Waypoints, "waypoints"),
         read_model(plan, Plan, "plan") if plan is not None else None,
         drift_orbits=drift_orbits, safety_model=safety_model,
-        waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe)
+        waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe,
+        min_impulse_mps=min_impulse_mps)
     outcome = solve(request)
+    burns = outcome.burns
     sol = outcome.solution
     for line in outcome.warnings:
         print(user_line(line), file=sys.stderr)
     traj = outcome.trajectory
     write_json_atomic(out, traj)
     _summary(sol)
+    console.print(burns.summary(), markup=False)
     if sol.status != "converged":
         console.print(f"status {sol.status}: {sol.diagnosis}", markup=False)
     if plot is not None:

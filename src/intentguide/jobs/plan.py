@@ -78,6 +78,7 @@ class PlanRequest:
     safety_model: str = SAFETY_MODEL_DEFAULT
     waypoint_regions: str = "learned"
     missed_burn_safe: bool = False
+    min_impulse_mps: float | None = None     # the burn plan's (None: scp.burns' default)
     wanted: Any = None                       # intent.Intent: limits, tie bands, rules
     understood: tuple[str, ...] = ()         # the parser's lines when given in words
 
@@ -97,7 +98,8 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
                  drift_orbits: float | None = None,
                  safety_model: str = SAFETY_MODEL_DEFAULT,
                  waypoint_regions: str | None = None,
-                 missed_burn_safe: bool = False) -> PlanRequest:
+                 missed_burn_safe: bool = False,
+                 min_impulse_mps: float | None = None) -> PlanRequest:
     """The checked request of a plan (InputError naming the field: `intent`, `behaviors`,
     `plan`, `seed`, `search`, `workers`, `mc`, `drift_orbits`, `reasoning`, `waypointer`,
     `safety_model`, `waypoint_regions`). The intent is a list of metric names or the
@@ -123,10 +125,14 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
         plan = plan_from_behaviors(sc, list(behaviors), field="behaviors")
     regions = waypoint_regions or ("none" if waypoints is not None else "learned")
     operator_settings(safety_model, regions, missed_burn_safe)  # checks the names
+    if min_impulse_mps is not None:
+        from ..scp.burns import check_min_impulse
+
+        check_min_impulse(min_impulse_mps, "min_impulse_mps")
     return PlanRequest(sc, tuple(prio), reasoning, waypointer, plan,
                        tuple(behaviors) if behaviors is not None else None, waypoints,
                        seed, search, workers, verify, safety, mc, safety_model, regions,
-                       missed_burn_safe, wanted, tuple(understood))
+                       missed_burn_safe, min_impulse_mps, wanted, tuple(understood))
 
 
 @lru_cache(maxsize=16)
@@ -158,6 +164,7 @@ class PlanOutcome:
     safety: dict[str, Any] | None
     warnings: list[str] = field(default_factory=list)
     figures: dict[str, bytes] = field(default_factory=dict)
+    burns: Any = None                 # scp.burns.BurnPlan: the burns that are executed
     wall_s: float = 0.0
     safety_wall_s: float = 0.0
 
@@ -253,6 +260,7 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     from ..pipeline import SCPStageSolver, run_pipeline
     from ..pipeline.run import verify_measured
     from ..schemas import json_safe
+    from ..scp.burns import with_burn_plan
     from ..scp.certify import solution_safety
     from ..scp.solver import operator_settings
     from .background import Background
@@ -281,14 +289,16 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
             traj = {**traj, "verification": json_safe(ver.to_dict())}
         t1 = time.perf_counter()
         if r.safety:
-            safety = solution_safety(result.trajectory.solution, mc=r.mc, seed=r.seed)
+            safety = solution_safety(result.trajectory.solution, mc=r.mc, seed=r.seed,
+                                     min_impulse_mps=r.min_impulse_mps)
             if figures:
                 from ..safety.figure import safety_png
 
                 pngs["safety"] = bg.submit(safety_png, safety)
         t2 = time.perf_counter()
+        traj, burns = with_burn_plan(traj, r.min_impulse_mps)  # what is executed
         drawn = {k: v.result() for k, v in pngs.items()}  # a failed figure fails here
     note = search_note(r, result)
     warnings = ([note] if note is not None else []) + result.ood_warnings()
-    return PlanOutcome(r, result, traj, safety, warnings, drawn,
+    return PlanOutcome(r, result, traj, safety, warnings, drawn, burns,
                        time.perf_counter() - t0, t2 - t1)

@@ -29,6 +29,7 @@ class SolveRequest:
     safety: bool = False
     mc: int = DEFAULT_MC
     seed: int = 0
+    min_impulse_mps: float | None = None  # the burn plan's (None: scp.burns' default)
 
 
 def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = None, *,
@@ -36,7 +37,7 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
                   safety_model: str = SAFETY_MODEL_DEFAULT,
                   waypoint_regions: str | None = None, missed_burn_safe: bool = False,
                   verify: bool = False, safety: bool = False, mc: int = DEFAULT_MC,
-                  seed: int = 0) -> SolveRequest:
+                  seed: int = 0, min_impulse_mps: float | None = None) -> SolveRequest:
     """The checked request of a solve (InputError naming the field)."""
     from ..limits import MAX_MC
     from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
@@ -45,6 +46,10 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
     sc = with_drift_orbits(scenario, drift_orbits)
     check_count("seed", seed, 0, MAX_SEED, "")
     check_count("mc", mc, 0, MAX_MC, "draws per burn")
+    if min_impulse_mps is not None:
+        from ..scp.burns import check_min_impulse
+
+        check_min_impulse(min_impulse_mps, "min_impulse_mps")
     warnings: list[str] = []
     if plan is not None:
         check_plan(sc, plan)
@@ -52,7 +57,8 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
     else:
         check_waypoints_alone(sc, waypoints, warnings)
     cfg = operator_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
-    return SolveRequest(sc, waypoints, plan, cfg, tuple(warnings), verify, safety, mc, seed)
+    return SolveRequest(sc, waypoints, plan, cfg, tuple(warnings), verify, safety, mc, seed,
+                        min_impulse_mps)
 
 
 @dataclass
@@ -67,6 +73,7 @@ class SolveOutcome:
     verification: Any
     safety: dict[str, Any] | None
     warnings: list[str] = field(default_factory=list)
+    burns: Any = None                 # scp.burns.BurnPlan: the burns that are executed
     solve_s: float = 0.0
     wall_s: float = 0.0
 
@@ -95,6 +102,7 @@ def solve(request: SolveRequest) -> SolveOutcome:
     from ..pipeline.run import verify_measured
     from ..schemas import json_safe
     from ..scp.api import solve as scp_solve
+    from ..scp.burns import with_burn_plan
     from ..scp.certify import solution_safety
 
     t0 = time.perf_counter()
@@ -107,6 +115,8 @@ def solve(request: SolveRequest) -> SolveOutcome:
     ver = verify_measured(sol) if r.verify else None
     if ver is not None:
         traj = {**traj, "verification": json_safe(ver.to_dict())}
-    safety = solution_safety(sol.solution, mc=r.mc, seed=r.seed) if r.safety else None
-    return SolveOutcome(r, sol, traj, ver, safety, list(r.warnings), solve_s,
+    traj, burns = with_burn_plan(traj, r.min_impulse_mps)  # what is executed
+    safety = (solution_safety(sol.solution, mc=r.mc, seed=r.seed,
+                              min_impulse_mps=r.min_impulse_mps) if r.safety else None)
+    return SolveOutcome(r, sol, traj, ver, safety, list(r.warnings), burns, solve_s,
                         time.perf_counter() - t0)

@@ -61,8 +61,19 @@ def _choice(body: dict[str, Any], key: str, default: str, choices: Any) -> str:
     return v
 
 
-SOLVE_KEYS = ("safety_model", "waypoint_regions", "missed_burn_safe")
-"""The solver options of a plan or solve body (`scp.solver.operator_settings`)."""
+SOLVE_KEYS = ("safety_model", "waypoint_regions", "missed_burn_safe", "min_impulse_mps")
+"""The solver options of a plan or solve body (`scp.solver.operator_settings`) and the
+burn plan's minimum impulse (`scp.burns`)."""
+
+
+def min_impulse_of(body: dict[str, Any], default: float | None = None) -> float:
+    """The body's `min_impulse_mps` (`scp.burns.check_min_impulse`), else `default` (None:
+    the library's default)."""
+    from ..scp.burns import MIN_IMPULSE_DEFAULT_MPS, check_min_impulse
+
+    if body.get("min_impulse_mps") is None:
+        return MIN_IMPULSE_DEFAULT_MPS if default is None else default
+    return check_min_impulse(body["min_impulse_mps"], "min_impulse_mps")
 
 
 def _known_keys(body: dict[str, Any], allowed: tuple[str, ...]) -> None:
@@ -120,11 +131,17 @@ def stage_names() -> dict[str, list[str]]:
     return {"reasoners": sorted(REASONERS), "waypointers": sorted(WAYPOINTERS)}
 
 
+def _keep_out(part: Any) -> dict[str, Any] | None:
+    """A domain's part inside the keep-out zone (`safety.start.DomainOverlap`) as JSON."""
+    return None if part is None else {**part.to_dict(), "text": part.describe()}
+
+
 def describe(body: dict[str, Any]) -> dict[str, Any]:
     """What an operator may choose for a scenario: the domains (Table 1 boxes), x0's domain
     and distance, the behaviours, the admissible sequences of the scenario's mission from
     x0's domain with their duration windows and t_f ranges (Table 3, phase windows), the
     stages and the export formats."""
+    from ..safety.start import scenario_domain_overlaps
     from ..scenario.context import ScenarioContext
     from ..scenario.domains import X0_TOL_M, boxes, distances, domain_of, domain_scale
     from ..schemas import dump
@@ -135,6 +152,7 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
     sc = scenario_of(body) if "scenario" in body else scenario_of({"scenario": "default"})
     scale = domain_scale(sc.r_koz_m)
     name, nearest, dist = domain_of(sc.x0_roe_m, X0_TOL_M, scale)
+    overlaps = scenario_domain_overlaps(sc)  # the part of each box inside the zone
     ctx = ScenarioContext.of(sc)
     seqs = []
     if name is not None:
@@ -152,7 +170,8 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
                                        map(float, distances(sc.x0_roe_m, scale)),
                                        strict=True))},
         "domains": [{"name": b.name, "dlambda_m": list(b.dlambda_m), "ei_m": list(b.ei_m),
-                     "safe": b.safe} for b in boxes(scale).values()],
+                     "safe": b.safe, "keep_out": _keep_out(overlaps[b.name])}
+                    for b in boxes(scale).values()],
         "domain_scale": scale,
         "behaviors": [{"name": k, "id": v} for k, v in BEHAVIOR_IDS.items()],
         "missions": list(MISSIONS), "metrics": list(METRICS),
@@ -309,7 +328,8 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
         seed=_int(body, "seed", 0, 0, MAX_SEED),
         search=_int(body, "search", default_search(), 1, MAX_SEARCH),
         verify=_bool(body, "verify", True), safety=_bool(body, "safety", True),
-        mc=_int(body, "mc", default_mc(), 0, MAX_MC), **_solver_options(body))
+        mc=_int(body, "mc", default_mc(), 0, MAX_MC), min_impulse_mps=min_impulse_of(body),
+        **_solver_options(body))
     out = run_plan(request)
     safety, views = _views(out.trajectory, out.safety)
     return {"plan": _dump(out.result.plan), "waypoints": _dump(out.result.waypoints),
@@ -318,6 +338,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
             "decision": json_safe(decision_of(out.result.decision)),
             "status": out.status, "diagnosis": out.diagnosis,
             "metrics": out.metrics, "verification": out.trajectory.get("verification"),
+            "burns": out.trajectory["burn_plan"],
             "safety": safety, "views": views, "stages": out.stages, "search": out.search,
             "mc": request.mc if request.safety else 0, "warnings": out.warnings,
             "intent": wanted.to_json() if wanted is not None else None,
@@ -344,12 +365,13 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
         parse_strict(body["plan"], Plan, "plan") if body.get("plan") is not None else None,
         verify=_bool(body, "verify", False), safety=_bool(body, "safety", False),
         mc=_int(body, "mc", default_mc(), 0, MAX_MC), seed=_int(body, "seed", 0, 0, MAX_SEED),
-        **_solver_options(body))
+        min_impulse_mps=min_impulse_of(body), **_solver_options(body))
     out = run_solve(request)
     safety, views = _views(out.trajectory, out.safety)
     return {"trajectory": out.trajectory, "views": views, "status": out.status,
             "metrics": out.metrics, "verification": out.trajectory.get("verification"),
-            "safety": safety, "mc": request.mc if request.safety else 0,
+            "burns": out.trajectory["burn_plan"], "safety": safety,
+            "mc": request.mc if request.safety else 0,
             "seed": request.seed, "warnings": out.warnings, "solve_s": out.solve_s,
             "wall_s": out.wall_s}
 
@@ -408,27 +430,29 @@ def _export_json(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
 def _export_oem(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_kvn
 
-    return oem_kvn(ephemeris_of(traj, opts["samples_per_step"]), part, opts["notes"])
+    return oem_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
+                   opts["notes"])
 
 
 def _export_oem_xml(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_xml
 
-    return oem_xml(ephemeris_of(traj, opts["samples_per_step"]), part, opts["notes"])
+    return oem_xml(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
+                   opts["notes"])
 
 
 def _export_csv(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import burns_csv, relative_csv
 
-    notes = opts["notes"]
-    return relative_csv(traj, notes) if part == "states" else burns_csv(traj, notes)
+    write = relative_csv if part == "states" else burns_csv
+    return write(traj, opts["notes"], opts["plan"])
 
 
 def _export_opm(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, opm_kvn
 
-    return opm_kvn(ephemeris_of(traj, opts["samples_per_step"]), opts["mass_kg"],
-                   opts["isp_s"], opts["notes"])
+    return opm_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]),
+                   opts["mass_kg"], opts["isp_s"], opts["notes"])
 
 
 Writer = Callable[[dict[str, Any], str, dict[str, Any]], str]
@@ -438,6 +462,7 @@ EXPORTERS: dict[str, Exporter] = {
     "oem": ("text/plain", ("deputy", "chief"), "oem", _export_oem),
     "oem-xml": ("application/xml", ("deputy", "chief"), "xml", _export_oem_xml),
     "csv": ("text/csv", ("states", "burns"), "csv", _export_csv),
+    "burns-csv": ("text/csv", ("burns",), "csv", _export_csv),
     "opm": ("text/plain", ("maneuvers",), "opm", _export_opm),
 }
 """Export formats: name -> (media type, parts (the first the default), suffix, writer),
@@ -464,10 +489,11 @@ def export(body: dict[str, Any]) -> tuple[bytes, str, str]:
     from ..export import export_notes
     from ..export.ephemeris import DEFAULT_SAMPLES_PER_STEP
     from ..export.opm import DEFAULT_ISP_S, DEFAULT_MASS_KG
+    from ..scp.burns import burn_plan, recorded_min_impulse
 
     body = _obj(body, "body")
     _known_keys(body, ("trajectory", "format", "part", "samples_per_step", "mass_kg",
-                       "isp_s", "allow_unverified"))
+                       "isp_s", "allow_unverified", "min_impulse_mps"))
     fmt = _choice(body, "format", "json", EXPORTERS)
     media, parts, suffix, write = EXPORTERS[fmt]
     part = body.get("part", parts[0])
@@ -481,7 +507,9 @@ def export(body: dict[str, Any]) -> tuple[bytes, str, str]:
         "isp_s": _positive(body, "isp_s", DEFAULT_ISP_S)}
     allow = _bool(body, "allow_unverified", False)
     traj = trajectory_of(body)
-    opts["notes"] = [] if fmt in AS_IS_FORMATS else export_notes(traj, allow)
+    if fmt not in AS_IS_FORMATS:  # the burn plan every other format flies (scp.burns)
+        opts["plan"] = burn_plan(traj, min_impulse_of(body, recorded_min_impulse(traj)))
+    opts["notes"] = [] if fmt in AS_IS_FORMATS else export_notes(traj, allow, opts["plan"])
     name = "trajectory" if part == parts[0] else f"trajectory.{part}"
     return write(traj, part, opts).encode(), media, f"{name}.{suffix}"
 
