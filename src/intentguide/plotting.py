@@ -239,3 +239,22 @@ def trajectory_png(traj: dict[str, Any]) -> bytes:
     from .safety.figure import figure_bytes
 
     return figure_bytes(trajectory_figure(traj), "png", TRAJECTORY_DPI)
+
+
+def warm_up() -> bytes:
+    """Import the figures' matplotlib modules and render a small labelled figure (font
+    loading, the Agg canvas), so that a forked figure process given this first spends the
+    import while the caller computes the trajectory (`plan`); returns that PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, Ellipse  # noqa: F401  (the figures' patches)
+
+    from .safety.figure import figure_bytes
+
+    fig = Figure(figsize=(1.0, 1.0))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
+    ax.set_title("t")
+    ax.legend()
+    return figure_bytes(fig, "png", 10)

@@ -1,6 +1,12 @@
-"""Independent truth propagation: ECI two-body + J2, chief and deputy (scipy DOP853).
+"""Independent truth propagation: ECI two-body + J2, chief and deputy.
 
-This module must not use the linear models (stm.py); it is their reference.
+This module must not use the linear models (stm.py); it is their reference. Every truth
+run of the product (`propagate_states`, `propagate_pairs`, `min_range_pairs` and what is
+built on them: the mean -> osculating maps, `propagate_relative`) uses one vectorised
+integrator, the 8th-order Dormand-Prince method (the tableau of scipy's DOP853) at a fixed
+step; `propagate_eci` (scipy's adaptive DOP853, rtol 1e-12) is the reference it is tested
+against (tests/astro/test_truth_pairs.py, tests/astro/test_truth_integrator.py,
+docs/VALIDATION.md).
 
 Mean -> osculating (docs/VALIDATION.md): the linear models act on mean
 elements, the truth integrates osculating states, so a truth run must start from
@@ -13,11 +19,14 @@ for a alone; it leaves an RTN offset of order J2 x separation, docs/VALIDATION.m
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
 from typing import Literal, NamedTuple
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .constants import J2, MU_M3PS2, R_E_M
 from .elements import KeplerElements
@@ -51,7 +60,11 @@ def _rhs(_t: float, y: np.ndarray) -> np.ndarray:
 
 def propagate_eci(states: np.ndarray, t_span: tuple[float, float],
                   t_eval: np.ndarray | None = None) -> np.ndarray:
-    """Propagate k ECI states (k, 6) together; returns (len(t_eval), k, 6) or the end (k, 6)."""
+    """Propagate k ECI states (k, 6) together with scipy's adaptive DOP853 (rtol 1e-12,
+    atol 1e-7 m): the reference of the fixed-step integrator; returns (len(t_eval), k, 6)
+    or the end (k, 6)."""
+    from scipy.integrate import solve_ivp  # ~0.4 s to import: only the reference needs it
+
     s = np.atleast_2d(np.asarray(states, float))
     if t_span[1] == t_span[0]:
         return s.copy() if t_eval is None else np.broadcast_to(s, (len(t_eval),) + s.shape).copy()
@@ -72,7 +85,7 @@ def mean_to_osculating_a(oe_mean: np.ndarray, iterations: int = 3, samples: int 
     for _ in range(iterations):
         period = 2 * np.pi * np.sqrt(np.max(oe[:, 0]) ** 3 / MU_M3PS2)
         t = np.linspace(0.0, period, samples, endpoint=False)
-        traj = propagate_eci(oe_to_eci(oe), (0.0, period), t_eval=t)
+        traj = propagate_states(oe_to_eci(oe), t)
         a_avg = eci_to_oe(traj)[..., 0].mean(axis=0)
         oe[:, 0] += a_mean - a_avg
     return oe
@@ -142,7 +155,7 @@ def _truth_average(osc_ns: np.ndarray, t: np.ndarray, w: np.ndarray, windows: np
                    target: np.ndarray) -> np.ndarray:
     """Each body's window average of the nonsingular osculating elements of the truth
     started from osc_ns (k, 6); angles unwrapped and put on the branch of the target."""
-    traj = propagate_eci(oe_to_eci(from_nonsingular(osc_ns)), (0.0, float(t[-1])), t_eval=t)
+    traj = propagate_states(oe_to_eci(from_nonsingular(osc_ns)), t)
     x = to_nonsingular(eci_to_oe(traj))                                 # (s+1, k, 6)
     for col in (4, 5):
         x[..., col] = np.unwrap(x[..., col], axis=0)
@@ -247,7 +260,9 @@ def propagate_relative(chief: KeplerElements, x0_roe_m: np.ndarray, t_eval_s: np
     is *not* done: a sample at an impulse epoch is the pre-impulse state.
 
     The start is `initial_eci(chief, x0_roe_m, match)` unless start_eci (chief, deputy ECI)
-    is given."""
+    is given. Between impulses the pair is integrated by `propagate_pairs` (the deputy as
+    its difference from the chief, fixed-step DOP853 tableau) with every sample a step
+    end (`at_nodes`)."""
     t_eval = np.asarray(t_eval_s, float)
     if start_eci is None:
         c0, d0 = initial_eci(chief, x0_roe_m, match)
@@ -270,9 +285,14 @@ def propagate_relative(chief: KeplerElements, x0_roe_m: np.ndarray, t_eval_s: np
         if t_b == breaks[-1]:
             mask |= (t_eval == t_b) & ~filled
         te = t_eval[mask]
-        # integrate to t_b, sampling in between
-        grid = np.unique(np.concatenate([te, [t_b]]))
-        traj = propagate_eci(state, (t_a, t_b), t_eval=grid)
+        # integrate to t_b, sampling in between (the pair: chief and deputy difference)
+        grid = np.unique(np.concatenate([[t_a], te, [t_b]]))
+        if grid.size > 1:
+            c_tr, d_tr = propagate_pairs(state[:1], state[1:], np.zeros(1, np.intp),
+                                         grid - t_a, at_nodes=True)
+            traj = np.concatenate([c_tr, d_tr], axis=1)
+        else:
+            traj = state[None]
         idx = np.searchsorted(grid, te)
         out[mask] = traj[idx]
         filled |= mask
@@ -291,7 +311,28 @@ def propagate_relative(chief: KeplerElements, x0_roe_m: np.ndarray, t_eval_s: np
 # states at t_eval come from quintic Hermite interpolation between steps (position,
 # velocity and acceleration at both ends, no extra right-hand-side calls).
 
-from scipy.integrate._ivp import dop853_coefficients as _dop853  # noqa: E402
+
+
+def _dop853_tableau() -> ModuleType:
+    """scipy's DOP853 coefficients (scipy/integrate/_ivp/dop853_coefficients.py, a module
+    of numpy arrays), read from scipy's own file: importing it by name would first run
+    scipy.integrate's __init__ (solve_ivp, quadrature, BVP and scipy.optimize, ~0.4 s of
+    every CLI run); the module already imported is used when there is one."""
+    name = "scipy.integrate._ivp.dop853_coefficients"
+    if name in sys.modules:
+        return sys.modules[name]
+    scipy_spec = importlib.util.find_spec("scipy")
+    assert scipy_spec is not None and scipy_spec.submodule_search_locations
+    path = Path(list(scipy_spec.submodule_search_locations)[0]) / "integrate" / "_ivp" \
+        / "dop853_coefficients.py"
+    spec = importlib.util.spec_from_file_location("_intentguide_dop853", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_dop853 = _dop853_tableau()
 
 _RK_A = _dop853.A[:_dop853.N_STAGES, :_dop853.N_STAGES]
 _RK_B = _dop853.B
@@ -305,7 +346,8 @@ _RKN_ROWS = tuple(tuple((j, float(_RKN_AA[s, j])) for j in range(s) if _RKN_AA[s
                   for s in range(_dop853.N_STAGES))
 _RKN_BA = tuple((j, float(x)) for j, x in enumerate(_RK_B @ _RK_A) if x != 0.0)
 _RKN_B = tuple((j, float(b)) for j, b in enumerate(_RK_B) if b != 0.0)
-_J2_COEF = 1.5 * J2 * MU_M3PS2 * R_E_M**2
+_RKN_BA_ROW = _RK_B @ _RK_A                   # the same weights as rows, for one product
+_RK_B_ROW = np.asarray(_RK_B, float)
 
 PAIRS_STEPS_PER_ORBIT = 32
 PAIRS_CHUNK = 2048
@@ -319,7 +361,8 @@ def _accel_cols(p: np.ndarray, out: np.ndarray) -> None:
     r2 = x * x + y * y + z * z
     ir2 = 1.0 / r2
     ir3 = ir2 * np.sqrt(ir2)
-    f = _J2_COEF * ir3 * ir2                      # 1.5 J2 mu Re^2 / r^5
+    f = (1.5 * J2 * MU_M3PS2 * R_E_M**2) * ir3 * ir2   # 1.5 J2 mu Re^2 / r^5 (J2 read here:
+    #                                                   a check may switch it off)
     g = f * (5.0 * (z * z) * ir2 - 1.0) - MU_M3PS2 * ir3
     np.multiply(x, g, out=out[0])
     np.multiply(y, g, out=out[1])
@@ -337,16 +380,20 @@ def _pairs_accel(r: np.ndarray, m: int, own: np.ndarray, pos: np.ndarray, out: n
     out[:, m:] -= np.take(out, own, axis=1)
 
 
-def _pair_steps(chief: np.ndarray, t_end: float, steps_per_orbit: int) -> np.ndarray:
-    """Step nodes (N + 1,) of [0, t_end]: equal steps of at most the shortest chief period
-    (from the osculating energy) / steps_per_orbit."""
+def _step_bound(chief: np.ndarray, steps_per_orbit: int) -> float:
+    """The largest step [s]: the shortest chief period (from the osculating energy) /
+    steps_per_orbit."""
     r = np.linalg.norm(chief[:, :3], axis=1)
     v2 = np.sum(chief[:, 3:] ** 2, axis=1)
     a = 1.0 / np.max(2.0 / r - v2 / MU_M3PS2)       # smallest semi-major axis
     if not np.isfinite(a) or a <= 0.0:
         raise ValueError("propagate_pairs: every chief must be on an elliptic orbit")
-    h_max = 2.0 * np.pi * np.sqrt(a**3 / MU_M3PS2) / steps_per_orbit
-    n = max(1, int(np.ceil(t_end / h_max)))
+    return float(2.0 * np.pi * np.sqrt(a**3 / MU_M3PS2) / steps_per_orbit)
+
+
+def _pair_steps(chief: np.ndarray, t_end: float, steps_per_orbit: int) -> np.ndarray:
+    """Step nodes (N + 1,) of [0, t_end]: equal steps of at most `_step_bound`."""
+    n = max(1, int(np.ceil(t_end / _step_bound(chief, steps_per_orbit))))
     return np.linspace(0.0, t_end, n + 1)
 
 
@@ -369,15 +416,23 @@ def _pair_inputs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarra
     return c, d, own.astype(np.intp), t
 
 
+def _combine(w: np.ndarray, flat: np.ndarray, n_col: int) -> np.ndarray:
+    """sum_s w_s flat_s (3, n_col) of stage accelerations flat (s, 3 n_col): numpy's
+    einsum loop, every column summed on its own in the same order (no BLAS, whose kernels
+    may round a column differently with the array's size), so a column's result does not
+    depend on the others."""
+    return np.einsum("s,sn->n", w, flat, optimize=False).reshape(3, n_col)
+
+
 def _pairs_run(c: np.ndarray, d: np.ndarray, own: np.ndarray, t: np.ndarray,
-               steps_per_orbit: int, chunk: int, sink) -> None:
-    """Integrate the chiefs with each chunk of deputies; for every step, call
-    sink(lo, hi, j0, j1, step, thetas) for the samples t[j0:j1] at fractions thetas of the
-    step, step = (y0, f0, y1, f1, h) the stacked states (6, m + kc) (chiefs absolute,
-    deputies as differences) and derivatives at both ends (for `_Hermite`); first
-    sink(lo, hi, 0, 1, None, None) for the start."""
+               nodes: np.ndarray, chunk: int, sink) -> None:
+    """Integrate the chiefs with each chunk of deputies over the step nodes (increasing,
+    nodes[0] = 0, nodes[-1] = t[-1]); for every step, call sink(lo, hi, j0, j1, step,
+    thetas) for the samples t[j0:j1] at fractions thetas of the step, step = (y0, f0, y1,
+    f1, h) the stacked states (6, m + kc) (chiefs absolute, deputies as differences) and
+    derivatives at both ends (for `_Hermite`); first sink(lo, hi, 0, 1, None, None) for
+    the start."""
     m, k = c.shape[0], d.shape[0]
-    nodes = _pair_steps(c, float(t[-1]), steps_per_orbit)
     # samples per step: t in (nodes[n], nodes[n + 1]]; t = 0 is the start itself
     step_of = np.clip(np.searchsorted(nodes, t[1:], side="left") - 1, 0, nodes.size - 2)
     bounds = np.searchsorted(step_of, np.arange(nodes.size), side="left") + 1
@@ -389,30 +444,27 @@ def _pairs_run(c: np.ndarray, d: np.ndarray, own: np.ndarray, t: np.ndarray,
         y = np.empty((6, n_col))
         y[:, :m] = c.T
         y[:, m:] = (d[lo:hi] - c[own_c]).T
-        stages = np.empty((len(_RKN_ROWS), 3, n_col))      # stage accelerations
+        n_st = _RKN_AA.shape[0]
+        stages = np.empty((n_st, 3, n_col))                # stage accelerations
+        flat = stages.reshape(n_st, 3 * n_col)
         pos = np.empty((3, n_col))
         _pairs_accel(y[:3], m, own_c, pos, stages[0])
         sink(lo, hi, 0, 1, None, None)
         for n in range(nodes.size - 1):
             t0, t1 = nodes[n], nodes[n + 1]
             h = t1 - t0
-            h2 = h * h
+            w_stage = (h * h) * _RKN_AA                        # (stages, stages)
             r0, v0 = y[:3], y[3:]
-            for s in range(1, len(_RKN_ROWS)):
+            for s in range(1, n_st):
                 r = r0 + (_RK_C[s] * h) * v0
-                for j, coef in _RKN_ROWS[s]:
-                    r += (h2 * coef) * stages[j]
+                r += _combine(w_stage[s, :s], flat[:s], n_col)
                 _pairs_accel(r, m, own_c, pos, stages[s])
             y1 = np.empty_like(y)
-            r1, v1 = y1[:3], y1[3:]
-            np.add(r0, h * v0, out=r1)
-            for j, coef in _RKN_BA:
-                r1 += (h2 * coef) * stages[j]
-            v1[...] = v0
-            for j, b_j in _RKN_B:
-                v1 += (h * b_j) * stages[j]
+            y1[:3] = r0 + h * v0
+            y1[:3] += _combine((h * h) * _RKN_BA_ROW, flat, n_col)
+            y1[3:] = v0 + _combine(h * _RK_B_ROW, flat, n_col)
             f1 = np.empty((3, n_col))
-            _pairs_accel(r1, m, own_c, pos, f1)
+            _pairs_accel(y1[:3], m, own_c, pos, f1)
             j0, j1 = bounds[n], bounds[n + 1]
             if j1 > j0:
                 sink(lo, hi, j0, j1, (y, stages[0].copy(), y1, f1, h), (t[j0:j1] - t0) / h)
@@ -485,7 +537,8 @@ def osculating_pairs(chief: KeplerElements, t_s: np.ndarray, roe_m: np.ndarray
 
 def propagate_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarray,
                     t_eval: np.ndarray, steps_per_orbit: int = PAIRS_STEPS_PER_ORBIT,
-                    chunk: int = PAIRS_CHUNK) -> tuple[np.ndarray, np.ndarray]:
+                    chunk: int = PAIRS_CHUNK, at_nodes: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Batched nonlinear truth of chief/deputy pairs (ECI two-body + J2).
 
     chief_eci (m, 6), deputy_eci (k, 6) [m, m/s] at t = 0; owner (k,) the index of each
@@ -516,6 +569,10 @@ def propagate_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
     (the Hermite interpolation between steps; ~1 mm at 48 steps per orbit). The deputy's
     absolute state also carries the rounding of r_c + d (~1e-9 m); for RTN work the
     integrated difference itself is better (`min_range_pairs` uses it).
+
+    at_nodes=True: the step nodes are t_eval itself, every interval split into equal steps
+    of at most that bound (as `propagate_states`), so every state at t_eval is a step end,
+    not interpolated (for ephemerides: absolute states as good as the integration).
     """
     c, d, own, t = _pair_inputs(chief_eci, deputy_eci, owner, t_eval)
     m, k = c.shape[0], d.shape[0]
@@ -537,8 +594,51 @@ def propagate_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
                 chief_out[j0:j1, :, sl] = np.swapaxes(x[:, :, :m], 1, 2)
             dep_out[j0:j1, lo:hi, sl] = np.swapaxes(x[:, :, m:] + x[:, :, own_c], 1, 2)
 
-    _pairs_run(c, d, own, t, steps_per_orbit, chunk, sink)
+    nodes = (_refined(t, _step_bound(c, steps_per_orbit)) if at_nodes and t.size > 1
+             else _pair_steps(c, float(t[-1]), steps_per_orbit))
+    _pairs_run(c, d, own, t, nodes, chunk, sink)
     return chief_out, dep_out
+
+
+def _refined(t: np.ndarray, h_max: float) -> np.ndarray:
+    """The epochs t (increasing) with every interval split into equal steps of at most
+    h_max; every epoch of t is a node, bit for bit."""
+    n = np.maximum(1, np.ceil(np.diff(t) / h_max).astype(int))
+    parts = [t[:1]] + [t[i] + (t[i + 1] - t[i]) * np.arange(1, k + 1) / k
+                       for i, k in enumerate(n)]
+    nodes = np.concatenate(parts)
+    nodes[np.concatenate([[0], np.cumsum(n)])] = t   # the epochs themselves, exactly
+    return nodes
+
+
+def propagate_states(states: np.ndarray, t_eval: np.ndarray,
+                     steps_per_orbit: int = PAIRS_STEPS_PER_ORBIT) -> np.ndarray:
+    """Absolute ECI states (k, 6) [m, m/s] at t = 0 propagated together (two-body + J2):
+    (T, k, 6) at t_eval (T,), strictly increasing from t_eval[0] = 0 (which gives the
+    inputs back).
+
+    The integrator of `propagate_pairs` (fixed-step DOP853 tableau, Runge-Kutta-Nystrom
+    form, vectorised over the bodies) on nodes that contain every epoch of t_eval, each
+    interval split into equal steps of at most (shortest period of the bodies) /
+    steps_per_orbit: the states at t_eval are step ends, with no interpolation. Against
+    `propagate_eci` (adaptive DOP853, rtol 1e-12): tests/astro/test_truth_integrator.py
+    and docs/VALIDATION.md."""
+    s = np.atleast_2d(np.asarray(states, float))
+    t = np.asarray(t_eval, float).reshape(-1)
+    c, d, own, t = _pair_inputs(s, np.empty((0, 6)), np.empty(0, np.intp), t)
+    out = np.empty((t.size, c.shape[0], 6))
+    out[0] = c
+    if t.size == 1:
+        return out
+    nodes = _refined(t, _step_bound(c, steps_per_orbit))
+
+    def sink(lo: int, hi: int, j0: int, j1: int, step: tuple | None,
+             thetas: np.ndarray | None) -> None:
+        if step is not None:                 # one epoch, at the step's end (theta = 1)
+            out[j0] = step[2].T
+
+    _pairs_run(c, d, own, t, nodes, 1, sink)
+    return out
 
 
 class PairMinimum(NamedTuple):
@@ -550,14 +650,22 @@ class PairMinimum(NamedTuple):
     rtn_m: np.ndarray
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over axis -2 of (..., 3, m) arrays (np.cross's products, without its axis
+    moves)."""
+    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-2)
+
+
 def _rtn_rows(p: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R, T, N unit vectors (3, 3, m) of chief positions / velocities (3, m), the definition
-    of `roe.rtn_basis` (rows R, T, N; first index the axis, second the ECI component)."""
-    rhat = p / np.sqrt(np.sum(p * p, axis=0))
-    h = np.cross(p, v, axis=0)
-    nhat = h / np.sqrt(np.sum(h * h, axis=0))
-    that = np.cross(nhat, rhat, axis=0)
-    return np.stack([rhat, that, nhat])
+    """R, T, N unit vectors (..., 3, 3, m) of chief positions / velocities (..., 3, m), the
+    definition of `roe.rtn_basis` (rows R, T, N; then the ECI component)."""
+    rhat = p / np.sqrt(np.sum(p * p, axis=-2, keepdims=True))
+    h = _cross(p, v)
+    nhat = h / np.sqrt(np.sum(h * h, axis=-2, keepdims=True))
+    that = _cross(nhat, rhat)
+    return np.stack([rhat, that, nhat], axis=-3)
 
 
 def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarray,
@@ -589,8 +697,7 @@ def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
                ) -> None:
         """Samples t[j0:j0 + q]: chief positions / velocities (q, 3, m), deputy differences
         (q, 3, kc)."""
-        basis = np.stack([_rtn_rows(p, v) for p, v in zip(pc, vc, strict=True)])
-        basis = basis[..., own[lo:hi]]                               # (q, 3, 3, kc)
+        basis = _rtn_rows(pc, vc)[..., own[lo:hi]]                  # (q, 3, 3, kc)
         rho = (basis[:, :, 0] * dp[:, None, 0] + basis[:, :, 1] * dp[:, None, 1]
                + basis[:, :, 2] * dp[:, None, 2])                    # (q, 3, kc)
         sc = rho * inv_ax[:, lo:hi]
@@ -618,5 +725,5 @@ def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
         update(lo, hi, j0, chiefs.position(thetas), chiefs.velocity(thetas),
                deps.position(thetas))
 
-    _pairs_run(c, d, own, t, steps_per_orbit, chunk, sink)
+    _pairs_run(c, d, own, t, _pair_steps(c, float(t[-1]), steps_per_orbit), chunk, sink)
     return PairMinimum(np.sqrt(best), best_t, best_rho)

@@ -180,6 +180,43 @@ def plan_exit_code(result: Any) -> int:
     return EXIT_OK if ok else EXIT_NOT_CONVERGED
 
 
+def _certify_and_draw(result: Any, figures: Any, verify: bool, mc: int, seed: int,
+                      html: bool) -> tuple[Any, dict[str, Any], dict[str, Any],
+                                           list[tuple[str, str]], str | None,
+                                           tuple[bytes, bytes]]:
+    """The verification and the safety report of a pipeline result, with both figures
+    drawn by the `Background` process `figures` beside them: (result with its
+    verification, trajectory JSON, safety report, summary rows, HTML page or None, PNGs)."""
+    from dataclasses import replace
+
+    from ..pipeline.run import verify_measured
+    from ..plotting import trajectory_png
+    from ..safety.figure import safety_png
+    from ..scp.certify import solution_safety
+    from ..scp.verify import plan_truth
+
+    traj = result.trajectory.to_json()  # the file's JSON, made here only
+    traj_png = figures.submit(trajectory_png, traj)  # the figure needs no verification
+    sol = result.trajectory.solution
+    shared = plan_truth(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps)  # one truth drift
+    if verify:
+        result = replace(result, verification=verify_measured(result.trajectory,
+                                                              shared=shared))
+    safety = solution_safety(sol, mc=mc, seed=seed, shared=shared)
+    safety_fig = figures.submit(safety_png, safety)
+    if result.verification is not None:
+        traj = {**traj, "verification": result.verification.to_dict()}
+    rows = summary_rows(result)
+    rows.append(("guarantee", str(safety["guarantee"])))
+    page = None
+    if html:
+        from ..pipeline.html import trajectory_html
+
+        page = trajectory_html(traj, rows)
+    pngs = traj_png.result(), safety_fig.result()  # a failed figure fails before writing
+    return result, traj, safety, rows, page, pngs
+
+
 @command("plan", epilog=EXIT_CODES_HELP)
 def plan_cmd(
     scenario: str = typer.Option(..., "--scenario", help="scenario JSON file, or 'default'"),
@@ -238,7 +275,7 @@ def plan_cmd(
     from ..pipeline.record import run_record
     from ..scenario.inputs import load_scenario
     from ..schemas import Plan, Waypoints, read_model, write_json_atomic
-    from ..scp.certify import solution_safety, write_safety
+    from ..scp.certify import write_safety
     from ..scp.solver import operator_settings
 
     check_plan_out(out, force)
@@ -260,18 +297,18 @@ def plan_cmd(
         plan_override = read_model(plan, Plan, "plan")
     wps_override = read_model(waypoints, Waypoints, "waypoints") if waypoints else None
 
-    from dataclasses import replace
-
-    from ..pipeline.run import verify_measured
-    from ..plotting import trajectory_png
-    from ..safety.figure import safety_png
+    from ..plotting import warm_up
     from ..schemas import write_bytes_atomic
     from .background import Background
 
     regions = waypoint_regions or ("none" if wps_override is not None else "learned")
     cfg = operator_settings(safety_model, regions, missed_burn_safe)
-    result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(cfg), plan_override,
-                          wps_override, verify=False, search=search, workers=workers)
+    with Background() as figures:  # forked now: it imports matplotlib during the decision
+        figures.submit(warm_up)
+        result = run_pipeline(sc, prio, reasoner, wpt, SCPStageSolver(cfg), plan_override,
+                              wps_override, verify=False, search=search, workers=workers)
+        result, traj, safety, rows, page, pngs = _certify_and_draw(result, figures, verify,
+                                                                   mc, seed, html)
     files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",
              "trajectory": out / "trajectory.json", "candidates": out / "candidates.json",
              "safety": out / "safety.json", "safety_plot": out / "safety.png",
@@ -279,24 +316,6 @@ def plan_cmd(
     if html:
         files["html"] = out / "trajectory.html"
     files["run"] = out / "run.json"
-    traj = result.trajectory.to_json()  # the file's JSON, made here only
-    with Background() as figures:  # drawn in a forked process beside the checks below
-        traj_png = figures.submit(trajectory_png, traj)  # the figure needs no verification
-        if verify:
-            result = replace(result, verification=verify_measured(result.trajectory))
-        safety = solution_safety(result.trajectory.solution, mc=mc, seed=seed)
-        safety_fig = figures.submit(safety_png, safety)
-        if result.verification is not None:
-            traj = {**traj, "verification": result.verification.to_dict()}
-        rows = summary_rows(result)
-        rows.append(("guarantee", str(safety["guarantee"])))
-        page = None
-        if html:
-            from ..pipeline.html import trajectory_html
-
-            page = trajectory_html(traj, rows)
-        pngs = traj_png.result(), safety_fig.result()  # a failed figure fails before writing
-
     clear_run_files(out)
     write_bytes_atomic(files["plot"], pngs[0])
     write_safety(safety, out, png=pngs[1])

@@ -10,6 +10,8 @@ intervals: Clopper-Pearson (exact, valid at zero counts).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy.special import betaincinv  # = scipy.stats.beta.ppf (same Boost routine), light import
 
@@ -18,6 +20,9 @@ from ..astro.stm import control_matrix, rtn_map, stm_j2
 from .covariance import exe_cov, nav_cov
 from .koz import KeepOutZone
 from .passive import DriftGrid, process_step_cov
+
+if TYPE_CHECKING:
+    from .plan_truth import PlanTruth
 
 CONFIDENCE = 0.95          # two-sided level of the reported intervals
 CHOLESKY_JITTER_M2 = 1e-12  # added to covariances before Cholesky (rank-deficient at rho=0)
@@ -90,8 +95,8 @@ def start_covariance(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
 
 def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                      with_exe: np.ndarray, koz: KeepOutZone, beta: float, tau_s: np.ndarray,
-                     n: int, rng: np.random.Generator, burn_only: bool = False
-                     ) -> tuple[np.ndarray, np.ndarray]:
+                     n: int, rng: np.random.Generator, burn_only: bool = False,
+                     shared: PlanTruth | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The Monte Carlo of `drift_hits` in the nonlinear J2 truth: (hits (k, n), smallest
     keep-out distance ratio (k, n)) of n draws of the drift after each start (the states
     x_k + Gamma u_k at epochs t_s, the errors of `start_covariance`), every draw
@@ -104,7 +109,8 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     Jacobian of the qnsROE -> ECI map at the start (finite differences of
     `roe.roe_to_oe` and `roe.oe_to_eci`; the map's second-order term is below 1e-6 m for
     errors of metres). Process noise is not drawn: it models unmodelled accelerations,
-    and the truth integrates the dynamics themselves."""
+    and the truth integrates the dynamics themselves. `shared`: the trajectory's osculating
+    starts computed once (`plan_truth.PlanTruth`; the same starts)."""
     from ..astro.roe import oe_to_eci, roe_to_oe
     from ..astro.truth import min_range_pairs, osculating_pairs
 
@@ -116,7 +122,8 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     S0 = start_covariance(chief, t_s, x, u, with_exe, beta, burn_only)
     L = np.linalg.cholesky(S0 + CHOLESKY_JITTER_M2 * np.eye(6))
     dx = np.einsum("jab,jmb->jma", L, rng.standard_normal((k, n, 6)))  # (k, n, 6)
-    c_eci, d_eci = osculating_pairs(chief, t_s, starts)
+    c_eci, d_eci = (osculating_pairs(chief, t_s, starts) if shared is None
+                    else shared.osculating(chief, t_s, starts))
     chief_oe = chief.at(t_s)
     h = 1e-2                                                    # m of qnsROE
     jac = np.empty((k, 6, 6))

@@ -31,9 +31,7 @@ import numpy as np
 from scipy.special import ndtr  # norm.sf(q) = ndtr(-q); scipy.stats costs ~1 s to import
 
 from ..astro.elements import KeplerElements
-from ..astro.roe import eci_to_rtn_relative
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import osculating_pairs, propagate_pairs
 from .covariance import MIN_IMPULSE_MPS, Q_SIGMA
 from .koz import KeepOutZone
 from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
@@ -44,6 +42,7 @@ from .passive import (
     dense_values,
     drift_samples,
 )
+from .plan_truth import PlanTruth, drift_rtn
 
 SAFETY_SCHEMA = "intentguide.safety/1"
 BURN_MIN_MPS = 1e-6            # an impulse below this is not a burn (conic accuracy ~1e-8)
@@ -83,14 +82,11 @@ def design_risk(q: float = Q_SIGMA) -> float:
     return float(ndtr(-q))
 
 
-def _truth_arcs(chief: KeplerElements, t_start_s: np.ndarray, starts: np.ndarray,
-                tau_s: np.ndarray) -> np.ndarray:
-    """Truth RTN positions (k, T, 3) of free drifts from mean qnsROE starts (k, 6) at
-    epochs t_start_s (k,), sampled at drift offsets tau (T,)."""
-    c_eci, d_eci = osculating_pairs(chief, t_start_s, starts)
-    c, d = propagate_pairs(c_eci, d_eci, np.arange(starts.shape[0]), tau_s)
-    rho, _ = eci_to_rtn_relative(c, d)                                 # (T, k, 3)
-    return np.swapaxes(rho, 0, 1)
+def truth_tau(chief: KeplerElements, drift_orbits: float) -> np.ndarray:
+    """Drift offsets [s] of the report's truth and linear arcs: TRUTH_SAMPLES_PER_ORBIT per
+    orbit over drift_orbits chief orbits, both ends included."""
+    n_tau = max(2, int(np.ceil(TRUTH_SAMPLES_PER_ORBIT * drift_orbits)) + 1)
+    return np.linspace(0.0, chief.period_s * drift_orbits, n_tau)
 
 
 def _linear_arcs(chief: KeplerElements, t_start_s: np.ndarray, starts: np.ndarray,
@@ -114,11 +110,13 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                   seed: int = 0, truth: bool = True,
                   samples_per_orbit: int = SAMPLES_PER_ORBIT,
                   status: str = "converged", model: str = SAFETY_MODEL_DEFAULT,
-                  missed_burn_safe: bool = False) -> dict[str, Any]:
+                  missed_burn_safe: bool = False, shared: PlanTruth | None = None
+                  ) -> dict[str, Any]:
     """The report as a JSON-ready dict (module docstring); arcs for the figure under the
     private key "_arcs" (numpy arrays; dropped by `report_json`). `status` is the
     solver's: only a converged plan carries the guarantee; `model` the safety model it was
-    solved under (passive.SAFETY_MODELS)."""
+    solved under (passive.SAFETY_MODELS); `shared`: the trajectory's truth starts and
+    drifts computed once (`plan_truth.PlanTruth`; the same results)."""
     t0 = time.perf_counter()
     t = np.asarray(t_s, float)
     J = t.size
@@ -141,8 +139,7 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
     starts = np.concatenate([post[burns], x[-1:], x[burns]])
     kinds = ["after_burn"] * burns.size + ["final"] + ["missed_burn"] * burns.size
     T = chief.period_s * drift_orbits
-    n_tau = max(2, int(np.ceil(TRUTH_SAMPLES_PER_ORBIT * drift_orbits)) + 1)
-    tau = np.linspace(0.0, T, n_tau)
+    tau = truth_tau(chief, drift_orbits)
     lin = _linear_arcs(chief, t[nodes], starts, tau)
     lin_c = _closest(tau, lin, koz)
     t_lin = time.perf_counter() - t0
@@ -150,7 +147,7 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
     t_truth = 0.0
     if truth:
         t1 = time.perf_counter()
-        tru = _truth_arcs(chief, t[nodes], starts, tau)
+        tru = drift_rtn(chief, t[nodes], starts, tau, shared)
         tru_c = _closest(tau, tru, koz)
         t_truth = time.perf_counter() - t1
     # Monte Carlo
@@ -171,7 +168,7 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                  ) -> np.ndarray:
             if truth:
                 return truth_drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng,
-                                        burn_only)[0]
+                                        burn_only, shared)[0]
             return drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng, burn_only)
 
         hit_post = hits(t[sel], x[sel], u_sel, sel < J - 1)             # (B + 1, n)

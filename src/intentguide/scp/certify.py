@@ -20,6 +20,7 @@ from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model, write_bytes_atomic, write_json_atomic
 
 if TYPE_CHECKING:  # api imports the solver; verify imports this module
+    from ..safety.plan_truth import PlanTruth
     from .api import Solution
 
 __all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety",
@@ -27,8 +28,8 @@ __all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety",
 
 
 def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int = 0,
-                      truth: bool = True, drift_orbits: float | None = None
-                      ) -> dict[str, Any]:
+                      truth: bool = True, drift_orbits: float | None = None,
+                      shared: PlanTruth | None = None) -> dict[str, Any]:
     """Safety report of a trajectory dict (intentguide.trajectory/1), over the scenario's
     horizon unless drift_orbits is given. Raises InputError (naming the field) on a
     malformed trajectory; never on an unsafe one (that is the report's content)."""
@@ -43,16 +44,18 @@ def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int
     if not np.allclose(ts, np.arange(ts.size) * sc.dt_s):
         raise InputError("trajectory.t_s", "expected nodes j*dt_s, j = 0..N")
     return _safety(sc, ts, x, u, str(t.status), mc, seed, truth, drift_orbits,
-                   *solved_with(traj))
+                   *solved_with(traj), shared=shared)
 
 
 def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
-                    truth: bool = True, drift_orbits: float | None = None
-                    ) -> dict[str, Any]:
+                    truth: bool = True, drift_orbits: float | None = None,
+                    shared: PlanTruth | None = None) -> dict[str, Any]:
     """Safety report of an in-memory solution, over its scenario's horizon unless
-    drift_orbits is given (as `trajectory_safety`)."""
+    drift_orbits is given (as `trajectory_safety`); `shared`: the truth drifts it shares
+    with the verification (`scp.verify.plan_truth`)."""
     return _safety(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, sol.status, mc, seed,
-                   truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe)
+                   truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe,
+                   shared)
 
 
 def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
@@ -68,7 +71,7 @@ def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
 
 def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: str, mc: int,
             seed: int, truth: bool, drift_orbits: float | None, model: str,
-            missed: bool = False) -> dict[str, Any]:
+            missed: bool = False, shared: PlanTruth | None = None) -> dict[str, Any]:
     h = sc.drift_orbits if drift_orbits is None else float(drift_orbits)
     if not 0.0 < h <= DRIFT_ORBITS_MAX:
         raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] orbits "
@@ -77,7 +80,7 @@ def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: 
         raise InputError("mc", f"must be >= 0 draws (got {mc})")
     return safety_report(chief_elements(sc.chief), ts, x, u, koz_of(sc), sc.beta, h, mc=mc,
                          seed=seed, truth=truth, status=status, model=model,
-                         missed_burn_safe=missed)
+                         missed_burn_safe=missed, shared=shared)
 
 
 def write_safety(report: dict[str, Any], out_dir: str | Path, figure: bool = True,

@@ -35,13 +35,14 @@ import numpy as np
 from scipy.special import ndtr  # standard normal CDF; scipy.stats costs ~1 s to import
 
 from ..astro.elements import KeplerElements
-from ..astro.roe import eci_to_rtn_relative
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import osculating_pairs, propagate_pairs, propagate_relative
+from ..astro.truth import propagate_relative
 from ..errors import InputError
 from ..safety.covariance import Q_SIGMA
 from ..safety.montecarlo import monte_carlo
 from ..safety.passive import DENSE_FACTOR, SAMPLES_PER_ORBIT, DriftGrid, dense_values
+from ..safety.plan_truth import PlanTruth, drift_rtn, post_impulse
+from ..safety.report import truth_tau as report_tau
 from ..scenario.context import chief_elements
 from ..schemas import Scenario, Trajectory, parse_model
 from .certify import koz_of, solved_with
@@ -68,6 +69,7 @@ TRUTH_STEP_ERR_M = 0.75
 # 8.5e-4 x the range in each row; the domains grow with r_koz above 40 m, `domains`).
 TRUTH_STEP_REF_RANGE_M = 400.0
 OPEN_LOOP_ERR_M = 15.0         # open loop, whole trajectory (J2 mean-da error of impulses)
+TRUTH_SAMPLES_PER_ORBIT = 240  # truth drift arcs: samples per orbit of the horizon
 MC_CONFIDENCE_SIGMA = 3.0
 
 
@@ -109,54 +111,74 @@ def _arrays(traj: dict[str, Any]) -> tuple[Scenario, np.ndarray, np.ndarray, np.
     return sc, ts, x, u
 
 
+def truth_tau(chief: KeplerElements, t_s: np.ndarray, drift_orbits: float = 1.0,
+              n_eval: int = TRUTH_SAMPLES_PER_ORBIT) -> np.ndarray:
+    """Drift offsets [s] of `truth_drift_arcs`: n_eval per orbit over drift_orbits chief
+    orbits, and one step dt (the node-to-node comparison)."""
+    T = chief.period_s * drift_orbits
+    n = max(2, int(np.ceil(n_eval * drift_orbits)))
+    return np.unique(np.concatenate([np.linspace(0.0, T, n), [float(t_s[1] - t_s[0])]]))
+
+
 def truth_drift_arcs(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
-                     n_eval: int = 240, drift_orbits: float = 1.0) -> dict[str, np.ndarray]:
+                     n_eval: int = TRUTH_SAMPLES_PER_ORBIT, drift_orbits: float = 1.0,
+                     shared: PlanTruth | None = None) -> dict[str, np.ndarray]:
     """Nonlinear truth from every node's planned post-impulse state (the last node: x_N),
     drift_orbits chief orbits of free drift (n_eval samples per orbit), all nodes
-    integrated together (the ODE is autonomous).
+    integrated together (the ODE is autonomous); from `shared` when given.
 
     Returns tau grid, relative RTN positions (J, n_tau, 3), and the truth state one step
     later (J-1, 3) for the node-to-node comparison."""
-    J = t_s.size
-    dt = float(t_s[1] - t_s[0])
-    gam = control_matrix(chief, t_s)
-    post = x.copy()
-    post[:-1] += np.einsum("jab,jb->ja", gam[:-1], u)
-    c_eci, d_eci = osculating_pairs(chief, t_s, post)
-    T = chief.period_s * drift_orbits
-    n = max(2, int(np.ceil(n_eval * drift_orbits)))
-    tau = np.unique(np.concatenate([np.linspace(0.0, T, n), [dt]]))
-    c, d = propagate_pairs(c_eci, d_eci, np.arange(J), tau)   # (n, J, 6) each
-    rho, _ = eci_to_rtn_relative(c, d)                        # (n, J, 3)
-    k = int(np.searchsorted(tau, dt))
-    return {"tau_s": tau, "rtn_m": np.swapaxes(rho, 0, 1), "step_rtn_m": rho[k, :-1]}
+    tau = truth_tau(chief, t_s, drift_orbits, n_eval)
+    rtn = drift_rtn(chief, t_s, post_impulse(chief, t_s, x, u), tau, shared)  # (J, n, 3)
+    k = int(np.searchsorted(tau, float(t_s[1] - t_s[0])))
+    return {"tau_s": tau, "rtn_m": rtn, "step_rtn_m": rtn[:-1, k]}
+
+
+def plan_truth(scenario: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray
+               ) -> PlanTruth:
+    """The truth drifts shared by `verify_solution` and the safety report
+    (`scp.certify.solution_safety`) of one trajectory, over the scenario's horizon."""
+    chief = chief_elements(scenario.chief)
+    H = scenario.drift_orbits
+    return PlanTruth(chief, t_s, x, u, [truth_tau(chief, t_s, H), report_tau(chief, H)])
+
+
+def trajectory_arrays(traj: dict[str, Any]) -> tuple[Scenario, np.ndarray, np.ndarray,
+                                                     np.ndarray]:
+    """(scenario, t_s, x, u) of a trajectory JSON dict (InputError naming the field)."""
+    return _arrays(traj)
 
 
 def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
-                      truth: bool = True) -> VerifyReport:
+                      truth: bool = True, shared: PlanTruth | None = None) -> VerifyReport:
     """The checks (module docstring) of a trajectory JSON dict: its arrays, its waypoints
-    and its stored fuel metric (InputError naming the field on a malformed one)."""
+    and its stored fuel metric (InputError naming the field on a malformed one); the truth
+    from `shared` (`plan_truth`) when given."""
     sc, t_s, x, u = _arrays(traj)
     wps = [(w["steps"], w["roe_m"])
            for w in (traj.get("waypoints") or {}).get("waypoints") or []]
     stored = (traj.get("metrics") or {}).get("fuel_mps")
     return _verify(sc, t_s, x, u, wps, stored, str(traj.get("status")), mc, seed, truth,
-                   *solved_with(traj))
+                   *solved_with(traj), shared=shared)
 
 
 def verify_solution(sol: Solution, mc: int = 0, seed: int = 0, truth: bool = True,
-                    fuel_mps: float | None = None) -> VerifyReport:
+                    fuel_mps: float | None = None, shared: PlanTruth | None = None
+                    ) -> VerifyReport:
     """The checks (module docstring) of an in-memory solution; fuel_mps: the fuel metric
-    to recompute from the impulses (the solution's measured metric; None: no such check)."""
+    to recompute from the impulses (the solution's measured metric; None: no such check);
+    the truth from `shared` (`plan_truth`) when given."""
     wps = [(w.steps, w.roe_m) for w in sol.waypoints.waypoints]
     return _verify(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, wps, fuel_mps,
                    sol.status, mc, seed, truth, sol.result.safety_model,
-                   sol.result.missed_burn_safe)
+                   sol.result.missed_burn_safe, shared)
 
 
 def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
             wps: list[tuple[int, Any]], stored: float | None, status: str, mc: int,
-            seed: int, truth: bool, model: str, missed: bool = False) -> VerifyReport:
+            seed: int, truth: bool, model: str, missed: bool = False,
+            shared: PlanTruth | None = None) -> VerifyReport:
     """The checks of the arrays (t_s (N+1,), pre-impulse qnsROE x (N+1, 6) [m], impulses
     u (N, 3) [m/s]), the waypoints (steps, roe_m) and the stored fuel metric, under the
     safety model `model` the trajectory was solved with."""
@@ -212,7 +234,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                             f"worst node {int(np.argmax(c_m.max(axis=1)))}"))
     # 3. nonlinear truth
     if truth:
-        arcs = truth_drift_arcs(chief, t_s, x, u, drift_orbits=H)
+        arcs = truth_drift_arcs(chief, t_s, x, u, drift_orbits=H, shared=shared)
         if koz.is_sphere:
             rng_min = np.linalg.norm(arcs["rtn_m"], axis=-1).min(axis=1)
             jmin = int(np.argmin(rng_min))
@@ -234,7 +256,12 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                             step_err <= step_lim, step_err, step_lim,
                             f"largest node range {range_max:.0f} m" if step_lim > TRUTH_STEP_ERR_M
                             else ""))
-        ol = propagate_relative(chief, x[0], t_s, impulses=[(t_s[j], u[j]) for j in range(J - 1)])
+        start = None
+        if shared is not None:
+            c0, d0 = shared.osculating(chief, t_s[:1], x[:1])
+            start = (c0[0], d0[0])
+        ol = propagate_relative(chief, x[0], t_s, impulses=[(t_s[j], u[j]) for j in range(J - 1)],
+                                start_eci=start)
         ol_err = float(np.max(np.linalg.norm(ol.rtn_m - lin, axis=1)))
         checks.append(Check("open-loop truth vs plan, whole trajectory [m]",
                             ol_err <= OPEN_LOOP_ERR_M, ol_err, OPEN_LOOP_ERR_M))
