@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+import erfa
 import numpy as np
 import pytest
 from astropy.time import Time
@@ -36,6 +37,25 @@ FILE_VEL_TOL_MPS = 1e-6
 REPROP_POS_TOL_M = 1e-2  # truth re-propagated from a written state: DOP853 (rtol 1e-12)
 REPROP_VEL_TOL_MPS = 1e-5  # restarted at each burn in the export, not here: mm per 3 h
 RTN_TOL_M = 1.0          # linear plan vs truth over 10 steps (docs/VALIDATION.md)
+
+
+def _true_pole(epoch_utc: str) -> np.ndarray:
+    """GCRF -> true equator and equinox of the epoch (erfa.pnm06a at TT via astropy): the
+    frame in which the export's truth applies J2 (astro/pole.py)."""
+    tt = Time(epoch_utc.rstrip("Z"), scale="utc").tt
+    return np.asarray(erfa.pnm06a(tt.jd1, tt.jd2))
+
+
+def _gcrf(states: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """States (..., 6) of the true-of-date frame m rotated back to GCRF."""
+    return np.concatenate([states[..., :3] @ m, states[..., 3:] @ m], axis=-1)
+
+
+def _propagate_gcrf(x0: np.ndarray, span: tuple[float, float], t_eval: np.ndarray,
+                    m: np.ndarray) -> np.ndarray:
+    """The reference truth (scipy DOP853, J2 about the true pole) from a GCRF state x0."""
+    s = np.concatenate([m @ x0[:3], m @ x0[3:]])
+    return _gcrf(propagate_eci(s, span, t_eval=t_eval)[:, 0], m)
 
 
 def _trajectory(sc: Any) -> dict[str, Any]:
@@ -93,7 +113,8 @@ def test_oem_round_trip_against_the_truth(tmp_path: Path, tle_traj: Any, fmt: st
     assert 6.6e6 < np.linalg.norm(xc[0, :3]) < 6.8e6
     # the chief starts where the truth starts (mean -> osculating of the scenario) and
     # that is the TLE's SGP4 state at the epoch within metres
-    c0, d0 = initial_eci(chief_elements(sc), np.asarray(sc.x0_roe_m))
+    m = _true_pole(sc.epoch_utc)
+    c0, d0 = (_gcrf(s, m) for s in initial_eci(chief_elements(sc), np.asarray(sc.x0_roe_m)))
     assert np.allclose(xc[0], c0, atol=FILE_POS_TOL_M)
     from intentguide.astro.epochs import Epoch
 
@@ -101,7 +122,7 @@ def test_oem_round_trip_against_the_truth(tmp_path: Path, tle_traj: Any, fmt: st
                      Epoch.parse(sc.epoch_utc), "GCRF")
     assert np.linalg.norm(xc[0, :3] - sgp4[:3]) < 5.0
     # every chief state is the truth from the first one
-    again = propagate_eci(xc[0], (0.0, tc[-1]), t_eval=tc)[:, 0]
+    again = _propagate_gcrf(xc[0], (0.0, tc[-1]), tc, m)
     assert np.max(np.abs(again[:, :3] - xc[:, :3])) < REPROP_POS_TOL_M
     assert np.max(np.abs(again[:, 3:] - xc[:, 3:])) < REPROP_VEL_TOL_MPS
     # deputy: one segment per burn (the first burn is at node 0), each a truth arc
@@ -110,7 +131,7 @@ def test_oem_round_trip_against_the_truth(tmp_path: Path, tle_traj: Any, fmt: st
     for k, (_, t, x) in enumerate(deputy):
         j = sorted(BURNS)[k]
         assert t[0] == pytest.approx(t_nodes[j], abs=2e-6)
-        arc = propagate_eci(x[0], (t[0], t[-1]), t_eval=t)[:, 0]
+        arc = _propagate_gcrf(x[0], (t[0], t[-1]), t, m)
         assert np.max(np.abs(arc[:, :3] - x[:, :3])) < REPROP_POS_TOL_M
         # the jump at the burn is the planned RTN delta-v of the chief's frame
         pre = d0 if k == 0 else deputy[k - 1][2][-1]
@@ -171,7 +192,8 @@ def test_opm_maneuvers(tmp_path: Path, tle_traj: Any) -> None:
     seg = NdmIo().from_path(out).body.segment
     assert seg.metadata.ref_frame == "GCRF" and seg.metadata.time_system == "UTC"
     sv = seg.data.state_vector
-    _, d0 = initial_eci(chief_elements(sc), np.asarray(sc.x0_roe_m))
+    d0 = _gcrf(initial_eci(chief_elements(sc), np.asarray(sc.x0_roe_m))[1],
+               _true_pole(sc.epoch_utc))
     got = np.array([sv.x.value, sv.y.value, sv.z.value, sv.x_dot.value, sv.y_dot.value,
                     sv.z_dot.value]) * KM
     assert np.allclose(got[:3], d0[:3], atol=FILE_POS_TOL_M)

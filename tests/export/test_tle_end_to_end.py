@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import erfa
 import numpy as np
 import pytest
 from astropy.time import Time
@@ -61,8 +62,11 @@ def test_tle_scenario_plans_and_exports_an_oem(tmp_path: Path, stages: str) -> N
     sgp4 = tle_state(TLE.parse(line1, line2), Epoch.parse(sc["epoch_utc"]), "GCRF")
     assert np.linalg.norm(xc[0, :3] - sgp4[:3]) < SGP4_START_TOL_M
     assert tc[-1] == pytest.approx(traj["t_s"][-1], abs=2e-6)
-    again = propagate_eci(xc[0], (0.0, tc[-1]), t_eval=tc)[:, 0]
-    assert np.max(np.linalg.norm(again[:, :3] - xc[:, :3], axis=1)) < REPROP_TOL_M
+    tt = Time(sc["epoch_utc"].rstrip("Z"), scale="utc").tt
+    m = np.asarray(erfa.pnm06a(tt.jd1, tt.jd2))   # J2 about the true pole (astro/pole.py)
+    s0 = np.concatenate([m @ xc[0, :3], m @ xc[0, 3:]])
+    again = propagate_eci(s0, (0.0, tc[-1]), t_eval=tc)[:, 0, :3] @ m
+    assert np.max(np.linalg.norm(again - xc[:, :3], axis=1)) < REPROP_TOL_M
     nodes = {}
     for t, x in deputy:
         for tt, xx in zip(t, x, strict=True):

@@ -15,8 +15,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+import erfa
 import numpy as np
 import pytest
+from astropy.time import Time
 
 from intentguide.astro.constants import R_E_M
 from intentguide.astro.roe import eci_to_oe, eci_to_rtn_relative
@@ -38,10 +40,25 @@ ISS_L2 = "2 25544  51.6416 247.4627 0006703 130.5360 325.0288 15.72125391563537"
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "tle_case.json"
 
 
+def _true_pole(epoch_utc: str) -> np.ndarray:
+    """GCRF -> true equator and equinox of the epoch (erfa.pnm06a at TT via astropy): with
+    an epoch, mean elements and the truth are those of this frame (astro/pole.py)."""
+    tt = Time(epoch_utc.rstrip("Z"), scale="utc").tt
+    return np.asarray(erfa.pnm06a(tt.jd1, tt.jd2))
+
+
+def _rotate(s: np.ndarray, m: np.ndarray) -> np.ndarray:
+    return np.concatenate([s[..., :3] @ m.T, s[..., 3:] @ m.T], axis=-1)
+
+
 @pytest.fixture(scope="module")
 def start() -> tuple[np.ndarray, np.ndarray]:
+    """The default scenario's truth start at EPOCH, in GCRF (its mean elements are those of
+    the true-of-date frame)."""
     sc = default_scenario()
-    return initial_eci(chief_elements(sc), np.asarray(X0))
+    m = _true_pole(EPOCH)
+    c, d = initial_eci(chief_elements(sc), np.asarray(X0))
+    return _rotate(c, m.T), _rotate(d, m.T)
 
 
 def _file(tmp_path: Path, chief: dict[str, Any], deputy: dict[str, Any] | None = None,
@@ -77,7 +94,8 @@ def _check_against_truth(sc: Any, c0: np.ndarray, d0: np.ndarray) -> None:
     t = np.linspace(0.0, 5 * chief.period_s, 61)
     x = propagate_linear(chief, np.asarray(sc.x0_roe_m), t, np.zeros((t.size - 1, 3)))
     lin = np.einsum("jab,jb->ja", rtn_map(chief, t), x)[:, :3]
-    traj = propagate_eci(np.stack([c0, d0]), (0.0, float(t[-1])), t_eval=t)
+    m = _true_pole(sc.epoch_utc) if sc.epoch_utc is not None else np.eye(3)
+    traj = propagate_eci(_rotate(np.stack([c0, d0]), m), (0.0, float(t[-1])), t_eval=t)
     rho, _ = eci_to_rtn_relative(traj[:, 0], traj[:, 1])
     assert np.max(np.linalg.norm(lin - rho, axis=1)) < RTN_TOL_M
 
@@ -151,7 +169,8 @@ def test_tle_chief_is_the_sgp4_state_at_the_epoch(tmp_path: Path) -> None:
     from intentguide.astro.epochs import Epoch
 
     ref = tle_state(tle, Epoch.parse(sc.epoch_utc), "GCRF")
-    c0, _ = initial_eci(chief_elements(sc), np.asarray(sc.x0_roe_m))
+    c0 = _rotate(initial_eci(chief_elements(sc), np.asarray(sc.x0_roe_m))[0],
+                 _true_pole(sc.epoch_utc).T)
     assert np.linalg.norm(c0[:3] - ref[:3]) < 5.0
     assert np.linalg.norm(c0[3:] - ref[3:]) < 5e-3
     assert np.allclose(sc.input["start_eci"]["chief"], ref, atol=1e-6)

@@ -4,7 +4,9 @@ The linear model plans mean ROE; absolute states are what the planned impulses d
 real (osculating) orbits, so they come from the two-body + J2 truth (astro/truth.py),
 started from the scenario's osculating ECI states when its input gave them
 (scenario/inputs.py `start_states`) and otherwise from the mean elements
-(truth.initial_eci), with each RTN impulse applied to the deputy at its node. Between
+(truth.initial_eci), with each RTN impulse applied to the deputy at its node. With an
+epoch the truth runs in the true-of-date frame of the epoch (J2 about the true pole,
+astro/pole.py) and the states are rotated back into the scenario's eci_frame. Between
 nodes the states are sampled `samples_per_step` times per step. The deputy's ephemeris is
 cut at every burn into arcs (a velocity jump must not be interpolated across: CCSDS
 502.0-B-3, OEM segments at discontinuities); an arc starts with the post-impulse state.
@@ -18,10 +20,11 @@ from typing import Any
 import numpy as np
 
 from ..astro.epochs import Epoch
+from ..astro.pole import rotate_states
 from ..astro.roe import rtn_basis
 from ..astro.truth import propagate_relative
 from ..errors import InputError
-from ..scenario.inputs import start_states
+from ..scenario.inputs import dynamics_rotation, start_states
 from ..schemas import Scenario, parse_model
 from ..scp.api import chief_elements
 
@@ -79,18 +82,22 @@ def ephemeris_of(traj: dict[str, Any], samples_per_step: int = DEFAULT_SAMPLES_P
              if np.linalg.norm(dv[j]) >= MIN_BURN_MPS]
     t = _dense_grid(t_nodes, samples_per_step)
     start = start_states(sc)
+    pole = dynamics_rotation(sc)   # eci_frame -> the truth's frame (true of date, epoch)
+    start_dyn = (None if start is None else
+                 (rotate_states(start[0], pole), rotate_states(start[1], pole)))
     res = propagate_relative(chief_elements(sc), np.asarray(sc.x0_roe_m, float), t,
-                             [(b.t_s, b.dv_rtn_mps) for b in burns], start_eci=start)
+                             [(b.t_s, b.dv_rtn_mps) for b in burns], start_eci=start_dyn)
     source = ("the input's osculating states (scenario.input.start_eci)" if start is not None
               else "the mean elements (mean -> osculating map, truth.initial_eci)")
-    deputy = res.deputy_eci.copy()
+    chief_eci = rotate_states(res.chief_eci, pole.T)
+    deputy = rotate_states(res.deputy_eci, pole.T)
     cuts = [0] + [int(np.searchsorted(t, b.t_s)) for b in burns if b.t_s > 0.0] + [t.size - 1]
     post = {b.t_s: b.dv_rtn_mps for b in burns}
     arcs = []
     for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
         seg = deputy[lo:hi + 1].copy()
         if t[lo] in post:  # the arc starts just after the impulse at its first node
-            seg[0, 3:] += rtn_basis(res.chief_eci[lo]).T @ post[t[lo]]
+            seg[0, 3:] += rtn_basis(chief_eci[lo]).T @ post[t[lo]]
         arcs.append(Arc(t[lo:hi + 1], seg))
     epoch = Epoch.parse(sc.epoch_utc) if sc.epoch_utc is not None else None
-    return Ephemeris(sc, epoch, Arc(t, res.chief_eci), arcs, burns, t_nodes, source)
+    return Ephemeris(sc, epoch, Arc(t, chief_eci), arcs, burns, t_nodes, source)

@@ -13,8 +13,12 @@ The rest of the code sees only the canonical form: mean Keplerian chief elements
   phase windows (given in orbits) within N_MAX. A file in today's form keeps the default
   900 s, unchanged.
 Osculating states become mean elements with astro.conversions.osculating_to_mean, chief
-and deputy together (their conversion errors cancel in the ROE). What was given is kept
-in `Scenario.input`, with the osculating start states that the exports propagate.
+and deputy together (their conversion errors cancel in the ROE). With an epoch the states
+are first rotated into the true equator and equinox of the epoch (astro/pole.py: J2 acts
+about the true pole), so the chief's mean elements are those of that frame (a TLE of the
+ISS: mean inclination 51.64 deg, as its line 2 says); without one, J2 acts about the z
+axis of eci_frame. What was given is kept in `Scenario.input`, with the osculating start
+states (in eci_frame) that the exports propagate.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from ..astro.constants import MU_M3PS2, R_E_M
 from ..astro.conversions import mean_to_eci, osculating_to_mean, rtn_to_eci_relative
 from ..astro.elements import KeplerElements
 from ..astro.epochs import Epoch, EpochError
+from ..astro.pole import pole_of, rotate_states
 from ..astro.roe import eci_to_oe, oe_to_eci, oe_to_roe
 from ..astro.tle import TLE, TLEError, tle_state
 from ..errors import InputError
@@ -225,18 +230,22 @@ def resolve_scenario(data: dict[str, Any]) -> Scenario:
     frame = common.eci_frame
 
     chief_mean, chief_eci = _chief_start(chief, epoch, frame)
+    # mean elements and the truth live in the true-of-date frame of the epoch where there
+    # is one (J2 about the true pole, astro/pole.py); the start states stay in eci_frame
+    pole = pole_of(epoch, frame)
     deputy_eci = None
     if isinstance(deputy, RtnDeputy | EciState):
         if chief_eci is None:
             assert chief_mean is not None
-            chief_eci = mean_to_eci(chief_mean)[0]
+            chief_eci = rotate_states(mean_to_eci(chief_mean)[0], pole.T)
         if isinstance(deputy, RtnDeputy):
             deputy_eci = rtn_to_eci_relative(chief_eci, np.asarray(deputy.r_m),
                                              np.asarray(deputy.v_mps))
         else:
             deputy_eci = np.array([*deputy.r_m, *deputy.v_mps])
         _bound_orbit(deputy_eci, "scenario.deputy")
-        both = osculating_to_mean(eci_to_oe(np.stack([chief_eci, deputy_eci])))
+        both = osculating_to_mean(eci_to_oe(rotate_states(np.stack([chief_eci, deputy_eci]),
+                                                          pole)))
         x0_roe = oe_to_roe(both[0], both[1])
         if chief_mean is None:
             chief_mean = both[0]
@@ -244,7 +253,7 @@ def resolve_scenario(data: dict[str, Any]) -> Scenario:
         x0_roe = np.asarray(deputy.roe_m, float)
         if chief_mean is None:
             assert chief_eci is not None
-            chief_mean = osculating_to_mean(eci_to_oe(chief_eci[None]))[0]
+            chief_mean = osculating_to_mean(eci_to_oe(rotate_states(chief_eci[None], pole)))[0]
 
     mean_deg = _degrees(chief_mean)
     period_s = 2.0 * math.pi / KeplerElements(*chief_mean).n_radps
@@ -268,10 +277,17 @@ def resolve_scenario(data: dict[str, Any]) -> Scenario:
     return parse_model(canonical, Scenario, "scenario")
 
 
+def dynamics_rotation(scenario: Scenario) -> np.ndarray:
+    """M (3, 3): r_dynamics = M r_eci_frame, the frame of the scenario's mean elements and
+    of the truth (astro/pole.py: true of date at the epoch; the identity without one)."""
+    epoch = _epoch(scenario.epoch_utc)
+    return pole_of(epoch, scenario.eci_frame)
+
+
 def start_states(scenario: Scenario) -> tuple[np.ndarray, np.ndarray] | None:
     """The osculating chief and deputy ECI states at t = 0 that the input gave (or that
-    its resolution computed), when both are known; None otherwise (then the truth starts
-    from the mean elements, truth.initial_eci)."""
+    its resolution computed), in the scenario's eci_frame, when both are known; None
+    otherwise (then the truth starts from the mean elements, truth.initial_eci)."""
     rec = (scenario.input or {}).get("start_eci") or {}
     c, d = rec.get("chief"), rec.get("deputy")
     if c is None or d is None:
