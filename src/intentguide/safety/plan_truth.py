@@ -11,7 +11,7 @@ A user asks with its own epochs and mean qnsROE states (`osculating`, `drift_rtn
 or a grid it does not hold is computed on the spot, as without it, so the answer never
 depends on what was shared. The results equal the unshared ones up to the integrator's
 batch effects (the step grid follows the shortest chief period of the batch; the averaging
-window of the map the longest window): below 1e-6 m (tests/safety/test_plan_truth.py).
+window of the map the longest window): a few 1e-6 m (tests/safety/test_plan_truth.py).
 """
 
 from __future__ import annotations
