@@ -21,7 +21,7 @@ demo: $(STAMP)
 	$(BIN)/intentguide plan --scenario default --out $(OUT) --force
 
 test: $(STAMP)
-	@$(BIN)/python -m pytest -n 2; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 1; fi; exit $$rc
+	@$(BIN)/python -m pytest -n 2 --dist loadfile; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 1; fi; exit $$rc
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -m slow

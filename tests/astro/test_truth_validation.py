@@ -146,7 +146,8 @@ def node_by_node_ratios(chief: KeplerElements, x0: np.ndarray, plan: dict[int, l
 
 
 # --- free drift -------------------------------------------------------------------------
-@pytest.mark.parametrize("k_anomaly", [0, 5, 10, 15])
+@pytest.mark.parametrize("k_anomaly", [0, 10, pytest.param(5, marks=pytest.mark.slow),
+                                       pytest.param(15, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("name", list(FREE_CASES))
 def test_free_drift_against_truth(name: str, k_anomaly: int) -> None:
     """Max RTN error over 1 / 5 / 10 orbits <= 2e-3 x range (measured <= 1.06e-3), and the
@@ -205,7 +206,8 @@ def test_impulses_open_loop(start: str, plan: str, k_anomaly: int) -> None:
 
 
 @pytest.mark.parametrize(("start", "plan", "k_anomaly", "orbits"), [
-    ("parallel", "mixed", 0, 10), ("vbar_plus", "radial_normal", 10, 2)])
+    ("parallel", "mixed", 0, 3), ("vbar_plus", "radial_normal", 10, 2),
+    pytest.param("parallel", "mixed", 0, 10, marks=pytest.mark.slow)])
 def test_impulses_node_by_node(start: str, plan: str, k_anomaly: int, orbits: int) -> None:
     """From every node's planned state, one 900 s step (error <= 2e-3 x range, like free
     drift) and one free-drift orbit, the passive-safety horizon (<= 5e-3 x range). Measured

@@ -161,9 +161,22 @@ def test_solve_drift_orbits(cli, tmp_path, out_dir, assert_bad_input):
         assert "drift-orbits" in assert_bad_input(res, "--drift-orbits", out_dir)
 
 
-def test_verify_writes_the_safety_report(cli, tmp_path):
-    first = tmp_path / "first"
-    assert _plan(cli, first).exit_code == 0
+@pytest.fixture(scope="module")
+def fast_plan(tmp_path_factory):
+    """One FAST plan of the default scenario for the verify tests (built once)."""
+    from typer.testing import CliRunner
+
+    from intentguide.cli import app
+
+    first = tmp_path_factory.mktemp("fast") / "first"
+    res = CliRunner().invoke(app, ["plan", "--scenario", "default", "--out", str(first),
+                                   *FAST], catch_exceptions=False)
+    assert res.exit_code == 0, res.stderr
+    return first
+
+
+def test_verify_writes_the_safety_report(cli, tmp_path, fast_plan):
+    first = fast_plan
     rep_dir = tmp_path / "report"
     res = cli("verify", first / "trajectory.json", "--mc", "30", "--out", rep_dir)
     assert res.exit_code == (0 if "PASSED" in res.stdout else 3), res.stderr
@@ -173,9 +186,8 @@ def test_verify_writes_the_safety_report(cli, tmp_path):
     assert "guarantee:" in res.stdout
 
 
-def test_verify_fails_with_exit_3(cli, tmp_path):
-    first = tmp_path / "first"
-    assert _plan(cli, first).exit_code == 0
+def test_verify_fails_with_exit_3(cli, tmp_path, fast_plan):
+    first = fast_plan
     traj = json.loads((first / "trajectory.json").read_text())
     traj["roe_m"][3][1] += 500.0  # breaks the dynamics
     bad = tmp_path / "bad.json"

@@ -1,7 +1,8 @@
 """The passive-safety horizons the README promises: `plan --scenario default` with the
 shipped stages converges and verifies over 3 orbits (the README's example) and over a day
 (16 orbits at the ISS-like chief), with a missed burn certified too, and the safety report
-says so in its guarantee (its Monte Carlo in the nonlinear truth)."""
+says so in its guarantee (its Monte Carlo in the nonlinear truth). The default suite runs
+3 orbits with the missed-burn rows; the day (16 orbits, about 40 s alone) is a slow test."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import json
 import pytest
 
 
-@pytest.mark.parametrize("orbits,extra", [("3", ()), ("16", ("--missed-burn-safe",))])
+@pytest.mark.parametrize("orbits,extra", [
+    ("3", ("--missed-burn-safe",)),
+    pytest.param("16", ("--missed-burn-safe",), marks=pytest.mark.slow)])
 def test_default_plan_is_certified_for_the_horizon(cli, tmp_path, orbits, extra):
     out = tmp_path / f"h{orbits}"
     res = cli("plan", "--scenario", "default", "--drift-orbits", orbits, "--out", out,

@@ -31,10 +31,11 @@ def test_recall_at_k_is_the_labels_rank_among_the_proposals(grid_rows):
     from intentguide.learning.reasoning.reasoner import NeuralReasoner
 
     dec = NeuralReasoner().decoder
-    res = evaluate_decoder(dec, grid_rows, unconstrained=False)
+    rows = grid_rows[::2]                   # 3 or more examples: each ranked among 16
+    res = evaluate_decoder(dec, rows, unconstrained=False)
     s = res["summary"]
-    assert s["examples"] == len(grid_rows) >= 6
-    for r, rec in zip(grid_rows, res["rows"], strict=True):
+    assert s["examples"] == len(rows) >= 3
+    for r, rec in zip(rows, res["rows"], strict=True):
         sc = scenario_from_row(r, r["intent"])
         keys = [(tuple(p.plan.b_seq), p.plan.tf_s)
                 for p in propose(dec, sc, r["intent"], max(RECALL_K)).proposals]

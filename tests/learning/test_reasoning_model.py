@@ -142,12 +142,16 @@ def untrained():
     return Decoder(model, tok, max_reason_tokens=12)
 
 
-def test_untrained_constrained_decoding_is_admissible_everywhere(untrained):
+@pytest.mark.parametrize("every", [3, pytest.param(1, marks=pytest.mark.slow)])
+def test_untrained_constrained_decoding_is_admissible_everywhere(untrained, every):
+    """Every start domain x (any mission + 3 missions): the 16 cases in the slow suite, every
+    third (each domain and each mission at least once) in the default one."""
     from intentguide.learning.reasoning.decode import check_answer
     from intentguide.learning.reasoning.prompt import parse_answer
 
     rng = np.random.default_rng(0)
     cases = 0
+    seen: set[tuple[str | None, str]] = set()
     for mission in (None,) + MISSIONS:
         for domain in DOMAINS:
             if not admissible_sequences(mission, domain, period_s=DEFAULT_PERIOD_S,
@@ -155,6 +159,10 @@ def test_untrained_constrained_decoding_is_admissible_everywhere(untrained):
                 continue
             sc = _scenario(mission, domain, rng)
             intent = list(rng.permutation(np.array(METRICS)))
+            cases += 1
+            if (cases - 1) % every:
+                continue
+            seen.add((mission, domain))
             d = untrained.decode(sc, intent)
             check_answer(sc, d)                  # parses, admissible, t_f in range
             plan = d.plan()
@@ -162,8 +170,9 @@ def test_untrained_constrained_decoding_is_admissible_everywhere(untrained):
             assert plan.source == "neural"
             assert parse_answer(d.text).reason == d.reason
             assert d.new_tokens <= 12 + len(d.text.split("\"tf\":")[1])  # reason + tail
-            cases += 1
     assert cases == 16  # 4 start domains x (any mission + 3 missions)
+    assert {m for m, _ in seen} == {None, *MISSIONS}
+    assert len({dom for _, dom in seen}) == 4
 
 
 def test_untrained_unconstrained_decoding_is_reported(untrained):

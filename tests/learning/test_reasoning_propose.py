@@ -85,8 +85,10 @@ def test_scores_are_log_likelihoods(reasoner):
         assert abs(tree[j] - want) < SCORE_TOL
 
 
-@pytest.mark.parametrize("i", range(4))
+@pytest.mark.parametrize("i", [0, 1, pytest.param(2, marks=pytest.mark.slow),
+                               pytest.param(3, marks=pytest.mark.slow)])
 def test_rank0_is_the_greedy_answer_and_likelihood_ranks_follow_scores(reasoner, i):
+    """Both intent branches (i even / odd) in the default suite; two more cases slow."""
     sc = sample_scenario(3, i)
     intent = ["safety_margin", "fuel", "observation", "time"] if i % 2 else list(METRICS)
     plan = reasoner.plan(sc, intent)

@@ -53,10 +53,14 @@ def _assert_strict_best(trajs, chosen, intent):
     assert all(key[chosen] > key[i] for i in conv if i < chosen)
 
 
-def test_choices_are_strict_best_and_reasons_true_over_scenarios_and_intents(engine):
-    """12 scenarios x 8 heuristic proposals, evaluated once, chosen for all 24 intents."""
+@pytest.mark.parametrize("n_scenarios, min_plans", [
+    (4, 60), pytest.param(12, 200, marks=pytest.mark.slow)])
+def test_choices_are_strict_best_and_reasons_true_over_scenarios_and_intents(
+        engine, n_scenarios, min_plans):
+    """n scenarios x 8 heuristic proposals, evaluated once, chosen for all 24 intents (4 in
+    the default suite, 12 in the slow one)."""
     plans = 0
-    for i in range(12):
+    for i in range(n_scenarios):
         sc = sample_scenario(21, i)
         props = heuristic_proposals(make_reasoner("heuristic", i), sc, 8)
         trajs = engine.evaluate(sc, [p.plan for p in props])
@@ -67,7 +71,7 @@ def test_choices_are_strict_best_and_reasons_true_over_scenarios_and_intents(eng
                 cands = [{"status": t.status, "metrics": t.metrics} for t in trajs]
                 assert check_reason(reason, cands, chosen, intent) == [], reason
                 plans += 1
-    assert plans >= 200
+    assert plans >= min_plans
 
 
 @pytest.mark.parametrize("i", range(3))

@@ -47,10 +47,11 @@ def verify_cmd(
         check_out_dir(out)
     traj = read_trajectory(trajectory)
     from ..scp.certify import trajectory_safety, write_safety
-    from ..scp.verify import verify_trajectory
+    from ..scp.verify import plan_truth, trajectory_arrays, verify_trajectory
 
-    report = verify_trajectory(traj, mc=mc, seed=seed)
-    safety = trajectory_safety(traj, mc=mc, seed=seed)
+    shared = plan_truth(*trajectory_arrays(traj))  # one truth drift for both reports
+    report = verify_trajectory(traj, mc=mc, seed=seed, shared=shared)
+    safety = trajectory_safety(traj, mc=mc, seed=seed, shared=shared)
     written = write_safety(safety, out) if out is not None else []
     if as_json:
         from ..safety.report import report_json
