@@ -85,5 +85,6 @@ class Background:
 
     def __exit__(self, *exc: Any) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            # on an error the caller does not wait for work it will not use (a warm-up)
+            self._pool.shutdown(wait=exc[0] is None, cancel_futures=True)
             self._pool = None

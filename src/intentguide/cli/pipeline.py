@@ -297,10 +297,12 @@ def plan_cmd(
         plan_override = read_model(plan, Plan, "plan")
     wps_override = read_model(waypoints, Waypoints, "waypoints") if waypoints else None
 
+    from ..pipeline.run import check_start
     from ..plotting import warm_up
     from ..schemas import write_bytes_atomic
     from .background import Background
 
+    check_start(sc)  # a start the stages refuse is bad input before anything is forked
     regions = waypoint_regions or ("none" if wps_override is not None else "learned")
     cfg = operator_settings(safety_model, regions, missed_burn_safe)
     with Background() as figures:  # forked now: it imports matplotlib during the decision
