@@ -67,10 +67,12 @@ def test_truth_and_linear_monte_carlo_agree_where_it_is_unsafe():
     assert abs(pt - pl) < 0.05 + 0.2 * pl
 
 
-def test_converged_three_orbit_plan_has_no_truth_entries():
+@pytest.mark.parametrize("draws", [500, pytest.param(DRAWS, marks=pytest.mark.slow)])
+def test_converged_three_orbit_plan_has_no_truth_entries(draws):
     """The default scenario through three fixed waypoints, solved for 3 orbits (the
-    separation model): every burn's drift, 2000 truth draws each over the 3 orbits,
-    stays outside the zone, and so does every missed burn's."""
+    separation model): every burn's drift, `draws` truth draws each over the 3 orbits
+    (500 in the default suite, 2000 in the slow one), stays outside the zone, and so does
+    every missed burn's."""
     from intentguide.schemas import Waypoints, default_scenario
     from intentguide.scp.api import solve
     from intentguide.scp.solver import SCPSettings
@@ -92,9 +94,9 @@ def test_converged_three_orbit_plan_has_no_truth_entries():
     tau = np.linspace(0.0, 3.0 * _chief(sc).period_s, 301)
     rng = np.random.default_rng(0)
     post, _ = truth_drift_hits(_chief(sc), t[burns], x[burns], u[burns],
-                               np.ones(burns.size, bool), KOZ, sc.beta, tau, DRAWS, rng, True)
+                               np.ones(burns.size, bool), KOZ, sc.beta, tau, draws, rng, True)
     miss, _ = truth_drift_hits(_chief(sc), t[burns], x[burns], np.zeros((burns.size, 3)),
-                               np.zeros(burns.size, bool), KOZ, sc.beta, tau, DRAWS, rng,
+                               np.zeros(burns.size, bool), KOZ, sc.beta, tau, draws, rng,
                                True)
     assert post.sum() == 0 and miss.sum() == 0
 
