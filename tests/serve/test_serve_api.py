@@ -220,6 +220,7 @@ def test_plan_candidates_are_the_decision_stages(planned):
 def test_plan_safety_report(planned, fast):
     from intentguide.safety.report import report_json
     from intentguide.scp.certify import trajectory_safety
+    from intentguide.scp.verify import plan_truth, trajectory_arrays
 
     rep = planned["safety"]
     assert rep["schema"] == "intentguide.safety/1" and rep["status"] == "converged"
@@ -227,9 +228,12 @@ def test_plan_safety_report(planned, fast):
     assert rep["monte_carlo"]["seed"] == fast["seed"]
     assert rep["drift_orbits"] == default_scenario().drift_orbits
     assert rep["guarantee"].startswith("no keep-out violation for 1 orbit")
-    # the library called directly, same draws and seed: the same report
+    # the library called directly, same draws and seed, the truth drift shared with the
+    # verification as the plan job shares it: the same report
+    traj = planned["trajectory"]
     direct = json.loads(json.dumps(json_safe(report_json(trajectory_safety(
-        planned["trajectory"], mc=MC_DRAWS_PLAN, seed=fast["seed"])))))
+        traj, mc=MC_DRAWS_PLAN, seed=fast["seed"],
+        shared=plan_truth(*trajectory_arrays(traj)))))))
     assert {k: v for k, v in rep.items() if k != "timing_s"} == \
         {k: v for k, v in direct.items() if k != "timing_s"}
     # the drift fan is the report's arcs: one per entry, starting at its node's epoch,

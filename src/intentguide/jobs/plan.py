@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -256,13 +257,16 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     """Run a checked plan request (module docstring). Non-convergence and a failed
     verification are the outcome's status; bad input is an InputError raised before
     anything is solved. With `figures` the trajectory and safety figures are drawn in a
-    forked worker beside the verification (`jobs.background`)."""
+    forked worker (`jobs.background`, started before the decision so that it imports
+    matplotlib meanwhile) beside the verification and the safety report, which share one
+    truth drift (`scp.verify.plan_truth`)."""
     from ..pipeline import SCPStageSolver, run_pipeline
     from ..pipeline.run import verify_measured
     from ..schemas import json_safe
     from ..scp.burns import with_burn_plan
     from ..scp.certify import solution_safety
     from ..scp.solver import operator_settings
+    from ..scp.verify import plan_truth
     from .background import Background
 
     t0 = time.perf_counter()
@@ -270,28 +274,36 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     reasoner = reasoner_stage(r.reasoning, r.seed)
     waypointer = waypointer_stage(r.waypointer, r.seed)
     cfg = operator_settings(r.safety_model, r.waypoint_regions, r.missed_burn_safe)
-    result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
-                          SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
-                          search=r.search, workers=r.workers, wanted=r.wanted)
-    traj = result.trajectory.to_json()  # the trajectory JSON, made here only
-    if result.trajectory.status != "converged":
-        traj["metrics"] = None  # an iterate's numbers are no results, in every front end
     pngs: dict[str, Any] = {}
     safety = None
-    with Background() as bg:
-        if figures:
+    with ExitStack() as stack:
+        bg = stack.enter_context(Background()) if figures else None
+        if bg is not None:  # forked now: the worker imports matplotlib during the decision
+            from ..plotting import warm_up
+
+            bg.submit(warm_up)
+        result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
+                              SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
+                              search=r.search, workers=r.workers, wanted=r.wanted)
+        traj = result.trajectory.to_json()  # the trajectory JSON, made here only
+        if result.trajectory.status != "converged":
+            traj["metrics"] = None  # an iterate's numbers are no results, in every front end
+        if bg is not None:
             from ..plotting import trajectory_png
 
             pngs["trajectory"] = bg.submit(trajectory_png, traj)  # needs no verification
+        sol = result.trajectory.solution
+        shared = (plan_truth(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps)
+                  if r.verify or r.safety else None)  # one truth drift for both
+        t1 = time.perf_counter()
         if r.verify:
-            ver = verify_measured(result.trajectory)
+            ver = verify_measured(result.trajectory, shared=shared)
             result = replace(result, verification=ver)
             traj = {**traj, "verification": json_safe(ver.to_dict())}
-        t1 = time.perf_counter()
         if r.safety:
-            safety = solution_safety(result.trajectory.solution, mc=r.mc, seed=r.seed,
-                                     min_impulse_mps=r.min_impulse_mps)
-            if figures:
+            safety = solution_safety(sol, mc=r.mc, seed=r.seed,
+                                     min_impulse_mps=r.min_impulse_mps, shared=shared)
+            if bg is not None:
                 from ..safety.figure import safety_png
 
                 pngs["safety"] = bg.submit(safety_png, safety)

@@ -21,7 +21,8 @@ from ..schemas import Scenario, Trajectory, parse_model, write_bytes_atomic, wri
 from .burns import MIN_IMPULSE_DEFAULT_MPS, epoch_stamps, plan_burns, recorded_min_impulse
 from .verify import solved_with
 
-if TYPE_CHECKING:  # api imports the solver: the safety report does not need it
+if TYPE_CHECKING:  # api imports the solver; verify imports this module
+    from ..safety.plan_truth import PlanTruth
     from .api import Solution
 
 __all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety", "solved_with",
@@ -30,7 +31,8 @@ __all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "solution_safety", "sol
 
 def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int = 0,
                       truth: bool = True, drift_orbits: float | None = None,
-                      min_impulse_mps: float | None = None) -> dict[str, Any]:
+                      min_impulse_mps: float | None = None,
+                      shared: PlanTruth | None = None) -> dict[str, Any]:
     """Safety report of a trajectory dict (intentguide.trajectory/1), over the scenario's
     horizon unless drift_orbits is given, its burns those of at least min_impulse_mps
     (None: the trajectory's recorded setting, `scp.burns.recorded_min_impulse`). Raises
@@ -50,27 +52,30 @@ def trajectory_safety(traj: dict[str, Any], mc: int = MC_DRAWS_VERIFY, seed: int
            for w in (traj.get("waypoints") or {}).get("waypoints") or []]
     mi = recorded_min_impulse(traj) if min_impulse_mps is None else min_impulse_mps
     return _safety(sc, ts, x, u, str(t.status), mc, seed, truth, drift_orbits,
-                   *solved_with(traj), wps=wps, min_impulse_mps=mi)
+                   *solved_with(traj), wps=wps, min_impulse_mps=mi, shared=shared)
 
 
 def solution_safety(sol: Solution, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
                     truth: bool = True, drift_orbits: float | None = None,
-                    min_impulse_mps: float | None = None) -> dict[str, Any]:
+                    min_impulse_mps: float | None = None,
+                    shared: PlanTruth | None = None) -> dict[str, Any]:
     """Safety report of an in-memory solution, over its scenario's horizon unless
-    drift_orbits is given (as `trajectory_safety`; min_impulse_mps None: the default)."""
+    drift_orbits is given (as `trajectory_safety`; min_impulse_mps None: the default);
+    `shared`: the truth drifts it shares with the verification (`scp.verify.plan_truth`)."""
     wps = [(w.steps, w.roe_m) for w in sol.waypoints.waypoints]
     mi = MIN_IMPULSE_DEFAULT_MPS if min_impulse_mps is None else min_impulse_mps
     return _safety(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, sol.status, mc, seed,
                    truth, drift_orbits, sol.result.safety_model, sol.result.missed_burn_safe,
-                   wps=wps, min_impulse_mps=mi)
+                   wps=wps, min_impulse_mps=mi, shared=shared)
 
 
 def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: str, mc: int,
             seed: int, truth: bool, drift_orbits: float | None, model: str,
             missed: bool = False, *, wps: list[tuple[int, Any]],
-            min_impulse_mps: float) -> dict[str, Any]:
+            min_impulse_mps: float, shared: PlanTruth | None = None) -> dict[str, Any]:
     """The report of the arrays, with the burn plan's record (`scp.burns`) as `burn_plan`:
-    what is executed, re-propagated and re-verified."""
+    what is executed, re-propagated and re-verified; `shared`: the truth drifts computed
+    once for the verification and the report."""
     h = sc.drift_orbits if drift_orbits is None else float(drift_orbits)
     if not 0.0 < h <= DRIFT_ORBITS_MAX:
         raise InputError("drift_orbits", f"must lie in (0, {DRIFT_ORBITS_MAX:g}] orbits "
@@ -80,7 +85,8 @@ def _safety(sc: Scenario, ts: np.ndarray, x: np.ndarray, u: np.ndarray, status: 
     burns = plan_burns(sc, ts, x, u, wps, model, missed, min_impulse_mps)
     report = safety_report(chief_elements(sc.chief), ts, x, u, koz_of(sc), sc.beta, h, mc=mc,
                            seed=seed, truth=truth, status=status, model=model,
-                           missed_burn_safe=missed, min_impulse_mps=burns.min_impulse_mps)
+                           missed_burn_safe=missed, min_impulse_mps=burns.min_impulse_mps,
+                           shared=shared)
     report["burn_plan"] = burns.to_json(epoch_stamps(sc, ts))
     return report
 

@@ -256,10 +256,13 @@ def safety_answer(report: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any
 
 def safety_of(traj: dict[str, Any], mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
     """`safety_answer` of a posted trajectory dict over its scenario's drift horizon
-    (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws)."""
+    (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws; the truth drift
+    computed once, `scp.verify.plan_truth`, as the plan job and `intentguide verify` do)."""
     from ..scp.certify import trajectory_safety
+    from ..scp.verify import plan_truth, trajectory_arrays
 
-    return safety_answer(trajectory_safety(traj, mc=mc, seed=seed))
+    return safety_answer(trajectory_safety(traj, mc=mc, seed=seed,
+                                           shared=plan_truth(*trajectory_arrays(traj))))
 
 
 def views_of(traj: dict[str, Any]) -> dict[str, Any]:
@@ -380,9 +383,10 @@ def verification(traj: dict[str, Any], mc: int, seed: int) -> dict[str, Any]:
     """The independent verification of a posted trajectory dict
     (`scp.verify.verify_trajectory`), strict JSON."""
     from ..schemas import json_safe
-    from ..scp.verify import verify_trajectory
+    from ..scp.verify import plan_truth, trajectory_arrays, verify_trajectory
 
-    return json_safe(verify_trajectory(traj, mc=mc, seed=seed).to_dict())
+    shared = plan_truth(*trajectory_arrays(traj))  # one truth drift, as the plan job's
+    return json_safe(verify_trajectory(traj, mc=mc, seed=seed, shared=shared).to_dict())
 
 
 def trajectory_of(body: dict[str, Any]) -> dict[str, Any]:
