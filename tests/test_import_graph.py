@@ -12,11 +12,13 @@ PKG = Path(__file__).resolve().parents[1] / "src" / "intentguide"
 # Lowest first (style.md). errors, vocab, seeds, gitinfo (the code version) and limits (the
 # resource limits of the front ends) are the base;
 # schemas (the file formats) check against astro's constants; plotting draws trajectories
-# and their metrics; export and serve are front ends beside the CLI.
+# and their metrics; sim flies plans in closed loop (the SCP, the truth, data's
+# backends); export and serve are front ends beside the CLI.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "vocab", "seeds", "gitinfo", "limits"), ("astro",), ("schemas",), ("scenario",),
     ("safety",), ("scp",), ("metrics",), ("plotting",),
-    ("data",), ("learning",), ("pipeline",), ("eval",), ("export", "serve", "cli"),
+    ("data",), ("learning",), ("pipeline",), ("eval",), ("sim",),
+    ("export", "serve", "cli"),
 )
 RANK = {name: i for i, names in enumerate(LAYERS) for name in names}
 

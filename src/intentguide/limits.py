@@ -15,3 +15,6 @@ MAX_SAMPLES_PER_STEP = 100
 propagation's output: 100 states per 900 s step)."""
 MAX_WORKERS = 64
 """Largest `--workers` of every command (processes started at once)."""
+MAX_SIM_RUNS = 100_000
+"""Largest `simulate --runs` (each run re-solves its plan about ten times: 100,000 runs are
+about a CPU-day; the per-run table stays below 100 MB)."""

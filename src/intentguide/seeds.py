@@ -20,6 +20,8 @@ Words (module: what is drawn):
   (learning.reasoning.examples: annotation of ordering j; split; subset of orderings)
 - [seed, REASONER_STAGE], [seed, WAYPOINTER_STAGE] (pipeline.stages: heuristic stages)
 - [seed, WAYPOINTER_VAL_SPLIT] (learning.waypoints.train: the validation split)
+- [seed, i, SIM_RUN] (sim.engine: the seed of closed-loop run i, `run_seed`; every draw of
+  the run comes from default_rng(that seed))
 
 EVAL_PLAN equals SAMPLE_HEURISTIC (the evaluation's plan is drawn as datagen's; the
 evaluation refuses the training dataset's seed, so the cases differ).
@@ -41,6 +43,7 @@ EXAMPLE_INTENT_SUBSET = 7
 REASONER_STAGE = 1
 WAYPOINTER_STAGE = 2
 WAYPOINTER_VAL_SPLIT = 90_10
+SIM_RUN = 11
 
 E2E_STAGE_SEED_STRIDE = 1_000_003
 """e2e: heuristic stages of case i of seed run with seed * stride + i (a prime stride, so
@@ -50,3 +53,11 @@ no two (seed, i) of a run share a stage seed)."""
 def stream_rng(*words: int) -> np.random.Generator:
     """A fresh generator of the stream with these SeedSequence words."""
     return np.random.default_rng(np.random.SeedSequence([int(w) for w in words]))
+
+
+def run_seed(seed: int, index: int, stream: int) -> int:
+    """A 63-bit integer seed of item `index` of a run of master `seed` (words [seed, index,
+    stream]): one number that reproduces the item on its own."""
+    state = np.random.SeedSequence([int(seed), int(index), int(stream)]).generate_state(
+        1, dtype=np.uint64)
+    return int(state[0] >> np.uint64(1))

@@ -140,3 +140,19 @@ def eci_to_rtn_relative(chief_eci: np.ndarray, deputy_eci: np.ndarray
     rho = np.einsum("...ij,...j->...i", R, dr)
     rho_dot = np.einsum("...ij,...j->...i", R, dv - np.cross(omega, dr))
     return rho, rho_dot
+
+
+def roe_eci_jacobian(chief_oe: np.ndarray, roe_m: np.ndarray, h_m: float = 1e-2
+                     ) -> np.ndarray:
+    """d(deputy ECI state)/d(qnsROE) (k, 6, 6) at the states roe_m (k, 6) of chiefs with
+    elements chief_oe (k, 6): central differences of `roe_to_oe` and `oe_to_eci` with a
+    step of h_m metres of qnsROE (the map's second-order term is below 1e-6 m for
+    errors of metres)."""
+    roe = np.asarray(roe_m, float)
+    jac = np.empty(roe.shape[:-1] + (6, 6))
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = h_m
+        jac[..., :, i] = (oe_to_eci(roe_to_oe(chief_oe, roe + e))
+                          - oe_to_eci(roe_to_oe(chief_oe, roe - e))) / (2.0 * h_m)
+    return jac

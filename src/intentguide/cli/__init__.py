@@ -21,6 +21,7 @@ from . import (  # noqa: F401  (importing a verb module registers its verbs)
     reasoning,
     sample,
     serve,
+    simulate,
     solve,
     verify,
     waypoints,

@@ -101,11 +101,10 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     Each start's chief and nominal deputy are mapped mean -> osculating as in the report's
     truth arcs (`astro.truth.mean_to_osculating`); a draw's error dx (metres of qnsROE,
     drawn from Sigma_k0) is added to the nominal deputy's osculating ECI state through the
-    Jacobian of the qnsROE -> ECI map at the start (finite differences of
-    `roe.roe_to_oe` and `roe.oe_to_eci`; the map's second-order term is below 1e-6 m for
-    errors of metres). Process noise is not drawn: it models unmodelled accelerations,
-    and the truth integrates the dynamics themselves."""
-    from ..astro.roe import oe_to_eci, roe_to_oe
+    Jacobian of the qnsROE -> ECI map at the start (`astro.roe.roe_eci_jacobian`).
+    Process noise is not drawn: it models unmodelled accelerations, and the truth
+    integrates the dynamics themselves."""
+    from ..astro.roe import roe_eci_jacobian
     from ..astro.truth import min_range_pairs, osculating_pairs
 
     k = x.shape[0]
@@ -117,14 +116,7 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     L = np.linalg.cholesky(S0 + CHOLESKY_JITTER_M2 * np.eye(6))
     dx = np.einsum("jab,jmb->jma", L, rng.standard_normal((k, n, 6)))  # (k, n, 6)
     c_eci, d_eci = osculating_pairs(chief, t_s, starts)
-    chief_oe = chief.at(t_s)
-    h = 1e-2                                                    # m of qnsROE
-    jac = np.empty((k, 6, 6))
-    for i in range(6):
-        e = np.zeros(6)
-        e[i] = h
-        jac[:, :, i] = (oe_to_eci(roe_to_oe(chief_oe, starts + e))
-                        - oe_to_eci(roe_to_oe(chief_oe, starts - e))) / (2.0 * h)
+    jac = roe_eci_jacobian(chief.at(t_s), starts)
     draws = d_eci[:, None, :] + np.einsum("kab,kmb->kma", jac, dx)
     owner = np.repeat(np.arange(k), n)
     res = min_range_pairs(c_eci, draws.reshape(k * n, 6), owner, np.asarray(tau_s, float),

@@ -90,7 +90,8 @@ class ConvexSubproblem:
             add(rdyn[1:, :, None], self.ox + 6 * (jj[1:, None, None] - 1) + a6, -phi[1:])
         PG = np.einsum("jab,jbc->jac", phi, gamma[:N]) * U_SCALE
         add(rdyn[:, :, None], self.ou + 3 * jj[:, None, None] + a3, -PG)
-        b = [np.concatenate([phi[0] @ self.x0, np.zeros(6 * (N - 1))])]
+        self._phi0 = np.array(phi[0], float)
+        b = [np.concatenate([self._phi0 @ self.x0, np.zeros(6 * (N - 1))])]
         r = 6 * N
         # waypoint rows: a pinned waypoint fixes its state; a region fixes da, dex, dix and
         # dey - diy (then bounded below)
@@ -189,6 +190,15 @@ class ConvexSubproblem:
 
     def set_weight(self, w: float) -> None:
         self.q[self.on:] = w
+
+    def set_x0(self, x0: np.ndarray) -> None:
+        """Another start state x_0 (data of the first dynamics row, Phi_0 x_0). The sparse
+        structure stays; Clarabel's solver is set up again at the next solve (its data
+        update keeps the equilibration of the first data, so a restarted problem would
+        otherwise depend on the start it was first solved from)."""
+        self.x0 = np.asarray(x0, float).copy()
+        self.b[:6] = self._phi0 @ self.x0
+        self._solver = None
 
     def solve(self) -> ConicSolution:
         if self._solver is None:

@@ -323,6 +323,7 @@ class SCPSolver:
         self._opt = Phase("optimizer", self.grid, 0.0)  # one object: its grids memoise
         self.active: list[WaypointRegion | None] = [None] * len(self.regions)  # this phase's
         self.sub_region: Any = None
+        self._reference: tuple[np.ndarray, np.ndarray] | None = None
         if self.cfg.backend == "clarabel":
             # every waypoint pinned first (the stage's choice); then, if some may move, the
             # region phase from there (`solve`)
@@ -618,16 +619,48 @@ class SCPSolver:
                 break
         return outcome, peak, True
 
+    def restart(self, x0_m: np.ndarray) -> None:
+        """The same problem from another start state x_0 (a re-plan from a navigation
+        estimate): the drift grids, transition matrices and conic programs built for this
+        shape are kept, only x_0 in their data changes (clarabel backend). The next solve
+        equals that of a new SCPSolver from x_0, bit for bit (tests/scp)."""
+        if self.cfg.backend != "clarabel":
+            raise ValueError("restart needs the clarabel backend")
+        x0 = np.asarray(x0_m, float)
+        self.prob = replace(self.prob, x0_m=x0.copy())
+        for sub in (self.sub, self.sub_region, self.warm):
+            if sub is not None:
+                sub.set_x0(x0)
+        self._memo = []
+
+    def _first_iterate(self, reference: tuple[np.ndarray, np.ndarray] | None
+                       ) -> ConicSolution:
+        """The SCP's start: the convex problem without safety or, given a reference
+        (x, u) (a previous plan carried to the new start), the safety subproblem linearised
+        at it inside the largest trust region (falls back to the former if that fails)."""
+        if reference is not None:
+            x_ref, u_ref = (np.asarray(v, float) for v in reference)
+            a_x, a_u, rhs = self._linearize(x_ref, u_ref, self._optimizer_phase())
+            self.sub.set_weight(self.cfg.weight)
+            self.sub.set_safety(a_x, a_u, rhs)
+            self.sub.set_trust(x_ref, self.cfg.trust_max_m)
+            sol = self.sub.solve()
+            if sol.ok:
+                return sol
+        return self.warm.solve()
+
     # --- the loop --------------------------------------------------------------------------
-    def solve(self) -> SCPResult:
+    def solve(self, reference: tuple[np.ndarray, np.ndarray] | None = None) -> SCPResult:
         """The pinned problem (every waypoint where its stage put it); then, when some
         waypoints may move (TransferProblem.wp_regions), the region phase: the same loop
         and dense pass on the subproblem whose waypoints lie in their boxes, started from
         the pinned phase's last iterate (a converged pinned plan is its feasible start, so
         moving waypoints can only lower the fuel; a structurally infeasible pinned problem
         starts it from the warm start). The region result is taken when it converges,
-        else a converged pinned one."""
+        else a converged pinned one. reference: start from it (`_first_iterate`) instead
+        of the convex problem without safety."""
         self.active = [None] * len(self.regions)
+        self._reference = reference
         if self.sub_region is None:
             return self._solve_pinned()
         tm = _Timer()
@@ -686,7 +719,7 @@ class SCPSolver:
                                   0.0)
             tm.conic_solves = 0
             return self._result("infeasible", empty.x, empty.u, np.inf, 0, tm, hist, cert)
-        sol0 = self.warm.solve()
+        sol0 = self._first_iterate(self._reference)
         tm.conic += sol0.solve_s
         tm.conic_solves = 1
         if not sol0.ok:
