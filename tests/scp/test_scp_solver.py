@@ -166,3 +166,31 @@ def test_loop_steps_trust_update_and_stopping_predicate():
     st.weight = cfg.weight_max
     assert s._stopping(st, step(0.5, 5.0, small=True), opt) == "infeasible"
     assert not hasattr(cfg, "selection")
+
+
+def test_a_restarted_solver_equals_a_new_one_bit_for_bit():
+    """SCPSolver.restart (a re-plan from another start of the same shape) keeps the grids
+    and conic programs and gives the solve of a new solver from that start; so does a
+    start from a reference (the previous plan) that is itself a solution."""
+    from intentguide.scp.api import transfer_problem
+
+    sc = default_scenario()
+    wps = Waypoints.model_validate({"schema": "intentguide.waypoints/1", "dt_s": 900.0,
+                                    "source": "heuristic", "waypoints": [
+                                        {"behavior": "drift_minus_v", "domain": "a",
+                                         "roe_m": [0, 5, 0, 50, 0, 50], "steps": 7},
+                                        {"behavior": "drift_plus_v", "domain": "b",
+                                         "roe_m": [0, 100, 0, 50, 0, 50], "steps": 6}]})
+    prob = transfer_problem(sc, wps, "learned")
+    x1 = prob.x0_m + np.array([0.1, -0.5, 0.2, 0.3, -0.2, 0.1])
+    solver = SCPSolver(prob)
+    first = solver.solve()
+    solver.restart(x1)
+    again = solver.solve()
+    fresh = SCPSolver(type(prob)(**{**vars(prob), "x0_m": x1})).solve()
+    assert first.status == again.status == fresh.status == "converged"
+    assert np.array_equal(again.x, fresh.x) and np.array_equal(again.u, fresh.u)
+    warm = SCPSolver(type(prob)(**{**vars(prob), "x0_m": x1})).solve(
+        reference=(fresh.x, fresh.u))
+    assert warm.status == "converged"
+    assert warm.fuel_mps == pytest.approx(fresh.fuel_mps, rel=2e-2)

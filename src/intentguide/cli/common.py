@@ -84,6 +84,9 @@ FLAGS: dict[str, str] = {
     "samples_per_step": "--samples-per-step", "search": "--search", "mass_kg": "--mass-kg",
     "isp_s": "--isp-s", "drift_orbits": "--drift-orbits", "mc": "--mc",
     "safety_model": "--safety-model", "waypoint_regions": "--waypoint-regions",
+    "replan": "--replan", "missed_burn": "--missed-burn",
+    "thrust_scale_sigma": "--thrust-scale-sigma", "nav_bias_sigma": "--nav-bias-sigma",
+    "safe_mode": "--after-safe-mode", "error_scale": "--error-scale",
 }
 _FIELD = re.compile(r"^([a-z_0-9]+)(\[.*)?$")
 _QUOTED = re.compile(r"`([a-z_0-9]+)`")

@@ -126,15 +126,11 @@ def simulate_cmd(
               "only a converged plan is flown", file=sys.stderr)
         raise typer.Exit(code=EXIT_NOT_CONVERGED)
     flown = flown_plan(traj)
-    try:
-        settings = SimSettings(replan=replan,
-                               missed_burn=_missed_burn(missed_burn, len(flown.burn_nodes)),
-                               thrust_scale_sigma=thrust_scale_sigma,
-                               nav_bias_sigma=nav_bias_sigma,
-                               safe_mode=after_safe_mode if safe_mode else None,
-                               error_scale=error_scale)
-    except InputError as exc:
-        raise InputError("--" + exc.field.replace("_", "-"), exc.expected) from None
+    settings = SimSettings(replan=replan,
+                           missed_burn=_missed_burn(missed_burn, len(flown.burn_nodes)),
+                           thrust_scale_sigma=thrust_scale_sigma, nav_bias_sigma=nav_bias_sigma,
+                           safe_mode=after_safe_mode if safe_mode else None,
+                           error_scale=error_scale)
     seeds = [replay_seed] if replay_seed is not None else None
     sim = simulate(flown, settings, runs if seeds is None else 1, seed, workers=workers,
                    backend=backend, address=address, seeds=seeds,

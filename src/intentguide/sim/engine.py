@@ -13,7 +13,7 @@ from ..data.backends import make_backend
 from ..seeds import SIM_RUN, run_seed
 from .flown import FlownPlan
 from .loop import RunRecord, fly_batch
-from .settings import MIN_RESOLVE_STEPS, SimSettings
+from .settings import SimSettings
 
 BATCH_RUNS = 25
 """Runs per task at most: the truth of a batch is vectorised over its runs, and a batch
@@ -53,8 +53,7 @@ def simulate(flown: FlownPlan, settings: SimSettings, runs: int, seed: int,
     `run_seeds(seed, runs)`; one given seed replays that run). progress(done, total) after
     each batch."""
     all_seeds = seeds if seeds is not None else run_seeds(seed, runs)
-    last = flown.N + (flown.drift_steps + MIN_RESOLVE_STEPS if settings.safe_mode else 0)
-    flown.prepare(last)   # once, here: every worker gets the same offsets
+    flown.prepare()   # once, here: every worker gets the same offsets
     batches = _batches(len(all_seeds), workers)
     tasks = [(flown, settings, b, [all_seeds[i] for i in b]) for b in batches]
     out: dict[int, RunRecord] = {}

@@ -21,7 +21,7 @@ from ..schemas import Plan, Scenario, Trajectory, Waypoints, parse_model
 from ..scp.api import chief_elements, waypoint_regions
 from ..scp.problem import WaypointRegion
 from ..scp.solver import SCPSettings, operator_settings
-from .settings import BURN_MIN_MPS
+from .settings import BURN_MIN_MPS, MIN_RESOLVE_STEPS
 
 
 @dataclass
@@ -45,6 +45,8 @@ class FlownPlan:
     scp: SCPSettings
     koz: KeepOutZone
     offsets_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    offset_jac: np.ndarray = field(default_factory=lambda: np.zeros((0, 6, 6)))
+    offset_ref_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
 
     @property
     def N(self) -> int:
@@ -74,23 +76,57 @@ class FlownPlan:
     def scale(self) -> float:
         return domain_scale(self.scenario.r_koz_m)
 
-    def prepare(self, last_node: int) -> FlownPlan:
-        """The mean -> osculating offsets at nodes 0..last_node (`mean_offsets`), once."""
-        if self.offsets_m.shape[0] <= last_node:
-            self.offsets_m = mean_offsets(self, last_node)
+    @property
+    def last_node(self) -> int:
+        """The last node a run can reach: the plan's end delayed by a safe-mode drift and
+        the steps a re-solve needs (`sim.loop`)."""
+        return self.N + self.drift_steps + MIN_RESOLVE_STEPS
+
+    def prepare(self) -> FlownPlan:
+        """The mean -> osculating offsets at nodes 0..last_node (`mean_offsets`), once (the
+        same nodes whatever the settings, so a run's result does not depend on them)."""
+        if self.offsets_m.shape[0] == 0:
+            self.offsets_m, self.offset_jac, self.offset_ref_m = mean_offsets(
+                self, self.last_node)
         return self
 
+    def mean_roe(self, osc_roe_m: np.ndarray, node: int) -> np.ndarray:
+        """Mean qnsROE (k, 6) of osculating qnsROE (k, 6) at a node: x solves osc = x +
+        offset(x), the offset linear about the planned state x_ref, offset(x) = o + M (x -
+        x_ref) (`mean_offsets`)."""
+        o, M, ref = self.offsets_m[node], self.offset_jac[node], self.offset_ref_m[node]
+        rhs = np.asarray(osc_roe_m, float) - o + M @ ref
+        return np.linalg.solve(np.eye(6) + M, rhs.T).T
 
-def mean_offsets(flown: FlownPlan, last_node: int) -> np.ndarray:
-    """(last_node + 1, 6) osculating minus mean qnsROE [m] at each node, for the planned
-    state there (the final waypoint beyond the plan's end): the truth's osculating ROE minus
-    this is the estimate's mean ROE. The offset is the short-period J2 difference between
-    the two spacecraft; it varies with the state by a factor of order J2 (the error of using
-    the planned state's offset is checked in tests/sim)."""
+
+OFFSET_STEP_M = 10.0
+"""Finite-difference step [m] of the offset's derivative (its second-order term over a few
+metres is far below a millimetre)."""
+
+
+def _osc_roe(flown: FlownPlan, t_s: np.ndarray, roe_m: np.ndarray) -> np.ndarray:
+    c_eci, d_eci = osculating_pairs(flown.chief, t_s, roe_m)
+    return oe_to_roe(eci_to_oe(c_eci), eci_to_oe(d_eci))
+
+
+def mean_offsets(flown: FlownPlan, last_node: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """At each node 0..last_node, for the planned state x_ref there (the final waypoint
+    beyond the plan's end): the offset o = osculating minus mean qnsROE (`astro.truth.
+    osculating_pairs`: the short-period J2 difference between the two spacecraft), its
+    derivative M = d o / d x (central differences), and x_ref: (J, 6), (J, 6, 6), (J, 6).
+    Linear in x about x_ref, the offset of a state 20 m away in every component is within
+    1 cm of the exact one (tests/sim); without M it is off by up to 0.1 m."""
     j = np.arange(last_node + 1)
+    t = j * flown.dt_s
     ref = flown.x_m[np.minimum(j, flown.N)]
-    c_eci, d_eci = osculating_pairs(flown.chief, j * flown.dt_s, ref)
-    return oe_to_roe(eci_to_oe(c_eci), eci_to_oe(d_eci)) - ref
+    h = OFFSET_STEP_M
+    steps = np.concatenate([np.zeros((1, 6)), h * np.eye(6), -h * np.eye(6)])    # (13, 6)
+    states = (ref[None, :, :] + steps[:, None, :]).reshape(-1, 6)
+    osc = _osc_roe(flown, np.tile(t, steps.shape[0]), states)   # one truth run for all
+    off = (osc - states).reshape(steps.shape[0], j.size, 6)
+    M = np.moveaxis((off[1:7] - off[7:]) / (2.0 * h), 0, -1)     # (J, 6, 6): column i
+    return off[0], M, ref
 
 
 def flown_plan(trajectory: dict[str, Any]) -> FlownPlan:

@@ -17,8 +17,9 @@ does not depend on the batch it is in). At each node j of a run:
    the fixed term ramps in below the minimum impulse; impulses below BURN_MIN_MPS are not
    executed), or skipped when it is the missed burn;
 4. the truth is integrated to node j + 1, the range sampled SAMPLES_PER_STEP times.
-The estimate's mean qnsROE is the truth's osculating qnsROE minus the planned state's
-mean -> osculating offset at that node (`flown.mean_offsets`)."""
+The true mean qnsROE (of the estimate, the waypoint arrivals and the terminal state) is the
+truth's osculating qnsROE less the mean -> osculating offset, linearised about the planned
+state of that node (`flown.mean_offsets`)."""
 
 from __future__ import annotations
 
@@ -53,7 +54,9 @@ CHOLESKY_JITTER_M2 = 1e-18
 
 @dataclass
 class RunRecord:
-    """One run's outcome. Times in seconds since t0; range_m (end_node * S + 1,) the true
+    """One run's outcome. dv_mps the executed impulses (command, thrust scale and
+    execution error: what the thrusters deliver), dv_commanded_mps the guidance's commands.
+    Times in seconds since t0; range_m (end_node * S + 1,) the true
     range at the samples of t = (j + i / S) dt; waypoint_roe_m (K, 6) the true mean qnsROE
     at each waypoint's (possibly delayed) node; events, in order, one line each."""
 
@@ -63,6 +66,7 @@ class RunRecord:
     min_range_t_s: float = 0.0
     koz_entries: int = 0
     dv_mps: float = 0.0
+    dv_commanded_mps: float = 0.0
     terminal_error_m: float = np.nan
     terminal_distance_m: float = np.nan
     terminal_in_domain: bool = False
@@ -141,11 +145,11 @@ class _Run:
         self.rec.events.append(f"node {j}: safe mode, drift {shift} steps, then resume")
 
 
-def _true_mean_roe(chief_eci: np.ndarray, dep_eci: np.ndarray, offset: np.ndarray
+def _true_mean_roe(flown: FlownPlan, chief_eci: np.ndarray, dep_eci: np.ndarray, node: int
                    ) -> np.ndarray:
-    """Mean qnsROE (k, 6) of deputies from the truth: osculating qnsROE minus the offset."""
+    """Mean qnsROE (k, 6) of deputies from the truth at a node (`FlownPlan.mean_roe`)."""
     c = np.broadcast_to(eci_to_oe(chief_eci), (dep_eci.shape[0], 6))
-    return oe_to_roe(c, eci_to_oe(dep_eci)) - offset
+    return flown.mean_roe(oe_to_roe(c, eci_to_oe(dep_eci)), node)
 
 
 def _entries(ratio: np.ndarray) -> int:
@@ -157,10 +161,10 @@ def _entries(ratio: np.ndarray) -> int:
 def fly_batch(flown: FlownPlan, cfg: SimSettings, indices: list[int], seeds: list[int]
               ) -> list[RunRecord]:
     """The runs `indices` (their seeds) of a simulation, flown together (module
-    docstring). `flown.prepare` must have covered every node a run can reach."""
-    N, dt, S = flown.N, flown.dt_s, SAMPLES_PER_STEP
-    last = N + (flown.drift_steps + MIN_RESOLVE_STEPS if cfg.safe_mode else 0)
-    flown.prepare(last)
+    docstring)."""
+    dt, S = flown.dt_s, SAMPLES_PER_STEP
+    last = flown.last_node
+    flown.prepare()
     runs = [_Run(flown, cfg, i, s, last) for i, s in zip(indices, seeds, strict=True)]
     replanner = Replanner(flown)
     nav_s = nav_std_coeffs(flown.scenario.beta) * cfg.error_scale
@@ -175,8 +179,7 @@ def fly_batch(flown: FlownPlan, cfg: SimSettings, indices: list[int], seeds: lis
     live = list(range(len(runs)))
     j = 0
     while live:
-        offset = flown.offsets_m[j]
-        mean = _true_mean_roe(chief, dep[live], offset)
+        mean = _true_mean_roe(flown, chief, dep[live], j)
         rng_now = _ranges(chief, dep[live])
         R = rtn_basis(chief)
         still = []
@@ -224,6 +227,7 @@ def fly_batch(flown: FlownPlan, cfg: SimSettings, indices: list[int], seeds: lis
                 dv = r.thrust * u + cfg.error_scale * (L @ r.rng.standard_normal(3))
                 dep[r_i, 3:] += R.T @ dv
                 r.rec.dv_mps += float(np.linalg.norm(dv))
+                r.rec.dv_commanded_mps += float(np.linalg.norm(u))
             r.busy_s += time.perf_counter() - t_run
         live = still
         if not live:

@@ -24,6 +24,7 @@ the same simulation (any worker count or backend)."""
 RUN_SCHEMA = pa.schema([
     ("index", pa.int64()), ("seed", pa.int64()), ("min_range_m", pa.float64()),
     ("min_range_t_s", pa.float64()), ("koz_entries", pa.int64()), ("dv_mps", pa.float64()),
+    ("dv_commanded_mps", pa.float64()),
     ("terminal_error_m", pa.float64()), ("terminal_distance_m", pa.float64()),
     ("terminal_in_domain", pa.bool_()), ("terminal_roe_m", pa.list_(pa.float64())),
     ("resolves", pa.int64()), ("resolve_failures", pa.int64()),
@@ -81,7 +82,8 @@ def summary(table: pa.Table, sim_info: dict[str, Any]) -> dict[str, Any]:
         "min_range_m": {"min": _pct(min_r, 0), "p1": _pct(min_r, 1),
                         "median": _pct(min_r, 50)},
         "dv_mps": {"nominal": sim_info["nominal_dv_mps"], "median": _pct(dv, 50),
-                   "p95": _pct(dv, 95)},
+                   "p95": _pct(dv, 95),
+                   "commanded_median": _pct(np.asarray(c["dv_commanded_mps"], float), 50)},
         "resolve_s": {"median": _pct(times, 50), "p90": _pct(times, 90)},
         "resolve_failures": failures,
         "worst_run": ({"index": int(c["index"][worst]), "seed": int(c["seed"][worst]),
