@@ -704,6 +704,39 @@ class SCPSolver:
             pinned.history = region.history
         return pinned
 
+    def solve_from(self, reference: tuple[np.ndarray, np.ndarray]) -> SCPResult:
+        """A re-solve from a reference (x, u) (a previous plan carried to a new start:
+        near-feasible, so the pinned phase that `solve` runs first to find a feasible
+        start is skipped): with waypoint regions, the region problem alone, started at the
+        safety subproblem linearised at the reference (`_first_iterate`), its loop and
+        dense pass; if that does not converge, `solve(reference)`. Without regions,
+        `solve(reference)`."""
+        if self.sub_region is None:
+            return self.solve(reference)
+        cfg = self.cfg
+        self.active = list(self.regions)
+        tm = _Timer()
+        hist: list[IterationRecord] = []
+        sub, self.sub = self.sub, self.sub_region
+        try:
+            sol0 = self._first_iterate(reference)
+            tm.conic += sol0.solve_s
+            tm.conic_solves = 1
+            res = None
+            if sol0.ok:
+                opt = self._optimizer_phase()
+                st = LoopState(sol0.x, sol0.u, 0.0, 0.0, cfg.trust_radius_m, cfg.weight)
+                st.merit, st.vmax = self.merit(st.x, st.u, st.weight, opt)
+                hist.append(IterationRecord(0, fuel(st.u), st.merit, st.vmax,
+                                            cfg.trust_radius_m, np.nan, True, st.weight,
+                                            time.perf_counter() - tm.start))
+                res = self._finish(st, tm, hist, st.vmax <= cfg.violation_tol)
+        finally:
+            self.sub = sub
+        if res is not None and res.status == "converged":
+            return res
+        return self.solve(reference)
+
     def _solve_pinned(self, tm: _Timer | None = None,
                       hist: list[IterationRecord] | None = None, skip_loop: bool = False
                       ) -> SCPResult:

@@ -96,7 +96,10 @@ class FlownPlan:
         x_ref) (`mean_offsets`)."""
         o, M, ref = self.offsets_m[node], self.offset_jac[node], self.offset_ref_m[node]
         rhs = np.asarray(osc_roe_m, float) - o + M @ ref
-        return np.linalg.solve(np.eye(6) + M, rhs.T).T
+        inv = np.linalg.inv(np.eye(6) + M)
+        # row by row (not a multi-column solve, whose blocking depends on k): a run's
+        # result must not depend on the batch it is flown in
+        return np.sum(inv[None, :, :] * rhs[:, None, :], axis=-1)
 
 
 OFFSET_STEP_M = 10.0

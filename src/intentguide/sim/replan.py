@@ -1,6 +1,8 @@
 """The guidance of the closed loop: the remaining plan re-solved from a navigation estimate
 by the plan's own SCP (same behaviours, waypoint domains and safety settings; shrinking
-horizon), warm-started from the previous plan carried to the estimate. The solver of each
+horizon), warm-started from the previous plan carried to the estimate
+(`scp.solver.SCPSolver.solve_from`: the region problem directly, the pinned phase only as
+a fallback). The solver of each
 shape (start node, remaining waypoints) is built once and restarted from each new
 estimate (`scp.solver.SCPSolver.restart`: only x_0 changes in the conic programs' data)."""
 
@@ -95,7 +97,7 @@ class Replanner:
         of the run."""
         t0 = time.perf_counter()
         try:
-            res = self._solver(node, wp_nodes, ks, x0).solve(reference=reference)
+            res = self._solver(node, wp_nodes, ks, x0).solve_from(reference)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             return Resolve(f"error: {type(exc).__name__}", None, None,
                            time.perf_counter() - t0, str(exc)[:200])
