@@ -95,10 +95,11 @@ class FlownPlan:
         offset(x), the offset linear about the planned state x_ref, offset(x) = o + M (x -
         x_ref) (`mean_offsets`)."""
         o, M, ref = self.offsets_m[node], self.offset_jac[node], self.offset_ref_m[node]
-        rhs = np.asarray(osc_roe_m, float) - o + M @ ref
+        # elementwise products and sums, no BLAS/LAPACK multi-column kernels (their
+        # blocking depends on k and on memory layout): a run's result must not depend on
+        # the batch it is flown in or on the process it runs in
+        rhs = np.asarray(osc_roe_m, float) - o + np.sum(M * ref, axis=-1)
         inv = np.linalg.inv(np.eye(6) + M)
-        # row by row (not a multi-column solve, whose blocking depends on k): a run's
-        # result must not depend on the batch it is flown in
         return np.sum(inv[None, :, :] * rhs[:, None, :], axis=-1)
 
 
@@ -129,7 +130,8 @@ def mean_offsets(flown: FlownPlan, last_node: int
     osc = _osc_roe(flown, np.tile(t, steps.shape[0]), states)   # one truth run for all
     off = (osc - states).reshape(steps.shape[0], j.size, 6)
     M = np.moveaxis((off[1:7] - off[7:]) / (2.0 * h), 0, -1)     # (J, 6, 6): column i
-    return off[0], M, ref
+    return (np.ascontiguousarray(off[0]), np.ascontiguousarray(M),
+            np.ascontiguousarray(ref))
 
 
 def flown_plan(trajectory: dict[str, Any]) -> FlownPlan:
