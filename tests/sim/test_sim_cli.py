@@ -74,3 +74,24 @@ def test_a_missing_plan_folder_or_an_unconverged_plan_is_refused(plan_dir, tmp_p
     res = _run("simulate", bad, "--runs", 1)
     assert res.exit_code == 3 and len(res.stderr.splitlines()) == 1
     assert sorted(p.name for p in bad.iterdir()) == ["trajectory.json"]
+
+
+@pytest.mark.slow
+def test_the_readme_commands(tmp_path):
+    """README, "Flying the plan in closed loop": its two commands, as written (the folder
+    moved under tmp_path)."""
+    import re
+    import shlex
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme.split("## Flying the plan in closed loop", 1)[1]
+    block = re.search(r"```sh\n(.*?)```", section, re.S).group(1)
+    lines = [ln for ln in block.strip().splitlines() if ln.strip()]
+    assert len(lines) == 2
+    for line in lines:
+        argv = shlex.split(line.replace("out/plan", str(tmp_path / "plan")))
+        assert argv[0] == ".venv/bin/intentguide"
+        res = _run(*argv[1:])
+        assert res.exit_code == 0, res.stdout + res.stderr
+    doc = json.loads((tmp_path / "plan" / "simulation.json").read_text())
+    assert doc["runs"] == 20 and doc["koz_entries"] == 0 and doc["resolve_failures"] == 0

@@ -77,8 +77,8 @@ class Replanner:
                 dt_s=f.dt_s, wp_nodes=[n - node for n in wp_nodes],
                 wp_states_m=f.wp_states_m[ks], r_koz_m=sc.r_koz_m, beta=sc.beta,
                 drift_orbits=sc.drift_orbits,
-                koz_semi_axes_rtn_m=(None if sc.koz_semi_axes_rtn_m is None else
-                                     tuple(float(v) for v in sc.koz_semi_axes_rtn_m)),
+                koz_semi_axes_rtn_m=(None if sc.koz_semi_axes_rtn_m is None
+                                     else f.koz.semi_axes_rtn_m),
                 wp_regions=[f.regions[k] for k in ks])
             solver = SCPSolver(prob, f.scp)
             self._solvers[key] = solver
