@@ -97,8 +97,9 @@ def main() -> None:
         f"upper bounds)",
         f"- Plan: {flown.N} steps, {len(flown.burn_nodes)} burns; {args.draws} navigation "
         f"estimates per re-solve node (seed {args.seed}); statuses {status}.",
-        "- Re-solve: the plan's SCP (pinned phase, then the waypoint regions, dense check) "
-        "from the estimate, warm-started from the previous plan carried to it; `reused`: "
+        "- Re-solve: the plan's SCP from the estimate, warm-started from the previous plan "
+        "carried to it, the waypoint-region problem directly (`SCPSolver.solve_from`), its "
+        "loop and dense check; `reused`: "
         "the solver of the shape built once and restarted, `new`: built per re-solve. "
         "Milliseconds, median (p10-p90).",
         "",

@@ -3,7 +3,7 @@ library (`sim.simulate`) with re-planning and open loop, then with each of its b
 in turn; the figure of the re-planning case is copied to docs/figures/closed_loop.png.
 
     OMP_NUM_THREADS=1 .venv/bin/python -m benchmarks.closed_loop PLANDIR --runs 1000 \
-        --missed-runs 100 --workers 2 --seed 0 [--out DIR] [--record]
+        --missed-runs 100 --pinned-runs 100 --workers 2 --seed 0 [--out DIR] [--record]
 
 PLANDIR: `intentguide plan --scenario default --missed-burn-safe --out PLANDIR`. Each case
 writes its simulation.json, simulation_runs.parquet and figure under --out (default
@@ -43,7 +43,8 @@ def _row(name: str, doc: dict) -> str:
             f"[{100 * koz['ci'][0]:.2g}, {100 * koz['ci'][1]:.2g}] % | "
             f"{100 * dom['p']:.1f} % [{100 * dom['ci'][0]:.1f}, {100 * dom['ci'][1]:.1f}] | "
             f"{dv['median']:.4f} ({rel:+.1f} %) | {dv['p95']:.4f} | "
-            f"{doc['terminal_error_m']['median']:.2f} | {doc['min_range_m']['min']:.1f} | "
+            f"{doc['terminal_error_m']['median']:.2f} / "
+            f"{doc['terminal_plan_error_m']['median']:.2f} | {doc['min_range_m']['min']:.1f} | "
             f"{res} | {doc['resolve_failures']} |")
 
 
@@ -52,6 +53,7 @@ def main() -> None:
     ap.add_argument("plan_dir", type=Path)
     ap.add_argument("--runs", type=int, default=1000)
     ap.add_argument("--missed-runs", type=int, default=100)
+    ap.add_argument("--pinned-runs", type=int, default=100)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None)
@@ -61,16 +63,21 @@ def main() -> None:
     flown = flown_plan(json.loads((args.plan_dir / "trajectory.json").read_text()))
     load = os.getloadavg()
     rows, walls = [], {}
-    cases = [("re-planning at every burn", "every-burn", args.runs, None),
-             ("open loop (`--replan none`)", "none", args.runs, None)]
+    cases = [("re-planning at every burn", "every-burn", args.runs, None, "domains"),
+             ("re-planning, waypoints pinned (`--replan-waypoints pinned`)", "every-burn",
+              args.pinned_runs, None, "pinned"),
+             ("open loop (`--replan none`)", "none", args.runs, None, "domains")]
     for k in range(len(flown.burn_nodes)):
-        cases.append((f"burn {k} missed, re-planning", "every-burn", args.missed_runs, k))
+        cases.append((f"burn {k} missed, re-planning", "every-burn", args.missed_runs, k,
+                      "domains"))
     missed_open = []
-    for name, replan, runs, missed in cases:
+    for name, replan, runs, missed, wps in cases:
         t0 = time.perf_counter()
-        sim = simulate(flown, SimSettings(replan=replan, missed_burn=missed), runs,
+        sim = simulate(flown, SimSettings(replan=replan, missed_burn=missed,
+                                          replan_waypoints=wps), runs,
                        args.seed, workers=args.workers)
-        tag = f"missed{missed}" if missed is not None else replan
+        tag = (f"missed{missed}" if missed is not None else
+               replan if wps == "domains" else "pinned")
         doc, _ = write_simulation(sim, out / tag, figure=missed is None)
         walls[tag] = time.perf_counter() - t0
         rows.append(_row(name, doc))
@@ -84,7 +91,8 @@ def main() -> None:
         "## Closed loop: the plan flown with re-planning (`intentguide simulate`)",
         "",
         f"- Command: `OMP_NUM_THREADS=1 .venv/bin/python -m benchmarks.closed_loop PLANDIR "
-        f"--runs {args.runs} --missed-runs {args.missed_runs} --workers {args.workers} "
+        f"--runs {args.runs} --missed-runs {args.missed_runs} --pinned-runs "
+        f"{args.pinned_runs} --workers {args.workers} "
         f"--seed {args.seed} --record`, PLANDIR = `intentguide plan --scenario default "
         f"--missed-burn-safe --out PLANDIR`; one case is `intentguide simulate PLANDIR "
         f"--runs {args.runs} --seed {args.seed}` (add `--replan none`, `--missed-burn K`).",
@@ -100,12 +108,15 @@ def main() -> None:
         "nonlinear J2 model; the target domain: the last waypoint's box within 5 m.",
         "- Columns: keep-out entries = runs that entered the zone [95 % Clopper-Pearson "
         "interval of the rate]; in target domain [95 % interval]; delta-v executed, median "
-        "(against the nominal) and p95 [m/s]; terminal qnsROE error median [m]; smallest "
+        "(against the nominal) and p95 [m/s]; terminal qnsROE error median [m], against the "
+        "nominal plan's final waypoint (re-planning to the waypoint domains moves the final "
+        "waypoint inside its domain box, so the arrival is judged by the target-domain "
+        "column) / against the final state of the run's last plan; smallest "
         "true range of all runs [m]; re-solve wall time median / p90 [ms]; failed "
         "re-solves.",
         "",
         "| case | runs | keep-out entries | in target domain | delta-v median | delta-v p95 "
-        "| terminal error [m] | min range [m] | re-solve [ms] | failures |",
+        "| terminal error [m] (nominal / last plan) | min range [m] | re-solve [ms] | failures |",
         "|---|---|---|---|---|---|---|---|---|---|",
         *rows,
         "",

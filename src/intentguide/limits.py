@@ -18,3 +18,6 @@ MAX_WORKERS = 64
 MAX_SIM_RUNS = 100_000
 """Largest `simulate --runs` (each run re-solves its plan about ten times: 100,000 runs are
 about a CPU-day; the per-run table stays below 100 MB)."""
+MAX_SIM_RUNS_API = 200
+"""Largest `runs` of the console's `/api/simulate` (one request in one worker: about two
+CPU-minutes for the default plan)."""

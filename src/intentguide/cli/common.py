@@ -87,6 +87,7 @@ FLAGS: dict[str, str] = {
     "replan": "--replan", "missed_burn": "--missed-burn",
     "thrust_scale_sigma": "--thrust-scale-sigma", "nav_bias_sigma": "--nav-bias-sigma",
     "safe_mode": "--after-safe-mode", "error_scale": "--error-scale",
+    "replan_waypoints": "--replan-waypoints",
 }
 _FIELD = re.compile(r"^([a-z_0-9]+)(\[.*)?$")
 _QUOTED = re.compile(r"`([a-z_0-9]+)`")

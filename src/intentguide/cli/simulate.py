@@ -68,6 +68,10 @@ def simulate_cmd(
     replan: str = typer.Option("every-burn", "--replan", help="every-burn (re-solve the "
                                "remaining plan from the navigation estimate at every burn) "
                                "| none (open loop: the nominal burns)"),
+    replan_waypoints: str = typer.Option("domains", "--replan-waypoints", help="domains (a "
+                                         "re-solve may move the stages' waypoints inside "
+                                         "their domain boxes) | pinned (the plan's waypoint "
+                                         "states)"),
     workers: int = typer.Option(1, "--workers", help=f"processes, at most {MAX_WORKERS}"),
     backend: str = typer.Option("local", "--backend", help="local (a process pool) | dask"),
     address: str | None = typer.Option(None, "--address", help="a Dask scheduler to use "
@@ -130,7 +134,7 @@ def simulate_cmd(
                            missed_burn=_missed_burn(missed_burn, len(flown.burn_nodes)),
                            thrust_scale_sigma=thrust_scale_sigma, nav_bias_sigma=nav_bias_sigma,
                            safe_mode=after_safe_mode if safe_mode else None,
-                           error_scale=error_scale)
+                           error_scale=error_scale, replan_waypoints=replan_waypoints)
     seeds = [replay_seed] if replay_seed is not None else None
     sim = simulate(flown, settings, runs if seeds is None else 1, seed, workers=workers,
                    backend=backend, address=address, seeds=seeds,

@@ -4,7 +4,8 @@
   with the `plotly` Python package (copied into the server's folder at start; never a CDN).
 - `/api/health`, `/api/describe`, `/api/plan`, `/api/solve`, `/api/verify`, `/api/safety`,
   `/api/export`
-  (interfaces.md, "Command line"); the work is done by `service`, the library's one bridge.
+  (interfaces.md, "Command line"); the work is done by `service`, the library's one bridge;
+  `/api/simulate` (the closed loop, `sim.request.simulate_request`) by the `sim` library.
 - Only requests to the bound address: a `Host` header other than the bound host and port
   (for a loopback bind: localhost, 127.0.0.1 or [::1] at the port) is a 400 naming `Host`
   (a page on another site that resolves its own name to this address, DNS rebinding, gets
@@ -161,6 +162,14 @@ def _init_worker(cache_dir: str, preload: bool) -> None:
         service.warm_up()
 
 
+def simulate_in_worker(data: Any) -> Any:
+    """`/api/simulate` in a worker: the closed loop of `intentguide simulate` on a posted
+    trajectory (`sim.request.simulate_request`; imported there, not at server start)."""
+    from ..sim.request import simulate_request
+
+    return simulate_request(data)
+
+
 def _noop() -> None:
     """A task that only makes the pool start a worker (and run its initializer)."""
 
@@ -292,6 +301,9 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         data = await body(request)
         return JSONResponse(await console.run(service.safety, data, str(console.work_dir)))
 
+    async def simulate(request: Request) -> Response:
+        return JSONResponse(await console.run(simulate_in_worker, await body(request)))
+
     async def export(request: Request) -> Response:
         data = await body(request)
         blob, media, name = await console.run(service.export, data, str(console.work_dir))
@@ -349,6 +361,7 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         Route("/api/verify", verify, methods=["POST"]),
         Route("/api/safety", safety, methods=["POST"]),
         Route("/api/export", export, methods=["POST"]),
+        Route("/api/simulate", simulate, methods=["POST"]),
     ]
     hosts = allowed_hosts(console.settings.host, console.settings.port)
     app = Starlette(routes=routes, lifespan=lifespan,

@@ -7,6 +7,7 @@ navigation and execution errors, re-planning by the plan's own SCP, and faults.
 - `loop`: `fly_batch`, the closed loop of a batch of runs, node by node.
 - `engine`: `simulate`, many runs over a local process pool or Dask.
 - `summary`, `figure`, `files`: the per-run table, simulation.json and the figure.
+- `request`: one simulation as a JSON request (the console's `/api/simulate`).
 """
 
 from .engine import Simulation, run_seeds, simulate

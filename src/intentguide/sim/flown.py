@@ -29,7 +29,8 @@ class FlownPlan:
     """A converged plan: scenario, chief, node times t_s (N+1,), planned pre-impulse states
     x_m (N+1, 6), impulses u_mps (N, 3), the waypoints (nodes, states, domains, regions)
     and the SCP settings it was solved with (its safety model, horizon, missed-burn rows;
-    waypoints movable as the plan's were: those of the learned and heuristic stages)."""
+    the waypoints of the learned and heuristic stages are movable inside their domain
+    boxes, an operator's are pinned, as `plan` solves them)."""
 
     scenario: Scenario
     plan: Plan | None

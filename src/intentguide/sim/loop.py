@@ -54,7 +54,9 @@ CHOLESKY_JITTER_M2 = 1e-18
 
 @dataclass
 class RunRecord:
-    """One run's outcome. dv_mps the executed impulses (command, thrust scale and
+    """One run's outcome. terminal_error_m: the final true mean qnsROE against the nominal
+    plan's final waypoint, terminal_plan_error_m: against the final state of the run's
+    last plan (what the guidance aimed at). dv_mps the executed impulses (command, thrust scale and
     execution error: what the thrusters deliver), dv_commanded_mps the guidance's commands.
     Times in seconds since t0; range_m (end_node * S + 1,) the true
     range at the samples of t = (j + i / S) dt; waypoint_roe_m (K, 6) the true mean qnsROE
@@ -68,6 +70,7 @@ class RunRecord:
     dv_mps: float = 0.0
     dv_commanded_mps: float = 0.0
     terminal_error_m: float = np.nan
+    terminal_plan_error_m: float = np.nan
     terminal_distance_m: float = np.nan
     terminal_in_domain: bool = False
     terminal_roe_m: list[float] = field(default_factory=list)
@@ -166,7 +169,7 @@ def fly_batch(flown: FlownPlan, cfg: SimSettings, indices: list[int], seeds: lis
     last = flown.last_node
     flown.prepare()
     runs = [_Run(flown, cfg, i, s, last) for i, s in zip(indices, seeds, strict=True)]
-    replanner = Replanner(flown)
+    replanner = Replanner(flown, pinned=cfg.replan_waypoints == "pinned")
     nav_s = nav_std_coeffs(flown.scenario.beta) * cfg.error_scale
     # truth start: the plan's x0 (mean) mapped to osculating, plus each run's start error
     c0, d0 = osculating_pairs(flown.chief, np.zeros(1), flown.x_m[:1])
@@ -259,6 +262,7 @@ def _finish(r: _Run, flown: FlownPlan, mean: np.ndarray, j: int) -> None:
     target = flown.wp_states_m[-1]
     rec.terminal_roe_m = [float(v) for v in mean]
     rec.terminal_error_m = float(np.linalg.norm(mean - target))
+    rec.terminal_plan_error_m = float(np.linalg.norm(mean - r.x[j]))
     rec.terminal_distance_m = float(distance_to_domain(mean, flown.domains[-1], flown.scale))
     rec.terminal_in_domain = bool(rec.terminal_distance_m <= TERMINAL_TOL_M)
     S = SAMPLES_PER_STEP

@@ -61,8 +61,11 @@ def carried_reference(flown: FlownPlan, node: int, x_plan: np.ndarray, u_plan: n
 class Replanner:
     """Re-solves of one flown plan, with the solvers of each shape cached."""
 
-    def __init__(self, flown: FlownPlan) -> None:
+    def __init__(self, flown: FlownPlan, pinned: bool = False) -> None:
+        """pinned: every remaining waypoint pinned at the plan's state (else the plan's
+        waypoint regions, `FlownPlan.regions`)."""
         self.flown = flown
+        self.regions = [None] * len(flown.regions) if pinned else list(flown.regions)
         self._solvers: OrderedDict[tuple, SCPSolver] = OrderedDict()
 
     def _solver(self, node: int, wp_nodes: list[int], ks: list[int], x0: np.ndarray
@@ -79,7 +82,7 @@ class Replanner:
                 drift_orbits=sc.drift_orbits,
                 koz_semi_axes_rtn_m=(None if sc.koz_semi_axes_rtn_m is None
                                      else f.koz.semi_axes_rtn_m),
-                wp_regions=[f.regions[k] for k in ks])
+                wp_regions=[self.regions[k] for k in ks])
             solver = SCPSolver(prob, f.scp)
             self._solvers[key] = solver
             if len(self._solvers) > CACHE_SHAPES:

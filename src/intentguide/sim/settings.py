@@ -10,6 +10,11 @@ from typing import Any
 
 from ..errors import InputError
 
+REPLAN_WAYPOINTS = ("domains", "pinned")
+"""What a re-solve keeps of the remaining waypoints: their domains (a waypoint of the
+learned or heuristic stages may move inside its domain box, as `plan`'s region solve lets
+it; an operator's stays) or the plan's waypoint states themselves (every one pinned: the
+plan's exact arrival states, at a delta-v cost)."""
 REPLAN_MODES = ("every-burn", "none")
 """every-burn: at every node where the current plan burns, the remaining plan is re-solved
 from the navigation estimate; none: the nominal burns are executed as planned (open loop)."""
@@ -51,7 +56,7 @@ class SimSettings:
     sigma^2) standard deviations per component; safe_mode: None, "resume" or "stop" (a
     safe mode at a random node, uniform over the plan: no burn for the passive-safety
     horizon); error_scale: factor on the navigation and execution standard deviations (0:
-    none, the plan flown in the truth without errors)."""
+    none, the plan flown in the truth without errors); replan_waypoints: REPLAN_WAYPOINTS."""
 
     replan: str = "every-burn"
     missed_burn: int | str | None = None
@@ -59,8 +64,12 @@ class SimSettings:
     nav_bias_sigma: float = 0.0
     safe_mode: str | None = None
     error_scale: float = 1.0
+    replan_waypoints: str = "domains"
 
     def __post_init__(self) -> None:
+        if self.replan_waypoints not in REPLAN_WAYPOINTS:
+            raise InputError("replan_waypoints", f"expected one of "
+                             f"{', '.join(REPLAN_WAYPOINTS)} (got {self.replan_waypoints!r})")
         if self.replan not in REPLAN_MODES:
             raise InputError("replan", f"expected one of {', '.join(REPLAN_MODES)} "
                              f"(got {self.replan!r})")
