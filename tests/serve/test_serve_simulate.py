@@ -14,6 +14,7 @@ def _untimed(doc: dict) -> dict:
     return {k: v for k, v in doc.items() if k not in TIMING_KEYS + ("figure",)}
 
 
+@pytest.mark.slow
 def test_simulate_answers_the_librarys_summary(client, planned):
     traj = planned["trajectory"]
     r = client.post("/api/simulate", json={"trajectory": traj, "runs": 2, "seed": 3,
