@@ -61,7 +61,7 @@ def truth_mc(sol, draws: int, seed: int, missed: bool) -> tuple[int, int]:
     missed, with every burn missed) over the solution's horizon."""
     from intentguide.safety.covariance import MIN_IMPULSE_MPS
     from intentguide.safety.montecarlo import truth_drift_hits
-    from intentguide.scp.api import chief_elements
+    from intentguide.scenario.context import chief_elements
     from intentguide.scp.certify import koz_of
 
     sc = sol.scenario

@@ -16,13 +16,13 @@ from matplotlib.collections import PathCollection  # noqa: E402
 
 from intentguide.astro.stm import rtn_map  # noqa: E402
 from intentguide.cli.dynamics import propagate_trajectory  # noqa: E402
-from intentguide.metrics.compute import chief_of  # noqa: E402
 from intentguide.metrics.trajectory import solution_json  # noqa: E402
 from intentguide.plotting import (  # noqa: E402
     IMPULSE_VISIBLE_MPS,
     plot_trajectory,
     trajectory_figure,
 )
+from intentguide.scenario.context import chief_elements  # noqa: E402
 from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints  # noqa: E402
 from intentguide.scenario.inputs import load_scenario  # noqa: E402
 from intentguide.schemas import Waypoints, dump  # noqa: E402
@@ -62,7 +62,7 @@ def _commanded(traj) -> tuple[list[int], np.ndarray]:
     """Psi(t_jk) w_k from the D'Amico map, computed here from the trajectory's fields."""
     from intentguide.schemas import Scenario, parse_model
 
-    chief = chief_of(parse_model(traj["scenario"], Scenario, "s"))
+    chief = chief_elements(parse_model(traj["scenario"], Scenario, "s"))
     wps = traj["waypoints"]["waypoints"]
     nodes = list(np.cumsum([w["steps"] for w in wps]))
     t = np.asarray(traj["t_s"])[nodes]

@@ -16,10 +16,10 @@ def dense_rtn(traj: dict[str, Any], samples_per_step: int = SAMPLES_PER_STEP
     """(times (N S + 1,), RTN positions (N S + 1, 3)) of the controlled trajectory: free
     drift Phi(t, t_j)(x_j + Gamma(t_j) u_j) between nodes (linear J2 model), then Psi."""
     from .astro.stm import control_matrix, rtn_map, stm_j2
-    from .metrics.compute import chief_of
+    from .scenario.context import chief_elements
     from .schemas import Scenario, parse_model
 
-    chief = chief_of(parse_model(traj["scenario"], Scenario, "trajectory.scenario"))
+    chief = chief_elements(parse_model(traj["scenario"], Scenario, "trajectory.scenario"))
     t = np.asarray(traj["t_s"], float)
     x = np.asarray(traj["roe_m"], float)
     u = np.asarray(traj["dv_rtn_mps"], float)
@@ -43,7 +43,7 @@ def waypoint_rtn(traj: dict[str, Any]) -> tuple[list[int], np.ndarray, list[str]
     waypoints that fall on the trajectory's grid: where the plan asks the deputy to be,
     whether or not the trajectory got there (D'Amico 2010 map, astro.stm.rtn_map)."""
     from .astro.stm import rtn_map
-    from .metrics.compute import chief_of
+    from .scenario.context import chief_elements
     from .schemas import Scenario, parse_model
 
     wps = (traj.get("waypoints") or {}).get("waypoints") or []
@@ -51,7 +51,7 @@ def waypoint_rtn(traj: dict[str, Any]) -> tuple[list[int], np.ndarray, list[str]
     keep = [(j, w) for j, w in zip(waypoint_nodes(traj), wps, strict=True) if j < len(t)]
     if not keep:
         return [], np.zeros((0, 3)), []
-    chief = chief_of(parse_model(traj["scenario"], Scenario, "trajectory.scenario"))
+    chief = chief_elements(parse_model(traj["scenario"], Scenario, "trajectory.scenario"))
     nodes = [j for j, _ in keep]
     roe = np.asarray([w["roe_m"] for _, w in keep], float)
     pos = np.einsum("kij,kj->ki", rtn_map(chief, t[nodes])[:, :3, :], roe)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from intentguide.astro.stm import propagate_linear
+from intentguide.scenario.context import chief_elements
 from intentguide.schemas import Trajectory, default_scenario
-from intentguide.scp.api import chief_elements
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -24,9 +24,9 @@ from intentguide.astro.tle import TLE, tle_state
 from intentguide.astro.truth import initial_eci, propagate_eci
 from intentguide.cli import app
 from intentguide.metrics.trajectory import trajectory_dict
+from intentguide.scenario.context import chief_elements
 from intentguide.scenario.inputs import load_scenario, start_states
 from intentguide.schemas import default_scenario, dump
-from intentguide.scp.api import chief_elements
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "tle_case.json"
 STEPS = 10

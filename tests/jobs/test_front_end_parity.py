@@ -42,7 +42,7 @@ def _forms() -> dict[str, dict[str, Any]]:
     """Scenario files in the input forms of docs/FORMATS.md, all of the same start."""
     from intentguide.astro.roe import eci_to_oe, eci_to_rtn_relative
     from intentguide.astro.truth import initial_eci
-    from intentguide.scp.api import chief_elements
+    from intentguide.scenario.context import chief_elements
 
     c0, d0 = initial_eci(chief_elements(default_scenario()), np.asarray(X0))
     a, e, i, raan, argp, m = eci_to_oe(c0)

@@ -16,8 +16,8 @@ from intentguide.astro.stm import propagate_linear
 from intentguide.safety.koz import KeepOutZone
 from intentguide.safety.plan_truth import PlanTruth, post_impulse
 from intentguide.safety.report import safety_report, truth_tau
+from intentguide.scenario.context import chief_elements
 from intentguide.schemas import default_scenario
-from intentguide.scp.api import chief_elements
 from intentguide.scp.verify import _verify, plan_truth, truth_drift_arcs
 
 TOL_M = 1e-5

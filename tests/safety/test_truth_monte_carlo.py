@@ -102,5 +102,5 @@ def test_converged_three_orbit_plan_has_no_truth_entries(draws):
 
 
 def _chief(sc):
-    from intentguide.scp.api import chief_elements
+    from intentguide.scenario.context import chief_elements
     return chief_elements(sc)

@@ -26,9 +26,9 @@ from intentguide.astro.stm import propagate_linear, rtn_map
 from intentguide.astro.tle import TLE, tle_state
 from intentguide.astro.truth import initial_eci, propagate_eci
 from intentguide.errors import InputError
+from intentguide.scenario.context import chief_elements
 from intentguide.scenario.inputs import load_scenario
 from intentguide.schemas import DEFAULT_CHIEF, default_scenario, dump
-from intentguide.scp.api import chief_elements
 
 X0 = [0.0, 180.0, 0.0, 50.0, 0.0, 50.0]
 EPOCH = "2026-12-15T12:00:00Z"

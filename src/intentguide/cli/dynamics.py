@@ -46,7 +46,7 @@ def propagate_trajectory(scenario: Any, steps: int, dv: Any = None, truth: bool 
 
     from ..astro.stm import propagate_linear
     from ..metrics.trajectory import trajectory_dict
-    from ..scp.api import chief_elements
+    from ..scenario.context import chief_elements
 
     chief = chief_elements(scenario)
     t = np.arange(steps + 1) * scenario.dt_s

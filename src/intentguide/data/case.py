@@ -23,8 +23,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..metrics.compute import compute_metrics
+from ..scenario.context import chief_elements
 from ..schemas import Plan, Scenario, Waypoints
-from ..scp.api import Solution, chief_elements, solve
+from ..scp.api import Solution, solve
 from ..scp.solver import PAPER_SETTINGS, SCPSettings
 
 CaseWaypointer = Callable[[Scenario, Plan], Waypoints]

@@ -26,9 +26,9 @@ from ..astro.pole import rotate_states
 from ..astro.roe import rtn_basis
 from ..astro.truth import propagate_relative
 from ..errors import InputError
+from ..scenario.context import chief_elements
 from ..scenario.inputs import dynamics_rotation, start_states
 from ..schemas import Scenario, parse_model
-from ..scp.api import chief_elements
 from ..scp.burns import BurnPlan, burn_plan, recorded_min_impulse
 
 DEFAULT_SAMPLES_PER_STEP = 10

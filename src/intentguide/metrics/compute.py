@@ -166,11 +166,6 @@ def compute_metrics(chief: KeplerElements, t_s: Any, roe_m: Any, dv_rtn_mps: Any
     }
 
 
-def chief_of(scenario: Scenario) -> KeplerElements:
-    """The chief's mean elements (radians) of a scenario."""
-    return chief_elements(scenario.chief)
-
-
 def metrics_from_trajectory(traj: dict[str, Any], lam: float = REWARD_LAMBDA,
                             samples_per_step: int = SAMPLES_PER_STEP) -> dict[str, float | int]:
     """Recompute the metrics of a trajectory JSON dict from its scenario, t_s, roe_m and
@@ -181,6 +176,6 @@ def metrics_from_trajectory(traj: dict[str, Any], lam: float = REWARD_LAMBDA,
         if key not in traj:
             raise InputError(f"trajectory.{key}", "is required")
     scenario = parse_model(traj["scenario"], Scenario, "trajectory.scenario")
-    return compute_metrics(chief_of(scenario), traj["t_s"], traj["roe_m"],
+    return compute_metrics(chief_elements(scenario), traj["t_s"], traj["roe_m"],
                            traj["dv_rtn_mps"], scenario.r_koz_m, lam, samples_per_step,
                            scenario.koz_semi_axes_rtn_m)

@@ -15,8 +15,9 @@ import numpy as np
 
 from ..astro.stm import rtn_map
 from ..gitinfo import code_version
+from ..scenario.context import chief_elements
 from ..schemas import TRAJECTORY_SCHEMA, Plan, Scenario, Waypoints, dump, json_safe
-from ..scp.api import Solution, chief_elements
+from ..scp.api import Solution
 from .compute import compute_metrics
 
 

@@ -19,8 +19,10 @@ from .missions import (
 )
 
 
-def chief_elements(chief: Chief) -> KeplerElements:
-    """The chief's mean elements (radians) from its file form (degrees)."""
+def chief_elements(of: Chief | Scenario) -> KeplerElements:
+    """The chief's mean elements (radians) of a scenario, or of its chief's file form
+    (degrees): the one place they are computed."""
+    chief = of.chief if isinstance(of, Scenario) else of
     return KeplerElements.from_degrees(chief.a_m, chief.e, chief.i_deg, chief.raan_deg,
                                        chief.argp_deg, chief.mean_anomaly_deg)
 

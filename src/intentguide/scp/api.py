@@ -8,18 +8,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..astro.elements import KeplerElements
 from ..safety.start import check_start_clear
-from ..scenario.context import chief_elements as _chief_elements
+from ..scenario.context import chief_elements
 from ..scenario.domains import boxes, domain_scale
 from ..schemas import Plan, Scenario, Waypoints
 from .problem import WaypointRegion
 from .solver import SCPResult, SCPSettings, SCPSolver, TransferProblem
-
-
-def chief_elements(scenario: Scenario) -> KeplerElements:
-    """The chief's mean elements of a scenario (`scenario.context.chief_elements`)."""
-    return _chief_elements(scenario.chief)
 
 
 def waypoint_regions(scenario: Scenario, waypoints: Waypoints, which: str = "learned"

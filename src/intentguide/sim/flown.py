@@ -16,9 +16,10 @@ from ..astro.truth import osculating_pairs
 from ..errors import InputError
 from ..safety.koz import KeepOutZone
 from ..safety.start import koz_of
+from ..scenario.context import chief_elements
 from ..scenario.domains import domain_scale
 from ..schemas import Plan, Scenario, Trajectory, Waypoints, parse_model
-from ..scp.api import chief_elements, waypoint_regions
+from ..scp.api import waypoint_regions
 from ..scp.problem import WaypointRegion
 from ..scp.solver import SCPSettings, operator_settings
 from .settings import BURN_MIN_MPS, MIN_RESOLVE_STEPS
