@@ -8,8 +8,8 @@ DEFAULT_SEARCH = 8
 """`plan --search` / `search` K unless one is given: the decision stage evaluates K
 proposals (docs/BENCHMARKS.md, "Decision latency"); 1 is the paper's single answer."""
 MAX_SEARCH = 16
-"""Largest `plan --search` / `search` K: the decision stage evaluates K plans (about 1.1 s
-for K = 8 at load 2; docs/BENCHMARKS.md, "Decision latency")."""
+"""Largest `plan --search` / `search` K: the decision stage evaluates K plans (K = 8: 0.74 s
+median over 50 scenarios; docs/BENCHMARKS.md, "Decision latency")."""
 MAX_MC = 5000
 """Largest Monte Carlo draws per burn of `plan --mc`, `verify --mc` and the API's `mc`
 (bounds the safety report's CPU time and memory)."""

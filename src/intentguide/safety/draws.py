@@ -2,4 +2,4 @@
 its help text without importing the report's numerics)."""
 
 MC_DRAWS_VERIFY = 2000   # verify's default Monte Carlo draws per burn
-MC_DRAWS_PLAN = 500      # plan: 0.14 s median per plan at load 2 (docs/BENCHMARKS.md)
+MC_DRAWS_PLAN = 500      # plan: a few tenths of a second of the safety report's time

@@ -18,7 +18,7 @@ from ..threads import torch_threads
 DECODE_THREADS = 1
 """torch threads while decoding (restored afterwards). One token of a 4.5 M-parameter
 model is a few small matrix products: a second thread does not pay, and when another
-process holds a core two threads ran 50x slower (docs/RESULTS.md)."""
+process holds a core two threads oversubscribe it."""
 
 
 class NeuralReasoner:

@@ -11,7 +11,7 @@ tokens are found from character spans through the fast tokenizer's offset mappin
 AdamW, linear warm-up then a cosine decay to `min_lr_ratio` over the run's progress,
 which is the larger of step / total steps (--epochs, --max-steps) and elapsed time /
 time budget (--time-budget-min): a wall-clock budget gets the full schedule whatever the
-machine's speed (docs/RESULTS.md). bf16 autocast (CPU AMX or CUDA), batches of 16,
+machine's speed. bf16 autocast (CPU AMX or CUDA), batches of 16,
 seeded shuffling. The time budget makes the number of steps machine-dependent; with
 --epochs and no budget the run is a deterministic function of the seed.
 
