@@ -6,7 +6,8 @@ The fast ones run in the default suite; the long jobs (the plans of the override
 day, datagen, training, the evaluations, the server) run in `make test-slow`, the
 datasets, training budgets and evaluation sizes scaled down by SCALED (the same command
 otherwise). `make test` is this suite and is not run from inside it; `make demo` and
-`make console` run the commands the Makefile gives them."""
+`make console` run the commands the Makefile gives them. A server command whose port is
+taken on the test machine runs on a free port instead."""
 
 from __future__ import annotations
 
@@ -87,10 +88,15 @@ def _serve(args: list[str]) -> None:
     """Start the server as the README says, ask for /api/health, stop it."""
     import httpx
 
-    port = int(args[args.index("--port") + 1])
+    i = args.index("--port") + 1
+    port = int(args[i])
     with socket.socket() as s:
-        if s.connect_ex(("127.0.0.1", port)) == 0:
-            pytest.skip(f"port {port} is in use here")
+        busy = s.connect_ex(("127.0.0.1", port)) == 0
+    if busy:  # the README's port is taken here: the same command on a free port
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        args = [*args[:i], str(port), *args[i + 1:]]
     proc = subprocess.Popen([sys.executable, "-c", "from intentguide.cli import main; main()",
                              *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)

@@ -1,4 +1,5 @@
-"""Fixtures of the CLI tests: an in-process runner and checks of the bad-input rule."""
+"""Fixtures shared by the test folders (the CLI, the intent parser, ...): an in-process
+CLI runner and checks of the bad-input rule."""
 
 from __future__ import annotations
 
