@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._record import machine, record, today
-from intentguide.pipeline import SCPStageSolver, make_reasoner, make_waypointer
-from intentguide.pipeline.decision import DecisionEngine, StageEvaluator, decide
+from intentguide.decision.evaluate import DecisionEngine
+from intentguide.decision.stage import decide
+from intentguide.pipeline import SCPStageSolver, StageEvaluator, make_reasoner, make_waypointer
 from intentguide.scenario.sampling import sample_scenario
 from intentguide.vocab import METRICS
 

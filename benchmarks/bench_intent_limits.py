@@ -1,5 +1,5 @@
 """Limits end to end (docs/RESULTS.md, "Intent limits end to end"): inputs with random
-limits through the real decision stage (`pipeline.decision.decide`), checked against an
+limits through the real decision stage (`decision.stage.decide`), checked against an
 independent reading of every limit.
 
 Input j of scenario i: `sample_scenario(seed, i)` with the intent of
@@ -30,11 +30,12 @@ from typing import Any
 import numpy as np
 
 from benchmarks._record import machine, record, today
+from intentguide.decision.evaluate import DecisionEngine
+from intentguide.decision.stage import decide
 from intentguide.errors import InputError
 from intentguide.intent import Intent
 from intentguide.learning.reasoning.propose import admissible_answers
-from intentguide.pipeline import SCPStageSolver, make_reasoner, make_waypointer
-from intentguide.pipeline.decision import DecisionEngine, StageEvaluator, decide
+from intentguide.pipeline import SCPStageSolver, StageEvaluator, make_reasoner, make_waypointer
 from intentguide.pipeline.run import check_start
 from intentguide.scenario.admissibility import check_plan
 from intentguide.scenario.sampling import sample_scenario
@@ -149,18 +150,18 @@ def run(scenarios: int, per: int, seed: int, search: int) -> dict[str, Any]:
                     if any_admissible(sc, it):
                         bad.append(f"{i}/{j}: refused but an answer keeps the rules: {err}")
                     continue
-                conv = [k for k, t in enumerate(dec.trajectories) if t.status == "converged"]
+                conv = [k for k, t in enumerate(dec.candidates) if t.converged]
                 if not conv:
                     c["none converged"] += 1
                     continue
-                ok = [k for k in conv if meets_measured(dec.trajectories[k].metrics, it,
+                ok = [k for k in conv if meets_measured(dec.candidates[k].metrics, it,
                                                        sc.r_koz_m)]
-                rules_ok = all(meets_rules(sc, p.plan, it) for p in dec.proposals)
+                rules_ok = all(meets_rules(sc, p.plan, it) for p in dec.candidates)
                 c["proposals keep the rules"] += rules_ok
                 if ok:
                     c["satisfiable"] += 1
                     good = (dec.chosen is not None and dec.satisfied and dec.chosen in ok
-                            and meets_rules(sc, dec.proposals[dec.chosen].plan, it))
+                            and meets_rules(sc, dec.candidates[dec.chosen].plan, it))
                     c["chosen within"] += good
                     if not good:
                         bad.append(f"{i}/{j}: satisfiable, chosen {dec.chosen}: {dec.reason}")

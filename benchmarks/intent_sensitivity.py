@@ -21,11 +21,12 @@ from collections import Counter
 from typing import Any
 
 from benchmarks._record import DOC, machine, record, today
+from intentguide.decision.evaluate import DecisionEngine
+from intentguide.decision.explain import check
+from intentguide.decision.select import oriented
+from intentguide.decision.stage import decide
 from intentguide.metrics.trajectory import MeasuredSolution
-from intentguide.pipeline import SCPStageSolver, make_reasoner, make_waypointer
-from intentguide.pipeline.decision import DecisionEngine, StageEvaluator, decide
-from intentguide.pipeline.explain import check_reason
-from intentguide.pipeline.selection import oriented
+from intentguide.pipeline import SCPStageSolver, StageEvaluator, make_reasoner, make_waypointer
 from intentguide.scenario.sampling import sample_scenario
 from intentguide.schemas import Plan, Scenario
 from intentguide.vocab import METRICS
@@ -50,10 +51,10 @@ class CachedEvaluator:
 
 
 def strict_ok(dec: Any) -> bool:
-    conv = [i for i, t in enumerate(dec.trajectories) if t.status == "converged"]
+    conv = [i for i, c in enumerate(dec.candidates) if c.converged]
     if not conv:
         return dec.chosen is None
-    key = {i: tuple(oriented(dec.trajectories[i].metrics, m) for m in dec.intent)
+    key = {i: tuple(oriented(dec.candidates[i].metrics, m) for m in dec.intent)
            for i in conv}
     return dec.chosen in conv and all(key[dec.chosen] >= v for v in key.values())
 
@@ -71,8 +72,8 @@ def run(reasoner: Any, k: int, n: int, seed: int) -> dict[str, Any]:
                 if d.chosen is None:
                     chosen_none += 1
                 else:
-                    true_reasons += check_reason(d.reason, d.candidates(), d.chosen,
-                                                 intent) == []
+                    true_reasons += check(d.explanation, d.candidates, d.chosen,
+                                          intent) == []
                 plans.add((tuple(d.plan.b_seq), d.plan.tf_s))
             distinct.append(len(plans))
     return {"k": k, "distinct": distinct, "strict": strict, "true": true_reasons,

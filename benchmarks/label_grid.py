@@ -32,9 +32,9 @@ from intentguide.data.reasoning import (
     generate_rollouts,
     read_rollouts,
 )
+from intentguide.decision.select import oriented, scored, strict_best
 from intentguide.learning.waypoints import load_neural_waypointer
 from intentguide.metrics.ranking import TOLERANCES
-from intentguide.metrics.selection import oriented, strict_best
 from intentguide.vocab import METRICS
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
@@ -70,7 +70,7 @@ def main() -> None:
         keys = [(tuple(c["b_seq"]), c["tf_s"]) for c in fc]
         contained += all((tuple(c["b_seq"]), c["tf_s"]) in keys for c in cc)
         for intent in itertools.permutations(METRICS):
-            a, b = strict_best(cc, intent), strict_best(fc, intent)
+            a, b = strict_best(scored(cc), intent), strict_best(scored(fc), intent)
             if a is None or b is None:
                 continue
             total += 1

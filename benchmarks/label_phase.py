@@ -26,8 +26,8 @@ from pathlib import Path
 from benchmarks._record import machine, record, today
 from intentguide.data.case import solve_case
 from intentguide.data.reasoning import candidates_of, read_rollouts, scenario_from_row
+from intentguide.decision.select import scored, strict_best
 from intentguide.learning.waypoints import load_neural_waypointer
-from intentguide.metrics.selection import strict_best
 from intentguide.scenario.admissibility import tf_grid
 from intentguide.schemas import PLAN_SCHEMA, Plan
 from intentguide.vocab import METRICS
@@ -71,13 +71,13 @@ def main() -> None:
             r2 = {**row, "chief_mean_anomaly_deg": (row["chief_mean_anomaly_deg"] + s) % 360}
             shifted.append(grid_outcomes(scenario_from_row(r2), cfg["tf_grid"], wp))
         for intent in itertools.permutations(METRICS):
-            a = strict_best(base, intent)
+            a = strict_best(scored(base), intent)
             if a is None:
                 continue
             key = (tuple(base[a]["b_seq"]), base[a]["tf_s"])
             got = []
             for cands in shifted:
-                b = strict_best(cands, intent)
+                b = strict_best(scored(cands), intent)
                 got.append(b is None or (tuple(cands[b]["b_seq"]), cands[b]["tf_s"]) != key)
             moved[intent[0]][0] += sum(got)
             moved[intent[0]][1] += len(got)

@@ -48,9 +48,9 @@ def orders() -> dict[str, Any]:
 
 
 def run_case(args: tuple[int, int, list[int]]) -> dict[str, Any]:
+    from intentguide.decision.select import scored, strict_best
     from intentguide.eval import e2e as E
     from intentguide.learning.reasoning.propose import admissible_answers
-    from intentguide.pipeline.selection import strict_best
 
     seed, i, ks = args
     sc, intent, pool, cache = e2e_input(seed, i)
@@ -66,7 +66,7 @@ def run_case(args: tuple[int, int, list[int]]) -> dict[str, Any]:
         for k in ks:
             keys = [(answers[j].spec.b_seq, answers[j].n_steps) for j in order(answers, scores,
                                                                                i0, k)]
-            b = strict_best([cache.get(sc, c) for c in keys], intent, "paper")
+            b = strict_best(scored([cache.get(sc, c) for c in keys]), intent, "paper")
             key = keys[0 if b is None else b]
             alts = [cache.get(sc, c) for c in E.comparison_set(pool, key)]
             out["wins"][f"{name}@{k}"] = E.intent_wins(cache.get(sc, key), alts, intent)

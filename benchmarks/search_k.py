@@ -45,23 +45,24 @@ def e2e_input(seed: int, i: int) -> tuple[Any, list[str], list[Any], Any]:
 
 
 def run_case(args: tuple[int, int, list[int]]) -> dict[str, Any]:
+    from intentguide.decision.evaluate import DecisionEngine
+    from intentguide.decision.select import scored, strict_best
+    from intentguide.decision.stage import decide
     from intentguide.eval import e2e as E
-    from intentguide.pipeline.decision import DecisionEngine, decide
-    from intentguide.pipeline.selection import strict_best
 
     seed, i, ks = args
     sc, intent, pool, cache = e2e_input(seed, i)
     d = decide(sc, intent, E._stage("reasoner", "neural", seed, i, MODEL_DIRS),
                DecisionEngine(cache, workers=1), max(ks))
-    keys = [cache.key(p.plan) for p in d.proposals]
+    keys = [cache.key(p.plan) for p in d.candidates]
     res = [cache.get(sc, k) for k in keys]
     grid = E.grid_answers(sc)
     grid += [c for c in pool if c not in grid]
-    gb = strict_best([cache.get(sc, c) for c in grid], intent, "paper")
+    gb = strict_best(scored([cache.get(sc, c) for c in grid]), intent, "paper")
     gkey = grid[0 if gb is None else gb]
     out: dict[str, Any] = {"top": intent[0], "wins": {}, "grid_in": {}}
     for k in ks:
-        b = strict_best(res[:k], intent, "paper")
+        b = strict_best(scored(res[:k]), intent, "paper")
         key = keys[0 if b is None else b]
         alts = [cache.get(sc, c) for c in E.comparison_set(pool, key)]
         out["wins"][k] = E.intent_wins(cache.get(sc, key), alts, intent)

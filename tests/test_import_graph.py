@@ -12,15 +12,17 @@ PKG = Path(__file__).resolve().parents[1] / "src" / "intentguide"
 # Lowest first (style.md). errors, vocab, seeds, gitinfo (the code version) and limits (the
 # resource limits of the front ends) are the base;
 # schemas (the file formats) check against astro's constants; intent (what the operator
-# asked for) reads the scenario model; plotting draws trajectories and their metrics; sim
+# asked for) reads the scenario model; plotting draws trajectories and their metrics; the
+# decision stage (propose, evaluate, select, explain) sits below learning, whose neural
+# reasoner implements its Proposer protocol, and below pipeline, which composes it; sim
 # flies plans in closed loop (the SCP, the truth, data's backends); jobs are the use cases
 # every front end calls (plan, solve); export writes the interchange formats; serve (the
 # console's API) and the CLI are front ends, the CLI on top (it starts the server).
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "vocab", "seeds", "gitinfo", "limits"), ("astro",), ("schemas",), ("scenario",),
     ("intent",), ("safety",), ("scp",), ("metrics",), ("plotting",),
-    ("data",), ("learning",), ("pipeline",), ("eval",), ("sim",), ("jobs",), ("export",),
-    ("serve",), ("cli",),
+    ("data",), ("decision",), ("learning",), ("pipeline",), ("eval",), ("sim",), ("jobs",),
+    ("export",), ("serve",), ("cli",),
 )
 RANK = {name: i for i, names in enumerate(LAYERS) for name in names}
 

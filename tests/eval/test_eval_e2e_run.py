@@ -8,6 +8,7 @@ import shutil
 import pyarrow.parquet as pq
 import pytest
 
+from intentguide.decision.select import scored, strict_best
 from intentguide.errors import InputError
 from intentguide.eval.e2e import (
     PIPELINES,
@@ -21,7 +22,6 @@ from intentguide.eval.e2e import (
     intent_wins,
     summarize,
 )
-from intentguide.pipeline.selection import strict_best
 
 CASES = 2
 METRIC_COLS = ("fuel_mps", "time_s", "observation", "safety_margin_m")
@@ -72,7 +72,7 @@ def test_each_row_follows_its_pool_definition(run):
         pool, keys = _pool(d, i), _pool_keys(d, i)
         assert len(pool) == 4
         # oracle: the strict best of the pool (paper R_o); random: a pool member
-        assert _key(d, "oracle/neural", i) == keys[strict_best(pool, intent, "paper")]
+        assert _key(d, "oracle/neural", i) == keys[strict_best(scored(pool), intent, "paper")]
         assert _key(d, "random/neural", i) in keys
         assert d[_col("oracle/neural", "evaluated")][i] == 4
         # searches evaluate at most K proposals; exhaustive: the grid plus the pool
@@ -87,7 +87,7 @@ def test_each_row_follows_its_pool_definition(run):
             a, b = _chosen(d, big, i), _chosen(d, small, i)
             if b["status"] == "converged":
                 assert a["status"] == "converged"
-                assert strict_best([a, b], intent, "paper") == 0, (big, small, i)
+                assert strict_best(scored([a, b]), intent, "paper") == 0, (big, small, i)
         # the same decision goes to both waypointers
         assert d[_col("neural/neural", "b_seq")][i] == d[_col("neural/heuristic", "b_seq")][i]
         assert d[_col("neural/neural", "feasible")][i] is True

@@ -118,28 +118,28 @@ def test_margins_equal_at_float_noise_are_a_tie_decided_by_fuel(flip):
     """The hold-out case: safety margin first, fuel second. The margins differ in their
     last bits only, so fuel decides: 0.1007 m/s, not 0.1016 m/s (strict `==` took the
     first margin as larger and chose 0.1016)."""
-    from intentguide.metrics.selection import TIE_REL, strict_best, strict_order, tied
+    from intentguide.decision.select import TIE_REL, scored, strict_best, strict_order, tied
 
     assert NOISE_MARGINS[0] > NOISE_MARGINS[1] and tied(*NOISE_MARGINS)
     cands = [_obs_cand(0.1016, NOISE_MARGINS[0]), _obs_cand(0.1007, NOISE_MARGINS[1])]
     if flip:
         cands.reverse()
     intent = ["safety_margin", "fuel", "time", "observation"]
-    best = strict_best(cands, intent)
+    best = strict_best(scored(cands), intent)
     assert cands[best]["metrics"]["fuel_mps"] == 0.1007
-    assert [cands[i]["metrics"]["fuel_mps"] for i in strict_order(cands, intent)] == [
+    assert [cands[i]["metrics"]["fuel_mps"] for i in strict_order(scored(cands), intent)] == [
         0.1007, 0.1016]
     # beyond the relative tolerance the margin still decides
     wider = NOISE_MARGINS[1] * (1 + 10 * TIE_REL)
     cands = [_obs_cand(0.1016, wider), _obs_cand(0.1007, NOISE_MARGINS[1])]
     assert not tied(wider, NOISE_MARGINS[1])
-    assert strict_best(cands, intent) == 0
+    assert strict_best(scored(cands), intent) == 0
 
 
 def test_tie_rule():
     import math
 
-    from intentguide.metrics.selection import TIE_REL, tied
+    from intentguide.decision.select import TIE_REL, tied
 
     assert TIE_REL == 1e-9
     assert tied(1.0, 1.0 + 0.5e-9) and not tied(1.0, 1.0 + 2e-9)

@@ -13,21 +13,21 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from intentguide.decision.evaluate import DecisionEngine, candidates
+from intentguide.decision.explain import check
+from intentguide.decision.select import oriented
+from intentguide.decision.stage import decide, decision_of
 from intentguide.errors import InputError
 from intentguide.metrics.compute import compute_metrics
 from intentguide.metrics.trajectory import MeasuredSolution, solution_json
-from intentguide.pipeline import SCPStageSolver, make_reasoner, make_waypointer, prepare
-from intentguide.pipeline.decision import (
-    DecisionEngine,
+from intentguide.pipeline import (
+    SCPStageSolver,
     StageEvaluator,
-    decide,
-    heuristic_proposals,
-    proposals,
-    select,
+    make_reasoner,
+    make_waypointer,
+    prepare,
 )
-from intentguide.pipeline.explain import check_reason
 from intentguide.pipeline.run import run_pipeline
-from intentguide.pipeline.selection import oriented
 from intentguide.scenario.sampling import sample_scenario
 from intentguide.schemas import Candidates, default_scenario
 from intentguide.vocab import METRICS
@@ -62,14 +62,14 @@ def test_choices_are_strict_best_and_reasons_true_over_scenarios_and_intents(
     plans = 0
     for i in range(n_scenarios):
         sc = sample_scenario(21, i)
-        props = heuristic_proposals(make_reasoner("heuristic", i), sc, 8)
+        props = make_reasoner("heuristic", i).propose(sc, list(METRICS), 8).proposals
         trajs = engine.evaluate(sc, [p.plan for p in props])
+        cands = candidates(props, trajs)
         for intent in INTENTS:
-            chosen, _, attempt, reason = select(props, trajs, intent)
-            _assert_strict_best(trajs, chosen, intent)
-            if chosen is not None:
-                cands = [{"status": t.status, "metrics": t.metrics} for t in trajs]
-                assert check_reason(reason, cands, chosen, intent) == [], reason
+            d = decision_of(cands, intent)
+            _assert_strict_best(trajs, d.chosen, intent)
+            if d.chosen is not None:
+                assert check(d.explanation, cands, d.chosen, intent) == [], d.reason
                 plans += 1
     assert plans >= min_plans
 
@@ -79,14 +79,14 @@ def test_neural_decision(engine, i):
     sc = sample_scenario(4, i)
     intent = INTENTS[7 * i]
     dec = decide(sc, intent, make_reasoner("neural"), engine, 5)
-    assert len(dec.proposals) == 5 and dec.answers >= 5
-    _assert_strict_best(dec.trajectories, dec.chosen, intent)
+    assert len(dec.candidates) == 5 and dec.answers >= 5
+    _assert_strict_best([c.outcome for c in dec.candidates], dec.chosen, intent)
     doc = Candidates.model_validate(dec.candidates_json().model_dump(by_alias=True))
     assert doc.chosen == dec.chosen and [c.rank for c in doc.candidates] == list(range(5))
     if dec.chosen is not None:
-        assert check_reason(dec.reason, dec.candidates(), dec.chosen, intent) == []
-        assert dec.plan.reasoning == dec.reason
-        assert dec.rationale == dec.proposals[dec.chosen].plan.reasoning
+        assert check(dec.explanation, dec.candidates, dec.chosen, intent) == []
+        assert dec.plan.reasoning == dec.reason == dec.explanation.text()
+        assert dec.rationale == dec.candidates[dec.chosen].plan.reasoning
     for k in ("propose_s", "evaluate_s", "select_s", "total_s"):
         assert dec.timings_s[k] >= 0
 
@@ -103,22 +103,25 @@ def test_search_1_is_the_paper_pipeline(reasoning):
     assert res.waypoints == traj.waypoints      # where the solve put the stage's waypoints
     assert [w.domain for w in traj.waypoints.waypoints] == [w.domain for w in wps.waypoints]
     assert res.trajectory.metrics == traj.metrics
-    assert len(res.decision.proposals) == 1
+    assert len(res.decision.candidates) == 1
 
 
 def test_heuristic_proposals_are_seeded_distinct_and_start_with_the_plan():
-    sc = default_scenario()
-    a = heuristic_proposals(make_reasoner("heuristic", 3), sc, 6)
-    b = heuristic_proposals(make_reasoner("heuristic", 3), sc, 6)
+    sc, intent = default_scenario(), list(METRICS)
+    a = make_reasoner("heuristic", 3).propose(sc, intent, 6).proposals
+    b = make_reasoner("heuristic", 3).propose(sc, intent, 6).proposals
     assert [p.plan for p in a] == [p.plan for p in b]
-    assert a[0].plan == make_reasoner("heuristic", 3).plan(sc, list(METRICS))
+    assert a[0].plan == make_reasoner("heuristic", 3).plan(sc, intent)
     assert len({(tuple(p.plan.b_seq), p.plan.tf_s) for p in a}) == 6
-    assert heuristic_proposals(make_reasoner("heuristic", 4), sc, 6) != a
+    assert make_reasoner("heuristic", 4).propose(sc, intent, 6).proposals != a
 
 
-def test_bad_search_and_workers():
-    with pytest.raises(InputError, match="^search"):
-        proposals(make_reasoner("heuristic"), default_scenario(), list(METRICS), 0)
+def test_bad_search_and_workers(engine):
+    for k in (0, True, 2.0):
+        with pytest.raises(InputError, match="^search"):
+            make_reasoner("heuristic").propose(default_scenario(), list(METRICS), k)
+        with pytest.raises(InputError, match="^search"):
+            decide(default_scenario(), list(METRICS), make_reasoner("heuristic"), engine, k)
     with pytest.raises(InputError, match="^workers"):
         DecisionEngine(StageEvaluator(None, None), 0)
 
@@ -142,7 +145,7 @@ def test_none_converged_is_a_status_with_the_best_attempt(engine):
     with DecisionEngine(_NeverConverges(engine.evaluator), 1) as eng:
         dec = decide(sc, list(METRICS), make_reasoner("heuristic", 2), eng, 4)
     assert dec.chosen is None and dec.status == "max_iterations"
-    tfs = [p.plan.tf_s for p in dec.proposals]
+    tfs = [c.plan.tf_s for c in dec.candidates]
     assert dec.attempt == tfs.index(min(tfs))
     assert "None of the 4 evaluated plans converged" in dec.reason
     assert dec.diagnosis in dec.reason
@@ -157,9 +160,9 @@ def test_two_workers_decide_as_one():
     with DecisionEngine(ev, 1) as one, DecisionEngine(ev, 2) as two:
         a, b = decide(sc, intent, reasoner, one, 6), decide(sc, intent, reasoner, two, 6)
     assert a.chosen == b.chosen and a.reason == b.reason
-    assert [t.metrics for t in a.trajectories] == [t.metrics for t in b.trajectories]
-    assert [t.to_json()["roe_m"] for t in a.trajectories] == \
-        [t.to_json()["roe_m"] for t in b.trajectories]
+    assert [c.metrics for c in a.candidates] == [c.metrics for c in b.candidates]
+    assert [c.outcome.to_json()["roe_m"] for c in a.candidates] == \
+        [c.outcome.to_json()["roe_m"] for c in b.candidates]
 
 
 def test_the_scp_stage_returns_the_typed_solution_with_its_metrics_recomputed(engine):
@@ -230,9 +233,9 @@ def test_proposal_0_starts_before_the_others_are_ranked(engine):
         early = decide(sc, intent, reasoner, _EarlyEngine(engine.evaluator, log), 4)
     finally:
         prop.score_tails_tree = real
-    p0 = early.proposals[0].plan
+    p0 = early.candidates[0].plan
     assert log[0] == ("submit", p0.b_seq, p0.tf_s) and log[1] == ("score",)
     assert log[2] == ("evaluate", [0])
     plain = decide(sc, intent, reasoner, engine, 4)
     assert (early.chosen, early.reason) == (plain.chosen, plain.reason)
-    assert [t.metrics for t in early.trajectories] == [t.metrics for t in plain.trajectories]
+    assert [c.metrics for c in early.candidates] == [c.metrics for c in plain.candidates]

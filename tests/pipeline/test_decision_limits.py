@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from intentguide.decision.evaluate import Solved, candidates
+from intentguide.decision.explain import NO_PLAN, Binding, Excluded, Explanation, check
+from intentguide.decision.propose import Proposal
+from intentguide.decision.stage import Decision, decision_of
 from intentguide.errors import InputError
 from intentguide.intent import Intent
 from intentguide.intent.limits import allowed_answers, broken_rules
-from intentguide.learning.reasoning.propose import Proposal, admissible_answers
-from intentguide.pipeline.decision import heuristic_proposals, select_for
-from intentguide.pipeline.limits import NO_PLAN
+from intentguide.learning.reasoning.propose import admissible_answers
 from intentguide.pipeline.stages import HeuristicReasoner
 from intentguide.schemas import Plan, default_scenario
 from intentguide.vocab import METRICS
@@ -54,6 +57,17 @@ def _props(n: int) -> list[Proposal]:
                                 "tf_s": 900.0, "b_seq": ["station_keeping"],
                                 "source": "heuristic"})
     return [Proposal(plan, r, None) for r in range(n)]
+
+
+def _decide(records: list[dict], order: list[str], wanted: Intent | None) -> Decision:
+    """The decision among records (status, metrics, solver's violation), every claim of
+    its explanation checked true against them."""
+    outs = [Solved(c["status"], c["metrics"], "", c["solver"]["max_violation"])
+            for c in records]
+    cands = candidates(_props(len(records)), outs, wanted, R_KOZ)
+    d = decision_of(cands, order, wanted)
+    assert check(d.explanation, cands, d.chosen, order, wanted) == [], d.reason
+    return d
 
 
 def _meets(m: dict, lim: dict) -> bool:
@@ -102,8 +116,8 @@ def test_limits_are_never_silently_violated():
         conv = [i for i, c in enumerate(cands) if c["status"] == "converged"]
         if not conv:  # the best-attempt rule of `select` (typed outcomes)
             continue
-        chosen, _, attempt, reason, rep = select_for(_props(len(cands)), cands, order,
-                                                     wanted, R_KOZ)
+        d = _decide(cands, order, wanted)
+        chosen, attempt, reason, rep = d.chosen, d.attempt, d.reason, d.limits
         ok = [i for i in conv if _meets(cands[i]["metrics"], lim)]
         if not ok:
             seen_none += 1
@@ -124,11 +138,10 @@ def test_tie_band_lets_the_next_metric_decide():
                 "solver": {"max_violation": 0.0}}
     cands = [cand(0.0200, 40000.0), cand(0.0205, 30000.0)]
     order = ["fuel", "time", "observation", "safety_margin"]
-    strict = select_for(_props(2), cands, order, _intent(priority=order), R_KOZ)
-    assert strict[0] == 0
-    banded = select_for(_props(2), cands, order,
-                        _intent(priority=order, ties={"fuel_rel": 0.05}), R_KOZ)
-    assert banded[0] == 1 and "tie bands: fuel within 5 %" in banded[3].lower()
+    strict = _decide(cands, order, _intent(priority=order))
+    assert strict.chosen == 0
+    banded = _decide(cands, order, _intent(priority=order, ties={"fuel_rel": 0.05}))
+    assert banded.chosen == 1 and "tie bands: fuel within 5 %" in banded.reason.lower()
 
 
 def test_binding_limit_is_named():
@@ -138,23 +151,28 @@ def test_binding_limit_is_named():
                 "solver": {"max_violation": 0.0}}
     cands = [cand(0.01, 3.0), cand(0.02, 12.0), cand(0.05, 20.0)]
     order = ["fuel", "time", "observation", "safety_margin"]
-    got = select_for(_props(3), cands, order,
-                     _intent(priority=order, limits={"min_margin_m": 10.0,
-                                                     "max_dv_mps": 0.04}), R_KOZ)
-    assert got[0] == 1 and got[4].binding == ["min_margin_m"]
-    assert "min_margin_m >= 10 m excluded 1 of 3" in got[3]
+    wanted = _intent(priority=order, limits={"min_margin_m": 10.0, "max_dv_mps": 0.04})
+    got = _decide(cands, order, wanted)
+    assert got.chosen == 1 and got.limits.binding == ("min_margin_m",)
+    assert "min_margin_m >= 10 m excluded 1 of 3" in got.reason
+    outs = [Solved(c["status"], c["metrics"]) for c in cands]
+    cs = candidates(_props(3), outs, wanted, R_KOZ)
+    claims = got.explanation.claims
+    lie = tuple(replace(c, limits=()) if isinstance(c, Binding) else c for c in claims)
+    assert check(Explanation(lie), cs, 1, order, wanted) != []
+    lie = tuple(replace(c, excluded=2) if isinstance(c, Excluded) else c for c in claims)
+    assert check(Explanation(lie), cs, 1, order, wanted) != []
 
 
 def test_plain_order_decides_as_before():
     rng = np.random.default_rng(3)
-    from intentguide.pipeline.decision import select
-
     for _ in range(50):
         cands = synthetic_candidates(rng, 6)
         order = ["safety_margin", "fuel", "time", "observation"]
-        a = select(_props(6), cands, order)
-        b = select_for(_props(6), cands, order, _intent(priority=order), R_KOZ)
-        assert a == b[:4] and b[4] is None
+        a = _decide(cands, order, None)
+        b = _decide(cands, order, _intent(priority=order))
+        assert (a.chosen, a.chosen_paper, a.attempt, a.reason) == \
+            (b.chosen, b.chosen_paper, b.attempt, b.reason) and b.limits is None
 
 
 def test_rules_prune_the_admissible_answers():
@@ -171,11 +189,11 @@ def test_rules_prune_the_admissible_answers():
     for a in answers:
         if a not in kept:
             assert broken_rules(wanted, a.spec, a.n_steps, sc.dt_s)
-    props = heuristic_proposals(HeuristicReasoner(0), sc, 3, admit)
+    props = HeuristicReasoner(0).propose(sc, wanted.order, 3, admit=admit).proposals
     assert len(props) == 3 and all(admit(_spec(sc, p.plan), round(p.plan.tf_s / sc.dt_s))
                                    for p in props)
-    assert [p.plan for p in props] == [p.plan for p in
-                                       heuristic_proposals(HeuristicReasoner(0), sc, 3, admit)]
+    again = HeuristicReasoner(0).propose(sc, wanted.order, 3, admit=admit).proposals
+    assert [p.plan for p in props] == [p.plan for p in again]
 
 
 def _spec(sc, plan):

@@ -1,21 +1,44 @@
 """Selection and reasons of the decision stage on synthetic candidate sets (fast, many):
 the choice is the strict lexicographic best against a brute-force reference, zero
-observation steps is the worst observation in the operator reading, every reason is true
-by the checker and names both top intent metrics, and the checker catches false claims."""
+observation steps is the worst observation in the operator reading, every explanation's
+claims are true by the checker and name both top intent metrics, and the checker catches
+false claims."""
 
 from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from intentguide.pipeline.explain import LABELS, check_reason, explain
-from intentguide.pipeline.selection import best_attempt, strict_best
+from intentguide.decision.evaluate import Candidate, Solved
+from intentguide.decision.explain import LABELS, Chosen, Compared, Explanation, check, explain
+from intentguide.decision.propose import Proposal
+from intentguide.decision.select import best_attempt, scored, strict_best
+from intentguide.schemas import Plan
 from intentguide.vocab import METRICS
 
 INTENTS = [list(p) for p in itertools.permutations(METRICS)]
+PLAN = Plan.model_validate({"schema": "intentguide.plan/1", "reasoning": "r", "tf_s": 900.0,
+                            "b_seq": ["station_keeping"], "source": "heuristic"})
+
+
+def as_candidates(records: list[dict]) -> list[Candidate]:
+    """The stage's candidates of records (status, metrics, solver's diagnosis and
+    violation), rank = index."""
+    return [Candidate(Proposal(PLAN, r, None), Solved(
+        c["status"], c["metrics"], (c.get("solver") or {}).get("diagnosis", ""),
+        (c.get("solver") or {}).get("max_violation", math.inf)))
+        for r, c in enumerate(records)]
+
+
+def reason_and_check(records: list[dict], i: int, intent: list[str]) -> tuple[str, list[str]]:
+    """The sentence of the explanation of choosing records[i] and the checker's verdict."""
+    cands = as_candidates(records)
+    e = explain(cands, i, intent)
+    return e.text(), check(e, cands, i, intent)
 
 
 def _reference_key(m: dict, metric: str, observation: str) -> float:
@@ -71,7 +94,7 @@ def test_choice_is_the_strict_lexicographic_best(observation):
     for seed, n in CASES:
         cands = synthetic_candidates(np.random.default_rng(seed), n)
         for intent in INTENTS:
-            got = strict_best(cands, intent, observation)
+            got = strict_best(scored(cands), intent, observation)
             assert got == _reference_best(cands, intent, observation), (seed, n, intent)
             if got is not None:
                 mine = cands[got]["metrics"]
@@ -96,18 +119,18 @@ def test_zero_observation_steps_is_the_worst_observation_for_the_operator():
     sees = {"status": "converged", "metrics": {**base, "observation": -80.0,
                                                 "observation_steps": 30}}
     intent = ["observation", "fuel", "time", "safety_margin"]
-    assert strict_best([never, sees], intent, "paper") == 0   # the paper's R_o = 0 is best
-    assert strict_best([never, sees], intent, "operator") == 1
-    reason = explain([never, sees], 1, intent)
+    assert strict_best(scored([never, sees]), intent, "paper") == 0   # R_o = 0 is the best
+    assert strict_best(scored([never, sees]), intent, "operator") == 1
+    reason, problems = reason_and_check([never, sees], 1, intent)
     assert "observes for 30 steps" in reason and "never enters" in reason
-    assert check_reason(reason, [never, sees], 1, intent) == []
+    assert problems == []
 
 
 def test_best_attempt_is_the_smallest_violation():
     cands = [{"status": "max_iterations", "metrics": None,
               "solver": {"max_violation": v, "diagnosis": "d"}} for v in (0.5, None, 0.1)]
-    assert strict_best(cands, list(METRICS)) is None
-    assert best_attempt(cands) == 2
+    assert strict_best(scored(cands), list(METRICS)) is None
+    assert best_attempt([c.max_violation for c in as_candidates(cands)]) == 2
 
 
 def test_every_reason_is_true_and_names_both_top_metrics():
@@ -115,11 +138,11 @@ def test_every_reason_is_true_and_names_both_top_metrics():
     for seed, n in CASES:
         cands = synthetic_candidates(np.random.default_rng(1000 + seed), n)
         for intent in INTENTS[::3]:
-            i = strict_best(cands, intent)
+            i = strict_best(scored(cands), intent)
             if i is None:
                 continue
-            reason = explain(cands, i, intent)
-            assert check_reason(reason, cands, i, intent) == [], reason
+            reason, problems = reason_and_check(cands, i, intent)
+            assert problems == [], reason
             head = reason.split(":")[0]
             assert head.startswith(f"Chosen for {LABELS[intent[0]]} then "
                                    f"{LABELS[intent[1]]}")
@@ -127,38 +150,56 @@ def test_every_reason_is_true_and_names_both_top_metrics():
     assert reasons > 500
 
 
-def _a_reason():
+def _an_explanation():
     rng = np.random.default_rng(7)
     for _ in range(100):
-        cands = synthetic_candidates(rng, 6)
+        cands = as_candidates(synthetic_candidates(rng, 6))
         intent = ["safety_margin", "fuel", "time", "observation"]
-        i = strict_best(cands, intent)
+        i = strict_best(scored(cands), intent)
         if i is None:
             continue
-        r = explain(cands, i, intent)
+        e = explain(cands, i, intent)
+        r = e.text()
         if "more than the next plan" in r and "the same as" not in r:
-            return cands, i, intent, r
+            return cands, i, intent, e
     raise AssertionError("no reason with two differences")
 
 
+def test_the_explanation_is_claims_and_its_sentence():
+    cands, i, intent, e = _an_explanation()
+    head, margin, fuel = e.claims
+    assert head == Chosen("safety_margin", "fuel", sum(c.converged for c in cands) - 1,
+                          len(cands))
+    m = cands[i].metrics
+    assert (margin.metric, margin.value, fuel.metric, fuel.value) == (
+        "safety_margin", m["safety_margin_m"], "fuel", m["fuel_mps"])
+    assert margin.diff == margin.value - margin.next_value > 0
+    assert e.text() == (f"{head.text()}: it keeps {margin.value:.4g} m of margin, "
+                        f"{margin.diff:.3g} m more than the next plan; {fuel.text()}.")
+
+
 def test_the_checker_catches_false_claims():
-    cands, i, intent, reason = _a_reason()
-    assert check_reason(reason, cands, i, intent) == []
-    m = cands[i]["metrics"]
-    value = format(m["safety_margin_m"], ".4g")
+    cands, i, intent, e = _an_explanation()
+    assert check(e, cands, i, intent) == []
+    head, margin, fuel = e.claims
     lies = [
-        reason.replace(f"keeps {value} m", f"keeps {m['safety_margin_m'] + 3:.4g} m"),
-        reason.replace("m more than", "m less than", 1),
-        reason.replace("Chosen for safety margin then fuel", "Chosen for fuel then safety margin"),
-        reason.replace("other converged plans", "other converged plans", 1).replace(
-            " over ", " over 1", 1),
-        reason.split("; ")[0] + ".",
+        (head, replace(margin, value=margin.value + 3), fuel),
+        (head, replace(margin, diff=-margin.diff), fuel),
+        (head, replace(margin, next_value=margin.value), fuel),
+        (replace(head, first="fuel", second="safety_margin"), fuel, margin),
+        (replace(head, others=head.others + 1), margin, fuel),
+        (head, replace(margin, next_value=None, diff=None), fuel),
+        (head, margin),
     ]
     for lie in lies:
-        assert lie != reason
-        assert check_reason(lie, cands, i, intent) != [], lie
-    other = next(j for j, c in enumerate(cands) if j != i and c["status"] == "converged")
-    assert check_reason(reason, cands, other, intent) != []
+        assert check(Explanation(lie), cands, i, intent) != [], lie
+    other = next(j for j, c in enumerate(cands) if j != i and c.converged)
+    assert check(e, cands, other, intent) != []
+    swapped = [*cands]  # the same claims over candidates whose numbers differ
+    swapped[i] = replace(cands[i], outcome=replace(
+        cands[i].outcome, metrics={**cands[i].metrics, "fuel_mps": 1.0}))
+    assert check(e, swapped, i, intent) != []
+    assert isinstance(margin, Compared)
 
 
 def test_a_tie_at_float_noise_reads_the_same_and_checks_true():
@@ -171,50 +212,39 @@ def test_a_tie_at_float_noise_reads_the_same_and_checks_true():
              {"status": "converged", "metrics": {**base, "fuel_mps": 0.1007,
                                                  "safety_margin_m": 20.55106590194263}}]
     intent = ["safety_margin", "fuel", "time", "observation"]
-    assert strict_best(cands, intent) == 1
-    reason = explain(cands, 1, intent)
+    assert strict_best(scored(cands), intent) == 1
+    reason, problems = reason_and_check(cands, 1, intent)
     assert "m of margin, the same as the next plan" in reason
     assert "0.0009 m/s less than the next plan" in reason
-    assert check_reason(reason, cands, 1, intent) == []
+    assert problems == []
 
 
 def test_typed_outcomes_select_and_explain_as_their_records():
-    """The decision stage selects on typed outcomes (`selection.Outcome`: status, metrics,
-    diagnosis, max_violation); each choice, best attempt and reason equals the one made on
-    the same candidates as records (dicts)."""
-    from dataclasses import dataclass
-
+    """The decision stage's candidates wrap typed outcomes (`evaluate.Outcome`: status,
+    metrics, diagnosis, max_violation); each choice, best attempt and reason equals the
+    one made on the same candidates as records (dicts)."""
     from intentguide.data.case import CaseResult
-
-    @dataclass(frozen=True)
-    class Typed:
-        status: str
-        metrics: dict | None
-        diagnosis: str
-        max_violation: float
-
-    def typed(c: dict) -> Typed:
-        return Typed(c["status"], c["metrics"], c["solver"]["diagnosis"],
-                     c["solver"]["max_violation"])
 
     compared = 0
     for seed, n in CASES[::4]:
-        cands = synthetic_candidates(np.random.default_rng(3000 + seed), n)
-        outs = [typed(c) for c in cands]
-        assert best_attempt(outs) == best_attempt(cands)
+        records = synthetic_candidates(np.random.default_rng(3000 + seed), n)
+        cands = as_candidates(records)
+        assert scored(cands) == scored(records) == [c.metrics for c in cands]
+        assert best_attempt([c.max_violation for c in cands]) == min(
+            range(n), key=lambda j: (records[j]["solver"]["max_violation"], j))
         for intent in INTENTS[::5]:
             for obs in ("operator", "paper"):
-                assert strict_best(outs, intent, obs) == strict_best(cands, intent, obs)
-            i = strict_best(outs, intent)
+                assert strict_best(scored(cands), intent, obs) == \
+                    strict_best(scored(records), intent, obs)
+            i = strict_best(scored(cands), intent)
             if i is not None:
-                reason = explain(outs, i, intent)
-                assert reason == explain(cands, i, intent)
-                assert check_reason(reason, outs, i, intent) == []
+                assert check(explain(cands, i, intent), cands, i, intent) == []
                 compared += 1
     assert compared > 50
     # the case runner's CaseResult is such an outcome; a NaN violation counts as worst
     err = CaseResult("solver_error", None, None, None, None, math.nan, "exception: x", 0.0,
                      math.nan, math.nan)
-    ok = typed({"status": "max_iterations", "metrics": None,
-                "solver": {"max_violation": 3.0, "diagnosis": "d"}})
-    assert best_attempt([err, ok]) == 1
+    ok = Solved("max_iterations", None, "d", 3.0)
+    both = [Candidate(Proposal(PLAN, r, None), o) for r, o in enumerate((err, ok))]
+    assert best_attempt([c.max_violation for c in both]) == 1
+    assert [c.diagnosis for c in both] == ["exception: x", "d"]

@@ -67,7 +67,9 @@ def test_plan_default_writes_everything(tmp_path):
 
 
 def test_plan_search_writes_the_candidates(tmp_path):
-    from intentguide.pipeline.explain import check_reason
+    from intentguide.decision.evaluate import Candidate, Solved
+    from intentguide.decision.explain import check, explain
+    from intentguide.decision.propose import Proposal
     from intentguide.schemas import Candidates
 
     out = tmp_path / "out"
@@ -83,7 +85,14 @@ def test_plan_search_writes_the_candidates(tmp_path):
     plan = Plan.model_validate(json.loads((out / "plan.json").read_text()))
     assert traj["metrics"] == chosen["metrics"]
     assert (plan.b_seq, plan.tf_s) == (chosen["b_seq"], chosen["tf_s"])
-    assert check_reason(plan.reasoning, cands, doc.chosen, doc.intent) == []
+    # the written reason is the sentence of the claims made on the file's numbers, and
+    # every claim is true of them
+    typed = [Candidate(Proposal(plan.model_copy(update={"b_seq": c["b_seq"], "tf_s": c["tf_s"]}),
+                                c["rank"], c["score"]),
+                       Solved(c["status"], c["metrics"], c["diagnosis"])) for c in cands]
+    why = explain(typed, doc.chosen, doc.intent)
+    assert why.text() == plan.reasoning
+    assert check(why, typed, doc.chosen, doc.intent) == []
     assert "candidates (top 5 of 6 evaluated" in res.stdout
     run = json.loads((out / "run.json").read_text())
     assert run["search"] == 6 and run["decision"]["chosen"] == doc.chosen
@@ -224,10 +233,11 @@ def test_candidates_table_explains_its_columns():
     from intentguide.cli.pipeline import CANDIDATE_COLUMNS, candidates_caption
     from intentguide.vocab import BEHAVIOR_IDS
 
+    from types import SimpleNamespace
+
     class Dec:
-        def candidates(self):
-            return [{"b_seq": ["drift_minus_v", "station_keeping"], "status": "converged"},
-                    {"b_seq": ["drift_plus_v"], "status": "infeasible"}]
+        candidates = [SimpleNamespace(plan=SimpleNamespace(b_seq=b))
+                      for b in (["drift_minus_v", "station_keeping"], ["drift_plus_v"])]
 
         def display_order(self):
             return [1, 0]

@@ -80,7 +80,7 @@ def test_a_region_rescues_a_structurally_infeasible_pinned_waypoint():
 def test_the_intent_chooses_between_the_moved_and_the_pinned_plan():
     """Moving waypoints lowers the fuel the optimizer minimises; the stage solver keeps
     the pinned plan when the intent ranks a metric it costs first (here the margin)."""
-    from intentguide.metrics.selection import strict_best
+    from intentguide.decision.select import scored, strict_best
     from intentguide.metrics.trajectory import measure
     from intentguide.pipeline import SCPStageSolver
 
@@ -95,7 +95,7 @@ def test_the_intent_chooses_between_the_moved_and_the_pinned_plan():
                    ["safety_margin", "fuel", "time", "observation"],
                    ["observation", "safety_margin", "fuel", "time"]):
         got = SCPStageSolver().solve(sc.model_copy(update={"intent": intent}), wp, None)
-        want = [moved, pinned][strict_best([moved, pinned], intent)]
+        want = [moved, pinned][strict_best(scored([moved, pinned]), intent)]
         assert got.metrics == want.metrics
 
 

@@ -87,18 +87,18 @@ TOP_CANDIDATES = 5
 """Candidates shown in the terminal summary."""
 def candidate_rows(decision: Any, top: int = TOP_CANDIDATES) -> list[list[str]]:
     """Rows of the candidates table: the chosen one first, then the others in the order
-    of the selection (`pipeline.selection`), non-converged ones last by rank."""
-    cands = decision.candidates()
+    of the selection (`decision.select`), non-converged ones last by rank."""
     rows = []
     for i in decision.display_order()[:top]:
-        c = cands[i]
-        m = (c["metrics"] or {}) if c["status"] == "converged" else {}  # no fake results
-        rows.append(["*" if i == decision.chosen else "", str(c["rank"]),
-                     _fmt(c["score"], ".2f"), "-".join(str(BEHAVIOR_IDS[b]) for b in c["b_seq"]),
-                     f"{c['tf_s'] / 3600:.2f}",
+        c = decision.candidates[i]
+        m = c.metrics or {}  # None unless converged: no fake results
+        rows.append(["*" if i == decision.chosen else "", str(c.rank),
+                     _fmt(c.proposal.score, ".2f"),
+                     "-".join(str(BEHAVIOR_IDS[b]) for b in c.plan.b_seq),
+                     f"{c.plan.tf_s / 3600:.2f}",
                      _fmt(m.get("fuel_mps")),
                      f"{_fmt(m.get('observation'), '.1f')} ({m.get('observation_steps', '-')})",
-                     _fmt(m.get("safety_margin_m"), ".1f"), c["status"]])
+                     _fmt(m.get("safety_margin_m"), ".1f"), c.status])
     return rows
 
 
@@ -110,8 +110,8 @@ def candidates_caption(decision: Any, top: int = TOP_CANDIDATES) -> str:
     """What the columns of the candidates table mean, with the behaviour ids it uses."""
     from ..vocab import BEHAVIOR_IDS
 
-    cands = decision.candidates()
-    used = sorted({b for i in decision.display_order()[:top] for b in cands[i]["b_seq"]},
+    cands = decision.candidates
+    used = sorted({b for i in decision.display_order()[:top] for b in cands[i].plan.b_seq},
                   key=lambda b: BEHAVIOR_IDS[b])
     ids = ", ".join(f"{BEHAVIOR_IDS[b]} {b}" for b in used)
     return ("* = chosen; # = proposal rank (0 = the reasoner's first answer); logL = the "
@@ -126,7 +126,7 @@ def _print_candidates(decision: Any) -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    n = len(decision.candidates())
+    n = len(decision.candidates)
     table = Table(title=escape(f"candidates (top {min(n, TOP_CANDIDATES)} of {n} evaluated)"),
                   caption=escape(candidates_caption(decision)))
     for col in CANDIDATE_COLUMNS:

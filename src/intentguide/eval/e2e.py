@@ -7,7 +7,7 @@ reference pool P of M = 4 distinct admissible candidates (b_seq, t_f) from x0's 
 (`data.reasoning.sample_candidates` with the rng of stream 3 of (S, i)).
 
 Each row chooses ONE plan from its selection set; the selection is the decision stage's
-(`pipeline.decision.decide` / `pipeline.selection.strict_best`), with the paper's R_o
+(`decision.stage.decide` / `decision.select.strict_best`), with the paper's R_o
 (the "paper" observation reading, the formula the wins are counted with; the decision's
 operator choice is recorded beside it, `operator_differs`):
 - heuristic/{heuristic,neural}, neural/{heuristic,neural} (the paper's pipelines, K = 1):
@@ -70,11 +70,12 @@ from .. import VERSION_STRING, seeds
 from ..data.case import UNEXPECTED_ERRORS_KEY, CaseResult, solve_case
 from ..data.reasoning import candidate_rng, sample_candidates
 from ..data.shards import TableSpec, generate_shards, read_sharded
+from ..decision.evaluate import DecisionEngine
+from ..decision.select import oriented, scored, strict_best
+from ..decision.stage import decide
 from ..errors import InputError
 from ..limits import DEFAULT_SEARCH
 from ..metrics.ranking import converged, wins_metric
-from ..pipeline.decision import DecisionEngine, decide
-from ..pipeline.selection import oriented, strict_best
 from ..scenario.admissibility import check_plan, tf_grid
 from ..scenario.sampling import sample_scenario
 from ..schemas import (
@@ -166,7 +167,7 @@ Key = tuple[tuple[str, ...], int]
 
 
 class _CaseCache:
-    """A `pipeline.decision.CaseEvaluator` over the one case runner (`data.case.solve_case`)
+    """A `decision.evaluate.CaseEvaluator` over the one case runner (`data.case.solve_case`)
     for one scenario and waypointer: each (b_seq, N) is solved once, whatever the intent
     or the row that asks (a waypointer that cannot serve the plan is a failed solve)."""
 
@@ -217,7 +218,7 @@ def match_count(named: Sequence[str], intent: Sequence[str]) -> int:
 
 def wins_strict(chosen: Any, alternatives: Sequence[Any], metric: str) -> bool:
     """The strict reading: chosen is converged and strictly better than every converged
-    alternative on `metric` (paper's R_o, `pipeline.selection.oriented`)."""
+    alternative on `metric` (paper's R_o, `decision.select.oriented`)."""
     if not converged(chosen):
         return False
     v = oriented(chosen["metrics"], metric, "paper")
@@ -314,15 +315,15 @@ def _evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None]
         d = decide(sc, intent, _stage("reasoner", r, seed, index, model_dirs), engine,
                    SEARCH_K)
         k = d.chosen_paper if d.chosen_paper is not None else d.attempt
-        fill(name, "neural", neural.key(d.proposals[k].plan), True, d.reason,
-             len(d.proposals), d.chosen is not None and d.chosen != d.chosen_paper)
+        fill(name, "neural", neural.key(d.candidates[k].plan), True, d.reason,
+             len(d.candidates), d.chosen is not None and d.chosen != d.chosen_paper)
     # the references, selected by the decision stage's strict_best
     grid = grid_answers(sc)
     grid += [c for c in pool if c not in grid]
     for name, cands in (("exhaustive/neural", grid), ("oracle/neural", pool)):
         res = [neural.get(sc, c) for c in cands]
-        best = strict_best(res, intent, "paper")
-        op = strict_best(res, intent, "operator")
+        best = strict_best(scored(res), intent, "paper")
+        op = strict_best(scored(res), intent, "operator")
         fill(name, "neural", cands[0 if best is None else best], True, "", len(cands),
              op is not None and op != best)
     pick = int(stream_rng(seed, index, seeds.E2E_RANDOM_PICK).integers(len(pool)))

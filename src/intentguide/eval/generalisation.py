@@ -214,8 +214,9 @@ def _reward(m: dict[str, Any] | None) -> float | None:
 
 def evaluate_case(seed: int, row: str, case: int, search: int) -> dict[str, Any]:
     """The table row of case `case` of shift `row` (module docstring)."""
-    from ..pipeline.decision import DecisionEngine, StageEvaluator, decide
-    from ..pipeline.stages import HeuristicReasoner
+    from ..decision.evaluate import DecisionEngine
+    from ..decision.stage import decide
+    from ..pipeline.stages import HeuristicReasoner, StageEvaluator
     from ..safety.start import check_start_clear
     from ..scenario.context import chief_elements
 

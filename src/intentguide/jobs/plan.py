@@ -244,7 +244,7 @@ def search_note(request: PlanRequest, result: Any) -> str | None:
     is named in backticks, as in an InputError, so each front end shows its own name."""
     if request.overridden:
         return None  # the one candidate, no search
-    n = len(result.decision.proposals)
+    n = len(result.decision.candidates)
     if n >= request.search:
         return None
     answers = result.decision.answers

@@ -2,9 +2,8 @@
 "Reasoning model"; end-to-end section). Every metric is recomputable from a trajectory
 JSON alone (`metrics_from_trajectory`). `trajectory`: a solution with its metrics in memory
 (`MeasuredSolution`) and a solution (or a propagation) as the trajectory JSON, the one place
-where arrays become the file. `selection`: the strict lexicographic best (no tolerance,
-operator or paper reading of observation), the rule of the decision stage and of the
-reasoning labels."""
+where arrays become the file. The strict lexicographic best (no tolerance, operator or
+paper reading of observation) is the decision stage's `decision.select`."""
 
 from .compute import (
     DELTA_R_OBS_M,

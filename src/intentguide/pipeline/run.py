@@ -10,6 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..decision.evaluate import DecisionEngine
+from ..decision.explain import NO_PLAN
+from ..decision.stage import Decision, check_plan_rules, decide, single_decision
 from ..errors import InputError
 from ..intent.model import Intent
 from ..metrics.trajectory import MeasuredSolution
@@ -17,7 +20,7 @@ from ..schemas import Plan, Scenario, Waypoints
 from ..scp.verify import VerifyReport
 from ..vocab import METRICS
 from .overrides import check_plan_override, check_waypoints_override
-from .stages import Reasoner, Solver, Waypointer
+from .stages import Reasoner, Solver, StageEvaluator, Waypointer
 
 
 @dataclass
@@ -28,7 +31,7 @@ class PipelineResult:
     verification: VerifyReport | None
     plan_source: str        # "reasoner" | "override"
     waypoints_source: str   # "waypointer" | "override"
-    decision: Any = None    # decision.Decision: every evaluated candidate, the choice
+    decision: Decision[MeasuredSolution]  # every evaluated candidate, the choice
     ood: list[Any] = field(default_factory=list)  # learning.distribution.OutOfRange
     warnings: list[str] = field(default_factory=list)  # e.g. operator waypoints off a box
 
@@ -42,9 +45,7 @@ class PipelineResult:
     def status(self) -> str:
         """The trajectory's status; "no plan satisfies" when converged plans were
         evaluated but none meets every limit of the intent (`decision.satisfied`)."""
-        if self.decision is not None and not self.decision.satisfied:
-            from .limits import NO_PLAN
-
+        if not self.decision.satisfied:
             return NO_PLAN
         return self.trajectory.status
 
@@ -124,21 +125,14 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
     bad input (an inadmissible plan, waypoints that do not fit it) is an InputError.
 
     Without overrides the reasoner's `search` proposals go through the decision stage
-    (`decision.decide`, `workers` processes; search = 1 is the paper's single answer);
+    (`decision.stage.decide`, `workers` processes; search = 1 is the paper's single answer);
     an operator's plan or waypoints is the one candidate.
 
     `wanted`: the operator's intent file (`intent.Intent`, e.g. from `--intent-file` or
     `--intent-text`; `intent` is then its full order): its mission, rules and limits act in
-    the decision (`decision.decide`); an operator's plan must keep its rules and its
+    the decision (`decision.stage.decide`); an operator's plan must keep its rules and its
     trajectory its measured limits."""
     from ..intent.limits import with_mission
-    from .decision import (
-        DecisionEngine,
-        StageEvaluator,
-        check_plan_rules,
-        decide,
-        single_decision,
-    )
 
     if wanted is not None:
         scenario = with_mission(scenario, wanted)
@@ -167,7 +161,7 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
     return PipelineResult(plan, traj.waypoints, traj, ver,
                           "override" if plan_override is not None else "reasoner",
                           "override" if waypoints_override is not None else "waypointer",
-                          single_decision(plan, traj, intent, wanted, scenario.r_koz_m),
+                          single_decision(scenario, plan, traj, intent, wanted),
                           learned_out_of_distribution(scenario, reasoner, waypointer,
                                                       plan_override, waypoints_override),
                           warnings)

@@ -1,6 +1,7 @@
 """The three stage interfaces of the pipeline and their heuristic implementations.
 
-reasoner (scenario, intent) -> plan; waypointer (scenario, plan) -> waypoints;
+reasoner (scenario, intent) -> plan, and its K ranked proposals for the decision stage
+(`decision.propose.Proposer`); waypointer (scenario, plan) -> waypoints;
 solver (scenario, waypoints, plan) -> the typed solve with its metrics
 (`metrics.trajectory.MeasuredSolution`; its JSON is made only where a file or an HTTP
 answer is written). The stages are registered by name
@@ -16,28 +17,42 @@ run.json by the CLI) is all it takes to reproduce a run.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from .. import seeds
+from ..decision.propose import OnFirst, Proposal, Proposals, check_search
+from ..decision.select import strict_best
 from ..errors import InputError
+from ..intent.limits import Admit
 from ..learning.reasoning.reasoner import neural_reasoner
 from ..learning.waypoints.predict import neural_waypointer
 from ..metrics.trajectory import MeasuredSolution
 from ..schemas import Plan, Scenario, Waypoints
 from ..scp.solver import SCPSettings
 from ..seeds import stream_rng
+from .overrides import check_waypoints_override
+
+HEURISTIC_DRAWS_PER_PROPOSAL = 20
+"""Draws of the heuristic stream tried per wanted proposal before it stops looking for
+distinct plans (a scenario may have fewer distinct admissible answers than K)."""
 
 
 @runtime_checkable
 class Reasoner(Protocol):
-    """Reasoning stage: a behaviour sequence and t_f for the scenario and intent."""
+    """Reasoning stage: a behaviour sequence and t_f for the scenario and intent, and the
+    K ranked proposals of the decision stage (`decision.propose.Proposer`)."""
 
-    name: str
+    @property
+    def name(self) -> str: ...
 
     def plan(self, scenario: Scenario, intent: list[str]) -> Plan: ...
+
+    def propose(self, scenario: Scenario, intent: Sequence[str], k: int, *,
+                on_first: OnFirst | None = None, admit: Admit | None = None
+                ) -> Proposals: ...
 
 
 @runtime_checkable
@@ -89,6 +104,56 @@ class HeuristicReasoner:
         return plan.model_copy(update={"reasoning": plan.reasoning
                                        + " The intent is not used by this baseline."})
 
+    def propose(self, scenario: Scenario, intent: Sequence[str], k: int, *,
+                on_first: OnFirst | None = None, admit: Admit | None = None
+                ) -> Proposals:
+        """The first k distinct plans of the seeded stream: proposal 0 is `plan` (the same
+        generator state), the next ones continue the stream. With an intent's answer
+        filter `admit`: k distinct answers it allows, drawn uniformly from them by the
+        same seeded stream. `on_first` is not called (every plan is drawn at once)."""
+        from ..scenario.heuristics import heuristic_plan
+
+        del on_first
+        check_search(k)
+        if admit is not None:
+            return Proposals(self._admitted(scenario, k, admit))
+        first = self.plan(scenario, list(intent))
+        rng = stage_rng(self.seed, seeds.REASONER_STAGE)
+        heuristic_plan(scenario, rng)  # the draw of `first`: the stream continues after it
+        out = [Proposal(first, 0, None)]
+        seen = {(tuple(first.b_seq), first.tf_s)}
+        for _ in range(k * HEURISTIC_DRAWS_PER_PROPOSAL):
+            if len(out) == k:
+                break
+            p = heuristic_plan(scenario, rng)
+            key = (tuple(p.b_seq), p.tf_s)
+            if key not in seen:  # the reason text depends on the start domain and mission
+                seen.add(key)
+                out.append(Proposal(p.model_copy(update={"reasoning": first.reasoning}),
+                                    len(out), None))
+        return Proposals(out)
+
+    def _admitted(self, scenario: Scenario, k: int, admit: Admit) -> list[Proposal]:
+        from ..scenario.admissibility import start_sequences
+        from ..scenario.context import ScenarioContext
+        from ..schemas import PLAN_SCHEMA
+
+        start, specs = start_sequences(scenario)
+        ctx = ScenarioContext.of(scenario)
+        allowed = [(s, n) for s in specs
+                   for n in range(ctx.n_range(s)[0], ctx.n_range(s)[1] + 1) if admit(s, n)]
+        rng = stage_rng(self.seed, seeds.REASONER_STAGE)
+        what = "any mission" if scenario.mission is None else f"the {scenario.mission} mission"
+        out = []
+        for r, j in enumerate(rng.permutation(len(allowed))[:k]):
+            spec, n = allowed[int(j)]
+            out.append(Proposal(Plan.model_validate({
+                "schema": PLAN_SCHEMA, "tf_s": n * ctx.dt_s, "b_seq": list(spec.b_seq),
+                "reasoning": (f"Random admissible behaviour sequence from domain {start!r} "
+                              f"for {what} within the intent's rules (heuristic baseline)."),
+                "source": "heuristic"}), r, None))
+        return out
+
 
 class HeuristicWaypointer:
     """Waypoints uniform in their target domains, durations uniform in the windows summing
@@ -125,9 +190,8 @@ class SCPStageSolver:
               ) -> MeasuredSolution:
         """The solve; when the stage's waypoints moved (waypoint regions) and the pinned
         plan converged too, the one of the two that the scenario's intent prefers (strict
-        lexicographic, `metrics.selection`): moving waypoints lowers the fuel the
+        lexicographic, `decision.select`): moving waypoints lowers the fuel the
         optimizer minimises, which may cost a higher-priority metric."""
-        from ..metrics.selection import strict_best
         from ..metrics.trajectory import measure
         from ..scp.api import solve
 
@@ -137,7 +201,24 @@ class SCPStageSolver:
         if alt is None or scenario.intent is None:
             return moved
         pinned = measure(alt)
-        return [moved, pinned][strict_best([moved, pinned], scenario.intent) or 0]
+        scores = [m.metrics if m.status == "converged" else None for m in (moved, pinned)]
+        return [moved, pinned][strict_best(scores, scenario.intent) or 0]
+
+
+class StageEvaluator:
+    """The decision stage's case evaluator of pipeline stages (`decision.evaluate`):
+    `waypointer.waypoints`, the waypoint checks of `run.prepare`, `solver.solve`.
+    Picklable when its stages are (the shipped ones are): a pool worker receives it
+    once, with its loaded model, and keeps it."""
+
+    def __init__(self, waypointer: Waypointer, solver: Solver) -> None:
+        self.waypointer = waypointer
+        self.solver = solver
+
+    def __call__(self, scenario: Scenario, plan: Plan) -> MeasuredSolution:
+        wps = self.waypointer.waypoints(scenario, plan)
+        check_waypoints_override(scenario, plan, wps)
+        return self.solver.solve(scenario, wps, plan)
 
 
 ReasonerFactory = Callable[[int], Reasoner]

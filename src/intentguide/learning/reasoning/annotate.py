@@ -3,7 +3,7 @@
 Choice (paper, "Reasoning model": the candidate that best serves the ordered intent), by
 one of two selections over the converged candidates (None when none converged: the
 example is dropped and counted):
-- "strict" (with the grid candidate set): `metrics.selection.strict_best`, the
+- "strict" (with the grid candidate set): `decision.select.strict_best`, the
   decision stage's own rule (no tolerance, observation in the operator reading), so the
   label is what `plan` would choose had it solved the whole grid;
 - "tolerance" (the paper's M = 4 labelling): `metrics.ranking.lexicographic_best` with
@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from ...decision.select import scored, strict_best
 from ...metrics.ranking import lexicographic_best
-from ...metrics.selection import strict_best
 
 P_SECOND = 0.75
 """Probability that the reason also names the second intent metric."""
@@ -141,7 +141,7 @@ def rule_choice(candidates: Sequence[dict[str, Any]], intent: Sequence[str],
     """Index of the lexicographically best converged candidate by `selection` (module
     docstring), None if none converged."""
     if selection == "strict":
-        return strict_best(candidates, intent, "operator")
+        return strict_best(scored(candidates), intent, "operator")
     return lexicographic_best(candidates, intent)
 
 

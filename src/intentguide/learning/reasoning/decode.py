@@ -177,6 +177,9 @@ class Decoder:
     def __init__(self, model: Any, tokenizer: Any, max_reason_tokens: int = 48,
                  bf16: bool = False, prompt_version: int = PROMPT_VERSION) -> None:
         self.model = model
+        self.backend: str | None = getattr(model, "backend", None)
+        """The lean runtime's backend of the model ("numpy": `lean_numpy.NumpyQwen2`,
+        "torch": `lean_torch.LeanQwen2`), None for a transformers model."""
         self.prompt_version = prompt_version
         self.tok = tokenizer
         self.max_reason_tokens = max_reason_tokens
@@ -217,7 +220,13 @@ class Decoder:
     @property
     def numpy(self) -> bool:
         """True for a numpy model (`lean_numpy.NumpyQwen2`): no torch anywhere."""
-        return getattr(self.model, "backend", "torch") == "numpy"
+        return self.backend == "numpy"
+
+    @property
+    def tree_attention(self) -> bool:
+        """Whether the model scores a trie of token lists in one forward pass over the
+        cached prefix (`ancestors`: the lean runtime's models); else a padded batch."""
+        return self.backend is not None
 
     def _forward(self, ids: list[int], past: Any) -> tuple[Any, Any]:
         if self.numpy:

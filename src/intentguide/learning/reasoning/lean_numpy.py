@@ -6,8 +6,8 @@ about 1.1 s of the CLI's wall time; docs/BENCHMARKS.md, "Decision latency").
 past_key_values=..., use_cache=...)` -> `.logits` (B, T, V) float32, `.past_key_values`
 a tuple of (k, v) per layer), with the shared-prefix batch and the tree attention of
 `LeanQwen2` (same arguments). `backend = "numpy"` tells the decoder and the scorer to use
-numpy ops. Tested to give the logits of transformers' Qwen2ForCausalLM within float32
-tolerance (tests/learning/test_reasoning_lean.py).
+numpy ops (`LeanQwen2.backend` is "torch"). Tested to give the logits of transformers'
+Qwen2ForCausalLM within float32 tolerance (tests/learning/test_reasoning_lean.py).
 
 `read_safetensors` reads F32 / BF16 tensors as float32 arrays (numpy has no bfloat16: a
 bf16 value is the upper 16 bits of the float32 with the same bits).

@@ -34,6 +34,8 @@ def _module_base() -> Any:
 class LeanQwen2(_module_base()):  # type: ignore[misc]
     """Qwen2ForCausalLM's inference forward in plain torch (module docstring)."""
 
+    backend = "torch"
+
     def __init__(self, config: dict[str, Any], state: dict[str, Any]) -> None:
         import torch
 

@@ -28,8 +28,9 @@ Ties by enumeration order. `order="likelihood"` keeps the plain likelihood order
 comparison). Every proposal carries its score and the model's reason as its rationale.
 
 Backends: the numpy model (`lean_numpy`) and the plain-torch one (`lean_torch`) score
-with tree attention (`score_tails_tree`); a transformers model with the padded batch
-(`score_tails`).
+with tree attention (`score_tails_tree`, `Decoder.tree_attention`); a transformers model
+with the padded batch (`score_tails`). The proposals are the decision stage's
+(`decision.propose.Proposal`, `Proposals`).
 """
 
 from __future__ import annotations
@@ -37,27 +38,20 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ...decision.propose import OnFirst, Proposal, Proposals
+from ...intent.limits import Admit
 from ...scenario.admissibility import TF_GRID
 from ...scenario.context import ScenarioContext
 from ...scenario.missions import SequenceSpec, tf_range_s
 from ...schemas import Plan, Scenario
+from .decode import Decoder
 from .prompt import END, tail_string
-
-
-@dataclass(frozen=True)
-class Proposal:
-    """One ranked answer: the plan, its rank (0 best), its score (log-likelihood [nats]
-    for the neural reasoner, None for the heuristic one)."""
-
-    plan: Plan
-    rank: int
-    score: float | None
 
 
 @dataclass(frozen=True)
@@ -97,7 +91,8 @@ def _expand_past(past: Any, batch: int) -> Any:
     return past
 
 
-def score_tails(decoder: Any, logits: Any, past: Any, tails: Sequence[list[int]]) -> list[float]:
+def score_tails(decoder: Decoder, logits: Any, past: Any, tails: Sequence[list[int]]
+                ) -> list[float]:
     """log p(tail | prefix) of each token list, one batched forward pass (module
     docstring). `logits`: next-token logits after the prefix; `past`: its KV cache."""
     import torch
@@ -123,7 +118,7 @@ def score_tails(decoder: Any, logits: Any, past: Any, tails: Sequence[list[int]]
     return [float(v) for v in total.cpu()]
 
 
-def score_tails_tree(decoder: Any, logits: Any, past: Any, tails: Sequence[list[int]]
+def score_tails_tree(decoder: Decoder, logits: Any, past: Any, tails: Sequence[list[int]]
                      ) -> list[float]:
     """The same log-likelihoods as `score_tails` with tree attention (lean runtime): the
     token lists are merged into a trie, each trie node is one token of ONE forward pass
@@ -158,7 +153,7 @@ def score_tails_tree(decoder: Any, logits: Any, past: Any, tails: Sequence[list[
         if parent[j] >= 0:
             idx_np[j], valid_np[j] = idx_np[parent[j]], valid_np[parent[j]]
         idx_np[j, depth[j]], valid_np[j, depth[j]] = j, True
-    if getattr(decoder.model, "backend", "torch") == "numpy":
+    if decoder.numpy:
         from .lean_numpy import log_softmax
 
         out = decoder.model(input_ids=np.asarray([token], dtype=np.int64),
@@ -189,16 +184,6 @@ def score_tails_tree(decoder: Any, logits: Any, past: Any, tails: Sequence[list[
         lp[roots] = first_lp[tok_t[roots]]
         lp[~roots] = node_lp[par[~roots], tok_t[~roots]]
     return [float(lp[p].sum()) for p in paths]
-
-
-@dataclass
-class Proposals:
-    """The ranked proposals, the number of admissible answers scored and the costs."""
-
-    proposals: list[Proposal]
-    answers: int
-    decode_s: float
-    score_s: float
 
 
 SPREAD = 0.5 / (TF_GRID - 1)
@@ -246,15 +231,15 @@ def likelihood_order(scores: Sequence[float], first: int, k: int) -> list[int]:
     return [first, *rest][:k]
 
 
-def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
+def propose(decoder: Decoder, scenario: Scenario, intent: Sequence[str], k: int,
             order: str = "diverse", greedy: Any = None,
-            on_first: Callable[[Plan], None] | None = None, admit: Any = None) -> Proposals:
+            on_first: OnFirst | None = None, admit: Admit | None = None) -> Proposals:
     """The top k answers (module docstring); k >= 1. `greedy`: the decoder's constrained
     greedy answer for this scenario and intent when the caller already has it (it is not
     decoded again; the evaluation of the reasoner passes its own). `on_first(plan)` is
     called with the rank-0 plan (the greedy answer, always proposal 0) as soon as it is
     decoded, before the other answers are scored, so that a caller can start evaluating
-    it meanwhile (`pipeline.decision.decide`); the result does not depend on it.
+    it meanwhile (`decision.stage.decide`); the result does not depend on it.
     `admit(spec, N)`: an intent's answer filter (`intent.limits.AnswerFilter`): only the
     answers it allows are decoded (the constrained decoder's trie masks the others) and
     scored."""
@@ -281,10 +266,8 @@ def propose(decoder: Any, scenario: Scenario, intent: Sequence[str], k: int,
     if k > 1:  # K = 1 is the greedy answer alone: nothing to rank
         tails = [decoder.encode(tail_string(a.n_steps * dt, a.spec.b_seq) + END)
                  for a in answers]
-        lean = isinstance(pre.past, tuple) and (hasattr(decoder.model, "_tree_attention")
-                                            or getattr(decoder.model, "backend", "") == "numpy")
-        scores = list((score_tails_tree if lean else score_tails)(decoder, pre.logits,
-                                                                  pre.past, tails))
+        score = score_tails_tree if decoder.tree_attention else score_tails
+        scores = list(score(decoder, pre.logits, pre.past, tails))
     t2 = time.perf_counter()
     t_dec, t_score = t1 - t0, t2 - t1
     sc = [s or 0.0 for s in scores]

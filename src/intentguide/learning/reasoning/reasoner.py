@@ -1,6 +1,7 @@
 """The `neural` reasoner: the fine-tuned language model behind the pipeline's Reasoner
 protocol, `.plan(scenario, intent) -> Plan(source="neural")`, admissible by construction
-(`decode`). Default model: the shipped intentguide/assets/models/reasoner.
+(`decode`), and the decision stage's Proposer (`.propose`, `propose`). Default model:
+the shipped intentguide/assets/models/reasoner.
 
 torch and transformers are imported when a model is loaded, not when this module is
 imported, so naming it in the pipeline's registry costs nothing at import time.
@@ -12,6 +13,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ...decision.propose import OnFirst, Proposals, check_search
+from ...intent.limits import Admit
 from ...schemas import Plan, Scenario
 from ..threads import torch_threads
 
@@ -62,13 +65,15 @@ class NeuralReasoner:
             self.last = self.decoder.decode(scenario, list(intent))
         return self.last.plan()
 
-    def propose(self, scenario: Scenario, intent: Sequence[str], k: int,
-                on_first: Any = None, admit: Any = None) -> Any:
-        """The top k admissible answers by the model's log-likelihood, rank 0 the greedy
-        answer of `plan` (`propose.propose`, `on_first` and `admit` as there): a
-        `propose.Proposals`."""
+    def propose(self, scenario: Scenario, intent: Sequence[str], k: int, *,
+                on_first: OnFirst | None = None, admit: Admit | None = None
+                ) -> Proposals:
+        """The decision stage's proposals (`decision.propose.Proposer`): the top k
+        admissible answers by the model's log-likelihood, rank 0 the greedy answer of
+        `plan` (`propose.propose`, `on_first` and `admit` as there)."""
         from .propose import propose
 
+        check_search(k)
         with self._threads():
             return propose(self.decoder, scenario, list(intent), k, on_first=on_first,
                            admit=admit)
