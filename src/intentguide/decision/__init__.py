@@ -1,4 +1,4 @@
-"""The decision stage, in the order it runs (docs/CONCEPTS.md, "Decision stage"):
+"""The decision stage, in the order it runs (docs/CONCEPTS.md, "Intent"):
 
 - `propose`: the `Proposer` protocol every reasoner implements (the neural and heuristic
   reasoners, the operator's plan), its ranked `Proposal`s;
