@@ -67,6 +67,9 @@ def test_tokenizer_and_template_match(both):
     assert lean.tokenizer.all_special_ids == sorted(ref.tokenizer.all_special_ids)
     assert lean.tokenizer.pad_token_id == ref.tokenizer.pad_token_id
     assert dl.table.texts == dr.table.texts
+    # the lean models score with tree attention, a transformers model with a padded batch
+    assert dl.tree_attention and not dr.tree_attention
+    assert dl.numpy == (lean.model.backend == "numpy") and not dr.numpy
     for (_, _, p), (_, _, q) in zip(_prompts(dl), _prompts(dr), strict=True):
         assert p == q
         assert lean.tokenizer.encode(p) == ref.tokenizer.encode(q, add_special_tokens=False)

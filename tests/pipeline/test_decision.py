@@ -116,6 +116,29 @@ def test_heuristic_proposals_are_seeded_distinct_and_start_with_the_plan():
     assert make_reasoner("heuristic", 4).propose(sc, intent, 6).proposals != a
 
 
+def test_every_reasoner_proposes_through_the_protocol():
+    """The heuristic and neural reasoners and the operator's plan are Proposers: rank 0
+    is the plan each answers alone; the operator's plan is K = 1 without an answer
+    filter; the neural scorer asks its decoder whether the model has tree attention."""
+    from intentguide.decision.propose import OperatorPlan
+
+    sc, intent = default_scenario(), list(METRICS)
+    plan = make_reasoner("heuristic", 1).plan(sc, intent)
+    got = OperatorPlan(plan).propose(sc, intent, 1)
+    assert [(p.plan, p.rank, p.score) for p in got.proposals] == [(plan, 0, None)]
+    assert got.answers is None
+    with pytest.raises(InputError, match="^search: reasoner 'operator' proposes one plan"):
+        OperatorPlan(plan).propose(sc, intent, 2)
+    with pytest.raises(InputError, match="^intent"):
+        OperatorPlan(plan).propose(sc, intent, 1, admit=lambda spec, n: True)
+    neural = make_reasoner("neural")
+    assert neural.decoder.tree_attention and neural.decoder.numpy
+    first = neural.propose(sc, intent, 2).proposals[0].plan
+    alone = neural.plan(sc, intent)
+    assert (first.b_seq, first.tf_s, first.reasoning) == (alone.b_seq, alone.tf_s,
+                                                          alone.reasoning)
+
+
 def test_bad_search_and_workers(engine):
     for k in (0, True, 2.0):
         with pytest.raises(InputError, match="^search"):

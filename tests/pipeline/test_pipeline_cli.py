@@ -230,10 +230,10 @@ def test_plan_needs_an_intent(tmp_path, files):
 def test_candidates_table_explains_its_columns():
     """The terminal's candidates table says what each column means and names the
     behaviours behind the ids it shows (only those)."""
+    from types import SimpleNamespace
+
     from intentguide.cli.pipeline import CANDIDATE_COLUMNS, candidates_caption
     from intentguide.vocab import BEHAVIOR_IDS
-
-    from types import SimpleNamespace
 
     class Dec:
         candidates = [SimpleNamespace(plan=SimpleNamespace(b_seq=b))

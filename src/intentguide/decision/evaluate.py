@@ -116,7 +116,7 @@ class Candidate(Generic[OutcomeT]):
         p = self.proposal
         return {"b_seq": list(p.plan.b_seq), "tf_s": p.plan.tf_s, "rank": p.rank,
                 "score": p.score, "status": self.status,
-                "metrics": self.metrics if self.converged else None,
+                "metrics": self.metrics,
                 "diagnosis": self.diagnosis or ("misses " + "; ".join(
                     x.text() for x in self.misses) if self.misses else "")}
 

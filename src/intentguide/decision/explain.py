@@ -32,7 +32,6 @@ Which limits bind is recomputed with the selection rule itself (`select.strict_b
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cmp_to_key
@@ -345,11 +344,6 @@ def _metrics(c: Candidate[Any]) -> Mapping[str, Any]:
     return m
 
 
-def _violation(c: Candidate[Any]) -> float:
-    v = c.outcome.max_violation
-    return float(v) if isinstance(v, (int, float)) and math.isfinite(v) else math.inf
-
-
 def check(explanation: Explanation, cands: Sequence[Candidate[Any]], chosen: int | None,
           intent: Sequence[str], wanted: Intent | None = None) -> list[str]:
     """The false claims of an explanation of choosing cands[chosen] (None: no choice)
@@ -395,7 +389,7 @@ def _check_none(claim: NoneConverged, cands: Sequence[Candidate[Any]], chosen: i
         problems.append("says none converged, a plan converged")
     if claim.evaluated != len(cands):
         problems.append(f"says {claim.evaluated} evaluated plans, there are {len(cands)}")
-    best = min(range(len(cands)), key=lambda i: (_violation(cands[i]), i))
+    best = min(range(len(cands)), key=lambda i: (cands[i].max_violation, i))
     b = cands[best]
     if (claim.rank, claim.status, claim.diagnosis) != (b.rank, b.status, b.diagnosis):
         problems.append(f"names the attempt of rank {claim.rank} ({claim.status}), the "

@@ -118,7 +118,8 @@ def single_decision(scenario: Scenario, plan: Plan, trajectory: OutcomeT,
                     ) -> Decision[OutcomeT]:
     """The Decision of the operator's one plan evaluated elsewhere (`propose.OperatorPlan`);
     `wanted`: the intent whose measured limits it must meet."""
-    got = OperatorPlan(plan).propose(scenario, intent, 1)
+    proposer: Proposer = OperatorPlan(plan)
+    got = proposer.propose(scenario, intent, 1)
     return decision_of(candidates(got.proposals, [trajectory], wanted, scenario.r_koz_m),
                        intent, wanted)
 

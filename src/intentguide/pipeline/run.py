@@ -103,16 +103,17 @@ def verify_measured(solution: MeasuredSolution, mc: int = 0, seed: int = 0,
     return verify_solution(solution.solution, mc=mc, seed=seed, fuel_mps=fuel, shared=shared)
 
 
-def learned_out_of_distribution(scenario: Scenario, reasoner: Any, waypointer: Any,
-                                plan_override: Plan | None,
+def learned_out_of_distribution(scenario: Scenario, reasoner: Reasoner,
+                                waypointer: Waypointer, plan_override: Plan | None,
                                 waypoints_override: Waypoints | None) -> list[Any]:
     """The out-of-range features of the scenario for the neural stages this run uses (an
     overridden stage is not used)."""
     from ..learning.distribution import out_of_distribution
 
-    used = tuple(stage for stage, obj, override in (
-        ("reasoner", reasoner, plan_override), ("waypointer", waypointer, waypoints_override))
-        if override is None and getattr(obj, "name", None) == "neural")
+    used = tuple(stage for stage, name, override in (
+        ("reasoner", reasoner.name, plan_override),
+        ("waypointer", waypointer.name, waypoints_override))
+        if override is None and name == "neural")
     return out_of_distribution(scenario, used) if used else []
 
 
