@@ -27,7 +27,9 @@ in whole seconds, a multiple of dt); a zero difference reads "the same as the ne
 a sort comparing the oriented metrics one by one, tied values equal, not `select`'s
 elimination; its own counts of the limits' exclusions from the candidates' verdicts; its
 own best attempt and closest plan) and returns the false claims (empty: all are true).
-Which limits bind is recomputed with the selection rule itself (`select.strict_best`).
+Which limits bind is recomputed with the selection rule itself (`select.strict_best`);
+the bounds are checked against the operator's intent when it is given; `Pruned` counts the
+admissible answers before solving, not candidates, and is not re-checked here.
 """
 
 from __future__ import annotations
