@@ -3,7 +3,8 @@ driven by selenium): start `intentguide serve`, load the page, plan the default 
 change the intent, override the behaviour sequence, move a waypoint, re-solve; at each step
 the numbers the page shows are checked against the API's own answer to the same request.
 The decision stage's candidates table, the safety report (its guarantee sentence and drift
-fan), the keep-out ellipsoid and the CCSDS exports are checked the same way.
+fan), the keep-out ellipsoid, the CCSDS exports and the closed-loop panel (`/api/simulate`)
+are checked the same way.
 Screenshots go to out/browser/*.png. Run with `make test-browser` (marker `browser`, not in
 the default suite)."""
 
@@ -278,6 +279,53 @@ def _drag_metric(drv, metric: str, to: int) -> None:
     """, metric, to)
 
 
+def _check_simulation(drv, api) -> None:
+    """The closed-loop panel: fly the shown (converged) plan a few runs with re-planning and
+    a missed burn, and check the summary and the range envelope against the API's answer to
+    the same request (`/api/simulate`, the library's `sim.simulate`)."""
+    from selenium.webdriver.support.ui import Select
+
+    assert drv.find_element("id", "btn-simulate").is_enabled()
+    for eid, value in (("sim-runs", "3"), ("sim-seed", "5"), ("sim-missed", "0")):
+        box = drv.find_element("id", eid)
+        box.clear()
+        box.send_keys(value)
+    Select(drv.find_element("id", "sim-replan")).select_by_value("every-burn")
+    drv.find_element("id", "btn-simulate").click()
+    _wait(drv, "return document.querySelector('#sim-summary table') !== null",
+          "the closed-loop summary")
+    assert _error(drv) == ""
+    rows = {r.find_elements("css selector", "td")[0].text:
+            r.find_elements("css selector", "td")[1].text
+            for r in drv.find_elements("css selector", "#sim-summary tr")}
+    ref = api.post("/api/simulate", json={
+        "trajectory": _state(drv, "trajectory"), "runs": 3, "seed": 5,
+        "replan": "every-burn", "missed_burn": 0}).json()
+    s = ref["simulation"]
+    assert rows["runs"] == "3 (seed 5, re-plan every-burn)"
+    assert rows["keep-out entries"].startswith(f"{s['koz_entries']} runs")
+    assert rows["in target domain"].startswith(f"{s['terminal_in_domain']} (")
+    shown_min = float(rows["min true range"].split(" m")[0])
+    assert shown_min == pytest.approx(s["min_range_m"]["min"], rel=REL)
+    shown_dv = float(rows["delta-v"].split()[1])
+    assert shown_dv == pytest.approx(s["dv_mps"]["median"], rel=REL)
+    assert rows["re-solves"].startswith(f"{s['resolves']['total']}, "
+                                        f"{s['resolve_failures']} failed")
+    # the run seed is 64-bit: shown exactly (not rounded by a JavaScript number)
+    assert ref["worst_run_seed"] == str(s["worst_run"]["seed"])
+    assert rows["worst run"].startswith(f"{s['worst_run']['index']} (seed "
+                                        f"{s['worst_run']['seed']})")
+    assert rows["worst run"].endswith(f"--replay-seed {s['worst_run']['seed']})")
+    plot = drv.execute_script(
+        "const d = document.getElementById('plot-sim').data;"
+        "return d.map(t => ({name: t.name || '', n: t.y.length, y0: t.y[0]}))")
+    koz = next(t for t in plot if t["name"] == "keep-out")
+    assert koz["y0"] == ref["r_koz_m"]
+    median = next(t for t in plot if t["name"] == "median")
+    assert median["n"] == len(ref["envelope"]["p50"]) > 10
+    _shot(drv, "05b-closed-loop")
+
+
 # --- the session --------------------------------------------------------------------
 def test_console_session(server, browser):
     base, api = server
@@ -461,6 +509,7 @@ def test_console_session(server, browser):
     assert _downloaded(drv, "trajectory.burns.csv").stat().st_size > 0
     assert _error(drv) == ""
     _shot(drv, "05-exported")
+    _check_simulation(drv, api)
     Select(drv.find_element("id", "png-view")).select_by_value("plot-rt")
     drv.find_element("id", "btn-png").click()
     assert _downloaded(drv, "plot-rt.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -28,6 +28,7 @@ def test_simulate_answers_the_librarys_summary(client, planned):
     assert all(lo <= mid <= hi for lo, mid, hi in zip(env["p0"], env["p50"], env["p100"],
                                                       strict=True))
     assert data["r_koz_m"] == traj["scenario"]["r_koz_m"]
+    assert data["worst_run_seed"] == str(data["simulation"]["worst_run"]["seed"])
 
 
 @pytest.mark.parametrize("extra,field", [

@@ -56,7 +56,8 @@ def simulate_request(data: Any) -> dict[str, Any]:
     """{"trajectory": {...}, "runs": N, "seed": S, "replan", "missed_burn",
     "thrust_scale_sigma", "nav_bias_sigma", "safe_mode", "error_scale"} -> {"simulation":
     simulation.json's summary, "envelope": the true range over time (t_h and the
-    percentiles ENVELOPE_PERCENTILES over runs), "nominal": the plan's linear range}.
+    percentiles ENVELOPE_PERCENTILES over runs), "nominal": the plan's linear range,
+    "r_koz_m", "worst_run_seed": the worst run's seed as a decimal string}.
     InputError naming the key on bad input."""
     if not isinstance(data, dict):
         raise InputError("body", "expected a JSON object")
@@ -86,4 +87,7 @@ def simulate_request(data: Any) -> dict[str, Any]:
                          **{f"p{q}": row.tolist() for q, row in
                             zip(ENVELOPE_PERCENTILES, pct, strict=True)}},
             "nominal": {"t_h": (tn / 3600.0).tolist(), "range_m": rn.tolist()},
-            "r_koz_m": float(flown.koz.scale_m)}
+            "r_koz_m": float(flown.koz.scale_m),
+            # a run seed is a 64-bit integer, which a JavaScript number rounds: the worst
+            # run's seed as text, for `simulate --replay-seed`
+            "worst_run_seed": str(doc["worst_run"]["seed"])}

@@ -18,7 +18,7 @@
     return Number.isInteger(Number(v)) ? Number(v) : v;   // the server names a bad value
   }
 
-  function renderSummary(s) {
+  function renderSummary(s, worstSeed) {
     const r = s.rates, dv = s.dv_mps, rs = s.resolve_s, w = s.worst_run;
     const pct = (x) => `${fmt(100 * x)} %`;
     el("sim-summary").innerHTML = "";
@@ -30,7 +30,8 @@
       ["delta-v", `median ${fmt(dv.median)} m/s, p95 ${fmt(dv.p95)} (nominal ${fmt(dv.nominal)})`],
       ["re-solves", rs.median === null ? "none (open loop)"
         : `${s.resolves.total}, ${s.resolve_failures} failed, median ${fmt(1e3 * rs.median)} ms`],
-      ["worst run", `${w.index} (seed ${w.seed}): ${fmt(w.min_range_m)} m`],
+      ["worst run", `${w.index} (seed ${worstSeed}): ${fmt(w.min_range_m)} m`
+        + ` (replay: simulate PLANDIR --replay-seed ${worstSeed})`],
     ];
     const table = document.createElement("table");
     for (const [k, v] of rows) {
@@ -69,7 +70,7 @@
         seed: Number(el("sim-seed").value), replan: el("sim-replan").value,
         missed_burn: missedBurn()});
       showError("");
-      renderSummary(r.simulation);
+      renderSummary(r.simulation, r.worst_run_seed);
       renderEnvelope(r);
     } catch (e) {
       el("sim-summary").textContent = "–";
