@@ -24,6 +24,7 @@ import datetime as dt
 import math
 import os
 import platform
+import re
 import time
 from pathlib import Path
 
@@ -39,6 +40,14 @@ COMMAND = ".venv/bin/python -m benchmarks.validate_dynamics"
 # The passive-safety section of VALIDATION.md is measured by the tests it
 # names, not by this script; it is kept verbatim when the file is rewritten.
 SAFETY_SECTION = "## Passive safety"
+
+
+def kept_sections(text: str) -> str:
+    """The hand-kept tail of VALIDATION.md: from the line that is exactly SAFETY_SECTION
+    (not a longer heading that starts with it) to the end; "" when there is none."""
+    m = re.search(rf"^{re.escape(SAFETY_SECTION)}[ \t]*$", text, flags=re.MULTILINE)
+    return text[m.start():].rstrip("\n") if m else ""
+
 
 # Default chief (interfaces.md, scenario JSON); only the mean anomaly varies.
 CHIEF = dict(a_m=6738140.0, e=5.581e-4, i_rad=math.radians(51.64),
@@ -424,8 +433,9 @@ def main() -> None:
     ]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     old = args.out.read_text() if args.out.exists() else ""
-    if SAFETY_SECTION in old:
-        lines += [old[old.index(SAFETY_SECTION):].rstrip("\n"), ""]
+    kept = kept_sections(old)
+    if kept:
+        lines += [kept, ""]
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out} in {elapsed:.0f} s")
 
