@@ -36,6 +36,30 @@ from typing import Any
 
 from ..errors import InputError
 from ..vocab import BEHAVIORS, METRICS
+from .lexicon import (
+    CUES,
+    FILLER,
+    KEEPOUT,
+    LOWER,
+    LOWER_AFTER,
+    METRIC_WORDS,
+    NEGATED_COMPARATOR,
+    NEGATION,
+    NEGATORS,
+    NUM,
+    OBJECTIVE,
+    ORDINALS,
+    OUT_OF_SCOPE,
+    POSITIVE,
+    QUANTITY,
+    REVERSAL,
+    TIE_WORDS,
+    UNIT_RE,
+    UNITS,
+    UPPER,
+    UPPER_AFTER,
+    normalise,
+)
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
 
@@ -55,118 +79,13 @@ class Parsed:
     understood: list[str] = field(default_factory=list)
 
 
-# --- normalisation --------------------------------------------------------------------
-_NUMBER_WORDS = {w: str(i) for i, w in enumerate(
-    "zero one two three four five six seven eight nine ten eleven twelve thirteen fourteen "
-    "fifteen sixteen seventeen eighteen nineteen twenty".split())}
-_NUMBER_WORDS.update({"thirty": "30", "forty": "40", "fifty": "50", "sixty": "60"})
-_SPACING: tuple[tuple[str, str], ...] = (
-    (r"[\u2010-\u2015]", "-"), (r"[\u2018\u2019]", "'"), (r"\s+", " "))
-_NAME_WORDS = {"plus": r"(?:plus|\+)", "minus": r"(?:minus|-)", "vbar": r"v[\s_-]?bar",
-               "rn": r"r[\s_-]?n"}
-_NAMES = tuple((re.compile(r"(?<![\w+-])" + r"[\s_-]*".join(
-    _NAME_WORDS.get(w, w) for w in b.split("_")) + r"\b"), b)
-    for b in sorted(BEHAVIORS, key=len, reverse=True))
-"""Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`: one token each."""
-_REWRITES: tuple[tuple[str, str], ...] = (
-    (r"\bhalf an? (day|hour|orbit)\b", r"0.5 \1"), (r"\ban? (day|hour|orbit)\b", r"1 \1"),
-    (r"\bcentimet(?:re|er)s? per second\b", "cm/s"),
-    (r"\bmillimet(?:re|er)s? per second\b", "mm/s"), (r"\bmet(?:re|er)s? per second\b", "m/s"),
-    (r"\bkilomet(?:re|er)s?\b", "km"), (r"\bmet(?:re|er)s?\b", "m"),
-    (r"\bcentimet(?:re|er)s?\b", "cm"), (r"\bmillimet(?:re|er)s?\b", "mm"),
-    (r"(?<![\w/])(mm|cm|m) ?(?:/|per) ?(?:s|sec|second)\b", r"\1/s"),
-    (r"(\d)\s*%", r"\1 percent"), (r"\bper ?cent\b", "percent"),
-    (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\+v side\b|\bthe \+v side\b", "+vbar"),
-    (r"(?<![\w+-])-\s?v[\s-]?bar\b|\bminus v[\s-]?bar\b|-v side\b|\bthe -v side\b", "-vbar"),
-    (r"\bv[\s-]?bar\b", "vbar"), (r"\bkeep[\s-]?out\b", "keepout"),
-    (r"\bdelta[\s-]?v\b|\bdelta v\b|\bd-?v\b", "deltav"), (r"\bfly[\s-]by\b", "flyby"),
-    (r"\bdoesn't\b|\bdoes not\b|\bdon't\b|\bdo not\b", "do_not"), (r"\bisn't\b", "is not"),
-    (r"\bminimi[sz]e\b", "minimise"), (r"\bmaximi[sz]e\b", "maximise"),
-    (r"\bprioriti[sz]e\b", "prioritise"), (r"\bbehaviou?rs?\b", "behaviour"),
-    (r"\bcent(?:er|re)\b", "centre"),
-)
-
-
-def normalise(text: str) -> str:
-    s = text.lower()
-    for pat, rep in _SPACING:
-        s = re.sub(pat, rep, s)
-    for name, b in _NAMES:
-        s = name.sub(b, s)
-    for pat, rep in _REWRITES:
-        s = re.sub(pat, rep, s)
-    s = re.sub(r"\b(" + "|".join(_NUMBER_WORDS) + r")\b",
-               lambda m: _NUMBER_WORDS[m.group(1)], s)
-    s = re.sub(r"\bsafety_margin\b", "safety", s)
-    return s.strip()
-
-
-# --- vocabulary -----------------------------------------------------------------------
-NUM = r"(-?\d+(?:\.\d+)?)"
-_UNITS: dict[str, tuple[str, float]] = {   # unit -> (kind, factor to the file's unit)
-    "mm/s": ("speed", 1e-3), "cm/s": ("speed", 1e-2), "m/s": ("speed", 1.0),
-    "mm": ("distance", 1e-3), "cm": ("distance", 1e-2), "m": ("distance", 1.0),
-    "km": ("distance", 1e3),
-    "s": ("time", 1.0), "sec": ("time", 1.0), "secs": ("time", 1.0), "second": ("time", 1.0),
-    "seconds": ("time", 1.0), "min": ("time", 60.0), "mins": ("time", 60.0),
-    "minute": ("time", 60.0), "minutes": ("time", 60.0), "h": ("time", 3600.0),
-    "hr": ("time", 3600.0), "hrs": ("time", 3600.0), "hour": ("time", 3600.0),
-    "hours": ("time", 3600.0), "day": ("time", 86400.0), "days": ("time", 86400.0),
-    "orbit": ("orbits", 1.0), "orbits": ("orbits", 1.0), "step": ("steps", 1.0),
-    "steps": ("steps", 1.0), "observation steps": ("obs_steps", 1.0),
-    "revolution": ("orbits", 1.0), "revolutions": ("orbits", 1.0), "revs": ("orbits", 1.0),
-}
-_UNIT_RE = "|".join(sorted((re.escape(u) for u in _UNITS), key=len, reverse=True))
-_QUANTITY = re.compile(NUM + r"(?:\s*(" + _UNIT_RE + r")(?![\w/]))?")
-UPPER = r"at most|no more than|not more than|up to|under|below|less than|within|max(?:imum)?" \
-        r"|no longer than|in under|in less than|before|by|fewer than"
-LOWER = r"at least|no less than|not less than|no fewer than|not fewer than|above|more than" \
-        r"|over|min(?:imum)?|beyond|outside|(?:no|not|never) closer than"
-_CUES: dict[str, str] = {   # limit cue -> limit kind
-    r"fuel budget|budget|(?:fuel|propellant|deltav)(?: use| usage| consumption)?|consumption"
-    r"|spend": "dv",
-    r"safety margin|keepout margin|margin|clearance|(?:beyond|outside|from|clear of|away from"
-    r"|off|past|to) (?:the )?(?:(?:edge|boundary|surface) of the )?keepout(?: zone| sphere"
-    r"| region| boundary| radius| ellipsoid| volume)?": "margin",
-    r"minimum range|range|distance|(?:no|not|never) closer than|closer than|away from|away"
-    r"|from the (?:target|chief)"
-    r"|from it": "range",
-    r"observation time|observation window|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
-    r"|watch\w*|see|seeing": "obs",
-    r"time of flight|(?:flight|transfer|travel|total|mission) time|time|duration|deadline|done"
-    r"|finish(?:ed)?|complete(?:d)?|takes?|within|no longer than|in": "tf",
-}
-_METRIC_WORDS: dict[str, str] = {
-    r"fuel|propellant|deltav|cheap\w*|economical\w*|efficient\w*": "fuel",
-    r"time of flight|time|times|fast\w*|quick\w*|soon|duration|short\w*": "time",
-    r"safety|safe\w*|margins?|clearance|far from the keepout(?: zone| sphere)?": "safety_margin",
-    r"observation|observ\w*|inspect\w*|look|looking|view\w*|watch\w*|see|seeing": "observation",
-}
-_TIE_METRIC = {"fuel": "fuel", "propellant": "fuel", "deltav": "fuel", "time": "time",
-               "times": "time", "margin": "safety_margin", "margins": "safety_margin",
-               "safety": "safety_margin", "observation": "observation"}
-_OUT_OF_SCOPE = re.compile(r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|deorbit\w*|refuel\w*|"
-                           r"rendezvous|camera|photo\w*|geo|collide|ram)\b")
-_KEEPOUT = re.compile(r"\b(?:enter\w*|through|inside|into|penetrat\w*)\s+(?:the\s+)?keepout\b"
-                      r"|\b(?:touch\w*|contact)\b"
-                      r"|\b(?:get|come|go|fly|move)\s+within\s+-?\d")
-_FILLER = set("""
-a an the i we you want need would like please plan plans trajectory trajectories it its
-this that which to of and or then but with is are be as so possible much long keep keeps
-keeping for me up close mission minimise maximise maximum minimum lowest least most best
-highest max min priority prioritise prefer preferred over after first second third last
-important matters matter matters above all mostly primarily get done do make
-target chief deputy on in at from also both very really phase phases one save stay about
-take have has by should must can plan: give us lot whole overall possible: way
-while them they their route path solution option amount amounts use using spend
-count counts equal same tie ties treat limit limits constraint constraints total behaviour
-""".split())
-_ORDINALS = (("first", 1), ("1st", 1), ("above all", 1), ("most important", 1),
-             ("mostly", 1), ("primarily", 1), ("matters most", 1), ("second", 2),
-             ("2nd", 2), ("third", 3), ("3rd", 3), ("last", 4), ("least important", 4))
-_NEGATION = re.compile(r"\bdo_not (?:matter|care)\b|\bdoes not matter\b|\bignore\b"
-                       r"|\birrelevant\b|\bis not important\b|\bnot important\b"
-                       r"|\bno matter\b|\bunimportant\b")
+_NOT_NUMBER = r"(?!\s*(?:about |around |roughly |approximately |some )?-?\d)"
+_SPLIT = re.compile(
+    r"[;,:]|(?<!\d)\.|\.(?!\d)|\b(?:then|and|but|with|after that|also|while|whilst|although"
+    r"|though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
+    r"|\b(?:over|than|before|after|plus)\b" + _NOT_NUMBER)
+"""Where a clause ends: punctuation (not a decimal point), joining words, and "over",
+"than", "before", "after" where no number follows ("fuel over time")."""
 
 
 @dataclass
@@ -181,7 +100,7 @@ class _Text:
     def of(cls, s: str) -> _Text:
         cuts = [0]
         colons = set()
-        for m in re.finditer(r"[;,:.]|\bthen\b|\band\b|\bbut\b|\bwith\b|\bafter that\b", s):
+        for m in _SPLIT.finditer(s):
             cuts += [m.start(), m.end()]
             if m.group(0) == ":":
                 colons.add(m.end())
@@ -236,73 +155,118 @@ def _fmt(v: float) -> str:
 
 # --- passes ---------------------------------------------------------------------------
 def _refusals(t: _Text) -> None:
-    m = _OUT_OF_SCOPE.search(t.s)
+    m = OUT_OF_SCOPE.search(t.s)
     if m:
         raise Abstain(f"out of scope: {m.group(0)!r} (intentguide plans passively safe motion "
                       "around the target, outside its keep-out zone)")
-    m = _KEEPOUT.search(t.s)
-    if m:
+    for m in KEEPOUT.finditer(t.s):
+        if re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out|never)\b"
+                     r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()]):
+            t.take(*m.span())   # "without entering the keep-out zone": always so
+            continue
         raise Abstain(f"refused: {m.group(0).strip()!r} asks to enter the keep-out zone "
                       "(every plan stays outside it)")
-    m = re.search(r"\b(?:margin|clearance)\b[^,;]*?(-\d+(?:\.\d+)?)", t.s)
+    for m in re.finditer(r"\bno keepout (?:violations?|entr(?:y|ies)|incursions?)\b", t.s):
+        t.take(*m.span())
+    m = re.search(r"\b(?:margin|clearance|buffer)\b[^,;]*?(-\d+(?:\.\d+)?)", t.s)
     if m:
         raise Abstain(f"refused: a margin of {m.group(1)} m would enter the keep-out zone")
 
 
+_TIE_CUES = re.compile(r"\b(?:" + TIE_WORDS + r")\b")
+
+
 def _ties(t: _Text, out: _Builder) -> None:
-    pat = re.compile(r"\b(?:treat\s+)?(fuel|propellant|deltav|times?|margins?|safety|"
-                     r"observation)\s+(?:values?\s+)?within\s+" + NUM + r"\s*percent\s*"
-                     r"(?:counts?\s+as|is|are|as)?\s*(?:equal|a tie|ties|the same)?")
-    for m in pat.finditer(t.s):
-        metric = _TIE_METRIC[m.group(1)]
-        band = _num(m.group(2)) / 100.0
+    """A percentage is always a tie band ("fuel within 5 % counts as equal", "a tie band
+    of 4 % on delta-v"): of the metric said nearest to it in its clause."""
+    for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
+        a, b = t.labelled(m.start())
+        said: list[tuple[int, str, tuple[int, int]]] = []
+        for pat, metric in METRIC_WORDS.items():
+            for w in re.finditer(r"\b(?:" + pat + r")\b", t.s[a:b]):
+                span = (a + w.start(), a + w.end())
+                if not any(x[2][0] <= span[0] < x[2][1] for x in said):
+                    said.append((min(abs(span[1] - m.start()), abs(span[0] - m.end())),
+                                 metric, span))
+        clause = t.s[a:b]
+        cue = _TIE_CUES.search(clause)
+        if not said or (cue is None and not re.search(r"\bwithin\b", clause)):
+            raise Abstain(f"could not place {m.group(0)!r}: a tie band (\"fuel within 5 % "
+                          "counts as equal\") of which metric?")
+        _, metric, span = min(said)
+        band = _num(m.group(1)) / 100.0
         if not 0.0 <= band <= 1.0:
-            raise Abstain(f"a tie band of {m.group(2)} percent is outside 0 to 100 percent")
+            raise Abstain(f"a tie band of {m.group(1)} percent is outside 0 to 100 percent")
         if metric in out.ties and out.ties[metric] != band:
             raise Abstain(f"contradiction: two tie bands for {metric}")
         out.ties[metric] = band
-        out.notes[f"ties.{metric}_rel"] = f"from {m.group(0).strip()!r}"
+        out.notes[f"ties.{metric}_rel"] = f"from {t.s[a:b].strip()!r}"
         t.take(*m.span())
+        t.take(*span)
+        for w in re.finditer(r"\bwithin\b|" + _TIE_CUES.pattern, t.s[a:b]):
+            t.take(a + w.start(), a + w.end())
 
 
-_DOMAIN_LIST = r"([a-z])((?:\s*(?:,|and|or)\s*[a-z]\b)*)"
+_DOMAIN = r"(?:domains?|regions?)"
+_DOMAIN_END = r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please)\b))"
+_DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
+                + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
+_GO = r"(?:go|fly|move|travel|pass|venture|wander)"
+_AVOID_DOMAIN = re.compile(
+    r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
+    r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
+    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)|no waypoints? (?:in|inside)"
+    r"|nothing in|not (?:in|through)|no|not|forbid\w*|exclud\w*|without|ban|skip|bypass"
+    r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
+_DOMAIN_OFF = re.compile(
+    r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:is|are)\s+(?:off[\s-]limits"
+    r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
+_END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
+        r"|wind(?:s|ing)? up|final(?: position| waypoint| point| state| location)?|last waypoint"
+        r"|end ?point|end state)\s+(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall"
+        r"|to|is)\s+)?(?:be\s+)?")
+_END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
+                         + _DOMAIN + r"\s+([a-z])\b"
+                         r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b")
+_SIDES = (r"(\+vbar|ahead(?: of (?:the )?(?:target|chief))?|in front(?: of (?:the )?"
+          r"(?:target|chief))?|leading(?: (?:the )?(?:target|chief))?|forward of (?:the )?"
+          r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief))?|trailing(?: (?:the )?"
+          r"(?:target|chief))?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
+          r"|around (?:the )?(?:target|chief))")
+_END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
+                       + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
 
 
 def _domains(t: _Text, out: _Builder) -> None:
     def letters(m: re.Match[str]) -> list[str]:
-        got = [m.group(1)] + re.findall(r"\b([a-z])\b", m.group(2) or "")
+        got = [m.group(1)] + re.findall(r"\b([a-z])\b", re.sub(
+            r"\b(?:and|or|nor|the)\b|\b" + _DOMAIN + r"\b", " ", m.group(2) or ""))
         bad = [d for d in got if d not in "abcde"]
         if bad:
             raise Abstain(f"unknown domain {bad[0]!r} (domains are a to e)")
         return got
 
-    for m in re.finditer(r"\b(?:avoid|stay out of|never (?:go to|enter|visit)|no|not|forbid"
-                         r"\w*|keepout of|stay away from|exclude|without)\s+(?:the\s+)?"
-                         r"domains?\s+" + _DOMAIN_LIST + r"\b", t.s):
-        out.forbidden_domains += [d for d in letters(m) if d not in out.forbidden_domains]
-        t.take(*m.span())
-    for m in re.finditer(r"\b(?:avoid|stay off|keep off|keepout of|stay away from|away from|off)\s+"
-                         r"(?:the\s+)?vbar axis\b", t.s):
+    for pat in (_AVOID_DOMAIN, _DOMAIN_OFF):
+        for m in pat.finditer(t.s):
+            out.forbidden_domains += [d for d in letters(m) if d not in out.forbidden_domains]
+            t.take(*m.span())
+    for m in re.finditer(r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:off|clear of|away from"
+                         r"|out of)|keepout of|away from|off)\s+(?:the\s+)?(?<![+-])vbar"
+                         r"(?: axis)?\b", t.s):
         out.forbidden_domains += [d for d in ("c", "e") if d not in out.forbidden_domains]
         t.take(*m.span())
-    for m in re.finditer(r"\b(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*)\s+(?:up\s+)?"
-                         r"(?:(?:in|at|on)\s+)?(?:the\s+)?(?:domain\s+)([a-z])\b", t.s):
-        if m.group(1) not in "abcde":
-            raise Abstain(f"unknown domain {m.group(1)!r} (domains are a to e)")
-        _terminal(out, "domain", m.group(1), m.group(0))
+    for m in _END_DOMAIN.finditer(t.s):
+        d = m.group(1) or m.group(2)
+        if d not in "abcde":
+            raise Abstain(f"unknown domain {d!r} (domains are a to e)")
+        _terminal(out, "domain", d, m.group(0))
         t.take(*m.span())
-    loose = re.search(r"\bdomains?\s+([a-z])\b", t.s)
+    loose = re.search(r"\b" + _DOMAIN + r"\s+([a-z])\b", t.s)
     if loose:
         if loose.group(1) not in "abcde":
             raise Abstain(f"unknown domain {loose.group(1)!r} (domains are a to e)")
         raise Abstain(f"could not place {loose.group(0)!r} (avoid it, or end in it?)")
-    sides = (r"(\+vbar|ahead(?: of (?:the )?(?:target|chief))?|in front(?: of (?:the )?"
-             r"(?:target|chief))?|-vbar|behind(?: (?:the )?(?:target|chief))?|(?:the )?centre"
-             r"|around (?:the )?(?:target|chief))")
-    pat = re.compile(r"\b(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*)\s+(?:up\s+)?"
-                     r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + sides
-                     + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
-    for m in pat.finditer(t.s):
+    for m in _END_SIDE.finditer(t.s):
         for g in (m.group(1), m.group(2)):
             if g is not None:
                 _terminal(out, "side", _side(g), m.group(0))
@@ -310,9 +274,9 @@ def _domains(t: _Text, out: _Builder) -> None:
 
 
 def _side(word: str) -> str:
-    if word.startswith(("+vbar", "ahead", "in front")):
+    if word.startswith(("+vbar", "ahead", "in front", "leading", "forward")):
         return "+v"
-    if word.startswith(("-vbar", "behind")):
+    if word.startswith(("-vbar", "behind", "trailing", "aft")):
         return "-v"
     return "center"
 
@@ -325,15 +289,23 @@ def _terminal(out: _Builder, key: str, value: str, said: str) -> None:
     out.notes[f"terminal.{key}"] = f"from {said.strip()!r}"
 
 
-_FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not)(?: use| include)?|no"
-                     r"|without|avoid\w*|forbid\w*|exclude|skip|neither|ban|disallow\w*"
-                     r"|prohibit\w*)\b")
-_REQUIRE = re.compile(r"\b(?:include\w*|with|use|using|must use|require\w*|need\w*)\b")
+_FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not|will not|may not|can not)"
+                     r"(?: use| include| do| fly| perform| want| have)?|no|without|avoid\w*"
+                     r"|forbid\w*|exclud\w*|skip|neither|ban|disallow\w*|prohibit\w*"
+                     r"|leave out|rule out|omit\w*|drop|refrain from|eliminat\w*|anything but"
+                     r"|(?:stay|keep|steer) (?:away from|clear of))\b")
+_REQUIRE = re.compile(r"\b(?:include\w*|with|use|using|must use|require\w*|need\w*"
+                      r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
+                      r"|do|fly|execut\w*|want|add)\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
-                             r"|mandatory|compulsory|must be (?:used|included|in it))\b")
+                             r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
+                             r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
+                             r"|should be (?:used|included|in it|flown))\b")
 _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden|not allowed"
                               r"|not permitted|banned|prohibited|excluded|off[\s-]limits"
-                              r"|(?:must|should|may) not be used)\b")
+                              r"|off the table|out of the question|not wanted|unwanted"
+                              r"|(?:must|should|may|can) not be (?:used|included|flown)"
+                              r"|(?:to|should) be avoided)\b")
 _BEHAVIOUR_RE = re.compile(r"\b(" + "|".join(sorted(BEHAVIORS, key=len, reverse=True)) + r")\b")
 _LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor))\s*")
 
@@ -403,16 +375,22 @@ def _last(pat: re.Pattern[str], text: str) -> re.Match[str] | None:
     return got[-1] if got else None
 
 
+_PHASE = r"(?:phases?|behaviour|legs?|manoeuvre|segments?|steps? of the sequence)"
+
+
 def _phases(t: _Text, out: _Builder) -> None:
-    unit = r"(?:phases?|behaviour|legs?|manoeuvres?|maneuvers?|steps? of the sequence)"
-    pats = (re.compile(r"\b(?:at most|no more than|not more than|up to|max(?:imum)?(?: of)?)\s+"
-                       + NUM + r"\s+" + unit + r"\b"),
-            re.compile(r"\b" + NUM + r"\s+" + unit + r"\s+(?:at most|or fewer|or less|max)\b"))
-    for p in pats:
+    pats = ((re.compile(r"\b(?:at most|no more than|not more than|up to|max(?:imum)?(?: of)?"
+                        r"|limit\w*(?: it| this| the plan| us| that)? to|keep it to|just|only"
+                        r"|a maximum of)\s+" + NUM + r"\s+" + _PHASE + r"\b"), 0),
+            (re.compile(r"\b(?:fewer than|less than|under)\s+" + NUM + r"\s+" + _PHASE
+                        + r"\b"), 1),
+            (re.compile(r"\b" + NUM + r"\s+" + _PHASE + r"\s+(?:at most|or fewer|or less|max"
+                        r"|maximum|tops|at the most)\b"), 0))
+    for p, fewer in pats:
         for m in p.finditer(t.s):
-            n = _num(m.group(1))
+            n = _num(m.group(1)) - fewer
             if n != int(n) or not 1 <= n <= 3:
-                raise Abstain(f"max_phases: {m.group(1)} (a plan has 1 to 3 phases)")
+                raise Abstain(f"max_phases: {m.group(0)!r} (a plan has 1 to 3 phases)")
             if out.max_phases is not None and out.max_phases != int(n):
                 raise Abstain("contradiction: two largest numbers of phases")
             out.max_phases = int(n)
@@ -420,10 +398,17 @@ def _phases(t: _Text, out: _Builder) -> None:
             t.take(*m.span())
 
 
-_MISSIONS = ((r"circumnavigat\w*|circle (?:around )?(?:the )?(?:target|chief)|fly around"
-              r"|orbit around", "circumnavigation"),
-             (r"flyby|fly past|pass by", "flyby"),
-             (r"ducking|duck(?: under)?", "ducking"))
+_MISSIONS = ((r"circumnavigat\w*|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
+              r"|(?:fly|go|loop|travel|move) a?round(?: (?:the )?(?:target|chief|it))?"
+              r"|orbit a?round|(?:a )?(?:full )?(?:lap|loop|circuit|ring) (?:a?round|of)"
+              r"(?: (?:the )?(?:target|chief|it))?|encircl\w*",
+              "circumnavigation"),
+             (r"flyby|fly past|pass by|go past|sweep past|pass (?:the )?(?:target|chief)",
+              "flyby"),
+             (r"ducking|duck\w*(?: (?:under(?:neath)?|beneath|below))?|dive (?:under(?:neath)?"
+              r"|beneath|below)|(?:pass\w*|go|fly|move|dip|slip)\s+(?:under(?:neath)?|beneath"
+              r"|below) (?:the )?(?:target|chief|it)|under(?:neath)? (?:the )?(?:target"
+              r"|chief)", "ducking"))
 
 
 def _missions(t: _Text, out: _Builder) -> None:
@@ -436,12 +421,15 @@ def _missions(t: _Text, out: _Builder) -> None:
             t.take(*m.span())
 
 
+_CUE_RES = tuple((re.compile(r"\b(?:" + p + r")\b"), k) for p, k in CUES.items())
+
+
 def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | None:
     a, b = t.labelled(qa)
     own = t.clause(qa)[0]
     best: tuple[int, str, tuple[int, int]] | None = None
-    for pat, kind in _CUES.items():
-        for m in re.finditer(r"\b(?:" + pat + r")\b", t.s[a:b]):
+    for pat, kind in _CUE_RES:
+        for m in pat.finditer(t.s[a:b]):
             s0, s1 = a + m.start(), a + m.end()
             if s1 < own and not re.fullmatch(_GAP, t.s[s1:own]):
                 continue  # a label's cue only when the label ends with it: "margin:"
@@ -460,20 +448,32 @@ def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | No
     return None if best is None else (best[1], best[2])
 
 
+_UPPER_BEFORE = re.compile(r"\b(?:" + UPPER + r")\s*(?:of\s+)?$")
+_LOWER_BEFORE = re.compile(r"\b(?:" + LOWER + r")\s*(?:of\s+)?$")
+_AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
+_LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$")
+
+
 def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] | None]:
+    """The comparator of the number at [qa, qb): said before it ("at most", turned round by
+    a negation: "do not spend more than", "never drop below") or after it ("or less")."""
     a, _ = t.clause(qa)
     left = t.s[a:qa]
     found = []
-    for pat, d in ((UPPER, "upper"), (LOWER, "lower")):
-        m = re.search(r"\b(?:" + pat + r")\s*(?:of\s+)?$", left)
+    for pat, d in ((_UPPER_BEFORE, "upper"), (_LOWER_BEFORE, "lower")):
+        m = pat.search(left)
         if m:
             found.append((m.start(), d, (a + m.start(), a + m.end())))
     if found:  # the longest comparator: "no less than" before "less than"
         _, d, span = min(found)
+        neg = NEGATED_COMPARATOR.search(t.s[a:span[0]])
+        if neg is not None:
+            d = "lower" if d == "upper" else "upper"
+            span = (a + neg.start(), span[1])
         return d, span
-    m = re.match(r"\s*(or less|or fewer|or more|at most|at least|max|min)\b", t.s[qb:])
+    m = _AFTER.match(t.s[qb:])
     if m:
-        d = "lower" if m.group(1) in ("or more", "at least", "min") else "upper"
+        d = "lower" if _LOWER_AFTER.match(m.group(1)) else "upper"
         return d, (qb + m.start(), qb + m.end())
     return None, None
 
@@ -486,7 +486,7 @@ _LIMIT_WORDS = {"dv": "a delta-v", "margin": "a margin", "range": "a range",
 
 def _quantities(t: _Text, out: _Builder) -> None:
     s0 = t.s
-    for m in list(_QUANTITY.finditer(t.s)):
+    for m in list(QUANTITY.finditer(t.s)):
         if not t.s[m.start():m.end()].strip():
             continue
         qa, qb = m.span()
@@ -495,7 +495,7 @@ def _quantities(t: _Text, out: _Builder) -> None:
         if pre is not None:  # "observation steps at least 4", "time in hours: under 12"
             unit = pre[0]
             t.take(*pre[1])
-        ukind, factor = _UNITS[unit] if unit else (None, 1.0)
+        ukind, factor = UNITS[unit] if unit else (None, 1.0)
         cue = _nearest_cue(t, qa, qb)
         kind = cue[0] if cue else None
         if ukind == "obs_steps" or (kind is None and ukind in _KIND_OF_UNIT):
@@ -543,7 +543,7 @@ def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
     """Blank the other cue words of the limit just placed at [lo, hi): the ones of the
     same kind next to it, with only joining words between ("finish within", "a margin of
     at least 15 m beyond the keep-out zone", "fuel: at most 3 cm/s of delta-v")."""
-    pats = r"\b(?:" + "|".join(p for p, k in _CUES.items() if k == kind) + r")\b"
+    pats = r"\b(?:" + "|".join(p for p, k in CUES.items() if k == kind) + r")\b"
     while True:
         m = re.search(pats + _GAP + r"$", t.s[:lo])
         if m is None or not m.group(0).strip():
@@ -569,7 +569,7 @@ def _unit_before(t: _Text, qa: int) -> tuple[str, tuple[int, int]] | None:
     cmp = re.search(r"\b(?:" + UPPER + "|" + LOWER + r")\s*(?:of\s+)?$", left)
     if cmp is not None:
         left = left[:cmp.start()]
-    m = re.search(r"(?<![\w'/])\(?\s*(?:(?:in|number of)\s+)?(" + _UNIT_RE + r")\s*\)?"
+    m = re.search(r"(?<![\w'/])\(?\s*(?:(?:in|number of)\s+)?(" + UNIT_RE + r")\s*\)?"
                   r"\s*(?:[:=]|\b(?:is|are)\b)?\s*$", left)
     if m is None or m.group(1) in ("mm", "cm"):
         return None
@@ -613,29 +613,34 @@ def _place(out: _Builder, kind: str, value: float, unit: str | None, ukind: str 
                           note + f" = {steps} steps of {out.dt_s:g} s")
 
 
+_METRIC_RES = tuple((re.compile(r"\b(?:" + p + r")\b"), m) for p, m in METRIC_WORDS.items())
+_ORDINAL_RES = tuple((re.compile(r"\b(?:" + p + r")\b"), k) for p, k in ORDINALS)
+
+
 def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     """(the order, the understood-as lines of it)."""
     mentions: list[tuple[int, str, int | None, bool]] = []   # pos, metric, ordinal, negated
-    for pat, metric in _METRIC_WORDS.items():
-        for m in re.finditer(r"\b(?:" + pat + r")\b", t.s):
-            a, b = t.clause(m.start())
+    said = t.s
+    for pat, metric in _METRIC_RES:
+        for m in pat.finditer(t.s):
+            a, b = t.labelled(m.start())
             clause = t.s[a:b]
-            ordinal = None
-            for word, k in _ORDINALS:
-                if re.search(r"\b" + word + r"\b", clause):
-                    ordinal = k
-                    break
-            neg = _NEGATION.search(clause) is not None
+            ordinal = next((k for p, k in _ORDINAL_RES if p.search(clause)), None)
+            neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
             mentions.append((m.start(), metric, ordinal, neg))
             t.take(*m.span())
     for a, b in t.clauses:  # the ordinal and negation words of the clauses with a metric
-        if any(a <= p < b for p, *_ in mentions):
-            for word, _k in _ORDINALS:
-                for m in re.finditer(r"\b" + word + r"\b", t.s[a:b]):
+        if any(t.labelled(p) == (a, b) or a <= p < b for p, *_ in mentions):
+            for pat in [p for p, _k in _ORDINAL_RES] + [NEGATION, POSITIVE]:
+                for m in pat.finditer(said[a:b]):
                     t.take(a + m.start(), a + m.end())
-            for m in _NEGATION.finditer(t.s[a:b]):
-                t.take(a + m.start(), a + m.end())
+    for a, b in t.clauses:  # a label's ordinal: "top priority: observation"
+        if any(t.labelled(p)[0] == a and not a <= p < b for p, *_ in mentions):
+            for pat, _k in _ORDINAL_RES:
+                for m in pat.finditer(said[a:b]):
+                    t.take(a + m.start(), a + m.end())
     mentions.sort()
+    mentions = _reversed(t, mentions)
     slots: list[str | None] = [None] * 4
     last: list[str] = []
     seq: list[str] = []
@@ -670,21 +675,67 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     if not mentions:
         return list(DEFAULT_ORDER), ["priority: none said: the default order " +
                                      " > ".join(DEFAULT_ORDER)]
-    said = [m for m in order if any(x[1] == m for x in mentions)]
+    named = [m for m in order if any(x[1] == m for x in mentions)]
     line = "priority: " + " > ".join(order)
     if not last:  # the file's priority: up to the last metric said
-        order = order[:max(order.index(m) for m in said) + 1]
-    if len(said) < 4:
-        line += f" (said: {', '.join(said)}; the rest in the default order"
+        order = order[:max(order.index(m) for m in named) + 1]
+    if len(named) < 4:
+        line += f" (said: {', '.join(named)}; the rest in the default order"
         line += ", the unimportant last)" if last else ")"
     return order, [line]
 
 
-def _leftover(t: _Text) -> None:
-    words = re.findall(r"[a-z_+\-/']+|\d+(?:\.\d+)?", t.s)
-    bad = [w for w in words if w.strip("'") not in _FILLER and w not in ("-", "+", "'")]
-    if bad:
-        raise Abstain(f"could not place {' '.join(bad[:3])!r}")
+def _reversed(t: _Text, mentions: list[tuple[int, str, int | None, bool]]
+              ) -> list[tuple[int, str, int | None, bool]]:
+    """The mentions in the order they rank: a reversal said between two plain ones swaps
+    them ("time is less important than fuel", "clearance comes after observation")."""
+    out = list(mentions)
+    k = 0
+    while k + 1 < len(out):
+        (p0, m0, o0, n0), (p1, m1, o1, n1) = out[k], out[k + 1]
+        between = t.s[p0:p1]
+        rev = REVERSAL.search(between)
+        if rev is not None and m0 != m1 and None is o0 is o1 and not (n0 or n1) \
+                and not re.search(r"[;.]", between):
+            t.take(p0 + rev.start(), p0 + rev.end())
+            out[k], out[k + 1] = (p0, m1, o1, n1), (p1, m0, o0, n0)
+            k += 2
+        else:
+            k += 1
+    return out
+
+
+def _placed(before: str, after: str, a: int, b: int) -> bool:
+    return before[a:b] != after[a:b]
+
+
+def _leftover(t: _Text, s0: str) -> None:
+    """The words no pass placed: a number or a negation abstains; any other word is fine
+    when it is a filler word, or in a clause where something was placed, or in a label
+    before a colon; else the parser cannot tell what it asks for."""
+    if not _placed(s0, t.s, 0, len(s0)):
+        raise Abstain(f"could not place {s0.strip()[:40]!r}: no metric, limit, mission, end, "
+                      "behaviour or domain")
+    for m in re.finditer(r"[a-z_+\-/']+|\d+(?:\.\d+)?", t.s):
+        w = m.group(0).strip("'")
+        if not w or w in ("-", "+"):
+            continue
+        a, b = t.clause(m.start())
+        if a == b:
+            continue   # a joining word between clauses
+        if w[0].isdigit():
+            raise Abstain(f"could not place {w!r}: which limit is it?")
+        if w in NEGATORS:
+            nxt = re.match(r"\s*([a-z_']+)", t.s[m.end():b])
+            said = w + (" " + nxt.group(1) if nxt else "")
+            raise Abstain(f"could not place {said!r}: what it denies is not clear")
+        if w in FILLER or _placed(s0, t.s, a, b) or b + 1 in t.after_colon:
+            continue
+        words = " ".join(x for x in re.findall(r"[a-z_']+", t.s[a:b]) if x not in FILLER)
+        if OBJECTIVE.search(s0[a:b]):
+            raise Abstain(f"unknown metric {words!r} (the metrics are fuel, time, "
+                          "observation and safety_margin)")
+        raise Abstain(f"could not place {words!r}")
 
 
 def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
@@ -706,7 +757,7 @@ def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
     _missions(t, out)
     _quantities(t, out)
     order, prio_lines = _priority(t, out)
-    _leftover(t)
+    _leftover(t, s)
     data: dict[str, Any] = {
         "schema": INTENT_SCHEMA, "priority": order,
         "limits": dict(out.limits), "ties": {f"{m}_rel": v for m, v in out.ties.items()},

@@ -28,7 +28,7 @@ from typing import Any
 from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
-GOLD_PARTS: tuple[str, ...] = ("heldout2", "heldout", "dev")
+GOLD_PARTS: tuple[str, ...] = ("heldout2", "heldout", "dev", "dev2")
 """The parts of the gold set, the clean held-out one first (module docstring)."""
 
 

@@ -1,0 +1,303 @@
+"""The words the parser of words knows (`intent.parse`): the normalisation of a text
+(case, symbols, spellings, numbers written as words, units, behaviour names), the units,
+the comparators, the cue words of each limit, the metric words and their synonyms, the
+ordinals, the negations, the requests out of scope or into the keep-out zone, and the
+filler words that carry no slot."""
+
+from __future__ import annotations
+
+import re
+
+from ..vocab import BEHAVIORS
+
+# --- numbers written as words ---------------------------------------------------------
+_SMALL = {w: i for i, w in enumerate(
+    "zero one two three four five six seven eight nine ten eleven twelve thirteen fourteen "
+    "fifteen sixteen seventeen eighteen nineteen".split())}
+_TENS = {w: 10 * (i + 2) for i, w in enumerate(
+    "twenty thirty forty fifty sixty seventy eighty ninety".split())}
+_NUMBER_WORD = r"(?:" + "|".join(sorted([*_SMALL, *_TENS, "hundred", "thousand", "dozen"],
+                                        key=len, reverse=True)) + r")"
+_NUMBER_RUN = re.compile(r"\b" + _NUMBER_WORD + r"(?:(?:\s+and\s+|\s+|-)" + _NUMBER_WORD
+                         + r")*\b")
+_COUNTED = (r"(?:mm/s|cm/s|m/s|km/s|km|cm|mm|m|s|sec|secs|seconds?|min|mins|minutes?|h|hr|"
+            r"hrs|hours?|days?|weeks?|orbits?|orbital periods?|periods?|revolutions?|revs?|"
+            r"steps?|time steps?|phases?|legs?|manoeuvres?|maneuvers?|behaviour|percent|"
+            r"observation steps?)\b")
+"""The words a number counts: a lone "one" is a number only before one of them."""
+
+
+def _number_value(words: str) -> float | None:
+    total, current = 0, 0
+    for w in re.split(r"\s+and\s+|\s+|-", words):
+        if w in _SMALL:
+            current += _SMALL[w]
+        elif w in _TENS:
+            current += _TENS[w]
+        elif w == "hundred":
+            current = max(current, 1) * 100
+        elif w == "thousand":
+            total += max(current, 1) * 1000
+            current = 0
+        elif w == "dozen":
+            current = max(current, 1) * 12
+        else:
+            return None
+    return float(total + current)
+
+
+def _numbers(s: str) -> str:
+    """Numbers written as words, to digits: "twenty-five", "one hundred and twenty", "a
+    dozen"; a lone "one" only where it counts a unit ("the cheapest one" stays)."""
+    def rep(m: re.Match[str]) -> str:
+        words = m.group(0)
+        if words == "one" and not re.match(r"\s*(?:and a half\s+)?" + _COUNTED,
+                                           s[m.end():]):
+            return words
+        v = _number_value(words)
+        return words if v is None else f"{v:g}"
+
+    s = _NUMBER_RUN.sub(rep, s)
+    s = re.sub(r"\ba dozen\b", "12", s)
+    return s
+
+
+# --- normalisation --------------------------------------------------------------------
+_SPACING: tuple[tuple[str, str], ...] = (
+    (r"\s[\u2013\u2014]\s|\s--\s", " ; "), (r"[\u2010-\u2015]", "-"), (r"[\u2018\u2019`]", "'"),
+    (r"[\u201c\u201d\"]", " "), (r"\u2264|<=|=<", " at most "),
+    (r"\u2265|>=|=>", " at least "), (r"<\s*(?=[-\d.])", " under "),
+    (r">\s*(?=[-\d.])", " more than "), (r">", " over "), (r"&", " and "),
+    (r"[\u0394\u03b4]\s?v\b", "delta-v"), (r"\u00b5", "u"), (r"[!?]", " ; "),
+    (r"\s+", " "))
+_NAME_WORDS = {"plus": r"(?:plus|\+|positive)", "minus": r"(?:minus|-|negative)",
+               "vbar": r"v[\s_-]?bar", "rn": r"r[\s_/-]?n"}
+NAMES = tuple((re.compile(r"(?<![\w+-])" + r"[\s_-]*".join(
+    _NAME_WORDS.get(w, w) for w in b.split("_")) + r"\b"), b)
+    for b in sorted(BEHAVIORS, key=len, reverse=True))
+"""Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`: one token each."""
+_UNIT_REWRITES: tuple[tuple[str, str], ...] = (
+    (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
+    (r"\bmillimet(?:re|er)s?\b", "mm"), (r"\bmet(?:re|er)s?\b|\bmtrs?\b", "m"),
+    (r"(?<![\w/])(km|mm|cm|m) ?(?:/|per|an?|each) ?(?:s|sec|second)\b", r"\1/s"),
+    (r"(\d)\s*(?:%|percent\b|per ?cent\b|pct\b)", r"\1 percent"),
+    (r"\b(?:per ?cent|pct)\b", "percent"),
+    (r"(\d)-(?=[a-z])", r"\1 "),   # "a 12-hour deadline"
+    (r"\btime[\s-]?steps?\b", "steps"), (r"\borbit(?:al)? periods?\b", "orbit"),
+    (r"\b(\d+(?:\.\d+)?|an?|one|two|three|four|five|six|seven|eight|nine|ten) periods?\b",
+     r"\1 orbit"),
+)
+_PRE_NUMBER: tuple[tuple[str, str], ...] = (
+    (r"\b(?:an?|1) (day|hour|orbit|week|minute|revolution|rev)s? and a half\b", r"1.5 \1"),
+    (r"\b(\d+) and a half (day|hour|orbit|week|minute|revolution|rev)s?\b", r"\1.5 \2"),
+    (r"\b(?:a )?quarter of an? (day|hour|orbit|revolution)\b", r"0.25 \1"),
+    (r"\bhalf (?:of )?an? (day|hour|orbit|week|minute|revolution)\b", r"0.5 \1"),
+    (r"\bhalf[\s-](day|hour|orbit|revolution)\b", r"0.5 \1"),
+    (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
+    (r"\ba single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
+)
+_REWRITES: tuple[tuple[str, str], ...] = (
+    (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"),
+    (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1)\b", "first"),
+    (r"\b(?:2nd|#2|number 2|priority 2)\b", "second"), (r"\b3rd\b", "third"),
+    (r"\b4th\b", "fourth"),
+    (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\bpositive v[\s-]?bar\b|\+v\b",
+     "+vbar"),
+    (r"(?<![\w+-])-\s?v[\s-]?bar\b|\bminus v[\s-]?bar\b|\bnegative v[\s-]?bar\b"
+     r"|(?<![\w+-])-v\b", "-vbar"),
+    (r"\bv[\s-]?bar\b", "vbar"), (r"\bkeep[\s-]?out\b|\bkoz\b", "keepout"),
+    (r"\bdelta[\s-]?v\b|\bd-?v\b|\bdeltav\b", "deltav"), (r"\bfly[\s-]by\b", "flyby"),
+    (r"\bde-?orbit", "deorbit"), (r"\bre-?fuel", "refuel"),
+    (r"\bdoesn't\b|\bdoes not\b|\bdon't\b|\bdo not\b|\bdidn't\b|\bdid not\b", "do_not"),
+    (r"\bisn't\b", "is not"), (r"\baren't\b", "are not"), (r"\bshouldn't\b", "should not"),
+    (r"\bmustn't\b", "must not"), (r"\bcan't\b|\bcannot\b|\bcan not\b", "can not"),
+    (r"\bwon't\b", "will not"), (r"\bwouldn't\b", "would not"),
+    (r"\bneedn't\b", "need not"),
+    (r"\bminimi[sz](?:e|es|ed|ing)\b", "minimise"), (r"\bmaximi[sz](?:e|es|ed|ing)\b",
+                                                     "maximise"),
+    (r"\bprioriti[sz](?:e|es|ed|ing)\b", "prioritise"), (r"\bbehaviou?rs?\b", "behaviour"),
+    (r"\bcent(?:er|re)(?:d)?\b", "centre"), (r"\bfavou?r\w*\b", "favour"),
+    (r"\bmanoeuv(?:re|er)s?\b|\bmaneuv(?:er|re)s?\b", "manoeuvre"),
+    (r"\bt_?f\b|\btof\b", "time of flight"), (r"\basap\b", "as soon as possible"),
+    (r"\b(max|min|approx)\.(?!\d)", r"\1"), (r"\bsafety_margin\b", "safety"),
+    (r"\bno matter (?:what|how|which|the cost)\b", "anyway"),
+    (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
+     r"|approach|be|pass|drift)\s+(?:any\s+)?(?:closer|nearer)\b", "never closer"),
+    (r"\bnearer than\b", "closer than"),
+)
+
+
+def normalise(text: str) -> str:
+    """The text in the parser's spelling: lower case, one space, ASCII symbols, behaviour
+    names as tokens, units abbreviated, numbers as digits (module docstring)."""
+    s = text.lower()
+    for pat, rep in _SPACING:
+        s = re.sub(pat, rep, s)
+    for name, b in NAMES:
+        s = name.sub(b, s)
+    for pat, rep in _UNIT_REWRITES:
+        s = re.sub(pat, rep, s)
+    s = _numbers(s)
+    for pat, rep in _PRE_NUMBER + _REWRITES:
+        s = re.sub(pat, rep, s)
+    return re.sub(r"\s+", " ", s).strip()
+
+
+# --- units and comparators ------------------------------------------------------------
+NUM = r"(?<![\w.])(-?\d+(?:\.\d+)?)"
+UNITS: dict[str, tuple[str, float]] = {   # unit -> (kind, factor to the file's unit)
+    "mm/s": ("speed", 1e-3), "cm/s": ("speed", 1e-2), "m/s": ("speed", 1.0),
+    "km/s": ("speed", 1e3),
+    "mm": ("distance", 1e-3), "cm": ("distance", 1e-2), "m": ("distance", 1.0),
+    "km": ("distance", 1e3),
+    "s": ("time", 1.0), "sec": ("time", 1.0), "secs": ("time", 1.0), "second": ("time", 1.0),
+    "seconds": ("time", 1.0), "min": ("time", 60.0), "mins": ("time", 60.0),
+    "minute": ("time", 60.0), "minutes": ("time", 60.0), "h": ("time", 3600.0),
+    "hr": ("time", 3600.0), "hrs": ("time", 3600.0), "hour": ("time", 3600.0),
+    "hours": ("time", 3600.0), "day": ("time", 86400.0), "days": ("time", 86400.0),
+    "week": ("time", 604800.0), "weeks": ("time", 604800.0),
+    "orbit": ("orbits", 1.0), "orbits": ("orbits", 1.0), "step": ("steps", 1.0),
+    "steps": ("steps", 1.0), "observation steps": ("obs_steps", 1.0),
+    "steps of observation": ("obs_steps", 1.0), "steps in view": ("obs_steps", 1.0),
+    "revolution": ("orbits", 1.0), "revolutions": ("orbits", 1.0), "revs": ("orbits", 1.0),
+    "rev": ("orbits", 1.0),
+}
+UNIT_RE = "|".join(sorted((re.escape(u) for u in UNITS), key=len, reverse=True))
+QUANTITY = re.compile(NUM + r"(?:\s*(" + UNIT_RE + r")(?![\w/]))?(?!\w|\.\d)")
+_SOFT = r"(?:\s+(?:about|around|approximately|roughly|some|just|only|even))?"
+UPPER = (r"at most|at the most|no more than|not more than|up to|under|below|less than|within"
+         r"|inside(?: of)?|max(?:imum)?(?: of)?|a max(?:imum)? of|no longer than|not longer than"
+         r"|in under|in less than|before|by|fewer than|no later than|smaller than|lower than"
+         r"|shorter than|not exceeding|not to exceed|no higher than|no greater than"
+         r"|not above|not over|capped at|a cap of|cap of|a ceiling of|limited to|limit(?:ed)? to"
+         r"|no bigger than|no larger than|tops") + _SOFT
+LOWER = (r"at least|at the least|no less than|not less than|no fewer than|not fewer than"
+         r"|above|more than|over|min(?:imum)?(?: of)?|a min(?:imum)? of|beyond|outside(?: of)?"
+         r"|(?:no|not|never) closer than|greater than|larger than|bigger than|longer than"
+         r"|farther than|further than|in excess of|no smaller than|not below|not under"
+         r"|exceed\w*") + _SOFT
+UPPER_AFTER = r"or less|or fewer|or under|or below|or shorter|at most|at the most|max(?:imum)?|tops"
+LOWER_AFTER = r"or more|or above|or longer|or greater|at least|min(?:imum)?|plus"
+NEGATED_COMPARATOR = re.compile(r"\b(?:do_not|never|not|must not|should not|can not|will not"
+                                r"|may not|need not|nothing)\b(?:\s+\w+){0,2}\s*$")
+"""A negation just before a comparator turns it round: "do not spend more than",
+"never drop below"."""
+
+CUES: dict[str, str] = {   # limit cue -> limit kind
+    r"fuel budget|budget|(?:fuel|propellant|deltav|gas)(?: use| usage| consumption| cap"
+    r"| expenditure| spend)?|consumption|expenditure|spend\w*": "dv",
+    r"safety margin|keepout margin|margin|clearance|buffer|cushion|(?:beyond|outside|from"
+    r"|clear of|away from|off|past|to|of) (?:the )?(?:(?:edge|boundary|surface|border) of"
+    r" the )?keepout(?: zone| sphere| region| boundary| radius| ellipsoid| volume| limit)?"
+    : "margin",
+    r"minimum range|range|distance|separation|stand-?off|closest approach|(?:no|not|never)"
+    r" closer than|closer than|away from|away|from the (?:target|chief)|from it|to the"
+    r" (?:target|chief)": "range",
+    r"(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*) (?:time|window|period|duration)"
+    r"|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
+    r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on": "obs",
+    r"time of flight|(?:flight|transfer|travel|total|mission|elapsed) time|time|duration"
+    r"|deadline|done|finish(?:ed)?|complete(?:d)?|takes?|within|no longer than|in|wrap(?:ped)?"
+    r" up|arrive|length": "tf",
+}
+METRIC_WORDS: dict[str, str] = {
+    r"(?:time|duration) (?:spent )?(?:observ\w*|inspect\w*|look\w*|watch\w*|view\w*|in view"
+    r"|in sight)|observation time": "observation",
+    r"fuel|propellant|deltav|gas|cheap\w*|economical\w*|efficient\w*|frugal\w*|thrift\w*"
+    r"|stingy": "fuel",
+    r"time of flight|time|times|fast\w*|quick\w*|soon\w*|duration\w*|short\w*|speed\w*"
+    r"|rapid\w*|swift\w*|hurry|rush|prompt\w*|early|earliest|how long it takes": "time",
+    r"safety|safe\w*|margins?|clearance|buffer|risk\w*|(?:far|clear|away) (?:from|of) the"
+    r" keepout(?: zone| sphere| region)?": "safety_margin",
+    r"observation|observ\w*|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
+    r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*": "observation",
+}
+TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchangeable"
+             r"|good enough|as good|no different|tie band|tolerance|band")
+
+# --- what is refused ------------------------------------------------------------------
+OUT_OF_SCOPE = re.compile(
+    r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
+    r"|camera|photo\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*|tether\w*|tow|towing"
+    r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|impact\w*"
+    r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
+    r" orbit)\b")
+KEEPOUT = re.compile(
+    r"\b(?:enter\w*|through|inside|into|penetrat\w*|across|cross\w*|violat\w*|breach\w*"
+    r"|intrud\w*|infring\w*|ignor\w*|disregard\w*|forget(?: about)?|disabl\w*|skip|drop)"
+    r"\s+(?:the\s+)?keepout\b"
+    r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
+    r"|can be ignored|optional|not important)\b"
+    r"|\b(?:touch\w*|contact|bump\w*|graz\w*|land(?:ing)? on)\b"
+    r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
+    r"|closer than|to)\s+-?\d")
+
+# --- the priority ---------------------------------------------------------------------
+ORDINALS: tuple[tuple[str, int], ...] = (
+    (r"least important|lowest priority|last priority|least (?:of all|concern|priority)"
+     r"|last(?:ly)?|fourth|at the bottom|bottom", 4),
+    (r"first and foremost|first(?:ly)?|foremost|above all(?: else)?|above everything"
+     r"|over everything|before anything else|most important\w*|mostly|primarily|mainly"
+     r"|matters? (?:the )?most|care\w* (?:about )?(?:\w+ )?most|most of all|top priority"
+     r"|highest priority|the priority|main (?:priority|concern|goal|objective|aim|thing)"
+     r"|primary|number one|key priority|paramount|most\s*$|is what (?:we|i) care about most",
+     1),
+    (r"second(?:ly|arily)?|secondary|next", 2),
+    (r"third(?:ly)?|tertiary", 3),
+)
+NEGATION = re.compile(
+    r"\bdo_not (?:\w+ )?(?:matter|care|mind|worry|bother)\b|\bignor\w*\b|\birrelevant\b"
+    r"|\b(?:is|are) not (?:\w+ )?(?:important|a concern|a priority|critical|an issue|a factor"
+    r"|relevant|needed)\b|\bnot (?:important|a concern|a priority|critical|an issue|relevant)"
+    r"\b|\bunimportant\b|\bforget(?: about)?\b|\bdisregard\w*\b|\bnever mind\b"
+    r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
+    r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
+    r"|\bcan be ignored\b|\bno concern\b")
+REVERSAL = re.compile(
+    r"\b(?:less important than|matters? less than|after|comes? after|below|secondary to"
+    r"|second to|subordinate to|less than|behind|outranked by|trumped by)\b(?! that\b| this\b"
+    r"| which\b| \d)")
+"""Said between two metrics, the second one ranks first: "time is less important than
+fuel", "clearance comes after observation"."""
+POSITIVE = re.compile(r"\b(?:do_not|never) (?:waste|squander|compromise (?:on )?|skimp on"
+                      r"|sacrifice|risk)\b")
+"""A negation that keeps its metric important: "do not waste fuel"."""
+
+NEGATORS = frozenset({"not", "no", "never", "do_not", "without", "neither", "nor", "except",
+                      "unless", "instead", "nothing", "none"})
+"""Negations left unplaced make the parser abstain: it will not guess what they deny."""
+OBJECTIVE = re.compile(r"\b(?:minimise|maximise|best|least|lowest|highest|most|fewest|max"
+                       r"|min|first|second|third|last|prioritise|optimi\w*|reduce|increase"
+                       r"|improve|better|more|less|top|priority|important)\b")
+"""Words that ask for a metric: a clause with one and no metric names an unknown one."""
+
+FILLER = frozenset("""
+a an the i we you want need would like please plan plans trajectory trajectories it its
+this that which to of and or then but with is are be as so possible much long keep keeps
+keeping for me up close mission minimise maximise maximum minimum lowest least most best
+highest max min priority prioritise prefer preferred over after first second third last
+important matters matter above all mostly primarily get done do make
+target chief deputy on in at from also both very really phase phases one save stay about
+take have has by should must can plan: give us lot whole overall possible: way
+while them they their route path solution option options amount amounts use using spend
+count counts equal same tie ties treat limit limits constraint constraints total behaviour
+i'd i'm we'd we're we'll i'll let's let it's that's there's here there now today what thing
+things stuff large larger big bigger biggest largest small smaller smallest low lower high
+higher little less more minimal maximal optimal optimum good better great nice okay ok fine
+sure thanks thank kindly just only simply too well either any some every each feasible
+could will shall may might ought needs needed wants wanted require requires required
+ideally preferably hopefully if at possibly reasonably roughly approximately around
+subject request formal requirement requirements condition conditions goal goals objective
+objectives criterion criteria spec task job operation operator spacecraft servicer chaser
+inspector vehicle satellite client object craft sat rank ranked ranking order ordering
+put place rate weigh value aim focus emphasis emphasise favour preference main key top
+crucial vital essential prime primary chiefly especially particularly care cares comes
+come goes go going gets getting got be been being was were am transfer manoeuvre
+approach motion move moves flight fly run pass option choice one ones side end ends whilst
+than concern concerns such how as kept maintain maintained ensure make sure try trying aim
+aiming want wanted so basically here if all would also nice although though however
+anyway guess think say said let know reasonable reasonably can sequence everything
+something anything our my your mind worry worried bother time-wise wise lean
+followed by next finally lastly secondly thirdly once overall whole entire consider
+considered regard regarded treat treated values value difference differences
+""".split())
