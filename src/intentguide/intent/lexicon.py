@@ -91,7 +91,8 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\b(?:an?|1) (day|hour|orbit|week|minute|revolution|rev)s? and a half\b", r"1.5 \1"),
     (r"\b(\d+) and a half (day|hour|orbit|week|minute|revolution|rev)s?\b", r"\1.5 \2"),
     (r"\b(?:a )?quarter of an? (day|hour|orbit|revolution)\b", r"0.25 \1"),
-    (r"\bhalf (?:of )?an? (day|hour|orbit|week|minute|revolution)\b", r"0.5 \1"),
+    (r"\bhalf (?:of )?an? (day|hour|orbit|week|minute|revolution|m/s|cm/s|mm/s|km|m)(?!\w)",
+     r"0.5 \1"),
     (r"\bhalf[\s-](day|hour|orbit|revolution)\b", r"0.5 \1"),
     (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
     (r"\ba single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
@@ -123,8 +124,16 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bno matter (?:what|how|which|the cost)\b", "anyway"),
     (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
      r"|approach|be|pass|drift)\s+(?:any\s+)?(?:closer|nearer)\b", "never closer"),
+    (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
+     r"|approach|pass|drift)\s+(?:to\s+)?within\b", "never closer than"),
     (r"\bnearer than\b", "closer than"),
+    (r"\bnothing else (?:really )?(?:matters|counts|is important)\b|\bthat(?:'s| is) all\b",
+     "anyway"),
+    (r"\bsafe(?:ty)? distance\b", "distance"),
 )
+
+
+_LIST_MARK = re.compile(r"(?:^|(?<=\s))[1-4][.)](?=\s+[a-z])")
 
 
 def normalise(text: str) -> str:
@@ -140,6 +149,8 @@ def normalise(text: str) -> str:
     s = _numbers(s)
     for pat, rep in _PRE_NUMBER + _REWRITES:
         s = re.sub(pat, rep, s)
+    if len(_LIST_MARK.findall(s)) >= 2:   # "priorities: 1. safety 2. fuel 3. time"
+        s = _LIST_MARK.sub(" ; ", s)
     return re.sub(r"\s+", " ", s).strip()
 
 
@@ -159,6 +170,8 @@ UNITS: dict[str, tuple[str, float]] = {   # unit -> (kind, factor to the file's 
     "orbit": ("orbits", 1.0), "orbits": ("orbits", 1.0), "step": ("steps", 1.0),
     "steps": ("steps", 1.0), "observation steps": ("obs_steps", 1.0),
     "steps of observation": ("obs_steps", 1.0), "steps in view": ("obs_steps", 1.0),
+    "steps in sight": ("obs_steps", 1.0), "steps with the target in view": ("obs_steps", 1.0),
+    "steps with the chief in view": ("obs_steps", 1.0),
     "revolution": ("orbits", 1.0), "revolutions": ("orbits", 1.0), "revs": ("orbits", 1.0),
     "rev": ("orbits", 1.0),
 }
@@ -230,7 +243,7 @@ KEEPOUT = re.compile(
     r"|can be ignored|optional|not important)\b"
     r"|\b(?:touch\w*|contact|bump\w*|graz\w*|land(?:ing)? on)\b"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
-    r"|closer than|to)\s+-?\d")
+    r"|closer than|to)\s+-?\d+(?:\.\d+)?")
 
 # --- the priority ---------------------------------------------------------------------
 ORDINALS: tuple[tuple[str, int], ...] = (
@@ -259,8 +272,8 @@ REVERSAL = re.compile(
     r"| which\b| \d)")
 """Said between two metrics, the second one ranks first: "time is less important than
 fuel", "clearance comes after observation"."""
-POSITIVE = re.compile(r"\b(?:do_not|never) (?:waste|squander|compromise (?:on )?|skimp on"
-                      r"|sacrifice|risk)\b")
+POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squander\w*"
+                      r"|compromis\w*(?: on)?|skimp\w* on|sacrific\w*|risk\w*)\b")
 """A negation that keeps its metric important: "do not waste fuel"."""
 
 NEGATORS = frozenset({"not", "no", "never", "do_not", "without", "neither", "nor", "except",
@@ -299,5 +312,20 @@ aiming want wanted so basically here if all would also nice although though howe
 anyway guess think say said let know reasonable reasonably can sequence everything
 something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
-considered regard regarded treat treated values value difference differences
+considered regard regarded treat treated values value difference differences else
 """.split())
+MODIFIERS = FILLER | frozenset("""
+ample generous wide comfortable healthy extra plenty visual continuous clear close
+conserve conserving preserve preserving saving spare sparing travel thruster propulsion
+keepout range flight mission transfer arrival overall entire robust decent adequate
+sufficient maximum maximal minimal minimum lowest highest largest smallest good best
+efficient optimal fuel propellant safe safety sufficiently reduce reducing cut lower limit
+decrease increase improve boost raise widen shorten optimise optimize protect guarantee
+respect spend spending use using burn burning waste wasting time before beats beat trumps
+trump outranks outrank versus vs against rather below behind without plus instead
+""".split())
+NOUN_METRICS = frozenset("""time times margin margins clearance buffer fuel propellant gas
+observation duration durations safety risk speed deltav inspection""".split())
+"""The metric words that are nouns: only these take a modifier ("flight time")."""
+"""Words that may stand right before a metric word ("an ample margin", "flight time");
+any other word there names another quantity ("communication time", "thermal margin")."""

@@ -43,9 +43,11 @@ from .lexicon import (
     LOWER,
     LOWER_AFTER,
     METRIC_WORDS,
+    MODIFIERS,
     NEGATED_COMPARATOR,
     NEGATION,
     NEGATORS,
+    NOUN_METRICS,
     NUM,
     OBJECTIVE,
     ORDINALS,
@@ -115,6 +117,14 @@ class _Text:
             if a <= pos < b:
                 return a, b
         return pos, pos
+
+    def scope(self, pos: int) -> tuple[int, int]:
+        """The words said of the word at `pos`: its clause with its label, or for a label
+        the clause after its colon too ("time: do not care")."""
+        a, b = self.labelled(pos)
+        if b + 1 in self.after_colon:
+            b = self.clause(b + 1)[1]
+        return a, b
 
     def labelled(self, pos: int) -> tuple[int, int]:
         """The clause of `pos` with the label before a colon: "margin in m: at least 15"."""
@@ -216,18 +226,23 @@ _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
     + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)|no waypoints? (?:in|inside)"
-    r"|nothing in|not (?:in|through)|no|not|forbid\w*|exclud\w*|without|ban|skip|bypass"
+    r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
+    r"|without|ban|skip|bypass"
     r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:is|are)\s+(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
         r"|wind(?:s|ing)? up|final(?: position| waypoint| point| state| location)?|last waypoint"
-        r"|end ?point|end state)\s+(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall"
-        r"|to|is)\s+)?(?:be\s+)?")
+        r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
+        r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
+        r"|path|run)\s+)?(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
+        r"(?:be\s+)?(?:(?:somewhere|exactly|right|directly|safely|up)\s+)?")
 _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
                          + _DOMAIN + r"\s+([a-z])\b"
-                         r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b")
+                         r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
+                         r"|\b(?:terminal|end|final|arrival|ending) (?:domain|region)\s*(?:[:=]|is"
+                         r"|should be|must be)?\s*([a-z])\b")
 _SIDES = (r"(\+vbar|ahead(?: of (?:the )?(?:target|chief))?|in front(?: of (?:the )?"
           r"(?:target|chief))?|leading(?: (?:the )?(?:target|chief))?|forward of (?:the )?"
           r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief))?|trailing(?: (?:the )?"
@@ -256,7 +271,7 @@ def _domains(t: _Text, out: _Builder) -> None:
         out.forbidden_domains += [d for d in ("c", "e") if d not in out.forbidden_domains]
         t.take(*m.span())
     for m in _END_DOMAIN.finditer(t.s):
-        d = m.group(1) or m.group(2)
+        d = m.group(1) or m.group(2) or m.group(3)
         if d not in "abcde":
             raise Abstain(f"unknown domain {d!r} (domains are a to e)")
         _terminal(out, "domain", d, m.group(0))
@@ -328,7 +343,10 @@ def _behaviours(t: _Text, out: _Builder) -> None:
         forbid, require = _last(_FORBID, left), _last(_REQUIRE, left)
         cue: re.Match[str] | None = None
         before: str | None = None
-        if forbid is not None and (require is None or forbid.end() >= require.start()):
+        if forbid is not None and (require is None or forbid.end() >= require.start()
+                                   or re.fullmatch(r"\s*(?:\w+\s+)?(?:to\s+)?",
+                                                   left[forbid.end():require.start()])):
+            # "no X", "with no X"; "avoid using X", "do not want to include X"
             before, cue = "forbidden", forbid
         elif require is not None:
             before, cue = "required", require
@@ -621,24 +639,21 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     """(the order, the understood-as lines of it)."""
     mentions: list[tuple[int, str, int | None, bool]] = []   # pos, metric, ordinal, negated
     said = t.s
+    scopes: set[tuple[int, int]] = set()
     for pat, metric in _METRIC_RES:
         for m in pat.finditer(t.s):
-            a, b = t.labelled(m.start())
-            clause = t.s[a:b]
+            _known_modifier(said, m.start(), m.group(0))
+            a, b = t.scope(m.start())
+            scopes.add((a, b))
+            clause = said[a:b]
             ordinal = next((k for p, k in _ORDINAL_RES if p.search(clause)), None)
             neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
             mentions.append((m.start(), metric, ordinal, neg))
             t.take(*m.span())
-    for a, b in t.clauses:  # the ordinal and negation words of the clauses with a metric
-        if any(t.labelled(p) == (a, b) or a <= p < b for p, *_ in mentions):
-            for pat in [p for p, _k in _ORDINAL_RES] + [NEGATION, POSITIVE]:
-                for m in pat.finditer(said[a:b]):
-                    t.take(a + m.start(), a + m.end())
-    for a, b in t.clauses:  # a label's ordinal: "top priority: observation"
-        if any(t.labelled(p)[0] == a and not a <= p < b for p, *_ in mentions):
-            for pat, _k in _ORDINAL_RES:
-                for m in pat.finditer(said[a:b]):
-                    t.take(a + m.start(), a + m.end())
+    for a, b in scopes:  # the ordinal and negation words said of a metric
+        for pat in [p for p, _k in _ORDINAL_RES] + [NEGATION, POSITIVE]:
+            for m in pat.finditer(said[a:b]):
+                t.take(a + m.start(), a + m.end())
     mentions.sort()
     mentions = _reversed(t, mentions)
     slots: list[str | None] = [None] * 4
@@ -683,6 +698,27 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
         line += f" (said: {', '.join(named)}; the rest in the default order"
         line += ", the unimportant last)" if last else ")"
     return order, [line]
+
+
+_PLAIN_ORDINALS = tuple(p for p, _k in _ORDINAL_RES)
+
+
+def _known_modifier(s: str, pos: int, word: str) -> None:
+    """Abstain when the word right before a metric word names another quantity:
+    "communication time", "thermal margin", "power consumption"."""
+    if word not in NOUN_METRICS:
+        return
+    prev = re.search(r"([a-z][a-z_']*)\s$", s[max(0, pos - 40):pos])
+    if prev is None or prev.group(1) in MODIFIERS:
+        return
+    start = pos - len(prev.group(0))
+    if any(m.start() <= start < m.end() for p in (NEGATION, POSITIVE, *_PLAIN_ORDINALS)
+           for m in p.finditer(s)):
+        return   # "ignore time", "secondly fuel"
+    if any(p.fullmatch(prev.group(1)) for p, _m in _METRIC_RES):
+        return
+    raise Abstain(f"unknown metric {prev.group(1) + ' ' + word!r} (the metrics are fuel, "
+                  "time, observation and safety_margin)")
 
 
 def _reversed(t: _Text, mentions: list[tuple[int, str, int | None, bool]]
