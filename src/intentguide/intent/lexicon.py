@@ -55,11 +55,22 @@ def _numbers(s: str) -> str:
                                            s[m.end():]):
             return words
         v = _number_value(words)
-        return words if v is None else f"{v:g}"
+        return words if v is None else _digits(v)
 
+    s = re.sub(r"(?<![\w.,])\d{1,3}(?:,\d{3})+(?![\d,])", lambda m: m.group(0).replace(",", ""),
+               s)   # "10,000 s"
+    s = re.sub(r"(?<![\w.,])(\d+),(\d{1,2})(?=\s*(?:mm|cm|m|km|h|s|min|percent|orbit|day|step"
+               r"|rev)\b)", r"\1.\2", s)   # "3,5 cm/s"
+    s = re.sub(r"(?<![\w.])(\d+(?:\.\d+)?)e([+-]?\d{1,2})\b",
+               lambda m: _digits(float(m.group(0))), s)   # "1e-2 m/s"
     s = _NUMBER_RUN.sub(rep, s)
     s = re.sub(r"\ba dozen\b", "12", s)
     return s
+
+
+def _digits(v: float) -> str:
+    """A number in plain digits, no exponent: 1e-05 -> "0.00001"."""
+    return f"{v:.12f}".rstrip("0").rstrip(".") or "0"
 
 
 # --- normalisation --------------------------------------------------------------------
@@ -144,6 +155,7 @@ def normalise(text: str) -> str:
         s = re.sub(pat, rep, s)
     for name, b in NAMES:
         s = name.sub(b, s)
+    s = re.sub(r"\bstation[\s_-]?keep\b", "station_keeping", s)
     for pat, rep in _UNIT_REWRITES:
         s = re.sub(pat, rep, s)
     s = _numbers(s)
@@ -313,6 +325,22 @@ anyway guess think say said let know reasonable reasonably can sequence everythi
 something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
 considered regard regarded treat treated values value difference differences else
+hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
+control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
+meeting briefing agreed decided noted note remember remind reminder usual standard normal
+again still already yet even actually honestly frankly obviously clearly certainly definitely
+probably perhaps maybe somehow somewhat quite rather pretty fairly bit little lot lots much
+many few several enough ever never-mind alright right yes yeah okay please kindly appreciate
+appreciated thank thanks grateful course of be being become becomes stays remain remains
+within it's he she his her him who whom whose where when why whether because since until
+into onto upon across along toward towards via per among between during throughout inside
+outside above below under beyond near nearby far off out do does did doing done make makes
+made making get gets got give gives given giving go goes went gone take takes took taken
+taking keep keeps kept let lets put puts set sets see seen show shown find found think
+thought like likes liked look need needs want wants wanted try tries tried trying hope hoping
+wish wishing expect expecting plan planned planning schedule scheduled design designed
+compute computed calculate calculated generate generated produce produced find choose chosen
+pick picked select selected suggest suggested propose proposed recommend recommended
 """.split())
 MODIFIERS = FILLER | frozenset("""
 ample generous wide comfortable healthy extra plenty visual continuous clear close

@@ -200,9 +200,12 @@ def _ties(t: _Text, out: _Builder) -> None:
                                  metric, span))
         clause = t.s[a:b]
         cue = _TIE_CUES.search(clause)
-        if not said or (cue is None and not re.search(r"\bwithin\b", clause)):
+        if not said:
             raise Abstain(f"could not place {m.group(0)!r}: a tie band (\"fuel within 5 % "
                           "counts as equal\") of which metric?")
+        if cue is None and not re.search(r"\bwithin\b", clause):
+            raise Abstain(f"could not place {m.group(0)!r}: a percentage is a tie band "
+                          "(\"fuel within 5 % counts as equal\")")
         _, metric, span = min(said)
         band = _num(m.group(1)) / 100.0
         if not 0.0 <= band <= 1.0:
@@ -416,7 +419,7 @@ def _phases(t: _Text, out: _Builder) -> None:
             t.take(*m.span())
 
 
-_MISSIONS = ((r"circumnavigat\w*|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
+_MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief)|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
               r"|(?:fly|go|loop|travel|move) a?round(?: (?:the )?(?:target|chief|it))?"
               r"|orbit a?round|(?:a )?(?:full )?(?:lap|loop|circuit|ring) (?:a?round|of)"
               r"(?: (?:the )?(?:target|chief|it))?|encircl\w*",
