@@ -26,15 +26,20 @@ def test_gold_set_size_and_split():
     dev = load_gold(GOLD / "dev.jsonl", PERIOD_S)
     held = load_gold(GOLD / "heldout.jsonl", PERIOD_S)
     held2 = load_gold(GOLD / "heldout2.jsonl", PERIOD_S)
+    dev2 = load_gold(GOLD / "dev2.jsonl", PERIOD_S)
     assert len(dev) + len(held) >= 300 and len(held2) == 160
     assert sum(i.intent is None for i in dev + held) >= 30
     assert sum(i.intent is None for i in held2) == 45
-    texts = [{i.text for i in part} for part in (dev, held, held2)]
-    assert not texts[0] & texts[1] and not texts[0] & texts[2] and not texts[1] & texts[2]
+    assert len(dev2) >= 120 and sum(i.intent is None for i in dev2) >= 25
+    texts = [{i.text for i in part} for part in (dev, held, held2, dev2)]
+    for k, a in enumerate(texts):
+        for b in texts[k + 1:]:
+            assert not a & b
 
 
-def test_development_set_is_parsed():
-    s = score(load_gold(GOLD / "dev.jsonl", PERIOD_S), _parse)
+@pytest.mark.parametrize("part", ["dev", "dev2"])
+def test_development_set_is_parsed(part):
+    s = score(load_gold(GOLD / f"{part}.jsonl", PERIOD_S), _parse)
     assert s.exact >= 0.95, s.failures
     assert s.slot_f1 >= 0.97 and s.abstain_recall >= 0.95 and s.abstain_precision >= 0.95
     assert s.median_ms < 50.0

@@ -204,7 +204,7 @@ LOWER = (r"at least|at the least|no less than|not less than|no fewer than|not fe
 UPPER_AFTER = r"or less|or fewer|or under|or below|or shorter|at most|at the most|max(?:imum)?|tops"
 LOWER_AFTER = r"or more|or above|or longer|or greater|at least|min(?:imum)?|plus"
 NEGATED_COMPARATOR = re.compile(r"\b(?:do_not|never|not|must not|should not|can not|will not"
-                                r"|may not|need not|nothing)\b(?:\s+\w+){0,2}\s*$")
+                                r"|may not|need not|nothing)\b(?:\s+\w+){0,4}\s*$")
 """A negation just before a comparator turns it round: "do not spend more than",
 "never drop below"."""
 

@@ -170,9 +170,12 @@ def _refusals(t: _Text) -> None:
         raise Abstain(f"out of scope: {m.group(0)!r} (intentguide plans passively safe motion "
                       "around the target, outside its keep-out zone)")
     for m in KEEPOUT.finditer(t.s):
-        if re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out|never)\b"
-                     r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()]):
-            t.take(*m.span())   # "without entering the keep-out zone": always so
+        neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out)\b"
+                        r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()])
+        if neg:   # "without entering the keep-out zone": always so
+            end = re.match(r"(?:\s+(?:zone|sphere|region|boundary|volume|ellipsoid|area))?",
+                           t.s[m.end():])
+            t.take(neg.start(), m.end() + (end.end() if end else 0))
             continue
         raise Abstain(f"refused: {m.group(0).strip()!r} asks to enter the keep-out zone "
                       "(every plan stays outside it)")
@@ -419,7 +422,8 @@ def _phases(t: _Text, out: _Builder) -> None:
             t.take(*m.span())
 
 
-_MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief)|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
+_MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief)"
+              r"|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
               r"|(?:fly|go|loop|travel|move) a?round(?: (?:the )?(?:target|chief|it))?"
               r"|orbit a?round|(?:a )?(?:full )?(?:lap|loop|circuit|ring) (?:a?round|of)"
               r"(?: (?:the )?(?:target|chief|it))?|encircl\w*",
@@ -712,8 +716,8 @@ def _known_modifier(s: str, pos: int, word: str) -> None:
     if word not in NOUN_METRICS:
         return
     prev = re.search(r"([a-z][a-z_']*)\s$", s[max(0, pos - 40):pos])
-    if prev is None or prev.group(1) in MODIFIERS:
-        return
+    if prev is None or prev.group(1) in MODIFIERS or prev.group(1) in NEGATORS:
+        return   # a negation left unplaced abstains later, naming it
     start = pos - len(prev.group(0))
     if any(m.start() <= start < m.end() for p in (NEGATION, POSITIVE, *_PLAIN_ORDINALS)
            for m in p.finditer(s)):
