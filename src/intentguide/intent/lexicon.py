@@ -141,6 +141,11 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bnothing else (?:really )?(?:matters|counts|is important)\b|\bthat(?:'s| is) all\b",
      "anyway"),
     (r"\bsafe(?:ty)? distance\b", "distance"),
+    (r"\b(?:the rest|everything else|all else|the others?|the other (?:metrics|things)"
+     r"|anything else)\b[^,;.]*?\b(?:do_not (?:\w+ )?matter|(?:is|are) (?:\w+ )?irrelevant"
+     r"|can wait|(?:is|are) secondary|matters? less|(?:is|are) (?:not|less) important"
+     r"|in any order|however)\b", "anyway"),
+    (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"),
 )
 
 
@@ -227,7 +232,8 @@ CUES: dict[str, str] = {   # limit cue -> limit kind
 }
 METRIC_WORDS: dict[str, str] = {
     r"(?:time|duration) (?:spent )?(?:observ\w*|inspect\w*|look\w*|watch\w*|view\w*|in view"
-    r"|in sight)|observation time": "observation",
+    r"|in sight)|(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*|look\w*) (?:time|duration"
+    r"|window|period)": "observation",
     r"fuel|propellant|deltav|gas|cheap\w*|economical\w*|efficient\w*|frugal\w*|thrift\w*"
     r"|stingy": "fuel",
     r"time of flight|time|times|fast\w*|quick\w*|soon\w*|duration\w*|short\w*|speed\w*"
@@ -277,7 +283,7 @@ NEGATION = re.compile(
     r"\b|\bunimportant\b|\bforget(?: about)?\b|\bdisregard\w*\b|\bnever mind\b"
     r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
-    r"|\bcan be ignored\b|\bno concern\b")
+    r"|\bcan be ignored\b|\bno concern\b|\bbe damned\b|\bwho cares\b")
 REVERSAL = re.compile(
     r"\b(?:less important than|matters? less than|after|comes? after|below|secondary to"
     r"|second to|subordinate to|less than|behind|outranked by|trumped by)\b(?! that\b| this\b"
