@@ -297,6 +297,9 @@ POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squande
 NEGATORS = frozenset({"not", "no", "never", "do_not", "without", "neither", "nor", "except",
                       "unless", "instead", "nothing", "none"})
 """Negations left unplaced make the parser abstain: it will not guess what they deny."""
+SIDE_WORDS = frozenset({"+vbar", "-vbar", "ahead", "behind", "trailing", "leading", "front",
+                        "aft", "vbar"})
+"""Side words left unplaced make the parser abstain: where the plan ends is not a filler."""
 OBJECTIVE = re.compile(r"\b(?:minimise|maximise|best|least|lowest|highest|most|fewest|max"
                        r"|min|first|second|third|last|prioritise|optimi\w*|reduce|increase"
                        r"|improve|better|more|less|top|priority|important)\b")

@@ -55,6 +55,7 @@ from .lexicon import (
     POSITIVE,
     QUANTITY,
     REVERSAL,
+    SIDE_WORDS,
     TIE_WORDS,
     UNIT_RE,
     UNITS,
@@ -239,7 +240,8 @@ _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:is|are)\s+(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
-        r"|wind(?:s|ing)? up|final(?: position| waypoint| point| state| location)?|last waypoint"
+        r"|wind(?:s|ing)? up|(?:final|last)(?: position| waypoint| point| state| location)"
+        r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
         r"|path|run)\s+)?(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
@@ -272,26 +274,43 @@ def _domains(t: _Text, out: _Builder) -> None:
             out.forbidden_domains += [d for d in letters(m) if d not in out.forbidden_domains]
             t.take(*m.span())
     for m in re.finditer(r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:off|clear of|away from"
-                         r"|out of)|keepout of|away from|off)\s+(?:the\s+)?(?<![+-])vbar"
+                         r"|out of)|keepout of|away from|off|(?:do_not|never|not) (?:go|fly|move"
+                         r"|drift|wander) (?:near|to|onto|on|along))\s+(?:the\s+)?(?<![+-])vbar"
                          r"(?: axis)?\b", t.s):
         out.forbidden_domains += [d for d in ("c", "e") if d not in out.forbidden_domains]
         t.take(*m.span())
-    for m in _END_DOMAIN.finditer(t.s):
-        d = m.group(1) or m.group(2) or m.group(3)
-        if d not in "abcde":
-            raise Abstain(f"unknown domain {d!r} (domains are a to e)")
-        _terminal(out, "domain", d, m.group(0))
-        t.take(*m.span())
-    loose = re.search(r"\b" + _DOMAIN + r"\s+([a-z])\b", t.s)
-    if loose:
-        if loose.group(1) not in "abcde":
-            raise Abstain(f"unknown domain {loose.group(1)!r} (domains are a to e)")
-        raise Abstain(f"could not place {loose.group(0)!r} (avoid it, or end in it?)")
-    for m in _END_SIDE.finditer(t.s):
+    for m in _END_SIDE.finditer(t.s):   # "end ahead of the chief (in domain b)"
         for g in (m.group(1), m.group(2)):
             if g is not None:
                 _terminal(out, "side", _side(g), m.group(0))
-        t.take(*m.span())
+        end = m.end()
+        dom = _IN_DOMAIN.match(t.s[end:])
+        if dom is not None:
+            _terminal(out, "domain", _domain(dom.group(1)), m.group(0) + dom.group(0))
+            end += dom.end()
+        t.take(m.start(), end)
+    for m in _END_DOMAIN.finditer(t.s):   # "end in domain b (ahead of the chief)"
+        _terminal(out, "domain", _domain(m.group(1) or m.group(2) or m.group(3)), m.group(0))
+        end = m.end()
+        side = _THEN_SIDE.match(t.s[end:])
+        if side is not None:
+            _terminal(out, "side", _side(side.group(1)), m.group(0) + side.group(0))
+            end += side.end()
+        t.take(m.start(), end)
+    loose = re.search(r"\b" + _DOMAIN + r"\s+([a-z])\b", t.s)
+    if loose:
+        _domain(loose.group(1))
+        raise Abstain(f"could not place {loose.group(0)!r} (avoid it, or end in it?)")
+
+
+_IN_DOMAIN = re.compile(r"\s+(?:in|at|inside)\s+(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\b")
+_THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES)
+
+
+def _domain(letter: str) -> str:
+    if letter not in "abcde":
+        raise Abstain(f"unknown domain {letter!r} (domains are a to e)")
+    return letter
 
 
 def _side(word: str) -> str:
@@ -768,6 +787,8 @@ def _leftover(t: _Text, s0: str) -> None:
             continue   # a joining word between clauses
         if w[0].isdigit():
             raise Abstain(f"could not place {w!r}: which limit is it?")
+        if w in SIDE_WORDS:
+            raise Abstain(f"could not place {w!r}: where should the plan end?")
         if w in NEGATORS:
             nxt = re.match(r"\s*([a-z_']+)", t.s[m.end():b])
             said = w + (" " + nxt.group(1) if nxt else "")
