@@ -1,8 +1,9 @@
 """The intent parser on its gold set (docs/RESULTS.md, "Intent parser"): exact-file
 match, slot precision / recall / F1, abstention precision / recall and the parse time per
-text, on each part of the gold set (`intent.score.GOLD_PARTS`: heldout2, the clean held-out
-part by another author; heldout, the first held-out part; dev, the development part), with
-the default scenario's chief period and dt (the units of orbits and of observation times).
+text, on each part of the gold set (`intent.score.GOLD_PARTS`: heldout2, by another author,
+read and tuned on since; heldout, the first held-out part; dev and dev2, the development
+parts), with the default scenario's chief period and dt (the units of orbits and of
+observation times).
 
     python -m benchmarks.bench_intent_parse --record
     python -m benchmarks.bench_intent_parse --part dev --failures

@@ -1,30 +1,43 @@
 """Words -> intent: an offline, deterministic parser of what an operator says
 (docs/CONCEPTS.md, "Intent in words").
 
-It reads a small grammar over the project's vocabulary with regular expressions, in
-passes that each consume the words they place:
-1. refusals: requests out of scope (docking, capture, ...) and requests to enter the
-   keep-out zone (a negative margin, "get within 5 m", "fly through the keep-out zone");
-2. tie bands ("fuel within 5 % counts as equal");
-3. domains (forbidden, terminal), the V-bar axis, the terminal side (+V-bar, ahead, ...);
+The text is first put in one spelling (`lexicon.normalise`: case, symbols such as <= and
+delta, numbers written as words, decimal commas and exponents, units, behaviour names as
+tokens), cut into clauses (punctuation, joining words, "over" / "than" / "before" where no
+number follows), then read by a small grammar over the project's vocabulary
+(`intent.lexicon`) in passes that each consume the words they place:
+1. refusals: requests out of scope (docking, capture, deorbit, attitude, ...) and requests
+   to enter the keep-out zone (a negative margin, "get within 5 m", "fly through the
+   keep-out zone", "ignore the keep-out zone"; "without entering it" is no request);
+2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause
+   ("fuel within 5 % counts as equal", "a tie band of 4 % on delta-v");
+3. domains (forbidden: "avoid", "no waypoint in", "... is off limits"; terminal: "end in",
+   "the final waypoint should be in"), the V-bar axis, the terminal side (+V-bar, ahead,
+   trailing, ...), a side and a domain said together;
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
-   (required: include, with, use, "... are required"; forbidden: no, without, avoid,
-   never, neither ... nor, "... is not allowed"); one cue covers a list of names ("avoid
-   X and Y", "no X, Y or Z"); a required choice ("X or Y is required") abstains;
-5. the largest number of phases; the mission;
-6. quantities (a number and its unit: m, km, mm/s, cm/s, m/s, s, min, h, days, orbits,
-   steps; the unit may come before the number: "observation steps at least 4", "duration
-   in hours: under 12"), each bound to the limit its nearest cue word names (fuel, margin,
-   range, observation, deadline ...; a label before a colon counts: "margin: 11 m") or,
-   without one, to its unit's kind; the other cue words of that limit next to it are its
-   own ("a margin of at least 15 m beyond the keep-out zone");
+   (required: include, use, contain, "... is mandatory"; forbidden: no, without, avoid,
+   leave out, "avoid using", "... is off the table"); one cue covers a list of names
+   ("avoid X and Y", "no X, Y or Z"); a required choice ("X or Y is required") abstains;
+5. the largest number of phases; the mission (circumnavigate, fly around, lap, flyby, fly
+   past, duck or pass under the chief);
+6. quantities (a number and its unit: m, km, mm/s, cm/s, m/s, s, min, h, days, weeks,
+   orbits, orbital periods, steps; the unit may come before the number: "observation steps
+   at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
+   buffer, range, separation, observation, deadline ...; a label before a colon counts:
+   "margin: 11 m") or, without one, to its unit's kind, with its comparator said before or
+   after it and turned round by a negation ("do not spend more than", "never drop below");
+   the other cue words of that limit next to it are its own;
 7. the priority: metric words (synonyms: propellant, delta-v, clearance, quick, inspect,
-   look at, ...) with ordinals (first, second, last, then, above all) and negation
-   ("fuel does not matter": last).
-Whatever is left must be filler words. It abstains (`Abstain`, one line) instead of
-guessing: a word it cannot place, an out-of-scope request, a contradiction, a bare time,
-a unit of the wrong kind. A bare delta-v or distance takes the file's unit (m/s, m) and
-`understood` says so.
+   look at, ...) with ordinals (first, second, last, top priority, what we care about
+   most), negations ("fuel does not matter", "no rush", "forget about fuel", "fuel is no
+   object": last) and reversals ("time is less important than fuel": fuel first).
+Whatever is left must be a filler word, or stand in a clause where something was placed
+(or in a label before a colon); a number, a negation or a side word left over abstains.
+It abstains (`Abstain`, one line) instead of guessing: nothing placed at all, a clause of
+unknown words, an unknown metric (also a metric noun with an unknown modifier:
+"communication time", "thermal margin"), an out-of-scope request, a contradiction, a bare
+time, a unit of the wrong kind. A bare delta-v or distance takes the file's unit (m/s, m)
+and `understood` says so.
 """
 
 from __future__ import annotations
@@ -776,6 +789,9 @@ def _leftover(t: _Text, s0: str) -> None:
     when it is a filler word, or in a clause where something was placed, or in a label
     before a colon; else the parser cannot tell what it asks for."""
     if not _placed(s0, t.s, 0, len(s0)):
+        if OBJECTIVE.search(s0):
+            raise Abstain(f"unknown metric in {s0.strip()[:40]!r} (the metrics are fuel, "
+                          "time, observation and safety_margin)")
         raise Abstain(f"could not place {s0.strip()[:40]!r}: no metric, limit, mission, end, "
                       "behaviour or domain")
     for m in re.finditer(r"[a-z_+\-/']+|\d+(?:\.\d+)?", t.s):

@@ -10,9 +10,13 @@ each limit, each tie band, the mission, the terminal domain and side, each requi
 forbidden behaviour, each forbidden domain, max_phases.
 
 The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout2`, written
-by another author who never saw the parser, after its tuning ended; `heldout`, written before
-the parser and never tuned on, but its misses were read and fixed in general, so it is no
-longer a clean held-out measure; `dev`, the development part the parser is tuned on."""
+by another author who never saw the parser, scored once clean and then read: its misses
+were grouped into phrasing classes and each class fixed in general, so it is a development
+part now; `heldout`, written before the parser and never tuned on, but its misses were read
+and fixed in general, so it is no longer a clean held-out measure either; `dev`, the first
+development part the parser is tuned on; `dev2`, a second development part written to vary
+paraphrase, word order, spelling, jargon, long and terse sentences, numbers as words and
+units. A clean held-out part is one no one tuning the parser has read."""
 
 from __future__ import annotations
 
@@ -29,7 +33,8 @@ from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
 GOLD_PARTS: tuple[str, ...] = ("heldout2", "heldout", "dev", "dev2")
-"""The parts of the gold set, the clean held-out one first (module docstring)."""
+"""The parts of the gold set, the last one written by another author first (module
+docstring)."""
 
 
 @dataclass(frozen=True)
