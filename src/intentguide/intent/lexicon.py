@@ -234,14 +234,16 @@ METRIC_WORDS: dict[str, str] = {
     r"(?:time|duration) (?:spent )?(?:observ\w*|inspect\w*|look\w*|watch\w*|view\w*|in view"
     r"|in sight)|(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*|look\w*) (?:time|duration"
     r"|window|period)": "observation",
-    r"fuel|propellant|deltav|gas|cheap\w*|economical\w*|efficient\w*|frugal\w*|thrift\w*"
+    r"fuel|propellant|deltav|gas|cheap\w*|econom\w*|efficien\w*|frugal\w*|thrift\w*"
     r"|stingy": "fuel",
     r"time of flight|time|times|fast\w*|quick\w*|soon\w*|duration\w*|short\w*|speed\w*"
-    r"|rapid\w*|swift\w*|hurry|rush|prompt\w*|early|earliest|how long it takes": "time",
-    r"safety|safe\w*|margins?|clearance|buffer|risk\w*|(?:far|clear|away) (?:from|of) the"
-    r" keepout(?: zone| sphere| region)?": "safety_margin",
+    r"|rapid\w*|swift\w*|hurry|rush|prompt\w*|early|earliest|how long it takes|snappy"
+    r"|pronto|expedit\w*|without delay": "time",
+    r"safety|safe\w*|margins?|clearance|buffer|risk\w*|stand-?off|(?:far|clear|away) (?:from"
+    r"|of) the keepout(?: zone| sphere| region)?|(?:as )?far (?:away )?(?:as possible )?from"
+    r" (?:the )?(?:target|chief)|as far away as possible": "safety_margin",
     r"observation|observ\w*|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
-    r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*": "observation",
+    r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on": "observation",
 }
 TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchangeable"
              r"|good enough|as good|no different|tie band|tolerance|band")
@@ -333,7 +335,7 @@ aiming want wanted so basically here if all would also nice although though howe
 anyway guess think say said let know reasonable reasonably can sequence everything
 something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
-considered regard regarded treat treated values value difference differences else
+considered regard regarded treat treated values value difference differences else rest others remaining sparing sparingly easy
 hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
 control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
 meeting briefing agreed decided noted note remember remind reminder usual standard normal
