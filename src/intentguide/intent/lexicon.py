@@ -335,7 +335,8 @@ aiming want wanted so basically here if all would also nice although though howe
 anyway guess think say said let know reasonable reasonably can sequence everything
 something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
-considered regard regarded treat treated values value difference differences else rest others remaining sparing sparingly easy
+considered regard regarded treat treated values value difference differences else rest
+others remaining sparing sparingly easy
 hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
 control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
 meeting briefing agreed decided noted note remember remind reminder usual standard normal
