@@ -252,7 +252,7 @@ TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchan
 OUT_OF_SCOPE = re.compile(
     r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
     r"|camera|photo\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*|tether\w*|tow|towing"
-    r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|impact\w*"
+    r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
     r" orbit)\b")
 KEEPOUT = re.compile(
@@ -261,7 +261,8 @@ KEEPOUT = re.compile(
     r"\s+(?:the\s+)?keepout\b"
     r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
     r"|can be ignored|optional|not important)\b"
-    r"|\b(?:touch\w*|contact|bump\w*|graz\w*|land(?:ing)? on)\b"
+    r"|\b(?:touch\w*|contact|bump\w*|graz\w*|land(?:ing)? on|impact(?:ing)? (?:the |with )?"
+    r"(?:target|chief))\b"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?")
 
@@ -285,7 +286,9 @@ NEGATION = re.compile(
     r"\b|\bunimportant\b|\bforget(?: about)?\b|\bdisregard\w*\b|\bnever mind\b"
     r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
-    r"|\bcan be ignored\b|\bno concern\b|\bbe damned\b|\bwho cares\b")
+    r"|\bcan be ignored\b|\bno concern\b|\bbe damned\b|\bwho cares\b"
+    r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
+    r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b")
 REVERSAL = re.compile(
     r"\b(?:less important than|matters? less than|after|comes? after|below|secondary to"
     r"|second to|subordinate to|less than|behind|outranked by|trumped by)\b(?! that\b| this\b"

@@ -178,7 +178,16 @@ def _fmt(v: float) -> str:
 
 
 # --- passes ---------------------------------------------------------------------------
+_STAY_OUT = re.compile(
+    r"\b(?:avoid\w*|(?:stay|keep|remain)\w* (?:out of|outside(?: of)?)|keepout of|respect\w*"
+    r"|honou?r\w*|obey\w*)\s+(?:the\s+)?keepout(?:\s+(?:zone|sphere|region|boundary|volume"
+    r"|ellipsoid|area|constraint))?")
+"""What every plan does anyway ("respect the keep-out zone"): taken, nothing to place."""
+
+
 def _refusals(t: _Text) -> None:
+    for m in _STAY_OUT.finditer(t.s):
+        t.take(*m.span())
     m = OUT_OF_SCOPE.search(t.s)
     if m:
         raise Abstain(f"out of scope: {m.group(0)!r} (intentguide plans passively safe motion "
