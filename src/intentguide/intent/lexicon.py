@@ -91,7 +91,7 @@ _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
     (r"\bmillimet(?:re|er)s?\b", "mm"), (r"\bmet(?:re|er)s?\b|\bmtrs?\b", "m"),
     (r"(?<![\w/])(km|mm|cm|m) ?(?:/|per|an?|each) ?(?:s|sec|second)\b", r"\1/s"),
-    (r"(\d)\s*(?:%|percent\b|per ?cent\b|pct\b)", r"\1 percent"),
+    (r"\s*%", " percent"), (r"(\d)\s*(?:percent\b|per ?cent\b|pct\b)", r"\1 percent"),
     (r"\b(?:per ?cent|pct)\b", "percent"),
     (r"(\d)-(?=[a-z])", r"\1 "),   # "a 12-hour deadline"
     (r"\btime[\s-]?steps?\b", "steps"), (r"\borbit(?:al)? periods?\b", "orbit"),
@@ -109,7 +109,7 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\ba single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
 )
 _REWRITES: tuple[tuple[str, str], ...] = (
-    (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"),
+    (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"), (r"(\d)-(?=[a-z])", r"\1 "),
     (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1)\b", "first"),
     (r"\b(?:2nd|#2|number 2|priority 2)\b", "second"), (r"\b3rd\b", "third"),
     (r"\b4th\b", "fourth"),
