@@ -79,7 +79,8 @@ _SPACING: tuple[tuple[str, str], ...] = (
     (r"[\u201c\u201d\"]", " "), (r"\u2264|<=|=<", " at most "),
     (r"\u2265|>=|=>", " at least "), (r"<\s*(?=[-\d.])", " under "),
     (r">\s*(?=[-\d.])", " more than "), (r">", " over "), (r"&", " and "),
-    (r"[\u0394\u03b4]\s?v\b", "delta-v"), (r"\u00b5", "u"), (r"[!?]", " ; "),
+    (r"[~\u2248]\s*", " about "), (r"[\u0394\u03b4]\s?v\b", "delta-v"), (r"\u00b5", "u"),
+    (r"[!?]", " ; "),
     (r"\s+", " "))
 _NAME_WORDS = {"plus": r"(?:plus|\+|positive)", "minus": r"(?:minus|-|negative)",
                "vbar": r"v[\s_-]?bar", "rn": r"r[\s_/-]?n"}
@@ -91,6 +92,7 @@ _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
     (r"\bmillimet(?:re|er)s?\b", "mm"), (r"\bmet(?:re|er)s?\b|\bmtrs?\b", "m"),
     (r"(?<![\w/])(km|mm|cm|m) ?(?:/|per|an?|each) ?(?:s|sec|second)\b", r"\1/s"),
+    (r"(?<=\d) ?mps\b", " m/s"), (r"\bfortnight\b", "14 days"),
     (r"\s*%", " percent"), (r"(\d)\s*(?:percent\b|per ?cent\b|pct\b)", r"\1 percent"),
     (r"\b(?:per ?cent|pct)\b", "percent"),
     (r"(\d)-(?=[a-z])", r"\1 "),   # "a 12-hour deadline"
@@ -195,17 +197,17 @@ UNITS: dict[str, tuple[str, float]] = {   # unit -> (kind, factor to the file's 
 UNIT_RE = "|".join(sorted((re.escape(u) for u in UNITS), key=len, reverse=True))
 QUANTITY = re.compile(NUM + r"(?:\s*(" + UNIT_RE + r")(?![\w/]))?(?!\w|\.\d)")
 _SOFT = r"(?:\s+(?:about|around|approximately|roughly|some|just|only|even))?"
-UPPER = (r"at most|at the most|no more than|not more than|up to|under|below|less than|within"
+UPPER = (r"(?:at most|at the most|no more than|not more than|up to|under|below|less than|within"
          r"|inside(?: of)?|max(?:imum)?(?: of)?|a max(?:imum)? of|no longer than|not longer than"
          r"|in under|in less than|before|by|fewer than|no later than|smaller than|lower than"
          r"|shorter than|not exceeding|not to exceed|no higher than|no greater than"
          r"|not above|not over|capped at|a cap of|cap of|a ceiling of|limited to|limit(?:ed)? to"
-         r"|no bigger than|no larger than|tops") + _SOFT
-LOWER = (r"at least|at the least|no less than|not less than|no fewer than|not fewer than"
+         r"|no bigger than|no larger than|tops)") + _SOFT
+LOWER = (r"(?:at least|at the least|no less than|not less than|no fewer than|not fewer than"
          r"|above|more than|over|min(?:imum)?(?: of)?|a min(?:imum)? of|beyond|outside(?: of)?"
          r"|(?:no|not|never) closer than|greater than|larger than|bigger than|longer than"
          r"|farther than|further than|in excess of|no smaller than|not below|not under"
-         r"|exceed\w*") + _SOFT
+         r"|exceed\w*)") + _SOFT
 UPPER_AFTER = r"or less|or fewer|or under|or below|or shorter|at most|at the most|max(?:imum)?|tops"
 LOWER_AFTER = r"or more|or above|or longer|or greater|at least|min(?:imum)?|plus"
 NEGATED_COMPARATOR = re.compile(r"\b(?:do_not|never|not|must not|should not|can not|will not"
@@ -243,7 +245,8 @@ METRIC_WORDS: dict[str, str] = {
     r"|of) the keepout(?: zone| sphere| region)?|(?:as )?far (?:away )?(?:as possible )?from"
     r" (?:the )?(?:target|chief)|as far away as possible": "safety_margin",
     r"observation|observ\w*|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
-    r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on": "observation",
+    r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
+    r"|line of sight": "observation",
 }
 TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchangeable"
              r"|good enough|as good|no different|tie band|tolerance|band")
@@ -365,6 +368,7 @@ sufficient maximum maximal minimal minimum lowest highest largest smallest good 
 efficient optimal fuel propellant safe safety sufficiently reduce reducing cut lower limit
 decrease increase improve boost raise widen shorten optimise optimize protect guarantee
 respect spend spending use using burn burning waste wasting time before beats beat trumps
+trip journey transit completion execution onboard collision sensor overall
 trump outranks outrank versus vs against rather below behind without plus instead
 """.split())
 NOUN_METRICS = frozenset("""time times margin margins clearance buffer fuel propellant gas
