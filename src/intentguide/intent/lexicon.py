@@ -65,7 +65,27 @@ def _numbers(s: str) -> str:
                lambda m: _digits(float(m.group(0))), s)   # "1e-2 m/s"
     s = _NUMBER_RUN.sub(rep, s)
     s = re.sub(r"\ba dozen\b", "12", s)
-    return s
+    s = re.sub(r"(?<![\w./])(\d+)/(\d+)(?= ?(?:an? )?(?:orbit|day|hour|h\b|min|rev|week))",
+               lambda m: _digits(int(m.group(1)) / int(m.group(2)))
+               if int(m.group(2)) else m.group(0), s)   # "1/2 orbit"
+    return _COMPOUND.sub(_compound, s)
+
+
+_TIME_UNIT = {"day": 86400.0, "days": 86400.0, "h": 3600.0, "hr": 3600.0, "hrs": 3600.0,
+              "hour": 3600.0, "hours": 3600.0, "min": 60.0, "mins": 60.0, "minute": 60.0,
+              "minutes": 60.0, "s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0,
+              "seconds": 1.0}
+_T = r"(\d+(?:\.\d+)?) ?(" + "|".join(sorted(_TIME_UNIT, key=len, reverse=True)) + r")\b"
+_COMPOUND = re.compile(_T + r" (?:and )?" + _T + r"(?! of)")
+
+
+def _compound(m: re.Match[str]) -> str:
+    """A duration said in two units, in the smaller one: "10 h 30 min" -> "630 min"."""
+    big, small = _TIME_UNIT[m.group(2)], _TIME_UNIT[m.group(4)]
+    if small >= big:
+        return m.group(0)
+    return f"{_digits((float(m.group(1)) * big + float(m.group(3)) * small) / small)} " \
+           f"{m.group(4)}"
 
 
 def _digits(v: float) -> str:
@@ -96,7 +116,9 @@ _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\s*%", " percent"), (r"(\d)\s*(?:percent\b|per ?cent\b|pct\b)", r"\1 percent"),
     (r"\b(?:per ?cent|pct)\b", "percent"),
     (r"(\d)-(?=[a-z])", r"\1 "),   # "a 12-hour deadline"
-    (r"\btime[\s-]?steps?\b", "steps"), (r"\borbit(?:al)? periods?\b", "orbit"),
+    (r"\btime[\s-]?steps?\b", "steps"),
+    (r"\borbit(?:al)? (?:periods?|revolutions?|revs?|laps?)\b", "orbit"),
+    (r"(?<![\w/])(km|mm|cm|m) ?s ?\^? ?-1\b", r"\1/s"),
     (r"\b(\d+(?:\.\d+)?|an?|one|two|three|four|five|six|seven|eight|nine|ten) periods?\b",
      r"\1 orbit"),
 )

@@ -188,10 +188,10 @@ _STAY_OUT = re.compile(
 def _refusals(t: _Text) -> None:
     for m in _STAY_OUT.finditer(t.s):
         t.take(*m.span())
-    m = OUT_OF_SCOPE.search(t.s)
-    if m:
-        raise Abstain(f"out of scope: {m.group(0)!r} (intentguide plans passively safe motion "
-                      "around the target, outside its keep-out zone)")
+    oos = OUT_OF_SCOPE.search(t.s)
+    if oos:
+        raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
+                      "motion around the target, outside its keep-out zone)")
     for m in KEEPOUT.finditer(t.s):
         neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out)\b"
                         r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()])
