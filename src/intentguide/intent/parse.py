@@ -204,9 +204,10 @@ def _refusals(t: _Text) -> None:
                       "(every plan stays outside it)")
     for m in re.finditer(r"\bno keepout (?:violations?|entr(?:y|ies)|incursions?)\b", t.s):
         t.take(*m.span())
-    m = re.search(r"\b(?:margin|clearance|buffer)\b[^,;]*?(-\d+(?:\.\d+)?)", t.s)
-    if m:
-        raise Abstain(f"refused: a margin of {m.group(1)} m would enter the keep-out zone")
+    neg_margin = re.search(r"\b(?:margin|clearance|buffer)\b[^,;]*?(-\d+(?:\.\d+)?)", t.s)
+    if neg_margin:
+        raise Abstain(f"refused: a margin of {neg_margin.group(1)} m would enter the keep-out "
+                      "zone")
 
 
 _TIE_CUES = re.compile(r"\b(?:" + TIE_WORDS + r")\b")
