@@ -63,6 +63,13 @@ def test_priority_phrases(text, order):
     ("observe it for an hour and a half at least", "min_observation_steps", 6),
     ("at least 10 steps with the target in view", "min_observation_steps", 10),
     ("inspection time at least 30 min", "min_observation_steps", 2),
+    ("finish within 10 h 30 min", "max_tf_s", 37800.0),
+    ("at most 3 days and 4 hours", "max_tf_s", 273600.0),
+    ("no more than 1/2 orbit", "max_tf_s", 0.5 * PERIOD_S),
+    ("within 2 orbital revolutions", "max_tf_s", 2 * PERIOD_S),
+    ("at most 3 cm s^-1", "max_dv_mps", 0.03),
+    ("no more than ~3 cm/s", "max_dv_mps", 0.03),
+    ("at least roughly 10 m of margin", "min_margin_m", 10.0),
 ])
 def test_number_and_unit_forms(text, key, value):
     assert _parse(text).limits.given() == {key: pytest.approx(value, rel=1e-12)}
@@ -114,6 +121,8 @@ def test_tie_bands_take_the_metric_nearby(text, band):
     ("do a lap around the chief", {"mission": "circumnavigation"}),
     ("just fly past the target", {"mission": "flyby"}),
     ("limit it to two phases", {"max_phases": 2}),
+    ("arrive ahead of the chief in domain b", {"terminal": {"domain": "b", "side": "+v"}}),
+    ("respect the keep-out zone and end behind", {"terminal": {"domain": None, "side": "-v"}}),
 ])
 def test_ends_domains_behaviours_missions(text, want):
     got = _parse(text).to_json()
@@ -144,6 +153,8 @@ def test_words_it_tolerates(text):
     ("clearance of minus 5 m", "keep-out"),
     ("detumble the chief", "out of scope"),
     ("at most 4 phases", "max_phases"),
+    ("end in domain b behind the chief", "contradiction"),   # b is ahead
+    ("fuel first, behind", "where should the plan end"),   # an unplaced side word
 ])
 def test_still_abstains(text, why):
     with pytest.raises(Abstain, match=why) as err:
