@@ -277,7 +277,9 @@ TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchan
 OUT_OF_SCOPE = re.compile(
     r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
     r"|camera|photo\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*|tether\w*|tow|towing"
-    r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*"
+    r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|mate|mating"
+    r"|servic\w*|retriev\w*|salvag\w*|refurbish\w*|board(?:ing)?|sample return"
+    r"|(?:push|boost|nudg|shov|mov)\w* (?:the )?(?:target|chief)(?! to (?:see|look|view))"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
     r" orbit)\b")
 KEEPOUT = re.compile(
@@ -286,8 +288,10 @@ KEEPOUT = re.compile(
     r"\s+(?:the\s+)?keepout\b"
     r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
     r"|can be ignored|optional|not important)\b"
-    r"|\b(?:touch\w*|contact|bump\w*|graz\w*|land(?:ing)? on|impact(?:ing)? (?:the |with )?"
-    r"(?:target|chief))\b"
+    r"|\b(?:touch\w*|contact|bump\w*|graz\w*|skim\w*|brush\w*|land(?:ing)? on"
+    r"|impact(?:ing)? (?:the |with )?(?:target|chief)|as close as (?:possible|you can|we can"
+    r"|it gets)|closest possible|minimise (?:the )?(?:range|distance|separation)"
+    r"|hug\w* (?:the )?(?:target|chief|keepout))\b"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?")
 
