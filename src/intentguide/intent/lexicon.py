@@ -254,7 +254,8 @@ CUES: dict[str, str] = {   # limit cue -> limit kind
     r"(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*) (?:time|window|period|duration)"
     r"|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
     r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on": "obs",
-    r"time of flight|(?:flight|transfer|travel|total|mission|elapsed) time|time|duration"
+    r"(?:time|duration|time of flight|schedule) (?:budget|limit|allowance)"
+    r"|time of flight|(?:flight|transfer|travel|total|mission|elapsed) time|time|duration"
     r"|deadline|done|finish(?:ed)?|complete(?:d)?|takes?|within|no longer than|in|wrap(?:ped)?"
     r" up|arrive|length": "tf",
 }

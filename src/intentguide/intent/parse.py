@@ -510,8 +510,8 @@ def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | No
                 continue
             if kind == "tf" and m.group(0) == "in" and best is not None:
                 continue  # "in" is the weakest cue
-            if best is None or d < best[0]:
-                best = (d, kind, (s0, s1))
+            if best is None or (d, s0 - s1) < (best[0], best[2][0] - best[2][1]):
+                best = (d, kind, (s0, s1))   # the nearest, then the longest
     return None if best is None else (best[1], best[2])
 
 
@@ -603,7 +603,8 @@ def _quantities(t: _Text, out: _Builder) -> None:
         _take_same_kind(t, kind, lo, hi)
 
 
-_GAP = r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|at)\b)*"
+_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|at|limit|limits|cap"
+        r"|ceiling|floor|requirement|constraint|bound)\b)*")
 
 
 def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
