@@ -86,6 +86,8 @@ def test_number_and_unit_forms(text, key, value):
     ("keep a safe distance of 60 m from the chief", "min_range_m", 60.0),
     ("a minimum separation from the target of 40 m", "min_range_m", 40.0),
     ("keep at least 0.015 km outside the keep-out sphere", "min_margin_m", 15.0),
+    ("delta-v limit: 4 cm/s", "max_dv_mps", 0.04),
+    ("time budget 10 h", "max_tf_s", 36000.0),   # not the fuel budget
 ])
 def test_negated_comparators_and_limit_cues(text, key, value):
     got = _parse(text)
