@@ -134,7 +134,8 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
 )
 _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"), (r"(\d)-(?=[a-z])", r"\1 "),
-    (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1)\b", "first"),
+    (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1|first and foremost)\b",
+     "first"),
     (r"\b(?:2nd|#2|number 2|priority 2)\b", "second"), (r"\b3rd\b", "third"),
     (r"\b4th\b", "fourth"),
     (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\bpositive v[\s-]?bar\b|\+v\b",

@@ -95,7 +95,7 @@ class Parsed:
     understood: list[str] = field(default_factory=list)
 
 
-_NOT_NUMBER = r"(?!\s*(?:about |around |roughly |approximately |some )?-?\d)"
+_NOT_NUMBER = r"(?!\s*(?:about |around |roughly |approximately |some |an? )?-?\d)"
 _SPLIT = re.compile(
     r"[;,:]|(?<!\d)\.|\.(?!\d)|\b(?:then|and|but|with|after that|also|while|whilst|although"
     r"|though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
@@ -515,8 +515,8 @@ def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | No
     return None if best is None else (best[1], best[2])
 
 
-_UPPER_BEFORE = re.compile(r"\b(?:" + UPPER + r")\s*(?:of\s+)?$")
-_LOWER_BEFORE = re.compile(r"\b(?:" + LOWER + r")\s*(?:of\s+)?$")
+_UPPER_BEFORE = re.compile(r"\b(?:" + UPPER + r")\s*(?:(?:of|an?)\s+)?$")
+_LOWER_BEFORE = re.compile(r"\b(?:" + LOWER + r")\s*(?:(?:of|an?)\s+)?$")
 _AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
 _LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$")
 
