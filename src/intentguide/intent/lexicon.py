@@ -170,7 +170,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|anything else)\b[^,;.]*?\b(?:do_not (?:\w+ )?matter|(?:is|are) (?:\w+ )?irrelevant"
      r"|can wait|(?:is|are) secondary|matters? less|(?:is|are) (?:not|less) important"
      r"|in any order|however)\b", "anyway"),
-    (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"),
+    (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"), (r"(?<![\w.])\d+ times\b", "anyway"),
+    (r"\b(end|terminal|final|finish)(?: side| point| position| location)?\s*[:=]\s*", r"\1 "),
+    (r"\b(end|terminal|final|finish) side\b", r"\1"),
     (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time|on time"
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
