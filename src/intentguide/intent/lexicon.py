@@ -95,7 +95,8 @@ def _digits(v: float) -> str:
 
 # --- normalisation --------------------------------------------------------------------
 _SPACING: tuple[tuple[str, str], ...] = (
-    (r"\s[\u2013\u2014]\s|\s--\s", " ; "), (r"[\u2010-\u2015]", "-"), (r"[\u2018\u2019`]", "'"),
+    (r"\s[\u2013\u2014]\s|\s--?\s|\s/\s", " ; "), (r"[\u2010-\u2015]", "-"),
+    (r"[\u2018\u2019`]", "'"),
     (r"[\u201c\u201d\"]", " "), (r"\u2264|<=|=<", " at most "),
     (r"\u2265|>=|=>", " at least "), (r"<\s*(?=[-\d.])", " under "),
     (r">\s*(?=[-\d.])", " more than "), (r">", " over "), (r"&", " and "),
@@ -170,7 +171,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|anything else)\b[^,;.]*?\b(?:do_not (?:\w+ )?matter|(?:is|are) (?:\w+ )?irrelevant"
      r"|can wait|(?:is|are) secondary|matters? less|(?:is|are) (?:not|less) important"
      r"|in any order|however)\b", "anyway"),
-    (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"), (r"(?<![\w.])\d+ times\b", "anyway"),
+    (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"), (r"\bquick question\b", "anyway"),
+    (r"(?<![\w.])\d+ times\b", "anyway"),
     (r"\b(end|terminal|final|finish)(?: side| point| position| location)?\s*[:=]\s*", r"\1 "),
     (r"\b(end|terminal|final|finish) side\b", r"\1"),
     (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time|on time"
@@ -376,7 +378,8 @@ anyway guess think say said let know reasonable reasonably can sequence everythi
 something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
 considered regard regarded treat treated values value difference differences else rest
-others remaining sparing sparingly easy
+others remaining sparing sparingly easy advance ops hmm um uh er urgent usual usually
+question answer request requested asap team's
 hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
 control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
 meeting briefing agreed decided noted note remember remind reminder usual standard normal
