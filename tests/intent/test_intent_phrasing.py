@@ -40,6 +40,11 @@ def _parse(text: str):
     ("maximise the time spent observing the chief", [O, F, T, S]),
     ("ideally quick, if possible cheap", [T, F, O, S]),
     ("no matter what, keep the delta-v low", [F, T, O, S]),
+    ("fuel first - time second", [F, T, O, S]),
+    ("first and foremost safety, then time", [S, T, F, O]),
+    ("fuel matters, but not as much as time", [T, F, O, S]),
+    ("fuel is not as important as safety", [S, F, T, O]),
+    ("keep your distance from the keep-out zone", [S, F, T, O]),
 ])
 def test_priority_phrases(text, order):
     assert _parse(text).order == order
@@ -136,6 +141,8 @@ def test_ends_domains_behaviours_missions(text, want):
     "Hi team, as discussed, please keep it cheap. Thanks!",
     "without entering the keep-out zone, minimise fuel",
     "the cheapest one",   # a lone "one" counts nothing
+    "fuel first. Thanks in advance! Regards, Ops",
+    "respect the keep-out zone, minimise fuel",
 ])
 def test_words_it_tolerates(text):
     assert _parse(text).priority[0] == F

@@ -273,9 +273,10 @@ METRIC_WORDS: dict[str, str] = {
     r"time of flight|time|times|fast\w*|quick\w*|soon\w*|duration\w*|short\w*|speed\w*"
     r"|rapid\w*|swift\w*|hurry|rush|prompt\w*|early|earliest|how long it takes|snappy"
     r"|pronto|expedit\w*|without delay": "time",
-    r"safety|safe\w*|margins?|clearance|buffer|risk\w*|stand-?off|(?:far|clear|away) (?:from"
-    r"|of) the keepout(?: zone| sphere| region)?|(?:as )?far (?:away )?(?:as possible )?from"
-    r" (?:the )?(?:target|chief)|as far away as possible": "safety_margin",
+    r"safety|safe\w*|margins?|clearance|buffer|risk\w*|stand-?off|(?:far|clear|away|distance"
+    r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
+    r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
+    r"|as far away as possible": "safety_margin",
     r"observation|observ\w*|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
     r"|line of sight": "observation",
@@ -320,7 +321,8 @@ ORDINALS: tuple[tuple[str, int], ...] = (
 )
 NEGATION = re.compile(
     r"\bdo_not (?:\w+ )?(?:matter|care|mind|worry|bother)\b|\bignor\w*\b|\birrelevant\b"
-    r"|\b(?:is|are) not (?:\w+ )?(?:important|a concern|a priority|critical|an issue|a factor"
+    r"|\b(?:is|are) not (?!as\b)(?:\w+ )?(?:important|a concern|a priority|critical|an issue"
+    r"|a factor"
     r"|relevant|needed)\b|\bnot (?:important|a concern|a priority|critical|an issue|relevant)"
     r"\b|\bunimportant\b|\bforget(?: about)?\b|\bdisregard\w*\b|\bnever mind\b"
     r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
@@ -329,7 +331,8 @@ NEGATION = re.compile(
     r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
     r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b")
 REVERSAL = re.compile(
-    r"\b(?:less important than|matters? less than|after|comes? after|below|secondary to"
+    r"\b(?:less important than|matters? less than|(?:but )?not as (?:much|important) as|after"
+    r"|comes? after|below|secondary to"
     r"|second to|subordinate to|less than|behind|outranked by|trumped by)\b(?! that\b| this\b"
     r"| which\b| \d)")
 """Said between two metrics, the second one ranks first: "time is less important than
