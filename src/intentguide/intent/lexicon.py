@@ -282,7 +282,8 @@ METRIC_WORDS: dict[str, str] = {
     r"|line of sight": "observation",
 }
 TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchangeable"
-             r"|good enough|as good|no different|tie band|tolerance|band")
+             r"|good enough|as good|no different|tie band|tolerance|band|slack|leeway|more|extra"
+             r"|worse|longer|higher|close enough|similar|comparable")
 
 # --- what is refused ------------------------------------------------------------------
 OUT_OF_SCOPE = re.compile(
@@ -409,6 +410,7 @@ efficient optimal fuel propellant safe safety sufficiently reduce reducing cut l
 decrease increase improve boost raise widen shorten optimise optimize protect guarantee
 respect spend spending use using burn burning waste wasting time before beats beat trumps
 trip journey transit completion execution onboard collision sensor overall
+saves costs cost uses needs takes spends burns wastes gets has had lose loses losing
 trump outranks outrank versus vs against rather below behind without plus instead
 """.split())
 NOUN_METRICS = frozenset("""time times margin margins clearance buffer fuel propellant gas
