@@ -45,6 +45,9 @@ def _parse(text: str):
     ("fuel matters, but not as much as time", [T, F, O, S]),
     ("fuel is not as important as safety", [S, F, T, O]),
     ("keep your distance from the keep-out zone", [S, F, T, O]),
+    ("prefer a safer trajectory even if it costs more fuel", [S, T, O, F]),
+    ("fast, at the expense of fuel", [T, O, S, F]),
+    ("quick, but never at the cost of safety", [T, S, F, O]),
 ])
 def test_priority_phrases(text, order):
     assert _parse(text).order == order

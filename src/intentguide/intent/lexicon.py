@@ -330,7 +330,9 @@ NEGATION = re.compile(
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
     r"|\bcan be ignored\b|\bno concern\b|\bbe damned\b|\bwho cares\b"
     r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
-    r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b")
+    r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b"
+    r"|\beven (?:if|though) it (?:costs|takes|uses|means|burns|wastes|needs)\b"
+    r"|(?<!never )(?<!not )\bat the (?:cost|expense) of\b")
 REVERSAL = re.compile(
     r"\b(?:less important than|matters? less than|(?:but )?not as (?:much|important) as|after"
     r"|comes? after|below|secondary to"
@@ -339,7 +341,8 @@ REVERSAL = re.compile(
 """Said between two metrics, the second one ranks first: "time is less important than
 fuel", "clearance comes after observation"."""
 POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squander\w*"
-                      r"|compromis\w*(?: on)?|skimp\w* on|sacrific\w*|risk\w*)\b")
+                      r"|compromis\w*(?: on)?|skimp\w* on|sacrific\w*|risk\w*)\b"
+                      r"|\b(?:never|not) at the (?:cost|expense) of\b")
 """A negation that keeps its metric important: "do not waste fuel"."""
 
 NEGATORS = frozenset({"not", "no", "never", "do_not", "without", "neither", "nor", "except",

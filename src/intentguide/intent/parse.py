@@ -98,10 +98,11 @@ class Parsed:
 _NOT_NUMBER = r"(?!\s*(?:about |around |roughly |approximately |some |an? )?-?\d)"
 _SPLIT = re.compile(
     r"[;,:]|(?<!\d)\.|\.(?!\d)|\b(?:then|and|but|with|after that|also|while|whilst|although"
-    r"|though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
+    r"|(?<!even )though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
+    r"|(?=\beven (?:if|though)\b)"
     r"|\b(?:over|than|before|after|plus)\b" + _NOT_NUMBER)
-"""Where a clause ends: punctuation (not a decimal point), joining words, and "over",
-"than", "before", "after" where no number follows ("fuel over time")."""
+"""Where a clause ends: punctuation (not a decimal point), joining words, "over", "than",
+"before", "after" where no number follows ("fuel over time"), and before "even if"."""
 
 
 @dataclass
