@@ -146,6 +146,7 @@ def test_ends_domains_behaviours_missions(text, want):
     "the cheapest one",   # a lone "one" counts nothing
     "fuel first. Thanks in advance! Regards, Ops",
     "respect the keep-out zone, minimise fuel",
+    "no deadline, minimise fuel",   # no limit to place
 ])
 def test_words_it_tolerates(text):
     assert _parse(text).priority[0] == F

@@ -133,6 +133,9 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
     (r"\ba single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
 )
+_LIMITED = (r"(?:fuel|propellant|deltav|time|time of flight|duration|margin|clearance|range"
+            r"|observation)")
+"""What a limit is on, in "no fuel limit", "delta-v is not limited": no limit to place."""
 _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"), (r"(\d)-(?=[a-z])", r"\1 "),
     (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1|first and foremost)\b",
@@ -173,6 +176,10 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|in any order|however)\b", "anyway"),
     (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"), (r"\bquick question\b", "anyway"),
     (r"(?<![\w.])\d+ times\b", "anyway"),
+    (r"\b(?:no|without(?: an?| any)?)\s+(?:" + _LIMITED + r"\s+)?(?:limit|cap|constraint|budget"
+     r"|deadline|bound)s?(?: (?:on|for) (?:the )?" + _LIMITED + r")?\b", "anyway"),
+    (r"\b" + _LIMITED + r" (?:is|are) (?:not limited|unlimited|unconstrained|not constrained)\b",
+     "anyway"),
     (r"\b(end|terminal|final|finish)(?: side| point| position| location)?\s*[:=]\s*", r"\1 "),
     (r"\b(end|terminal|final|finish) side\b", r"\1"),
     (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time|on time"
