@@ -9,7 +9,10 @@ and numbers to a relative 1e-9. A slot is one set key: the order (when not the d
 each limit, each tie band, the mission, the terminal domain and side, each required or
 forbidden behaviour, each forbidden domain, max_phases.
 
-The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout2`, written
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout3`, the
+clean held-out part, written by another author from the intent file's rules alone (never
+seeing the parser, its tests or the other parts) and scored once after the parser's tuning
+ended; `heldout2`, written
 by another author who never saw the parser, scored once clean and then read: its misses
 were grouped into phrasing classes and each class fixed in general, so it is a development
 part now; `heldout`, written before the parser and never tuned on, but its misses were read
@@ -32,7 +35,7 @@ from typing import Any
 from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
-GOLD_PARTS: tuple[str, ...] = ("heldout2", "heldout", "dev", "dev2")
+GOLD_PARTS: tuple[str, ...] = ("heldout3", "heldout2", "heldout", "dev", "dev2")
 """The parts of the gold set, the last one written by another author first (module
 docstring)."""
 
