@@ -258,8 +258,9 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     verification are the outcome's status; bad input is an InputError raised before
     anything is solved. With `figures` the trajectory and safety figures are drawn in a
     forked worker (`jobs.background`, started before the decision so that it imports
-    matplotlib meanwhile) beside the verification and the safety report, which share one
-    truth drift (`scp.verify.plan_truth`)."""
+    matplotlib meanwhile) beside the safety report and the verification, which share one
+    truth drift (`scp.verify.plan_truth`); the report runs first, so that the safety figure
+    is drawn while the verification runs."""
     from ..pipeline import SCPStageSolver, run_pipeline
     from ..pipeline.run import verify_measured
     from ..schemas import json_safe
@@ -295,11 +296,9 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
         sol = result.trajectory.solution
         shared = (plan_truth(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps)
                   if r.verify or r.safety else None)  # one truth drift for both
+        # the safety report first: its figure (the last thing the figure process draws)
+        # then renders while the verification runs, instead of after it
         t1 = time.perf_counter()
-        if r.verify:
-            ver = verify_measured(result.trajectory, shared=shared)
-            result = replace(result, verification=ver)
-            traj = {**traj, "verification": json_safe(ver.to_dict())}
         if r.safety:
             safety = solution_safety(sol, mc=r.mc, seed=r.seed,
                                      min_impulse_mps=r.min_impulse_mps, shared=shared)
@@ -308,6 +307,10 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
 
                 pngs["safety"] = bg.submit(safety_png, safety)
         t2 = time.perf_counter()
+        if r.verify:
+            ver = verify_measured(result.trajectory, shared=shared)
+            result = replace(result, verification=ver)
+            traj = {**traj, "verification": json_safe(ver.to_dict())}
         traj, burns = with_burn_plan(traj, r.min_impulse_mps)  # what is executed
         drawn = {k: v.result() for k, v in pngs.items()}  # a failed figure fails here
     note = search_note(r, result)

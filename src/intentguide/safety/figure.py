@@ -15,6 +15,8 @@ _PANELS = (("R-T plane (along-track, radial)", 1, 0), ("R-N plane (cross-track, 
 
 
 SAFETY_DPI = 110
+PNG_COMPRESS_LEVEL = 3
+"""zlib level of the PNG figures (lossless at every level)."""
 
 
 def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
@@ -34,8 +36,27 @@ def safety_png(report: dict[str, Any]) -> bytes:
 def figure_bytes(fig: Any, fmt: str = "png", dpi: int = SAFETY_DPI) -> bytes:
     """The rendered file of a Figure, in memory (also `plotting`'s renderer)."""
     buf = BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi)
+    # zlib level 3 instead of Pillow's 6: the same pixels, about 5 % larger, a third of
+    # the encoding time
+    extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
+    fig.savefig(buf, format=fmt, dpi=dpi, **extra)
     return buf.getvalue()
+
+
+def _arcs(ax: Any, guaranteed: np.ndarray, missed: np.ndarray) -> None:
+    """Draw the arcs (k, T, 2) (x, y columns) after a burn (grey) and with the burn missed
+    (orange, dashed) as one line collection each: one artist per style instead of one per
+    arc (a `plan` draws about 35 arcs in each of three panels), the same lines. Arcs
+    without points are skipped; the axes' limits include every arc."""
+    from matplotlib.collections import LineCollection
+
+    for arcs, style in ((guaranteed, {"colors": "0.55", "linewidths": 0.6, "alpha": 0.7}),
+                        (missed, {"colors": "tab:orange", "linewidths": 0.6,
+                                  "linestyles": "--", "alpha": 0.5})):
+        if arcs.shape[0] and arcs.shape[1]:
+            ax.add_collection(LineCollection(list(arcs), **style))
+            ax.update_datalim(arcs.reshape(-1, 2))
+    ax.autoscale_view()
 
 
 def safety_figure(report: dict[str, Any]) -> Any:
@@ -57,13 +78,10 @@ def safety_figure(report: dict[str, Any]) -> Any:
     fig = Figure(figsize=(16, 5.2))
     FigureCanvasAgg(fig)  # no pyplot: no global figure state, a lighter import
     ax = fig.subplots(1, 3)
+    missed = [i for i, k in enumerate(kinds) if k == "missed_burn"]
+    others = [i for i in guaranteed if i != worst]
     for a, (title, ix, iy) in zip(ax[:2], _PANELS, strict=True):
-        for i, k in enumerate(kinds):
-            if k == "missed_burn":
-                a.plot(rtn[i, :, ix], rtn[i, :, iy], color="tab:orange", lw=0.6, ls="--",
-                       alpha=0.5)
-            elif i != worst:
-                a.plot(rtn[i, :, ix], rtn[i, :, iy], color="0.55", lw=0.6, alpha=0.7)
+        _arcs(a, rtn[others][:, :, [ix, iy]], rtn[missed][:, :, [ix, iy]])
         a.plot(rtn[worst, :, ix], rtn[worst, :, iy], color="tab:red", lw=2.0,
                label=f"worst: node {int(arcs['nodes'][worst])}, min d = "
                      f"{d[worst].min():.2f}")
@@ -79,11 +97,8 @@ def safety_figure(report: dict[str, Any]) -> Any:
     ax[0].plot([], [], color="tab:orange", lw=0.6, ls="--", label="burn missed")
     ax[0].legend(fontsize=8, loc="best")
     a = ax[2]
-    for i, k in enumerate(kinds):
-        if k == "missed_burn":
-            a.plot(tau_h, d[i], color="tab:orange", lw=0.6, ls="--", alpha=0.5)
-        elif i != worst:
-            a.plot(tau_h, d[i], color="0.55", lw=0.6, alpha=0.7)
+    tau = np.broadcast_to(tau_h, d.shape)
+    _arcs(a, np.stack([tau, d], axis=-1)[others], np.stack([tau, d], axis=-1)[missed])
     a.plot(tau_h, d[worst], color="tab:red", lw=2.0)
     a.axhline(1.0, color="k", lw=1.0)
     a.set_ylim(0.0, max(3.0, 1.1 * float(np.percentile(d, 5))))
