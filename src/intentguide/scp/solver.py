@@ -672,7 +672,7 @@ class SCPSolver:
         tm = _Timer()
         hist: list[IterationRecord] = []
         cert = self.pinned_certificate()
-        pinned = self._solve_pinned(tm, hist, skip_loop=bool(cert))
+        pinned = self._solve_pinned(tm, hist, skip_loop=bool(cert), cert=cert)
         if not hist:  # the convex problem without safety failed: nothing to start from
             return pinned
         self.active = list(self.regions)
@@ -744,14 +744,18 @@ class SCPSolver:
         return self.solve(reference)
 
     def _solve_pinned(self, tm: _Timer | None = None,
-                      hist: list[IterationRecord] | None = None, skip_loop: bool = False
-                      ) -> SCPResult:
+                      hist: list[IterationRecord] | None = None, skip_loop: bool = False,
+                      cert: str | None = None) -> SCPResult:
         """Warm start, loop and dense pass with every waypoint pinned. skip_loop: only the
-        warm start (its iterate starts the region phase)."""
+        warm start (its iterate starts the region phase). cert: `pinned_certificate()`
+        when the caller has it (the region solve computes it first), else computed here."""
         cfg = self.cfg
         tm = tm or _Timer()
         hist = [] if hist is None else hist
-        cert = "" if skip_loop else self.pinned_certificate()
+        if cert is None:
+            cert = self.pinned_certificate()
+        pinned_cert = cert
+        cert = "" if skip_loop else cert
         if cert:
             empty = ConicSolution(False, "", np.vstack([self.prob.x0_m] * (self.prob.N + 1)),
                                   np.zeros((self.prob.N, 3)), np.zeros(self.prob.N + 1), 0.0, 0,
@@ -774,8 +778,7 @@ class SCPSolver:
                                     np.nan, True, st.weight, time.perf_counter() - tm.start))
         warm_safe = st.vmax <= cfg.violation_tol
         if skip_loop:
-            return self._result("infeasible", st.x, st.u, st.vmax, 0, tm, hist,
-                                self.pinned_certificate())
+            return self._result("infeasible", st.x, st.u, st.vmax, 0, tm, hist, pinned_cert)
         return self._finish(st, tm, hist, warm_safe)
 
     def _finish(self, st: LoopState, tm: _Timer, hist: list[IterationRecord],
