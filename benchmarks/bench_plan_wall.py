@@ -111,7 +111,10 @@ def main() -> None:
         f"beside it): load average {load_before} before, {load_after} after; only the two "
         "columns measured back to back compare.",
         f"- Each run a fresh process, K = {args.search}, verification and safety report on; "
-        f"{args.runs} timed runs per tree, alternating, after one warm-up each.",
+        f"{args.runs} timed runs per tree, alternating, after one warm-up each; bytecode "
+        + ("not cached (PYTHONDONTWRITEBYTECODE set: every run compiles every module)."
+           if os.environ.get("PYTHONDONTWRITEBYTECODE") else
+           "cached (the warm-up writes the .pyc files, as an installed package has them)."),
         "",
         "| tree | median wall [s] | range [s] | runs [s] |",
         "|---|---|---|---|",

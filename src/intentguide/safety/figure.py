@@ -50,9 +50,11 @@ def _arcs(ax: Any, guaranteed: np.ndarray, missed: np.ndarray) -> None:
     without points are skipped; the axes' limits include every arc."""
     from matplotlib.collections import LineCollection
 
-    for arcs, style in ((guaranteed, {"colors": "0.55", "linewidths": 0.6, "alpha": 0.7}),
-                        (missed, {"colors": "tab:orange", "linewidths": 0.6,
-                                  "linestyles": "--", "alpha": 0.5})):
+    styles: tuple[tuple[np.ndarray, dict[str, Any]], ...] = (
+        (guaranteed, {"colors": "0.55", "linewidths": 0.6, "alpha": 0.7}),
+        (missed, {"colors": "tab:orange", "linewidths": 0.6, "linestyles": "--",
+                  "alpha": 0.5}))
+    for arcs, style in styles:
         if arcs.shape[0] and arcs.shape[1]:
             ax.add_collection(LineCollection(list(arcs), **style))
             ax.update_datalim(arcs.reshape(-1, 2))
