@@ -36,8 +36,8 @@ def safety_png(report: dict[str, Any]) -> bytes:
 def figure_bytes(fig: Any, fmt: str = "png", dpi: int = SAFETY_DPI) -> bytes:
     """The rendered file of a Figure, in memory (also `plotting`'s renderer)."""
     buf = BytesIO()
-    # zlib level 3 instead of Pillow's 6: the same pixels, about 5 % larger, a third of
-    # the encoding time
+    # zlib level 3 instead of Pillow's 6: the same pixels, files about 5 % larger, about
+    # 0.07 s less CPU per figure of `plan`
     extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
     fig.savefig(buf, format=fmt, dpi=dpi, **extra)
     return buf.getvalue()
