@@ -16,7 +16,7 @@ from matplotlib.collections import PathCollection  # noqa: E402
 
 from intentguide.astro.stm import rtn_map  # noqa: E402
 from intentguide.cli.dynamics import propagate_trajectory  # noqa: E402
-from intentguide.metrics.trajectory import solution_json  # noqa: E402
+from intentguide.metrics.trajectory import solution_trajectory  # noqa: E402
 from intentguide.plotting import (  # noqa: E402
     IMPULSE_VISIBLE_MPS,
     plot_trajectory,
@@ -27,20 +27,21 @@ from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints 
 from intentguide.scenario.inputs import load_scenario  # noqa: E402
 from intentguide.schemas import Waypoints, dump  # noqa: E402
 from intentguide.scp.api import solve  # noqa: E402
+from intentguide.scp.trajectory import Trajectory  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def runs() -> dict[str, dict]:
+def runs() -> dict[str, Trajectory]:
     """A converged SCP run and an infeasible one (waypoint 2 pinned 1.4 m from the chief)."""
     sc = load_scenario("default")
     rng = np.random.default_rng([0, 0, 1])
     plan = heuristic_plan(sc, rng)
     wps = heuristic_waypoints(sc, plan, rng)
-    conv = solution_json(solve(sc, wps, plan))
+    conv = solution_trajectory(solve(sc, wps, plan))
     d = dump(wps)
     d["waypoints"][1]["roe_m"] = [0.0, 0.0, 0.0, 1.0, 0.0, 1.0]
-    inf = solution_json(solve(sc, Waypoints.model_validate(d), plan))
-    assert (conv["status"], inf["status"]) == ("converged", "infeasible")
+    inf = solution_trajectory(solve(sc, Waypoints.model_validate(d), plan))
+    assert (conv.status, inf.status) == ("converged", "infeasible")
     return {"converged": conv, "infeasible": inf}
 
 
@@ -62,10 +63,10 @@ def _commanded(traj) -> tuple[list[int], np.ndarray]:
     """Psi(t_jk) w_k from the D'Amico map, computed here from the trajectory's fields."""
     from intentguide.schemas import Scenario, parse_model
 
-    chief = chief_elements(parse_model(traj["scenario"], Scenario, "s"))
-    wps = traj["waypoints"]["waypoints"]
+    chief = chief_elements(parse_model(traj.to_json()["scenario"], Scenario, "s"))
+    wps = traj.to_json()["waypoints"]["waypoints"]
     nodes = list(np.cumsum([w["steps"] for w in wps]))
-    t = np.asarray(traj["t_s"])[nodes]
+    t = np.asarray(traj.to_json()["t_s"])[nodes]
     pos = np.stack([rtn_map(chief, float(tk))[:3] @ np.asarray(w["roe_m"])
                     for tk, w in zip(t, wps, strict=True)])
     return nodes, pos
@@ -90,12 +91,12 @@ def test_waypoint_markers_at_commanded_positions(runs, figure, which):
     traj = runs[which]
     fig = figure(traj)
     nodes, want = _commanded(traj)
-    rtn = np.asarray(traj["rtn_m"])
+    rtn = np.asarray(traj.to_json()["rtn_m"])
     if which == "converged":  # the SCP reaches w_k at j_k: the solver's own RTN agrees
         np.testing.assert_allclose(rtn[nodes], want, atol=1e-6)
     else:  # the free-drift orbit of the infeasible run does not pass through w_2
         assert np.linalg.norm(rtn[nodes[1]] - want[1]) > 10.0
-    behaviours = [w["behavior"] for w in traj["waypoints"]["waypoints"]]
+    behaviours = [w["behavior"] for w in traj.to_json()["waypoints"]["waypoints"]]
     for ax, (ix, iy) in zip(fig.axes[:3], PANELS, strict=True):
         (line,) = [ln for ln in ax.get_lines() if ln.get_gid() == "waypoints"]
         np.testing.assert_allclose(line.get_xdata(), want[:, ix], atol=1e-9)
@@ -120,8 +121,8 @@ def test_title_marks_the_status(runs, figure):
 def test_segments_labelled_by_behaviour(runs, figure):
     fig = figure(runs["converged"])
     labels = [ln.get_label() for ln in fig.axes[0].get_lines()]
-    for k, w in enumerate(runs["converged"]["waypoints"]["waypoints"]):
-        assert f"segment {k + 1}: {w['behavior']}" in labels
+    for k, w in enumerate(runs["converged"].waypoints.waypoints):
+        assert f"segment {k + 1}: {w.behavior}" in labels
 
 
 def test_impulses_above_threshold_sized_by_magnitude(figure, tmp_path):
@@ -171,7 +172,7 @@ def test_html_view_marks_commanded_waypoints(runs, which):
 
     traj = runs[which]
     page = trajectory_html(traj)
-    labels = [f"w{k + 1} {w['behavior']}" for k, w in enumerate(traj["waypoints"]["waypoints"])]
+    labels = [f"w{k + 1} {w.behavior}" for k, w in enumerate(traj.waypoints.waypoints)]
     marks = re.findall(r'<polygon class="wp" points="[^"]*"><title>(.*?) \(commanded\)', page)
     assert marks == labels * 4  # R-T, N-T, R-N and range panels
     assert 'class="node wp"' not in page

@@ -1,61 +1,52 @@
-"""Figures of a trajectory JSON dict (matplotlib, Agg backend, written atomically)."""
+"""Figures of a trajectory (`scp.trajectory.Trajectory`; matplotlib, Agg backend, written
+atomically)."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .scp.trajectory import Trajectory
 
 SAMPLES_PER_STEP = 10
 """Free-drift samples drawn per step between nodes."""
 
 
-def dense_rtn(traj: dict[str, Any], samples_per_step: int = SAMPLES_PER_STEP
+def dense_rtn(traj: Trajectory, samples_per_step: int = SAMPLES_PER_STEP
               ) -> tuple[np.ndarray, np.ndarray]:
     """(times (N S + 1,), RTN positions (N S + 1, 3)) of the controlled trajectory: free
     drift Phi(t, t_j)(x_j + Gamma(t_j) u_j) between nodes (linear J2 model), then Psi."""
     from .astro.stm import control_matrix, rtn_map, stm_j2
-    from .scenario.context import chief_elements
-    from .schemas import Scenario, parse_model
 
-    chief = chief_elements(parse_model(traj["scenario"], Scenario, "trajectory.scenario"))
-    t = np.asarray(traj["t_s"], float)
-    x = np.asarray(traj["roe_m"], float)
-    u = np.asarray(traj["dv_rtn_mps"], float)
+    chief = traj.chief
+    t, x, u = traj.t_s, traj.roe_m, traj.dv_rtn_mps
     S = int(samples_per_step)
     ts = t[:-1, None] + (np.arange(S) / S)[None, :] * np.diff(t)[:, None]     # (N, S)
     post = x[:-1] + np.einsum("nij,nj->ni", control_matrix(chief, t[:-1]), u)
     xs = np.einsum("nsij,nj->nsi", stm_j2(chief, t[:-1, None], ts), post)    # (N, S, 6)
     pos = np.einsum("nsij,nsj->nsi", rtn_map(chief, ts)[..., :3, :], xs)
     return (np.concatenate([ts.ravel(), t[-1:]]),
-            np.concatenate([pos.reshape(-1, 3), np.asarray(traj["rtn_m"], float)[-1:]]))
+            np.concatenate([pos.reshape(-1, 3), traj.rtn_m[-1:]]))
 
 
-def waypoint_nodes(traj: dict[str, Any]) -> list[int]:
-    """Node indices j_k = d_1 + ... + d_k of the trajectory's waypoints (empty if none)."""
-    wps = (traj.get("waypoints") or {}).get("waypoints") or []
-    return [int(v) for v in np.cumsum([int(w["steps"]) for w in wps])]
-
-
-def waypoint_rtn(traj: dict[str, Any]) -> tuple[list[int], np.ndarray, list[str]]:
+def waypoint_rtn(traj: Trajectory) -> tuple[list[int], np.ndarray, list[str]]:
     """(nodes j_k, commanded RTN positions Psi(t_jk) w_k [m] (K, 3), behaviours) of the
     waypoints that fall on the trajectory's grid: where the plan asks the deputy to be,
     whether or not the trajectory got there (D'Amico 2010 map, astro.stm.rtn_map)."""
     from .astro.stm import rtn_map
-    from .scenario.context import chief_elements
-    from .schemas import Scenario, parse_model
 
-    wps = (traj.get("waypoints") or {}).get("waypoints") or []
-    t = np.asarray(traj["t_s"], float)
-    keep = [(j, w) for j, w in zip(waypoint_nodes(traj), wps, strict=True) if j < len(t)]
+    wps = traj.waypoints.waypoints if traj.waypoints is not None else []
+    t = traj.t_s
+    keep = [(j, w) for j, w in zip(traj.waypoint_nodes, wps, strict=True) if j < len(t)]
     if not keep:
         return [], np.zeros((0, 3)), []
-    chief = chief_elements(parse_model(traj["scenario"], Scenario, "trajectory.scenario"))
     nodes = [j for j, _ in keep]
-    roe = np.asarray([w["roe_m"] for _, w in keep], float)
-    pos = np.einsum("kij,kj->ki", rtn_map(chief, t[nodes])[:, :3, :], roe)
-    return nodes, pos, [str(w["behavior"]) for _, w in keep]
+    roe = np.asarray([w.roe_m for _, w in keep], float)
+    pos = np.einsum("kij,kj->ki", rtn_map(traj.chief, t[nodes])[:, :3, :], roe)
+    return nodes, pos, [str(w.behavior) for _, w in keep]
 
 
 TRAJECTORY_DPI = 120
@@ -111,25 +102,25 @@ def _arrow(ax: Any, p: np.ndarray, i: int, ix: int, iy: int, colour: Any) -> Non
                             "mutation_scale": 14, "shrinkA": 0, "shrinkB": 0})
 
 
-def trajectory_figure(traj: dict[str, Any]) -> Any:
+def trajectory_figure(traj: Trajectory) -> Any:
     """The matplotlib Figure of plot_trajectory (a pyplot-free Figure: nothing to close)."""
     from matplotlib.figure import Figure  # no pyplot: no global figure state, faster import
     from matplotlib.patches import Circle
 
-    r_koz = float(traj["scenario"]["r_koz_m"])
+    r_koz = float(traj.scenario.r_koz_m)
     S = SAMPLES_PER_STEP
     t_d, p_d = dense_rtn(traj, S)
-    nodes = np.asarray(traj["rtn_m"], float)
-    t_n = np.asarray(traj["t_s"], float)
+    nodes = traj.rtn_m
+    t_n = traj.t_s
     n_steps = len(t_n) - 1
-    dv = np.asarray(traj["dv_rtn_mps"], float).reshape(-1, 3)
+    dv = traj.dv_rtn_mps
     dvn = np.linalg.norm(dv, axis=1)
     imp = np.flatnonzero(dvn >= IMPULSE_VISIBLE_MPS)
     hidden = int(np.count_nonzero((dvn > 0.0) & (dvn < IMPULSE_VISIBLE_MPS)))
     wp_nodes, wp_pos, wp_beh = waypoint_rtn(traj)
     segments = _segments(n_steps, wp_nodes, wp_beh)
-    truth = np.asarray(traj["truth_rtn_m"], float) if "truth_rtn_m" in traj else None
-    status = str(traj["status"])
+    truth = traj.truth_rtn_m
+    status = traj.status
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -206,14 +197,14 @@ def trajectory_figure(traj: dict[str, Any]) -> Any:
     return fig
 
 
-def _title(traj: dict[str, Any], status: str, n_steps: int) -> str:
+def _title(traj: Trajectory, status: str, n_steps: int) -> str:
     """Mission, status and the headline metrics; a run that is not a result says so and
     shows no metrics as if they were results."""
-    mission = traj["scenario"].get("mission") or "no mission"
+    mission = traj.scenario.mission or "no mission"
     if status not in RESULT_STATUSES:
         return (f"{mission}: NOT CONVERGED (status {status}), N = {n_steps} steps; the "
                 "drawn trajectory is not a solution")
-    metrics = traj.get("metrics")
+    metrics = traj.metrics
     if metrics is None:
         from .metrics import metrics_from_trajectory
 
@@ -222,8 +213,8 @@ def _title(traj: dict[str, Any], status: str, n_steps: int) -> str:
             f"{metrics['safety_margin_m']:.3g} m, N = {n_steps} steps")
 
 
-def plot_trajectory(traj: dict[str, Any], path: str | Path) -> Path:
-    """2x2 figure of a trajectory dict: R-T, N-T, R-N projections at equal axis scales
+def plot_trajectory(traj: Trajectory, path: str | Path) -> Path:
+    """2x2 figure of a trajectory: R-T, N-T, R-N projections at equal axis scales
     (densified between nodes, each segment coloured by its behaviour with arrows in the
     direction of motion; keep-out sphere; start and end; waypoints at their commanded
     positions Psi(w), labelled; impulses above IMPULSE_VISIBLE_MPS sized by |dv|; truth_rtn_m
@@ -234,7 +225,7 @@ def plot_trajectory(traj: dict[str, Any], path: str | Path) -> Path:
     return path
 
 
-def trajectory_png(traj: dict[str, Any]) -> bytes:
+def trajectory_png(traj: Trajectory) -> bytes:
     """plot_trajectory's PNG, in memory (what `plan` renders in its figure process)."""
     from .safety.figure import figure_bytes
 

@@ -396,35 +396,6 @@ def read_model(path: str | Path, model: type[M], prefix: str) -> M:
     return parse_model(read_json(path, prefix), model, prefix, strict=True)
 
 
-def _shape(traj: dict[str, Any], key: str, rows: int, cols: int | None, prefix: str) -> None:
-    v = traj[key]
-    if not isinstance(v, list) or len(v) != rows:
-        got = len(v) if isinstance(v, list) else type(v).__name__
-        raise InputError(f"{prefix}.{key}", f"expected {rows} rows, got {got}")
-    if cols is None:
-        return
-    for j, row in enumerate(v):
-        if not isinstance(row, list) or len(row) != cols:
-            raise InputError(f"{prefix}.{key}[{j}]", f"expected a list of {cols} numbers")
-
-
-def trajectory_data(data: Any, prefix: str = "trajectory") -> dict[str, Any]:
-    """Decoded trajectory JSON (intentguide.trajectory/1, a file's or a request body's) as
-    its dict, its schema, scenario and array shapes checked (InputError naming the field
-    otherwise): the one reader of a trajectory for every front end."""
-    traj = parse_model(data, Trajectory, prefix, strict=True)
-    parse_model(traj.scenario, Scenario, f"{prefix}.scenario", strict=True)
-    n = len(traj.t_s) - 1
-    if n < 1:
-        raise InputError(f"{prefix}.t_s", f"expected N+1 >= 2 epochs, got {n + 1}")
-    for key, rows, cols in (("roe_m", n + 1, 6), ("dv_rtn_mps", n, 3), ("rtn_m", n + 1, 3),
-                            ("rtn_mps", n + 1, 3)):
-        _shape(data, key, rows, cols, prefix)
-    if "truth_rtn_m" in data:
-        _shape(data, "truth_rtn_m", n + 1, 3, prefix)
-    return data
-
-
 def default_scenario() -> Scenario:
     """The built-in default scenario (`--scenario default`), docs/FORMATS.md."""
     return Scenario.model_validate({

@@ -54,13 +54,13 @@ def test_exported_chief_follows_sgp4_over_six_hours():
     sc = parse_scenario(data)
     N = round(6 * 3600.0 / sc.dt_s)          # 6 h of the scenario's steps, no burn
     from intentguide.astro.stm import stm_j2
-    from intentguide.metrics.trajectory import trajectory_dict
+    from intentguide.metrics.trajectory import trajectory_of
     from intentguide.scenario.context import chief_elements
 
     t = np.arange(N + 1) * sc.dt_s
     x = np.einsum("nij,j->ni", stm_j2(chief_elements(sc.chief), np.zeros_like(t), t),
                   np.asarray(sc.x0_roe_m, float))   # the free drift of the linear model
-    traj = trajectory_dict(sc, t, x, np.zeros((N, 3)), "converged")
+    traj = trajectory_of(sc, t, x, np.zeros((N, 3)), "converged")
     eph = ephemeris_of(traj, 1)
     tle = TLE.parse(data["chief"]["line1"], data["chief"]["line2"])
     epoch = Epoch.parse(sc.epoch_utc)

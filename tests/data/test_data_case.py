@@ -16,7 +16,7 @@ from intentguide.data.case import (
 )
 from intentguide.errors import InputError
 from intentguide.metrics import metrics_from_trajectory
-from intentguide.metrics.trajectory import solution_json
+from intentguide.metrics.trajectory import solution_trajectory
 from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints
 from intentguide.scenario.sampling import sample_scenario
 from intentguide.scp.solver import SCPSettings
@@ -37,7 +37,7 @@ def test_a_solved_case_carries_its_solution_and_metrics():
     assert not res.raised and not res.unexpected and res.waypoints is wps
     assert res.status == res.solution.status and res.iterations == res.solution.result.iterations
     # the metrics equal those recomputed from the trajectory file alone
-    again = metrics_from_trajectory(solution_json(res.solution))
+    again = metrics_from_trajectory(solution_trajectory(res.solution))
     assert res.metrics == pytest.approx(again, rel=1e-12, abs=1e-12)
 
 

@@ -23,7 +23,7 @@ from intentguide.astro.stm import propagate_linear
 from intentguide.astro.tle import TLE, tle_state
 from intentguide.astro.truth import initial_eci, propagate_eci
 from intentguide.cli import app
-from intentguide.metrics.trajectory import trajectory_dict
+from intentguide.metrics.trajectory import trajectory_of
 from intentguide.scenario.context import chief_elements
 from intentguide.scenario.inputs import load_scenario, start_states
 from intentguide.schemas import default_scenario, dump
@@ -64,7 +64,7 @@ def _trajectory(sc: Any) -> dict[str, Any]:
     for j, dv in BURNS.items():
         u[j] = dv
     x = propagate_linear(chief_elements(sc), np.asarray(sc.x0_roe_m), t, u)
-    return json.loads(json.dumps(trajectory_dict(sc, t, x, u, "propagated")))
+    return json.loads(json.dumps(trajectory_of(sc, t, x, u, "propagated").to_json()))
 
 
 @pytest.fixture(scope="module")

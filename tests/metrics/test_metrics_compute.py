@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,7 +19,8 @@ from intentguide.metrics import (
     node_ranges,
     reward,
 )
-from intentguide.schemas import DEFAULT_CHIEF, Metrics, default_scenario, dump
+from intentguide.schemas import DEFAULT_CHIEF, Metrics, default_scenario
+from intentguide.scp.trajectory import Trajectory
 
 CHIEF = KeplerElements.from_degrees(**DEFAULT_CHIEF)
 DT = 900.0
@@ -139,17 +141,16 @@ def _trajectory():
     u = np.zeros((8, 3))
     u[2] = [0.01, -0.02, 0.005]
     x = propagate_linear(CHIEF, np.array(sc.x0_roe_m), t, u)
-    return sc, {"schema": "intentguide.trajectory/1", "scenario": dump(sc), "status": "converged",
-                "t_s": t.tolist(), "roe_m": x.tolist(), "dv_rtn_mps": u.tolist(),
-                "metrics": {"fuel_mps": -1.0, "time_s": -1.0, "observation": 9.0,
-                            "observation_steps": 99, "safety_margin_m": 1e9, "reward": 9.0,
-                            "reward_lambda": 7.0}}
+    doc = Trajectory.of_arrays(sc, t, x, u, "converged", metrics={
+        "fuel_mps": -1.0, "time_s": -1.0, "observation": 9.0, "observation_steps": 99,
+        "safety_margin_m": 1e9, "reward": 9.0, "reward_lambda": 7.0}).to_json()
+    return sc, Trajectory.from_json(json.loads(json.dumps(doc)))
 
 
 def test_metrics_from_trajectory_json_alone():
     sc, traj = _trajectory()
-    again = metrics_from_trajectory(json.loads(json.dumps(traj)))
-    direct = compute_metrics(CHIEF, traj["t_s"], traj["roe_m"], traj["dv_rtn_mps"], sc.r_koz_m)
+    again = metrics_from_trajectory(traj)  # the stored (wrong) metrics are ignored
+    direct = compute_metrics(CHIEF, traj.t_s, traj.roe_m, traj.dv_rtn_mps, sc.r_koz_m)
     assert again == direct
     assert again["fuel_mps"] == pytest.approx(math.sqrt(0.01**2 + 0.02**2 + 0.005**2))
     assert again["time_s"] == 8 * DT
@@ -165,13 +166,7 @@ def test_metrics_from_trajectory_bad_input():
         ("t_s", [0.0, 900.0, 900.0] + [1000.0 * k for k in range(3, 9)], "trajectory.t_s"),
         ("roe_m", [[float("nan")] * 6] * 9, "trajectory.roe_m"),
     ]:
-        bad = dict(traj, **{key: value})
+        bad = replace(traj, **{key: np.asarray(value, float)})
         with pytest.raises(InputError) as err:
             metrics_from_trajectory(bad)
         assert err.value.field == field
-    bad = {k: v for k, v in traj.items() if k != "scenario"}
-    with pytest.raises(InputError, match="trajectory.scenario"):
-        metrics_from_trajectory(bad)
-    bad = dict(traj, scenario={**traj["scenario"], "r_koz_m": -1.0})
-    with pytest.raises(InputError, match="trajectory.scenario.r_koz_m"):
-        metrics_from_trajectory(bad)

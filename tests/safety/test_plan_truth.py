@@ -18,6 +18,7 @@ from intentguide.safety.plan_truth import PlanTruth, post_impulse
 from intentguide.safety.report import safety_report, truth_tau
 from intentguide.scenario.context import chief_elements
 from intentguide.schemas import default_scenario
+from intentguide.scp.trajectory import Trajectory
 from intentguide.scp.verify import _verify, plan_truth, truth_drift_arcs
 
 TOL_M = 1e-5
@@ -38,7 +39,7 @@ def _plan():
 
 def test_shared_drifts_are_the_unshared_ones():
     sc, chief, t, x, u = _plan()
-    shared = plan_truth(sc, t, x, u)
+    shared = plan_truth(Trajectory.of_arrays(sc, t, x, u, "converged"))
     a = truth_drift_arcs(chief, t, x, u, drift_orbits=sc.drift_orbits)
     b = truth_drift_arcs(chief, t, x, u, drift_orbits=sc.drift_orbits, shared=shared)
     assert np.max(np.abs(a["rtn_m"] - b["rtn_m"])) < TOL_M
@@ -47,8 +48,8 @@ def test_shared_drifts_are_the_unshared_ones():
     r0 = safety_report(chief, t, x, u, koz, sc.beta, sc.drift_orbits, mc=40, seed=1)
     r1 = safety_report(chief, t, x, u, koz, sc.beta, sc.drift_orbits, mc=40, seed=1,
                        shared=shared)
-    assert np.max(np.abs(r0["_arcs"]["truth_rtn_m"] - r1["_arcs"]["truth_rtn_m"])) < TOL_M
-    for e0, e1 in zip(r0["entries"], r1["entries"], strict=True):
+    assert np.max(np.abs(r0.arcs.truth_rtn_m - r1.arcs.truth_rtn_m)) < TOL_M
+    for e0, e1 in zip(r0.entries, r1.entries, strict=True):
         assert abs(e0["truth"]["min_range_m"] - e1["truth"]["min_range_m"]) < TOL_M
         assert e0["monte_carlo"]["violations"] == e1["monte_carlo"]["violations"]
     v0 = _verify(sc, t, x, u, [], None, "converged", 0, 0, True, "separation")

@@ -3,6 +3,7 @@ against the truth within the documented tolerance, the Monte Carlo and its inter
 guarantee's words, the figure and the JSON."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,14 +11,13 @@ from scipy.stats import binomtest
 
 from intentguide.astro.elements import KeplerElements
 from intentguide.astro.truth import propagate_relative
-from intentguide.metrics.trajectory import trajectory_dict
+from intentguide.metrics.trajectory import trajectory_of
 from intentguide.safety.koz import KeepOutZone
 from intentguide.safety.montecarlo import clopper_pearson, drift_hits
 from intentguide.safety.report import (
     LINEAR_VS_TRUTH_M_PER_ORBIT,
     SAFETY_SCHEMA,
     guarantee_sentence,
-    report_json,
     safety_report,
 )
 from intentguide.schemas import Scenario, default_scenario, dump
@@ -50,39 +50,46 @@ def report(solved):
 
 def test_truth_drift_agrees_with_an_independent_propagation(solved, report):
     p, res = solved
-    arcs = report["_arcs"]
-    tau = arcs["tau_s"]
+    arcs = report.arcs
+    tau = arcs.tau_s
     post = res.x[:-1] + np.einsum("jab,jb->ja", SCPSolver(p).grid.gamma[:-1], res.u)
     checked = 0
-    for e, (j, kind) in enumerate(zip(arcs["nodes"], arcs["kinds"], strict=True)):
+    for e, (j, kind) in enumerate(zip(arcs.nodes, arcs.kinds, strict=True)):
         if e % 4 and kind != "missed_burn":
             continue
         start = res.x[j] if kind != "after_burn" else post[j]
         chief_j = KeplerElements(*CHIEF.at(p.t_s[j]))
         ref = propagate_relative(chief_j, start, tau).rtn_m
-        err = np.max(np.linalg.norm(arcs["truth_rtn_m"][e] - ref, axis=1))
+        err = np.max(np.linalg.norm(arcs.truth_rtn_m[e] - ref, axis=1))
         assert err <= TRUTH_AGREEMENT_M, (j, kind, err)
         checked += 1
     assert checked >= 3
-    for row in report["entries"]:
+    assert arcs.source == "truth" and arcs.rtn_m is arcs.truth_rtn_m
+    for row in report.entries:
         assert row["truth"]["linear_vs_truth_max_m"] <= LINEAR_VS_TRUTH_M_PER_ORBIT
-        r = np.linalg.norm(arcs["truth_rtn_m"][report["entries"].index(row)], axis=1)
+        r = np.linalg.norm(arcs.truth_rtn_m[report.entries.index(row)], axis=1)
         assert row["truth"]["min_range_m"] == pytest.approx(r.min())
 
 
 def test_report_content_and_words(report):
-    assert report["schema"] == SAFETY_SCHEMA and report["chance_constraint_holds"]
-    kinds = {r["kind"] for r in report["entries"]}
+    doc = report.to_json()
+    assert doc["schema"] == SAFETY_SCHEMA and report.chance_constraint_holds
+    kinds = {r["kind"] for r in report.entries}
     assert kinds == {"after_burn", "final", "missed_burn"}
-    assert report["n_burns"] == sum(r["kind"] == "after_burn" for r in report["entries"])
-    assert report["design_risk_per_sample"] == pytest.approx(1.35e-3, rel=1e-2)
-    mc = report["monte_carlo"]
-    assert mc["draws_per_burn"] == 300 and mc["seed"] == 7
-    assert report["guarantee"].startswith(
+    assert report.n_burns == sum(r["kind"] == "after_burn" for r in report.entries)
+    assert report.design_risk_per_sample == pytest.approx(1.35e-3, rel=1e-2)
+    mc = report.monte_carlo
+    assert mc is not None and mc["draws_per_burn"] == 300 and mc["seed"] == 7
+    assert report.guarantee.startswith(
         "no keep-out violation for 1 orbit of free drift after any burn, at 3 sigma of the "
         "stated navigation and execution errors, per sample (separating-plane model); Monte "
         "Carlo estimate in the nonlinear J2 truth p = ")
-    json.dumps(report_json(report), allow_nan=False)
+    json.dumps(doc, allow_nan=False)
+    # the file's fields in their order, the arcs not among them
+    assert list(doc)[:3] == ["schema", "keep_out", "drift_orbits"]
+    assert list(doc)[-3:] == ["status", "chance_constraint_holds_missed", "guarantee"]
+    assert "arcs" not in doc and "burn_plan" not in doc
+    assert report.with_burn_plan({"n_burns": 1}).to_json()["burn_plan"] == {"n_burns": 1}
 
 
 def test_guarantee_sentence():
@@ -127,12 +134,13 @@ def test_trajectory_level_report_writes_json_and_figure(solved, tmp_path):
     p, res = solved
     sc = Scenario.model_validate({**dump(default_scenario()), "x0_roe_m": X0,
                                   "mission": None, "intent": None})
-    traj = trajectory_dict(sc, p.t_s, res.x, res.u, res.status)
+    traj = trajectory_of(sc, p.t_s, res.x, res.u, res.status)
     rep = trajectory_safety(traj, mc=50, seed=1)
     paths = write_safety(rep, tmp_path)
     assert [q.name for q in paths] == ["safety.json", "safety.png"]
     back = json.loads((tmp_path / "safety.json").read_text())
-    assert back["schema"] == SAFETY_SCHEMA and "_arcs" not in back
+    assert back == json.loads(json.dumps(rep.to_json()))
+    assert back["schema"] == SAFETY_SCHEMA and list(back)[-1] == "burn_plan"
     assert paths[1].stat().st_size > 10_000
-    bad = dict(traj, status="infeasible")
-    assert trajectory_safety(bad, mc=0)["guarantee"].startswith("no passive-safety guarantee")
+    bad = replace(traj, status="infeasible")
+    assert trajectory_safety(bad, mc=0).guarantee.startswith("no passive-safety guarantee")

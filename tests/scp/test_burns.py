@@ -32,6 +32,7 @@ from intentguide.scp.burns import (
     with_burn_plan,
 )
 from intentguide.scp.certify import trajectory_safety
+from intentguide.scp.trajectory import Trajectory
 
 EPOCH = "2026-12-15T12:00:00Z"
 STATE_TOL_M = 1e-6     # the two linear propagations agree to round-off
@@ -39,7 +40,7 @@ MIB_MPS = 1e-4         # an operator's minimum impulse bit: the execution model'
 
 
 @pytest.fixture(scope="module")
-def traj() -> dict:
+def traj() -> Trajectory:
     """A converged heuristic solve of the default scenario, with an epoch (seed 3: 61
     non-zero impulses, 49 of them below 1e-4 m/s; removing those alone breaks the chance
     constraint on the verification's fine grid, the retargeting that follows the solve's
@@ -49,11 +50,11 @@ def traj() -> dict:
     plan = heuristic_plan(sc, rng)
     sol = measure(solve(sc, heuristic_waypoints(sc, plan, rng), plan))
     assert sol.status == "converged"
-    return sol.to_json()
+    return sol.trajectory()
 
 
 def test_small_impulses_removed_states_propagated_waypoints_kept(traj):
-    u = np.asarray(traj["dv_rtn_mps"])
+    u = traj.dv_rtn_mps
     mag = np.linalg.norm(u, axis=1)
     assert burn_plan(traj).min_impulse_mps == MIN_IMPULSE_DEFAULT_MPS == 1e-6
     bp = burn_plan(traj, MIB_MPS)
@@ -74,8 +75,8 @@ def test_small_impulses_removed_states_propagated_waypoints_kept(traj):
         x[later] += np.einsum("jab,b->ja", stm_j2(chief, t[b], t[later]),
                               gam[b] @ bp.dv_rtn_mps[b])
     np.testing.assert_allclose(bp.roe_m, x, atol=STATE_TOL_M)
-    nodes = np.cumsum([w["steps"] for w in traj["waypoints"]["waypoints"]])
-    want = np.array([w["roe_m"] for w in traj["waypoints"]["waypoints"]])
+    nodes = traj.waypoint_nodes
+    want = np.array([roe for _, roe in traj.waypoint_pairs])
     assert bp.retargeted
     np.testing.assert_allclose(x[nodes], want, atol=STATE_TOL_M)
     assert bp.passed and bp.problem() is None
@@ -109,16 +110,16 @@ def test_removal_alone_would_fail_here(traj):
 def test_zero_keeps_every_impulse_and_a_large_one_is_refused(traj):
     keep_all = burn_plan(traj, 0.0)
     assert keep_all.removed == 0 and keep_all.verification is None
-    np.testing.assert_array_equal(keep_all.dv_rtn_mps, np.asarray(traj["dv_rtn_mps"]))
+    np.testing.assert_array_equal(keep_all.dv_rtn_mps, traj.dv_rtn_mps)
     big = burn_plan(traj, 1e-3)  # removes real manoeuvres: the plan no longer holds
     assert big.removed > 0 and not big.passed
     assert big.problem().startswith(f"with the {big.removed} impulses below the minimum "
                                     "impulse 0.001 m/s removed the trajectory fails")
 
 
-def _write(tmp_path: Path, traj: dict, name: str = "t.json") -> Path:
+def _write(tmp_path: Path, traj: Trajectory, name: str = "t.json") -> Path:
     p = tmp_path / name
-    p.write_text(json.dumps(traj))
+    p.write_text(json.dumps(traj.to_json()))
     return p
 
 
@@ -127,11 +128,11 @@ def _run(*args) -> object:
 
 
 def test_every_count_and_the_burn_table_use_the_burn_plan(traj, tmp_path):
-    mag = np.linalg.norm(np.asarray(traj["dv_rtn_mps"]), axis=1)
-    assert with_burn_plan(traj)[0]["burn_plan"]["n_burns"] == int(np.sum(mag >= 1e-6))
+    mag = np.linalg.norm(traj.dv_rtn_mps, axis=1)
+    assert with_burn_plan(traj)[0].records["burn_plan"]["n_burns"] == int(np.sum(mag >= 1e-6))
     rec, bp = with_burn_plan(traj, MIB_MPS)  # recorded: the exports' and counts' default
-    assert rec["dv_rtn_mps"] == traj["dv_rtn_mps"]   # the solve stays as solved
-    assert rec["burn_plan"]["n_burns"] == bp.nodes.size
+    assert np.array_equal(rec.dv_rtn_mps, traj.dv_rtn_mps)   # the solve stays as solved
+    assert rec.records["burn_plan"]["n_burns"] == bp.nodes.size
     f = _write(tmp_path, rec)
     n = int(bp.nodes.size)
     res = _run("export", f, "--format", "burns-csv", "--out", tmp_path / "b.csv")
@@ -148,8 +149,9 @@ def test_every_count_and_the_burn_table_use_the_burn_plan(traj, tmp_path):
                                np.linalg.norm(bp.dv_rtn_mps[bp.nodes], axis=1), rtol=1e-15)
     # the same count in the safety report and the metrics
     rep = trajectory_safety(rec, mc=0, truth=False)
-    assert rep["n_burns"] == n and rep["burn_min_mps"] == 1e-4
-    assert rep["burn_plan"]["n_burns"] == n and rep["burn_plan"]["passed"]
+    assert rep.n_burns == n and rep.burn_min_mps == 1e-4
+    assert rep.burn_plan is not None
+    assert rep.burn_plan["n_burns"] == n and rep.burn_plan["passed"]
     got = json.loads(_run("metrics", f, "--json").stdout)
     assert (got["burns"], got["min_impulse_mps"]) == (n, 1e-4)
 
@@ -232,6 +234,6 @@ def test_default_burn_plans_of_sampled_cases_reverify():
         if sol.status != "converged":
             continue
         solved += 1
-        bp = burn_plan(sol.to_json())
+        bp = burn_plan(sol.trajectory())
         assert bp.retargeted and bp.passed, (i, bp.summary())
     assert solved >= 15

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from intentguide.astro.elements import KeplerElements
-from intentguide.metrics.trajectory import trajectory_dict
+from intentguide.metrics.trajectory import trajectory_of
 from intentguide.safety.koz import KeepOutZone
 from intentguide.safety.passive import DriftGrid
 from intentguide.scenario.heuristics import heuristic_plan, heuristic_waypoints
@@ -15,7 +15,7 @@ from intentguide.schemas import Scenario, default_scenario, dump
 from intentguide.scp.api import transfer_problem
 from intentguide.scp.certify import trajectory_safety
 from intentguide.scp.solver import SCPSettings, SCPSolver, TransferProblem
-from intentguide.scp.verify import verify_trajectory
+from intentguide.scp.verify import verify
 
 CHIEF = KeplerElements.from_degrees(6738140.0, 5.581e-4, 51.64, 301.04, 26.18, 0.0)
 SEED = 20261213
@@ -46,12 +46,12 @@ def test_horizon_changes_what_is_enforced():
     # the 1-orbit plan, checked over 3 orbits in the nonlinear truth, does enter the zone
     sc = scenario(DRIFTING["x0"])
     p = prob(**DRIFTING)
-    traj = trajectory_dict(sc, p.t_s, one.x, one.u, one.status, with_metrics=False)
+    traj = trajectory_of(sc, p.t_s, one.x, one.u, one.status, with_metrics=False)
     rep3 = trajectory_safety(traj, mc=0, drift_orbits=3.0)
-    assert rep3["worst_after_burn"]["min_range_m"] < 30.0
-    assert not rep3["chance_constraint_holds"] and rep3["guarantee"].startswith("NOT")
+    assert rep3.worst_after_burn["min_range_m"] < 30.0
+    assert not rep3.chance_constraint_holds and rep3.guarantee.startswith("NOT")
     rep1 = trajectory_safety(traj, mc=0)
-    assert rep1["chance_constraint_holds"] and rep1["worst_after_burn"]["min_range_m"] > 30.0
+    assert rep1.chance_constraint_holds and rep1.worst_after_burn["min_range_m"] > 30.0
 
 
 def _heuristic_case(i, **over):
@@ -69,8 +69,8 @@ def test_three_orbit_plan_is_safe_for_three_orbits_in_truth():
     p = prob(x0, [25], wps, drift_orbits=3.0)
     res = SCPSolver(p).solve()
     assert res.status == "converged" and res.drift_orbits == 3.0
-    traj = trajectory_dict(sc, p.t_s, res.x, res.u, res.status)
-    rep = verify_trajectory(traj, truth=True)
+    traj = trajectory_of(sc, p.t_s, res.x, res.u, res.status)
+    rep = verify(traj, truth=True)
     assert rep.passed, rep.lines()
     assert any("over 3 orbit(s)" in c.name for c in rep.checks)
     truth = next(c for c in rep.checks if c.name.startswith("truth drift arcs"))
@@ -87,10 +87,10 @@ def test_keep_out_ellipsoid_is_enforced_and_checked():
     assert ell.fuel_mps > sph.fuel_mps
     p = prob(**base)
     sc_ell = scenario(base["x0"], koz_semi_axes_rtn_m=list(axes))
-    ok = verify_trajectory(trajectory_dict(sc_ell, p.t_s, ell.x, ell.u, ell.status))
+    ok = verify(trajectory_of(sc_ell, p.t_s, ell.x, ell.u, ell.status))
     assert ok.passed, ok.lines()
     # the sphere's solution violates the ellipsoid: verify (with the ellipsoid) rejects it
-    bad = verify_trajectory(trajectory_dict(sc_ell, p.t_s, sph.x, sph.u, sph.status),
+    bad = verify(trajectory_of(sc_ell, p.t_s, sph.x, sph.u, sph.status),
                             truth=False)
     fine = next(c for c in bad.checks if c.name.startswith("passive safety"))
     assert not fine.passed and "ellipsoid" in fine.detail

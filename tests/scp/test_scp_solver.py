@@ -7,11 +7,11 @@ import pytest
 
 from intentguide.astro.elements import KeplerElements
 from intentguide.astro.stm import control_matrix, stm_j2
-from intentguide.metrics.trajectory import solution_json, trajectory_dict
+from intentguide.metrics.trajectory import solution_trajectory, trajectory_of
 from intentguide.schemas import Scenario, Waypoints, default_scenario, dump
 from intentguide.scp.api import solve
 from intentguide.scp.solver import SCPSettings, SCPSolver, TransferProblem
-from intentguide.scp.verify import verify_trajectory
+from intentguide.scp.verify import verify
 
 CHIEF = KeplerElements.from_degrees(6738140.0, 5.581e-4, 51.64, 301.04, 26.18, 0.0)
 PAPER = SCPSettings(safety_model="paper")  # cases whose geometry binds the paper's row
@@ -59,8 +59,8 @@ def test_unsafe_convex_solution_is_made_passively_safe_and_verified():
     assert res.fuel_mps > plain                         # safety costs fuel
     sc = Scenario.model_validate({**dump(default_scenario()), "x0_roe_m": [0, 150, 0, 2, 0, 2],
                                   "mission": None, "intent": None})
-    traj = trajectory_dict(sc, p.t_s, res.x, res.u, res.status)
-    rep = verify_trajectory(traj, mc=500, seed=1)
+    traj = trajectory_of(sc, p.t_s, res.x, res.u, res.status)
+    rep = verify(traj, mc=500, seed=1)
     assert rep.passed, rep.lines()
 
 
@@ -132,7 +132,7 @@ def test_api_solve_writes_status_and_metrics():
         {"behavior": "drift_plus_v", "domain": "b", "roe_m": [0, 180, 0, 50, 0, 50],
          "steps": 20}]})
     sol = solve(sc, wp)
-    traj, res = solution_json(sol), sol.result
+    traj, res = solution_trajectory(sol).to_json(), sol.result
     assert traj["status"] == res.status
     assert len(traj["t_s"]) == 61 and len(traj["dv_rtn_mps"]) == 60
     assert traj["metrics"]["fuel_mps"] == pytest.approx(res.fuel_mps)

@@ -5,12 +5,13 @@ more expensive than the pinned one and still verifies."""
 import numpy as np
 import pytest
 
-from intentguide.metrics.trajectory import solution_json
+from intentguide.metrics.trajectory import solution_trajectory
 from intentguide.scenario.domains import distance_to_domain, domain_scale
 from intentguide.schemas import Waypoints, default_scenario
 from intentguide.scp.api import solve
 from intentguide.scp.solver import SCPSettings
-from intentguide.scp.verify import verify_solution, verify_trajectory
+from intentguide.scp.trajectory import Trajectory
+from intentguide.scp.verify import verify
 
 
 def _wps(source="heuristic", v=45.0):
@@ -43,9 +44,9 @@ def test_moved_waypoints_stay_in_their_domains_and_cost_no_more(both):
     nodes = np.cumsum([w.steps for w in wp.waypoints])
     np.testing.assert_allclose(moved.roe_m[nodes],
                                [w.roe_m for w in moved.waypoints.waypoints], atol=1e-4)
-    assert verify_solution(moved, truth=False).passed
+    assert verify(solution_trajectory(moved), truth=False).passed
     # the file form: the trajectory carries the moved waypoints and verifies from JSON
-    rep = verify_trajectory(solution_json(moved), truth=False)
+    rep = verify(Trajectory.from_json(solution_trajectory(moved).to_json()), truth=False)
     assert rep.passed, rep.lines()
 
 
@@ -74,7 +75,7 @@ def test_a_region_rescues_a_structurally_infeasible_pinned_waypoint():
     assert moved.status == "converged"
     v = moved.waypoints.waypoints[0].roe_m[3]
     assert 31.0 < v <= 70.0
-    assert verify_solution(moved, truth=False).passed
+    assert verify(solution_trajectory(moved), truth=False).passed
 
 
 def test_the_intent_chooses_between_the_moved_and_the_pinned_plan():

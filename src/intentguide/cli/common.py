@@ -10,7 +10,7 @@ import tempfile
 from collections.abc import Callable
 from functools import wraps
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import typer
 from rich.console import Console
@@ -18,6 +18,9 @@ from typer._click import exceptions as click_exc  # typer vendors its own click
 
 from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS, MIN_IMPULSE_MAX_MPS
 from ..errors import InputError
+
+if TYPE_CHECKING:  # the trajectory type is imported by the verbs that read one
+    from ..scp.trajectory import Trajectory
 
 # rich_markup_mode=None: plain help text, so that units and examples in square brackets
 # ("[m/s]", "[[r,t,n], ...]") are printed as written instead of being read as rich markup.
@@ -280,12 +283,13 @@ MIN_IMPULSE_OPTION: Any = typer.Option(
 
 
 # --- trajectory files ----------------------------------------------------------------
-def read_trajectory(path: str | Path) -> dict[str, Any]:
-    """A trajectory JSON file (intentguide.trajectory/1) as a dict, checked as every front
-    end checks one (`schemas.trajectory_data`)."""
-    from ..schemas import read_json, trajectory_data
+def read_trajectory(path: str | Path) -> Trajectory:
+    """A trajectory JSON file (intentguide.trajectory/1), checked as every front end checks
+    one (`scp.trajectory.Trajectory.from_json`)."""
+    from ..schemas import read_json
+    from ..scp.trajectory import Trajectory
 
-    return trajectory_data(read_json(path, "trajectory"))
+    return Trajectory.from_json(read_json(path, "trajectory"))
 
 
 def fmt_value(v: Any) -> str:

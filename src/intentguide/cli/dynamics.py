@@ -4,7 +4,7 @@ impulses and the independent nonlinear truth at the nodes."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from pydantic import BaseModel, ConfigDict, Field
@@ -12,6 +12,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from ..errors import InputError
 from ..schemas import Vec3
 from .common import check_out_file, check_size, command, console
+
+if TYPE_CHECKING:  # the verb imports the solver stack, not the CLI's start
+    from ..scp.trajectory import Trajectory
 
 DEFAULT_STEPS = 24
 """Default horizon of `propagate`: 24 steps of 900 s = 6 h, about four chief orbits."""
@@ -39,13 +42,13 @@ def read_dv(path: Path, steps: int | None) -> list[list[float]]:
 
 
 def propagate_trajectory(scenario: Any, steps: int, dv: Any = None, truth: bool = False
-                         ) -> dict[str, Any]:
-    """Trajectory dict (status "propagated") of the linear model; with truth=True also
+                         ) -> Trajectory:
+    """The trajectory (status "propagated") of the linear model; with truth=True also
     `truth_rtn_m`, the nonlinear J2 relative position at the nodes (pre-impulse)."""
     import numpy as np
 
     from ..astro.stm import propagate_linear
-    from ..metrics.trajectory import trajectory_dict
+    from ..metrics.trajectory import trajectory_of
     from ..scenario.context import chief_elements
 
     chief = chief_elements(scenario)
@@ -59,7 +62,7 @@ def propagate_trajectory(scenario: Any, steps: int, dv: Any = None, truth: bool 
 
         impulses = [(float(t[j]), u[j]) for j in range(steps) if np.any(u[j] != 0.0)]
         extra["truth_rtn_m"] = propagate_relative(chief, x0, t, impulses).rtn_m.tolist()
-    return trajectory_dict(scenario, t, x, u, "propagated", with_metrics=True, **extra)
+    return trajectory_of(scenario, t, x, u, "propagated", with_metrics=True, **extra)
 
 
 @command("propagate")
@@ -90,8 +93,9 @@ def propagate_cmd(
         check_size("dv.dv_rtn_mps", len(rows), STEPS_MAX, "rows (steps)")
     n = steps if steps is not None else (len(rows) if rows is not None else DEFAULT_STEPS)
     traj = propagate_trajectory(sc, n, rows, truth)
-    write_json_atomic(out, traj)
-    m = traj["metrics"]
+    write_json_atomic(out, traj.to_json())
+    m = traj.metrics
+    assert m is not None  # a propagation of N >= 1 steps has impulses (zeros) and metrics
     console.print(f"propagated {n} steps of {sc.dt_s:g} s: fuel {m['fuel_mps']:.4g} m/s, "
                   f"safety margin {m['safety_margin_m']:.4g} m", markup=False)
     if plot is not None:

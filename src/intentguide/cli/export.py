@@ -71,7 +71,7 @@ def export_cmd(
         relative_csv,
     )
     from ..schemas import write_bytes_atomic
-    from ..scp.burns import burn_plan, recorded_min_impulse
+    from ..scp.burns import burn_plan
 
     if fmt not in FORMATS:
         raise InputError("--format", f"expected one of {', '.join(FORMATS)} (got {fmt!r})")
@@ -81,7 +81,7 @@ def export_cmd(
     check_size("--samples-per-step", samples_per_step, MAX_SAMPLES_PER_STEP,
                "states per step")
     traj = read_trajectory(trajectory)
-    plan = burn_plan(traj, recorded_min_impulse(traj) if min_impulse_mps is None
+    plan = burn_plan(traj, traj.min_impulse_mps if min_impulse_mps is None
                      else min_impulse_mps)
     try:
         notes = export_notes(traj, allow_unverified, plan)

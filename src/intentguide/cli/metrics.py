@@ -18,16 +18,14 @@ def metrics_cmd(
 ) -> None:
     """Metrics of a trajectory recomputed from its scenario, states and impulses alone, and
     its burn count: impulses of at least the minimum impulse (scp.burns)."""
-    import numpy as np
-
     from ..metrics import metrics_from_trajectory
-    from ..scp.burns import burn_mask, check_min_impulse, recorded_min_impulse
+    from ..scp.burns import burn_mask, check_min_impulse
 
     traj = read_trajectory(trajectory)
-    mi = (recorded_min_impulse(traj) if min_impulse_mps is None
+    mi = (traj.min_impulse_mps if min_impulse_mps is None
           else check_min_impulse(min_impulse_mps, "--min-impulse-mps"))
     m = metrics_from_trajectory(traj)
-    m["burns"] = int(burn_mask(np.asarray(traj.get("dv_rtn_mps") or [], float), mi).sum())
+    m["burns"] = int(burn_mask(traj.dv_rtn_mps, mi).sum())
     m["min_impulse_mps"] = mi
     if as_json:
         print(json.dumps(m, indent=1))

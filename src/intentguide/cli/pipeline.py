@@ -266,7 +266,7 @@ def plan_cmd(
     files["run"] = out / "run.json"
     rows = summary_rows(result)
     rows.append(("burns", outcome.burns.summary().removeprefix("burns: ")))
-    rows.append(("guarantee", str(safety["guarantee"])))
+    rows.append(("guarantee", safety.guarantee))
     page = None
     if html:
         from ..pipeline.html import trajectory_html
@@ -280,7 +280,7 @@ def plan_cmd(
         write_bytes_atomic(files["html"], page.encode())
     write_json_atomic(files["plan"], result.plan)
     write_json_atomic(files["waypoints"], result.waypoints)
-    write_json_atomic(files["trajectory"], traj)
+    write_json_atomic(files["trajectory"], traj.to_json())
     write_json_atomic(files["candidates"], outcome.candidates_json())
     write_json_atomic(files["run"], outcome.run_record(
         ["intentguide", *sys.argv[1:]], scenario, files, plan_file=plan,

@@ -125,8 +125,8 @@ def simulate_cmd(
     traj = read_trajectory(traj_path)
     from ..sim import flown_plan, simulate, write_simulation
 
-    if traj.get("status") != "converged":
-        print(f"error: {traj_path}: the trajectory did not converge ({traj.get('status')}); "
+    if traj.status != "converged":
+        print(f"error: {traj_path}: the trajectory did not converge ({traj.status}); "
               "only a converged plan is flown", file=sys.stderr)
         raise typer.Exit(code=EXIT_NOT_CONVERGED)
     flown = flown_plan(traj)

@@ -85,7 +85,7 @@ def solve_cmd(
     for line in outcome.warnings:
         print(user_line(line), file=sys.stderr)
     traj = outcome.trajectory
-    write_json_atomic(out, traj)
+    write_json_atomic(out, traj.to_json())
     _summary(sol)
     console.print(burns.summary(), markup=False)
     if sol.status != "converged":

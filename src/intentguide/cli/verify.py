@@ -47,16 +47,15 @@ def verify_cmd(
         check_out_dir(out)
     traj = read_trajectory(trajectory)
     from ..scp.certify import trajectory_safety, write_safety
-    from ..scp.verify import plan_truth, trajectory_arrays, verify_trajectory
+    from ..scp.verify import plan_truth, verify
 
-    shared = plan_truth(*trajectory_arrays(traj))  # one truth drift for both reports
-    report = verify_trajectory(traj, mc=mc, seed=seed, shared=shared)
+    traj.check_grid()  # before the truth drifts are computed on its nodes
+    shared = plan_truth(traj)  # one truth drift for both reports
+    report = verify(traj, mc=mc, seed=seed, shared=shared)
     safety = trajectory_safety(traj, mc=mc, seed=seed, shared=shared)
     written = write_safety(safety, out) if out is not None else []
     if as_json:
-        from ..safety.report import report_json
-
-        print(json.dumps({**report.to_dict(), "safety": report_json(safety)}, indent=1))
+        print(json.dumps({**report.to_dict(), "safety": safety.to_json()}, indent=1))
     else:
         from rich.markup import escape
         from rich.table import Table
@@ -69,7 +68,7 @@ def verify_cmd(
                                                 fmt_value(c.value), fmt_value(c.limit),
                                                 str(c.detail or ""))))
         console.print(table)
-        console.print(f"guarantee: {safety['guarantee']}", markup=False)
+        console.print(f"guarantee: {safety.guarantee}", markup=False)
         console.print("PASSED" if report.passed else "FAILED")
         for p in written:
             console.print(f"wrote {p}", markup=False)

@@ -17,7 +17,6 @@ cut at every burn into arcs (a velocity jump must not be interpolated across: CC
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -28,8 +27,9 @@ from ..astro.truth import propagate_relative
 from ..errors import InputError
 from ..scenario.context import chief_elements
 from ..scenario.inputs import dynamics_rotation, start_states
-from ..schemas import Scenario, parse_model
-from ..scp.burns import BurnPlan, burn_plan, recorded_min_impulse
+from ..schemas import Scenario
+from ..scp.burns import BurnPlan, burn_plan
+from ..scp.trajectory import Trajectory
 
 DEFAULT_SAMPLES_PER_STEP = 10
 
@@ -65,23 +65,23 @@ def _dense_grid(t_nodes: np.ndarray, samples_per_step: int) -> np.ndarray:
     return np.concatenate([inner, t_nodes[-1:]])
 
 
-def ephemeris_of(traj: dict[str, Any], samples_per_step: int = DEFAULT_SAMPLES_PER_STEP,
+def ephemeris_of(traj: Trajectory, samples_per_step: int = DEFAULT_SAMPLES_PER_STEP,
                  plan: BurnPlan | None = None) -> Ephemeris:
-    """The truth ephemeris of a trajectory JSON dict (module docstring), flying `plan`
+    """The truth ephemeris of a trajectory (module docstring), flying `plan`
     (None: the burn plan at the trajectory's recorded minimum impulse)."""
     if samples_per_step < 1:
         raise InputError("samples_per_step", f"must be a positive integer (got "
                          f"{samples_per_step})")
-    sc = parse_model(traj.get("scenario"), Scenario, "trajectory.scenario")
-    t_nodes = np.asarray(traj.get("t_s") or [], float)
-    dv = np.asarray(traj.get("dv_rtn_mps") or [], float).reshape(-1, 3)
+    sc = traj.scenario
+    t_nodes = traj.t_s
+    dv = traj.dv_rtn_mps
     if t_nodes.size < 2 or np.any(np.diff(t_nodes) <= 0) or t_nodes[0] != 0.0:
         raise InputError("trajectory.t_s", "expected increasing node times from 0 (N >= 1)")
     if dv.shape[0] != t_nodes.size - 1 or not np.all(np.isfinite(dv)):
         raise InputError("trajectory.dv_rtn_mps", f"expected {t_nodes.size - 1} finite rows "
                          "of 3 (one per node but the last)")
     if plan is None:
-        plan = burn_plan(traj, recorded_min_impulse(traj))
+        plan = burn_plan(traj, traj.min_impulse_mps)
     burns = [Burn(int(j), float(t_nodes[j]), plan.dv_rtn_mps[j]) for j in plan.nodes]
     t = _dense_grid(t_nodes, samples_per_step)
     start = start_states(sc)

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from ..astro.epochs import Epoch
-from ..scp.burns import BurnPlan, burn_plan, recorded_min_impulse
+from ..scp.burns import BurnPlan, burn_plan
+from ..scp.trajectory import Trajectory
 
 RELATIVE_COLUMNS = ("node", "t_s", "rtn_r_m", "rtn_t_m", "rtn_n_m", "rtn_vr_mps",
                     "rtn_vt_mps", "rtn_vn_mps")
@@ -23,8 +24,8 @@ BURN_COLUMNS = ("node", "t_s", "dv_r_mps", "dv_t_mps", "dv_n_mps", "dv_mps")
 COMMENT_PREFIX = "# "
 
 
-def _epoch(traj: dict[str, Any]) -> Epoch | None:
-    text = (traj.get("scenario") or {}).get("epoch_utc")
+def _epoch(traj: Trajectory) -> Epoch | None:
+    text = traj.scenario.epoch_utc
     return Epoch.parse(text) if text is not None else None
 
 
@@ -38,12 +39,12 @@ def _write(header: list[str], rows: list[list[Any]], notes: Sequence[str]) -> st
     return buf.getvalue()
 
 
-def _plan(traj: dict[str, Any], plan: BurnPlan | None) -> BurnPlan:
+def _plan(traj: Trajectory, plan: BurnPlan | None) -> BurnPlan:
     """`plan`, or the burn plan at the trajectory's recorded minimum impulse."""
-    return plan if plan is not None else burn_plan(traj, recorded_min_impulse(traj))
+    return plan if plan is not None else burn_plan(traj, traj.min_impulse_mps)
 
 
-def relative_csv(traj: dict[str, Any], notes: Sequence[str] = (),
+def relative_csv(traj: Trajectory, notes: Sequence[str] = (),
                  plan: BurnPlan | None = None) -> str:
     """Planned relative states of the burn plan at the nodes (the linear model,
     pre-impulse; the trajectory's rtn_m / rtn_mps where nothing was removed)."""
@@ -58,7 +59,7 @@ def relative_csv(traj: dict[str, Any], notes: Sequence[str] = (),
     return _write(header, rows, notes)
 
 
-def burns_csv(traj: dict[str, Any], notes: Sequence[str] = (),
+def burns_csv(traj: Trajectory, notes: Sequence[str] = (),
               plan: BurnPlan | None = None) -> str:
     """The burn table a person could execute: one row per burn of the burn plan, its UTC
     epoch (when the scenario has one), node, time since the start, RTN delta-v and

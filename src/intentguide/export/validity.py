@@ -13,10 +13,9 @@ re-verification. A trajectory without a verification record is taken as its stat
 
 from __future__ import annotations
 
-from typing import Any
-
 from ..errors import ExportRefused
 from ..scp.burns import BurnPlan
+from ..scp.trajectory import Trajectory
 
 EXPORTABLE_STATUSES = ("converged", "propagated")
 """Statuses exported as they are: a converged plan, or the linear model's free propagation
@@ -25,16 +24,16 @@ WARNING = "WARNING: NOT A VALID PLAN"
 """How the comment lines of a file exported on request begin."""
 
 
-def problems(traj: dict[str, Any], plan: BurnPlan | None = None) -> list[tuple[str, str]]:
+def problems(traj: Trajectory, plan: BurnPlan | None = None) -> list[tuple[str, str]]:
     """(field, reason) of each way in which traj (flown as `plan`) is not a valid plan; []
     for a valid one."""
     out = []
-    status = traj.get("status")
+    status = traj.status
     if status not in EXPORTABLE_STATUSES:
         out.append(("trajectory.status", f"the trajectory's status is {status}, not "
                     "converged"))
-    ver = traj.get("verification")
-    if isinstance(ver, dict) and ver.get("passed") is not True:
+    ver = traj.verification
+    if ver is not None and ver.get("passed") is not True:
         failed = [str(c.get("name")) for c in ver.get("checks") or []
                   if isinstance(c, dict) and not c.get("passed")]
         out.append(("trajectory.verification", "the trajectory failed verification"
@@ -45,7 +44,7 @@ def problems(traj: dict[str, Any], plan: BurnPlan | None = None) -> list[tuple[s
     return out
 
 
-def export_notes(traj: dict[str, Any], allow_unverified: bool,
+def export_notes(traj: Trajectory, allow_unverified: bool,
                  plan: BurnPlan | None = None) -> list[str]:
     """The comment lines a file of traj (flown as `plan`) must carry: [] for a valid plan;
     for one that is not, ExportRefused (its first problem) unless allow_unverified, else

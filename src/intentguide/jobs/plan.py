@@ -21,12 +21,16 @@ from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SEARCH, MAX_WORKERS
 from ..safety.draws import MC_DRAWS_PLAN
 from ..schemas import Plan, Scenario, Waypoints
+
+if TYPE_CHECKING:  # the solver stack is imported when a job runs, not with the front end
+    from ..safety.report import SafetyReport
+    from ..scp.trajectory import Trajectory
 
 DEFAULT_MC = MC_DRAWS_PLAN
 """Monte Carlo draws per burn of a plan's safety report."""
@@ -155,14 +159,15 @@ def waypointer_stage(name: str, seed: int) -> Any:
 @dataclass
 class PlanOutcome:
     """What a plan produced, for any front end to format: the pipeline's typed result
-    (its verification filled in when asked), the trajectory JSON with its verification
-    record, the safety report (None when not asked), the warnings a user must see, the
-    figures (PNG bytes by name, when asked) and the wall times."""
+    (its verification filled in when asked), the trajectory with its verification and
+    burn-plan records (no metrics unless it converged), the safety report (None when not
+    asked), the warnings a user must see, the figures (PNG bytes by name, when asked) and
+    the wall times."""
 
     request: PlanRequest
     result: Any                       # pipeline.run.PipelineResult
-    trajectory: dict[str, Any]
-    safety: dict[str, Any] | None
+    trajectory: Trajectory
+    safety: SafetyReport | None
     warnings: list[str] = field(default_factory=list)
     figures: dict[str, bytes] = field(default_factory=dict)
     burns: Any = None                 # scp.burns.BurnPlan: the burns that are executed
@@ -261,12 +266,11 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     matplotlib meanwhile) beside the verification and the safety report, which share one
     truth drift (`scp.verify.plan_truth`)."""
     from ..pipeline import SCPStageSolver, run_pipeline
-    from ..pipeline.run import verify_measured
     from ..schemas import json_safe
     from ..scp.burns import with_burn_plan
-    from ..scp.certify import solution_safety
+    from ..scp.certify import trajectory_safety
     from ..scp.solver import operator_settings
-    from ..scp.verify import plan_truth
+    from ..scp.verify import plan_truth, verify
     from .background import Background
 
     t0 = time.perf_counter()
@@ -285,24 +289,22 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
         result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
                               SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
                               search=r.search, workers=r.workers, wanted=r.wanted)
-        traj = result.trajectory.to_json()  # the trajectory JSON, made here only
-        if result.trajectory.status != "converged":
-            traj["metrics"] = None  # an iterate's numbers are no results, in every front end
+        solved = result.trajectory.trajectory()  # with the metrics the verification checks
+        # an iterate's numbers are no results, in every front end
+        traj = solved if solved.converged else solved.without_metrics()
         if bg is not None:
             from ..plotting import trajectory_png
 
             pngs["trajectory"] = bg.submit(trajectory_png, traj)  # needs no verification
-        sol = result.trajectory.solution
-        shared = (plan_truth(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps)
-                  if r.verify or r.safety else None)  # one truth drift for both
+        shared = plan_truth(solved) if r.verify or r.safety else None  # one truth drift
         t1 = time.perf_counter()
         if r.verify:
-            ver = verify_measured(result.trajectory, shared=shared)
+            ver = verify(solved, shared=shared)
             result = replace(result, verification=ver)
-            traj = {**traj, "verification": json_safe(ver.to_dict())}
+            traj = traj.with_record("verification", json_safe(ver.to_dict()))
         if r.safety:
-            safety = solution_safety(sol, mc=r.mc, seed=r.seed,
-                                     min_impulse_mps=r.min_impulse_mps, shared=shared)
+            safety = trajectory_safety(solved, mc=r.mc, seed=r.seed,
+                                       min_impulse_mps=r.min_impulse_mps, shared=shared)
             if bg is not None:
                 from ..safety.figure import safety_png
 

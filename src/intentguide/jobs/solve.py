@@ -12,10 +12,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..schemas import Plan, Scenario, Waypoints
 from .plan import DEFAULT_MC, MAX_SEED, SAFETY_MODEL_DEFAULT, check_count, with_drift_orbits
+
+if TYPE_CHECKING:  # the solver stack is imported when a job runs, not with the front end
+    from ..safety.report import SafetyReport
+    from ..scp.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -63,15 +67,15 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
 
 @dataclass
 class SolveOutcome:
-    """The measured solve (`metrics.trajectory.MeasuredSolution`), its trajectory JSON
-    (with the verification record when verified), the safety report (None unless asked)
-    and the warnings."""
+    """The measured solve (`metrics.trajectory.MeasuredSolution`), its trajectory (with
+    the verification record when verified and the burn-plan record; no metrics unless it
+    converged), the safety report (None unless asked) and the warnings."""
 
     request: SolveRequest
     solution: Any
-    trajectory: dict[str, Any]
+    trajectory: Trajectory
     verification: Any
-    safety: dict[str, Any] | None
+    safety: SafetyReport | None
     warnings: list[str] = field(default_factory=list)
     burns: Any = None                 # scp.burns.BurnPlan: the burns that are executed
     solve_s: float = 0.0
@@ -99,24 +103,24 @@ class SolveOutcome:
 def solve(request: SolveRequest) -> SolveOutcome:
     """Run a checked solve request (module docstring); non-convergence is a status."""
     from ..metrics.trajectory import measure
-    from ..pipeline.run import verify_measured
     from ..schemas import json_safe
     from ..scp.api import solve as scp_solve
     from ..scp.burns import with_burn_plan
-    from ..scp.certify import solution_safety
+    from ..scp.certify import trajectory_safety
+    from ..scp.verify import verify
 
     t0 = time.perf_counter()
     r = request
     sol = measure(scp_solve(r.scenario, r.waypoints, r.plan, r.settings))
     solve_s = time.perf_counter() - t0
-    traj = sol.to_json()  # the trajectory JSON, made here only
-    if sol.status != "converged":
-        traj["metrics"] = None  # an iterate's numbers are no results, in every front end
-    ver = verify_measured(sol) if r.verify else None
+    solved = sol.trajectory()  # with the metrics the verification checks
+    # an iterate's numbers are no results, in every front end
+    traj = solved if solved.converged else solved.without_metrics()
+    ver = verify(solved) if r.verify else None
     if ver is not None:
-        traj = {**traj, "verification": json_safe(ver.to_dict())}
+        traj = traj.with_record("verification", json_safe(ver.to_dict()))
     traj, burns = with_burn_plan(traj, r.min_impulse_mps)  # what is executed
-    safety = (solution_safety(sol.solution, mc=r.mc, seed=r.seed,
-                              min_impulse_mps=r.min_impulse_mps) if r.safety else None)
+    safety = (trajectory_safety(solved, mc=r.mc, seed=r.seed,
+                                min_impulse_mps=r.min_impulse_mps) if r.safety else None)
     return SolveOutcome(r, sol, traj, ver, safety, list(r.warnings), burns, solve_s,
                         time.perf_counter() - t0)

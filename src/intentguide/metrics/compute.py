@@ -26,8 +26,7 @@ import numpy as np
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from ..errors import InputError
-from ..scenario.context import chief_elements
-from ..schemas import Scenario, parse_model
+from ..scp.trajectory import Trajectory
 
 DELTA_R_OBS_M = 50.0
 """Delta r [m]: the observation region is the sphere of radius r_koz + Delta r."""
@@ -166,16 +165,10 @@ def compute_metrics(chief: KeplerElements, t_s: Any, roe_m: Any, dv_rtn_mps: Any
     }
 
 
-def metrics_from_trajectory(traj: dict[str, Any], lam: float = REWARD_LAMBDA,
+def metrics_from_trajectory(traj: Trajectory, lam: float = REWARD_LAMBDA,
                             samples_per_step: int = SAMPLES_PER_STEP) -> dict[str, float | int]:
-    """Recompute the metrics of a trajectory JSON dict from its scenario, t_s, roe_m and
-    dv_rtn_mps alone (its stored `metrics` are ignored)."""
-    if not isinstance(traj, dict):
-        raise InputError("trajectory", "expected a JSON object")
-    for key in ("scenario", "t_s", "roe_m", "dv_rtn_mps"):
-        if key not in traj:
-            raise InputError(f"trajectory.{key}", "is required")
-    scenario = parse_model(traj["scenario"], Scenario, "trajectory.scenario")
-    return compute_metrics(chief_elements(scenario), traj["t_s"], traj["roe_m"],
-                           traj["dv_rtn_mps"], scenario.r_koz_m, lam, samples_per_step,
-                           scenario.koz_semi_axes_rtn_m)
+    """Recompute the metrics of a trajectory from its scenario, t_s, roe_m and dv_rtn_mps
+    alone (its stored `metrics` are ignored)."""
+    sc = traj.scenario
+    return compute_metrics(traj.chief, traj.t_s, traj.roe_m, traj.dv_rtn_mps, sc.r_koz_m, lam,
+                           samples_per_step, sc.koz_semi_axes_rtn_m)

@@ -1,10 +1,10 @@
-"""The trajectory JSON (intentguide.trajectory/1, interfaces.md) of a solve or a
-propagation, with its metrics: the one place where in-memory arrays become the file.
+"""A solve or a propagation as a `scp.trajectory.Trajectory` with its metrics: the one
+place where metrics are attached to the arrays.
 
 `MeasuredSolution` is a solve in memory with its metrics computed once: what the pipeline's
 Solver stage returns, what the decision stage selects on, picklable for its process pool.
-`MeasuredSolution.to_json` is its trajectory JSON, made only where a file or an HTTP
-answer is written."""
+`MeasuredSolution.trajectory` is its trajectory, written as JSON only where a file or an
+HTTP answer is made (`Trajectory.to_json`)."""
 
 from __future__ import annotations
 
@@ -13,43 +13,25 @@ from typing import Any
 
 import numpy as np
 
-from ..astro.stm import rtn_map
-from ..gitinfo import code_version
 from ..scenario.context import chief_elements
-from ..schemas import TRAJECTORY_SCHEMA, Plan, Scenario, Waypoints, dump, json_safe
+from ..schemas import Plan, Scenario, Waypoints, json_safe
 from ..scp.api import Solution
+from ..scp.trajectory import Trajectory
 from .compute import compute_metrics
 
 
-def _trajectory_json(scenario: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
-                     status: str, plan: Plan | None, waypoints: Waypoints | None,
-                     solver: dict[str, Any] | None, metrics: dict[str, Any] | None,
-                     **extra: Any) -> dict[str, Any]:
-    """Trajectory JSON dict from node states, impulses and (already computed) metrics."""
-    chief = chief_elements(scenario)
-    psi = rtn_map(chief, t_s)
-    rtn = np.einsum("jab,jb->ja", psi, x)
-    out: dict[str, Any] = {
-        "schema": TRAJECTORY_SCHEMA, "scenario": dump(scenario),
-        "plan": dump(plan) if plan is not None else None,
-        "waypoints": dump(waypoints) if waypoints is not None else None,
-        "status": status, "t_s": t_s.tolist(), "roe_m": x.tolist(),
-        "dv_rtn_mps": u.tolist(), "rtn_m": rtn[:, :3].tolist(), "rtn_mps": rtn[:, 3:].tolist(),
-        "metrics": metrics, "solver": solver, "version": code_version()}
-    out.update(extra)
-    return out
-
-
-def trajectory_dict(scenario: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
-                    status: str, plan: Plan | None = None, waypoints: Waypoints | None = None,
-                    solver: dict[str, Any] | None = None, with_metrics: bool = True,
-                    **extra: Any) -> dict[str, Any]:
-    """Trajectory JSON (intentguide.trajectory/1) from node states and impulses."""
+def trajectory_of(scenario: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
+                  status: str, plan: Plan | None = None, waypoints: Waypoints | None = None,
+                  solver: dict[str, Any] | None = None, with_metrics: bool = True,
+                  **records: Any) -> Trajectory:
+    """The trajectory of node states and impulses, with its metrics (`compute_metrics`;
+    None without impulses or with with_metrics False) and further records
+    (`truth_rtn_m`)."""
     metrics = (compute_metrics(chief_elements(scenario), t_s, x, u, scenario.r_koz_m,
                                koz_semi_axes_m=scenario.koz_semi_axes_rtn_m)
                if with_metrics and u.shape[0] > 0 else None)
-    return _trajectory_json(scenario, t_s, x, u, status, plan, waypoints, solver, metrics,
-                            **extra)
+    return Trajectory.of_arrays(scenario, t_s, x, u, status, plan, waypoints, solver, metrics,
+                                **records)
 
 
 def solution_metrics(sol: Solution) -> dict[str, float | int] | None:
@@ -61,10 +43,9 @@ def solution_metrics(sol: Solution) -> dict[str, float | int] | None:
                            koz_semi_axes_m=sol.scenario.koz_semi_axes_rtn_m)
 
 
-def solution_json(sol: Solution) -> dict[str, Any]:
-    """The trajectory JSON dict of a solution (the solver's info included)."""
-    return trajectory_dict(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, sol.status,
-                           sol.plan, sol.waypoints, sol.result.solver_info())
+def solution_trajectory(sol: Solution) -> Trajectory:
+    """The trajectory of a solution, the solver's record and the metrics included."""
+    return Trajectory.of_solution(sol, solution_metrics(sol))
 
 
 @dataclass(frozen=True)
@@ -121,13 +102,10 @@ class MeasuredSolution:
     def dv_rtn_mps(self) -> np.ndarray:
         return self.solution.dv_rtn_mps
 
-    def to_json(self) -> dict[str, Any]:
-        """The trajectory JSON dict (intentguide.trajectory/1), strict JSON (non-finite
-        floats as None): the file `plan` and `solve` write and the service answers."""
-        sol = self.solution
-        return json_safe(_trajectory_json(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps,
-                                          sol.status, sol.plan, sol.waypoints,
-                                          sol.result.solver_info(), self.metrics))
+    def trajectory(self) -> Trajectory:
+        """The solve's trajectory with these metrics (its JSON, `Trajectory.to_json`, is
+        the file `plan` and `solve` write and the service answers)."""
+        return Trajectory.of_solution(self.solution, self.metrics)
 
 
 def measure(sol: Solution) -> MeasuredSolution:

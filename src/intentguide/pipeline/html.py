@@ -5,9 +5,10 @@ tooltip on every node (time, RTN position, range, impulse, waypoint) when hovere
 from __future__ import annotations
 
 import html
-from typing import Any
 
 import numpy as np
+
+from ..scp.trajectory import Trajectory
 
 _W, _H, _PAD = 460, 340, 48
 _PANELS = (("R-T plane", "T [m]", "R [m]"), ("N-T plane", "T [m]", "N [m]"),
@@ -125,17 +126,17 @@ def _panel(title: str, xl: str, yl: str, curve: np.ndarray, nodes: np.ndarray,
     return "\n".join(parts)
 
 
-def trajectory_html(traj: dict[str, Any], summary: list[tuple[str, str]] | None = None
+def trajectory_html(traj: Trajectory, summary: list[tuple[str, str]] | None = None
                     ) -> str:
-    """The HTML page of a trajectory dict (module docstring)."""
-    from ..plotting import RESULT_STATUSES, dense_rtn, waypoint_nodes, waypoint_rtn
+    """The HTML page of a trajectory (module docstring)."""
+    from ..plotting import RESULT_STATUSES, dense_rtn, waypoint_rtn
 
     t_d, p_d = dense_rtn(traj)
-    nodes = np.asarray(traj["rtn_m"], float)
-    t_n = np.asarray(traj["t_s"], float)
-    dv = np.asarray(traj["dv_rtn_mps"], float).reshape(-1, 3)
-    r_koz = float(traj["scenario"]["r_koz_m"])
-    wp = set(waypoint_nodes(traj))
+    nodes = traj.rtn_m
+    t_n = traj.t_s
+    dv = traj.dv_rtn_mps
+    r_koz = float(traj.scenario.r_koz_m)
+    wp = set(traj.waypoint_nodes)
     wp_nodes, wp_pos, wp_beh = waypoint_rtn(traj)  # commanded positions Psi(t_jk) w_k
     labels = [f"w{k + 1} {b}" for k, b in enumerate(wp_beh)]
     wp_rng = np.linalg.norm(wp_pos, axis=1) if len(wp_pos) else np.zeros(0)
@@ -165,8 +166,8 @@ def trajectory_html(traj: dict[str, Any], summary: list[tuple[str, str]] | None 
     ]
     rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>"
                    for k, v in (summary or []))
-    title = f"{traj['scenario'].get('mission') or 'trajectory'}: {traj['status']}"
-    if traj["status"] not in RESULT_STATUSES:
+    title = f"{traj.scenario.mission or 'trajectory'}: {traj.status}"
+    if traj.status not in RESULT_STATUSES:
         title += " (NOT CONVERGED: the drawn trajectory is not a solution)"
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>"
             f"{html.escape(title)}</title><style>{_CSS}</style></head><body>"

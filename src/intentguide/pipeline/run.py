@@ -93,13 +93,12 @@ def prepare(scenario: Scenario, intent: list[str], reasoner: Reasoner, waypointe
 
 def verify_measured(solution: MeasuredSolution, mc: int = 0, seed: int = 0,
                     shared: Any = None) -> VerifyReport:
-    """Independent verification of a solve (`scp.verify.verify_solution`), its fuel metric
-    recomputed from the impulses; `shared`: its truth drifts computed once
+    """Independent verification of a solve (`scp.verify.verify` of its trajectory), its
+    fuel metric recomputed from the impulses; `shared`: its truth drifts computed once
     (`scp.verify.plan_truth`), shared with the safety report."""
-    from ..scp.verify import verify_solution
+    from ..scp.verify import verify
 
-    fuel = (solution.metrics or {}).get("fuel_mps")
-    return verify_solution(solution.solution, mc=mc, seed=seed, fuel_mps=fuel, shared=shared)
+    return verify(solution.trajectory(), mc=mc, seed=seed, shared=shared)
 
 
 def learned_out_of_distribution(scenario: Scenario, reasoner: Any, waypointer: Any,

@@ -6,9 +6,12 @@ from __future__ import annotations
 
 from io import BytesIO
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .report import SafetyReport
 
 _PANELS = (("R-T plane (along-track, radial)", 1, 0), ("R-N plane (cross-track, radial)",
                                                         2, 0))
@@ -17,8 +20,8 @@ _PANELS = (("R-T plane (along-track, radial)", 1, 0), ("R-N plane (cross-track, 
 SAFETY_DPI = 110
 
 
-def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
-    """Write the figure of a `safety_report` dict (with its "_arcs") atomically."""
+def plot_safety(report: SafetyReport, path: str | Path) -> Path:
+    """Write the figure of a safety report (`safety.report.SafetyReport`) atomically."""
     from ..schemas import write_bytes_atomic
 
     p = Path(path)
@@ -26,7 +29,7 @@ def plot_safety(report: dict[str, Any], path: str | Path) -> Path:
                                               p.suffix.lstrip(".").lower() or "png"))
 
 
-def safety_png(report: dict[str, Any]) -> bytes:
+def safety_png(report: SafetyReport) -> bytes:
     """plot_safety's PNG, in memory (what `plan` renders in its figure process)."""
     return figure_bytes(safety_figure(report))
 
@@ -38,18 +41,18 @@ def figure_bytes(fig: Any, fmt: str = "png", dpi: int = SAFETY_DPI) -> bytes:
     return buf.getvalue()
 
 
-def safety_figure(report: dict[str, Any]) -> Any:
+def safety_figure(report: SafetyReport) -> Any:
     """The matplotlib Figure of plot_safety (pyplot-free)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Ellipse
 
-    arcs = report["_arcs"]
-    rtn = arcs["truth_rtn_m"] if arcs["truth_rtn_m"] is not None else arcs["linear_rtn_m"]
-    src = "truth (J2)" if arcs["truth_rtn_m"] is not None else "linear model"
-    kinds = arcs["kinds"]
-    tau_h = np.asarray(arcs["tau_s"]) / 3600.0
-    axes_m = report["keep_out"]["semi_axes_rtn_m"]
+    arcs = report.arcs
+    rtn = arcs.rtn_m
+    src = "truth (J2)" if arcs.source == "truth" else "linear model"
+    kinds = arcs.kinds
+    tau_h = np.asarray(arcs.tau_s) / 3600.0
+    axes_m = report.keep_out["semi_axes_rtn_m"]
     w = 1.0 / np.asarray(axes_m, float) ** 2
     d = np.sqrt(np.sum(rtn * rtn * w, axis=-1))                       # (k, T)
     guaranteed = [i for i, k in enumerate(kinds) if k != "missed_burn"]
@@ -65,7 +68,7 @@ def safety_figure(report: dict[str, Any]) -> Any:
             elif i != worst:
                 a.plot(rtn[i, :, ix], rtn[i, :, iy], color="0.55", lw=0.6, alpha=0.7)
         a.plot(rtn[worst, :, ix], rtn[worst, :, iy], color="tab:red", lw=2.0,
-               label=f"worst: node {int(arcs['nodes'][worst])}, min d = "
+               label=f"worst: node {int(arcs.nodes[worst])}, min d = "
                      f"{d[worst].min():.2f}")
         a.plot(rtn[worst, 0, ix], rtn[worst, 0, iy], "o", color="tab:red")
         a.add_patch(Ellipse((0, 0), 2 * axes_m[ix], 2 * axes_m[iy], fc="tab:red", alpha=0.15,
@@ -91,12 +94,12 @@ def safety_figure(report: dict[str, Any]) -> Any:
     a.set_ylabel("keep-out distance ratio d (1 = boundary)")
     a.set_title("distance to the keep-out zone")
     a.grid(alpha=0.3)
-    mc = report.get("monte_carlo")
+    mc = report.monte_carlo
     sub = (f"; MC p = {mc['p_trajectory']:.2e} ({mc['draws_per_burn']} draws/burn)"
            if mc else "")
-    fig.suptitle(f"Passive safety, {report['drift_orbits']:g} orbit(s) of free drift after "
-                 f"{report['n_burns']} burns, {src}; max c (dense) = "
-                 f"{report['max_c_dense']:.3g}{sub}", fontsize=10)
+    fig.suptitle(f"Passive safety, {report.drift_orbits:g} orbit(s) of free drift after "
+                 f"{report.n_burns} burns, {src}; max c (dense) = "
+                 f"{report.max_c_dense:.3g}{sub}", fontsize=10)
     # fixed margins (tight_layout measured about 0.2 s of a `plan` run)
     fig.subplots_adjust(left=0.045, right=0.99, bottom=0.11, top=0.87, wspace=0.22)
     return fig

@@ -25,6 +25,7 @@ was solved with missed-burn rows (`missed_burn_safe`), else reported only.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -56,6 +57,79 @@ GUARANTEE = ("no keep-out violation for {h} of free drift after any burn{missed}
              "sigma of the stated navigation and execution errors, per sample ({model} "
              "model)")
 MODEL_WORDS = {"separation": "separating-plane", "paper": "the paper's quadratic"}
+
+
+@dataclass(frozen=True)
+class DriftArcs:
+    """The free drifts a safety report was computed on, for its figure and the console's
+    drift fan: the drift offsets tau_s (T,) [s], per arc its kind (`after_burn`, `final`,
+    `missed_burn`) and start node, the linear-model RTN positions (k, T, 3) [m] and the
+    nonlinear truth's (None when the truth was not run)."""
+
+    tau_s: np.ndarray
+    kinds: tuple[str, ...]
+    nodes: np.ndarray
+    linear_rtn_m: np.ndarray
+    truth_rtn_m: np.ndarray | None
+
+    @property
+    def rtn_m(self) -> np.ndarray:
+        """The arcs drawn and reported: the truth's when computed, else the linear model's."""
+        return self.truth_rtn_m if self.truth_rtn_m is not None else self.linear_rtn_m
+
+    @property
+    def source(self) -> str:
+        """"truth" or "linear": which model `rtn_m` comes from."""
+        return "truth" if self.truth_rtn_m is not None else "linear"
+
+
+@dataclass(frozen=True)
+class SafetyReport:
+    """The passive-safety report of a trajectory (intentguide.safety/1, docs/FORMATS.md):
+    the fields of safety.json in file order, the drift arcs it was computed on (`arcs`,
+    not written) and the burn plan's record (`scp.certify`; None when made without one).
+    Entries, worst cases, the keep-out zone and the Monte Carlo summary are the file's
+    JSON objects."""
+
+    keep_out: dict[str, Any]
+    drift_orbits: float
+    drift_horizon_s: float
+    beta: float
+    q_sigma: float
+    design_risk_per_sample: float
+    safety_model: str
+    dense_grid_samples: int
+    max_c_dense: float
+    chance_constraint_holds: bool
+    n_burns: int
+    burn_min_mps: float
+    missed_burn_safe: bool
+    max_c_dense_missed: float | None
+    worst_after_burn: dict[str, Any]
+    worst_missed_burn: dict[str, Any] | None
+    truth: bool
+    monte_carlo: dict[str, Any] | None
+    entries: list[dict[str, Any]]
+    timing_s: dict[str, float]
+    status: str
+    chance_constraint_holds_missed: bool | None
+    guarantee: str
+    arcs: DriftArcs = field(repr=False, compare=False)
+    burn_plan: dict[str, Any] | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """safety.json's dict (the arcs left out)."""
+        out: dict[str, Any] = {"schema": SAFETY_SCHEMA}
+        for f in fields(self):
+            if f.name not in ("arcs", "burn_plan"):
+                out[f.name] = getattr(self, f.name)
+        if self.burn_plan is not None:
+            out["burn_plan"] = self.burn_plan
+        return out
+
+    def with_burn_plan(self, record: dict[str, Any]) -> SafetyReport:
+        """This report with the burn plan's record (`scp.burns.BurnPlan.to_json`)."""
+        return replace(self, burn_plan=record)
 
 
 def _orbits(h: float) -> str:
@@ -113,9 +187,8 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                   missed_burn_safe: bool = False,
                   min_impulse_mps: float = MIN_IMPULSE_DEFAULT_MPS,
                   shared: PlanTruth | None = None
-                  ) -> dict[str, Any]:
-    """The report as a JSON-ready dict (module docstring); arcs for the figure under the
-    private key "_arcs" (numpy arrays; dropped by `report_json`). `status` is the
+                  ) -> SafetyReport:
+    """The report (module docstring), with the drift arcs it was computed on. `status` is the
     solver's: only a converged plan carries the guarantee; `model` the safety model it was
     solved under (passive.SAFETY_MODELS); `shared`: the trajectory's truth starts and
     drifts computed once (`plan_truth.PlanTruth`; the same results)."""
@@ -216,50 +289,38 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
     missed = [r for r in entries if r["kind"] == "missed_burn"]
     worst_missed = (min(missed, key=lambda r: (r.get("truth") or r["linear"])
                         ["min_distance_ratio"]) if missed else None)
-    out: dict[str, Any] = {
-        "schema": SAFETY_SCHEMA, "keep_out": koz.to_dict(),
-        "drift_orbits": float(drift_orbits), "drift_horizon_s": float(T),
-        "beta": float(beta), "q_sigma": float(Q_SIGMA), "design_risk_per_sample":
-            design_risk(Q_SIGMA), "safety_model": model,
-        "dense_grid_samples": int(c_dense.shape[1]), "max_c_dense": float(c_node.max()),
-        "chance_constraint_holds": bool(c_node.max() <= 0.0),
-        "n_burns": int(nb), "burn_min_mps": burn_min,
-        "missed_burn_safe": bool(missed_burn_safe),
-        "max_c_dense_missed": None if c_missed is None else float(c_missed.max()),
-        "worst_after_burn": {"node": worst["node"], "kind": worst["kind"],
-                             **(worst.get("truth") or worst["linear"])},
-        "worst_missed_burn": (None if worst_missed is None else
-                              {"node": worst_missed["node"],
-                               **(worst_missed.get("truth") or worst_missed["linear"])}),
-        "truth": bool(truth),
-        "monte_carlo": None if mc <= 0 else {
+    holds = bool(c_node.max() <= 0.0)
+    p_max = p_any if mc > 0 and mc_post is not None else None
+    missed_ok = c_missed is not None and float(c_missed.max()) <= 0.0
+    return SafetyReport(
+        keep_out=koz.to_dict(), drift_orbits=float(drift_orbits), drift_horizon_s=float(T),
+        beta=float(beta), q_sigma=float(Q_SIGMA), design_risk_per_sample=design_risk(Q_SIGMA),
+        safety_model=model, dense_grid_samples=int(c_dense.shape[1]),
+        max_c_dense=float(c_node.max()), chance_constraint_holds=holds, n_burns=int(nb),
+        burn_min_mps=burn_min, missed_burn_safe=bool(missed_burn_safe),
+        max_c_dense_missed=None if c_missed is None else float(c_missed.max()),
+        worst_after_burn={"node": worst["node"], "kind": worst["kind"],
+                          **(worst.get("truth") or worst["linear"])},
+        worst_missed_burn=(None if worst_missed is None else
+                           {"node": worst_missed["node"],
+                            **(worst_missed.get("truth") or worst_missed["linear"])}),
+        truth=bool(truth),
+        monte_carlo=None if mc <= 0 else {
             "draws_per_burn": int(mc), "seed": int(seed), "confidence": CONFIDENCE,
             "model": "nonlinear J2 truth" if truth else "linear",
             "drift_samples": int(tau_mc.size) if mc > 0 else 0,
             "interval": "clopper-pearson",
             "p_trajectory": p_any, "ci_trajectory": list(ci_any) if ci_any else None},
-        "entries": entries,
-        "timing_s": {"linear": t_lin, "truth": t_truth, "monte_carlo": t_mc},
-    }
-    p_max = None
-    if mc > 0 and mc_post is not None:
-        p_max = p_any
-    out["status"] = status
-    missed_ok = c_missed is not None and float(c_missed.max()) <= 0.0
-    out["chance_constraint_holds_missed"] = None if c_missed is None else missed_ok
-    out["guarantee"] = (f"no passive-safety guarantee: the solver's status is {status}"
-                        if status != "converged" else
-                        guarantee_sentence(drift_orbits, p_max, ci_any, mc, model,
-                                           missed_ok, truth)
-                        if out["chance_constraint_holds"] else
-                        f"NOT passively safe: the chance constraint is violated on the "
-                        f"dense grid (max c = {c_node.max():.3g} > 0) for "
-                        f"{_orbits(drift_orbits)} of free drift")
-    out["_arcs"] = {"tau_s": tau, "kinds": kinds, "nodes": nodes, "linear_rtn_m": lin,
-                    "truth_rtn_m": tru}
-    return out
-
-
-def report_json(report: dict[str, Any]) -> dict[str, Any]:
-    """The report without its private arrays (what safety.json holds)."""
-    return {k: v for k, v in report.items() if not k.startswith("_")}
+        entries=entries,
+        timing_s={"linear": t_lin, "truth": t_truth, "monte_carlo": t_mc},
+        status=status,
+        chance_constraint_holds_missed=None if c_missed is None else missed_ok,
+        guarantee=(f"no passive-safety guarantee: the solver's status is {status}"
+                   if status != "converged" else
+                   guarantee_sentence(drift_orbits, p_max, ci_any, mc, model, missed_ok,
+                                      truth)
+                   if holds else
+                   f"NOT passively safe: the chance constraint is violated on the "
+                   f"dense grid (max c = {c_node.max():.3g} > 0) for "
+                   f"{_orbits(drift_orbits)} of free drift"),
+        arcs=DriftArcs(tau, tuple(kinds), nodes, lin, tru))

@@ -3,9 +3,11 @@
 - `problem`, `cvxpy_problem`: the convex subproblem (direct sparse Clarabel; cvxpy
   baselines). `solver`: the SCP loop and its settings.
 - `api`: from Scenario / Waypoints / Plan to a solve; `solve` returns the typed in-memory
-  `Solution` (JSON is made above, in `metrics.trajectory`).
-- `verify`: independent checks of a solution (`verify_solution`) or of a trajectory file
-  (`verify_trajectory`). `certify`: its passive-safety report (`solution_safety`,
-  `trajectory_safety`). `burns`: the burn plan that is executed (the impulses below the
-  minimum impulse removed, the kept burns retargeted, re-propagated and re-verified).
+  `Solution`.
+- `trajectory`: the one trajectory type (`Trajectory`: `from_json` / `to_json`, made from a
+  `Solution` or from arrays), what every consumer above the solver takes.
+- `verify`: independent checks of a trajectory (`verify`). `certify`: its passive-safety
+  report (`trajectory_safety`, a `safety.report.SafetyReport`). `burns`: the burn plan
+  that is executed (the impulses below the minimum impulse removed, the kept burns
+  retargeted, re-propagated and re-verified).
 """

@@ -32,25 +32,24 @@ When nothing is removed the burn plan is the solve itself (its own verification 
 The solver's arrays in trajectory.json stay as solved; the burn plan is derived from them
 whenever it is needed and recorded where it is used: trajectory.json's and safety.json's
 `burn_plan` (`with_burn_plan`, written by `plan` and `solve`; its minimum impulse is the
-exports' default, `recorded_min_impulse`), the exported files and the API's `burns`.
+exports' default, `Trajectory.min_impulse_mps`), the exported files and the API's `burns`.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS, MIN_IMPULSE_MAX_MPS
+from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, propagate_linear, rtn_map, stm_j2
-from ..errors import InputError
 from ..scenario.context import chief_elements
 from ..schemas import Scenario
-from .verify import VerifyReport, solved_with, trajectory_arrays, verify_arrays
+from .trajectory import Trajectory, check_min_impulse
+from .verify import VerifyReport, verify_arrays
 
 CLEAN_C_TOL = 1e-4
 """Tolerance on the chance constraint c (dimensionless: 1 is the zone's radius) of a burn
@@ -60,15 +59,6 @@ RETARGET_TOL_M = 1e-6
 WAYPOINT_WEIGHT = 1e6
 """Weight of the waypoint rows in the state-tracking correction (module docstring): the
 waypoints are met to RETARGET_TOL_M while the other states follow the solve's."""
-
-
-def check_min_impulse(value: float, field: str = "min_impulse_mps") -> float:
-    """The minimum impulse as a float in [0, MIN_IMPULSE_MAX_MPS], else InputError."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-            value) or not 0.0 <= value <= MIN_IMPULSE_MAX_MPS:
-        raise InputError(field, f"must be a number of m/s in [0, {MIN_IMPULSE_MAX_MPS:g}] "
-                         f"(got {value!r})")
-    return float(value)
 
 
 def burn_mask(u: np.ndarray, min_impulse_mps: float) -> np.ndarray:
@@ -248,35 +238,25 @@ def plan_burns(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                     chief)
 
 
-def burn_plan(traj: dict[str, Any], min_impulse_mps: float = MIN_IMPULSE_DEFAULT_MPS
+def burn_plan(traj: Trajectory, min_impulse_mps: float = MIN_IMPULSE_DEFAULT_MPS
               ) -> BurnPlan:
-    """The burn plan of a trajectory JSON dict; InputError naming the field on a malformed
-    trajectory or minimum impulse."""
-    sc, t_s, x, u = trajectory_arrays(traj)
-    wps = [(w["steps"], w["roe_m"])
-           for w in (traj.get("waypoints") or {}).get("waypoints") or []]
-    return plan_burns(sc, t_s, x, u, wps, *solved_with(traj), min_impulse_mps)
+    """The burn plan of a trajectory; InputError naming the field on a trajectory off the
+    node grid or a malformed minimum impulse."""
+    traj.check_grid()
+    return plan_burns(traj.scenario, traj.t_s, traj.roe_m, traj.dv_rtn_mps,
+                      traj.waypoint_pairs, traj.safety_model, traj.missed_burn_safe,
+                      min_impulse_mps)
 
 
-def recorded_min_impulse(traj: dict[str, Any]) -> float:
-    """The minimum impulse a trajectory's `burn_plan` record was made with (written by
-    `plan` and `solve`), else the default."""
-    rec = traj.get("burn_plan")
-    value = rec.get("min_impulse_mps") if isinstance(rec, dict) else None
-    if value is None:
-        return MIN_IMPULSE_DEFAULT_MPS
-    return check_min_impulse(value, "trajectory.burn_plan.min_impulse_mps")
-
-
-def with_burn_plan(traj: dict[str, Any], min_impulse_mps: float | None = None
-                   ) -> tuple[dict[str, Any], BurnPlan]:
-    """The trajectory JSON dict with its `burn_plan` record (what `plan` and `solve` write
-    into trajectory.json beside the solved arrays), and the plan (min_impulse_mps None:
-    the default)."""
+def with_burn_plan(traj: Trajectory, min_impulse_mps: float | None = None
+                   ) -> tuple[Trajectory, BurnPlan]:
+    """The trajectory with its `burn_plan` record (what `plan` and `solve` write into
+    trajectory.json beside the solved arrays), and the plan (min_impulse_mps None: the
+    default)."""
     plan = burn_plan(traj, MIN_IMPULSE_DEFAULT_MPS if min_impulse_mps is None
                      else min_impulse_mps)
-    sc = trajectory_arrays(traj)[0]
-    return {**traj, "burn_plan": plan.to_json(epoch_stamps(sc, plan.t_s))}, plan
+    return traj.with_record("burn_plan", plan.to_json(epoch_stamps(traj.scenario,
+                                                                   plan.t_s))), plan
 
 
 def epoch_stamps(sc: Scenario, t_s: np.ndarray) -> list[str] | None:

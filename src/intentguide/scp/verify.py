@@ -1,8 +1,7 @@
-"""Independent verification of a solution: recompute, never trust the solver.
+"""Independent verification of a trajectory: recompute, never trust the solver.
 
-`verify_solution` checks an in-memory `scp.api.Solution` (its arrays); `verify_trajectory`
-is its file boundary: a trajectory JSON dict (`intentguide verify FILE`, a posted
-trajectory) parsed into the same arrays.
+`verify` checks a `scp.trajectory.Trajectory`, whether it was just solved
+(`Trajectory.of_solution`) or read from a file or a request body (`Trajectory.from_json`).
 
 Checks (each with its limit; the report passes only if all pass):
 - dynamics residual: x_{j+1} - Phi(t_{j+1}, t_j)(x_j + Gamma_j u_j), recomputed;
@@ -29,7 +28,7 @@ Checks (each with its limit; the report passes only if all pass):
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from scipy.special import ndtr  # standard normal CDF; scipy.stats costs ~1 s to import
@@ -42,20 +41,16 @@ from ..safety.covariance import Q_SIGMA
 from ..safety.montecarlo import monte_carlo
 from ..safety.passive import (
     DENSE_FACTOR,
-    SAFETY_MODEL_DEFAULT,
     SAMPLES_PER_ORBIT,
     DriftGrid,
-    check_model,
     dense_values,
 )
 from ..safety.plan_truth import PlanTruth, drift_rtn, post_impulse
 from ..safety.report import truth_tau as report_tau
 from ..safety.start import koz_of
 from ..scenario.context import chief_elements
-from ..schemas import Scenario, Trajectory, parse_model
-
-if TYPE_CHECKING:  # api imports the solver: `intentguide verify FILE` does not need it
-    from .api import Solution
+from ..schemas import Scenario
+from .trajectory import Trajectory
 
 # Limits, each with the reason for its size.
 DYN_RESIDUAL_M = 1e-3          # conic solver accuracy (~1e-8 relative) on states of ~100 m
@@ -104,34 +99,6 @@ class VerifyReport:
                 + (f"  {c.detail}" if c.detail else "") for c in self.checks]
 
 
-def solved_with(traj: dict[str, Any]) -> tuple[str, bool]:
-    """(safety model, missed-burn rows) a trajectory dict was solved under
-    (`solver.safety_model`, `solver.missed_burn_safe`; absent: the default model, which is
-    never stricter than the paper's, so a file written before the keys existed verifies as
-    it did, and no missed-burn rows)."""
-    solver = traj.get("solver") or {}
-    model = check_model(solver.get("safety_model", SAFETY_MODEL_DEFAULT),
-                        "trajectory.solver.safety_model")
-    return model, bool(solver.get("missed_burn_safe", False))
-
-
-def trajectory_arrays(traj: dict[str, Any]
-                      ) -> tuple[Scenario, np.ndarray, np.ndarray, np.ndarray]:
-    """(scenario, t_s, pre-impulse qnsROE, impulses) of a trajectory JSON dict; InputError
-    naming the field on a malformed one."""
-    t = parse_model(traj, Trajectory, "trajectory")
-    sc = parse_model(t.scenario, Scenario, "trajectory.scenario")
-    ts = np.asarray(t.t_s, float)
-    x = np.asarray(t.roe_m, float)
-    u = np.asarray(t.dv_rtn_mps, float).reshape(-1, 3)
-    if x.shape != (ts.size, 6) or u.shape[0] != ts.size - 1:
-        raise InputError("trajectory.roe_m", f"expected {ts.size} rows of 6 and "
-                         f"{ts.size - 1} impulses, got {x.shape} and {u.shape}")
-    if ts.size < 2 or not np.allclose(ts, np.arange(ts.size) * sc.dt_s):
-        raise InputError("trajectory.t_s", "expected nodes j*dt_s, j = 0..N with N >= 1")
-    return sc, ts, x, u
-
-
 def truth_tau(chief: KeplerElements, t_s: np.ndarray, drift_orbits: float = 1.0,
               n_eval: int = TRUTH_SAMPLES_PER_ORBIT) -> np.ndarray:
     """Drift offsets [s] of `truth_drift_arcs`: n_eval per orbit over drift_orbits chief
@@ -156,38 +123,26 @@ def truth_drift_arcs(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     return {"tau_s": tau, "rtn_m": rtn, "step_rtn_m": rtn[:-1, k]}
 
 
-def plan_truth(scenario: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray
-               ) -> PlanTruth:
-    """The truth drifts shared by `verify_solution` and the safety report
-    (`scp.certify.solution_safety`) of one trajectory, over the scenario's horizon."""
-    chief = chief_elements(scenario.chief)
-    H = scenario.drift_orbits
-    return PlanTruth(chief, t_s, x, u, [truth_tau(chief, t_s, H), report_tau(chief, H)])
+def plan_truth(traj: Trajectory) -> PlanTruth:
+    """The truth drifts shared by `verify` and the safety report
+    (`scp.certify.trajectory_safety`) of one trajectory, over the scenario's horizon."""
+    chief = traj.chief
+    H = traj.scenario.drift_orbits
+    return PlanTruth(chief, traj.t_s, traj.roe_m, traj.dv_rtn_mps,
+                     [truth_tau(chief, traj.t_s, H), report_tau(chief, H)])
 
 
-def verify_trajectory(traj: dict[str, Any], mc: int = 0, seed: int = 0,
-                      truth: bool = True, shared: PlanTruth | None = None) -> VerifyReport:
-    """The checks (module docstring) of a trajectory JSON dict: its arrays, its waypoints
-    and its stored fuel metric (InputError naming the field on a malformed one); the truth
-    from `shared` (`plan_truth`) when given."""
-    sc, t_s, x, u = trajectory_arrays(traj)
-    wps = [(w["steps"], w["roe_m"])
-           for w in (traj.get("waypoints") or {}).get("waypoints") or []]
-    stored = (traj.get("metrics") or {}).get("fuel_mps")
-    return _verify(sc, t_s, x, u, wps, stored, str(traj.get("status")), mc, seed, truth,
-                   *solved_with(traj), shared=shared)
-
-
-def verify_solution(sol: Solution, mc: int = 0, seed: int = 0, truth: bool = True,
-                    fuel_mps: float | None = None, shared: PlanTruth | None = None
-                    ) -> VerifyReport:
-    """The checks (module docstring) of an in-memory solution; fuel_mps: the fuel metric
-    to recompute from the impulses (the solution's measured metric; None: no such check);
-    the truth from `shared` (`plan_truth`) when given."""
-    wps = [(w.steps, w.roe_m) for w in sol.waypoints.waypoints]
-    return _verify(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps, wps, fuel_mps,
-                   sol.status, mc, seed, truth, sol.result.safety_model,
-                   sol.result.missed_burn_safe, shared=shared)
+def verify(traj: Trajectory, mc: int = 0, seed: int = 0, truth: bool = True,
+           shared: PlanTruth | None = None) -> VerifyReport:
+    """The checks (module docstring) of a trajectory: its arrays, its waypoints and its
+    stored fuel metric (none: no such check), under the safety model it was solved with;
+    InputError naming the field on a malformed one; the truth from `shared`
+    (`plan_truth`) when given."""
+    traj.check_grid()
+    stored = (traj.metrics or {}).get("fuel_mps")
+    return _verify(traj.scenario, traj.t_s, traj.roe_m, traj.dv_rtn_mps, traj.waypoint_pairs,
+                   stored, traj.status, mc, seed, truth, traj.safety_model,
+                   traj.missed_burn_safe, shared=shared)
 
 
 def verify_arrays(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,

@@ -17,11 +17,15 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..jobs.plan import DEFAULT_STAGE, MAX_SEED
 from ..limits import MAX_MC, MAX_SAMPLES_PER_STEP, MAX_SEARCH
+
+if TYPE_CHECKING:  # imported by the functions that run a job, in the workers
+    from ..safety.report import SafetyReport
+    from ..scp.trajectory import Trajectory
 
 FAN_STRIDE = 4
 """Every FAN_STRIDE-th drift sample of the safety report's arcs goes to the page's drift
@@ -231,47 +235,45 @@ def decision_of(decision: Any) -> dict[str, Any]:
             "timings_s": dict(decision.timings_s)}
 
 
-def drift_fan(report: dict[str, Any]) -> dict[str, Any]:
-    """The drift arcs of a safety report (`safety.report.safety_report`'s "_arcs": truth if
-    computed, else the linear model), thinned to every FAN_STRIDE-th sample, for the page;
-    what the report's numbers were computed on, not a separate propagation."""
+def drift_fan(report: SafetyReport) -> dict[str, Any]:
+    """The drift arcs of a safety report (`safety.report.DriftArcs`: truth if computed,
+    else the linear model), thinned to every FAN_STRIDE-th sample, for the page; what the
+    report's numbers were computed on, not a separate propagation."""
     import numpy as np
 
-    arcs = report["_arcs"]
-    rtn = arcs["truth_rtn_m"] if arcs["truth_rtn_m"] is not None else arcs["linear_rtn_m"]
+    arcs = report.arcs
+    rtn = arcs.rtn_m
     idx = np.unique(np.r_[np.arange(0, rtn.shape[1], FAN_STRIDE), rtn.shape[1] - 1])
-    return {"source": "truth" if arcs["truth_rtn_m"] is not None else "linear",
-            "tau_s": np.asarray(arcs["tau_s"])[idx].tolist(),
-            "kinds": list(arcs["kinds"]), "nodes": [int(j) for j in arcs["nodes"]],
+    return {"source": arcs.source, "tau_s": np.asarray(arcs.tau_s)[idx].tolist(),
+            "kinds": list(arcs.kinds), "nodes": [int(j) for j in arcs.nodes],
             "rtn_m": np.round(rtn[:, idx], FAN_DECIMALS).tolist()}
 
 
-def safety_answer(report: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+def safety_answer(report: SafetyReport) -> tuple[dict[str, Any], dict[str, Any]]:
     """(intentguide.safety/1 report as strict JSON, its drift fan) of a safety report."""
-    from ..safety.report import report_json
     from ..schemas import json_safe
 
-    return json_safe(report_json(report)), drift_fan(report)
+    return json_safe(report.to_json()), drift_fan(report)
 
 
-def safety_of(traj: dict[str, Any], mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
-    """`safety_answer` of a posted trajectory dict over its scenario's drift horizon
+def safety_of(traj: Trajectory, mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """`safety_answer` of a posted trajectory over its scenario's drift horizon
     (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws; the truth drift
     computed once, `scp.verify.plan_truth`, as the plan job and `intentguide verify` do)."""
     from ..scp.certify import trajectory_safety
-    from ..scp.verify import plan_truth, trajectory_arrays
+    from ..scp.verify import plan_truth
 
-    return safety_answer(trajectory_safety(traj, mc=mc, seed=seed,
-                                           shared=plan_truth(*trajectory_arrays(traj))))
+    traj.check_grid()
+    return safety_answer(trajectory_safety(traj, mc=mc, seed=seed, shared=plan_truth(traj)))
 
 
-def views_of(traj: dict[str, Any]) -> dict[str, Any]:
+def views_of(traj: Trajectory) -> dict[str, Any]:
     """What the page plots beside the trajectory's nodes: the densified RTN positions
     between the nodes (linear model, `plotting.dense_rtn`) and the waypoint nodes."""
-    from ..plotting import dense_rtn, waypoint_nodes
+    from ..plotting import dense_rtn
 
     t, p = dense_rtn(traj)
-    return {"t_s": t.tolist(), "rtn_m": p.tolist(), "waypoint_nodes": waypoint_nodes(traj)}
+    return {"t_s": t.tolist(), "rtn_m": p.tolist(), "waypoint_nodes": traj.waypoint_nodes}
 
 
 def _dump(model: Any) -> dict[str, Any]:
@@ -292,7 +294,7 @@ def _solver_options(body: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _views(traj: dict[str, Any], safety: dict[str, Any] | None) -> tuple[Any, dict[str, Any]]:
+def _views(traj: Trajectory, safety: SafetyReport | None) -> tuple[Any, dict[str, Any]]:
     """(the safety report as strict JSON or None, the page's views of the trajectory)."""
     report, fan = safety_answer(safety) if safety is not None else (None, None)
     return report, {**views_of(traj), "drift_fan": fan}
@@ -335,13 +337,14 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
         **_solver_options(body))
     out = run_plan(request)
     safety, views = _views(out.trajectory, out.safety)
+    traj = out.trajectory.to_json()
     return {"plan": _dump(out.result.plan), "waypoints": _dump(out.result.waypoints),
-            "trajectory": out.trajectory,
+            "trajectory": traj,
             "candidates": json_safe(_dump(out.candidates_json())),
             "decision": json_safe(decision_of(out.result.decision)),
             "status": out.status, "diagnosis": out.diagnosis,
-            "metrics": out.metrics, "verification": out.trajectory.get("verification"),
-            "burns": out.trajectory["burn_plan"],
+            "metrics": out.metrics, "verification": traj.get("verification"),
+            "burns": traj["burn_plan"],
             "safety": safety, "views": views, "stages": out.stages, "search": out.search,
             "mc": request.mc if request.safety else 0, "warnings": out.warnings,
             "intent": wanted.to_json() if wanted is not None else None,
@@ -371,32 +374,34 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
         min_impulse_mps=min_impulse_of(body), **_solver_options(body))
     out = run_solve(request)
     safety, views = _views(out.trajectory, out.safety)
-    return {"trajectory": out.trajectory, "views": views, "status": out.status,
-            "metrics": out.metrics, "verification": out.trajectory.get("verification"),
-            "burns": out.trajectory["burn_plan"], "safety": safety,
+    traj = out.trajectory.to_json()
+    return {"trajectory": traj, "views": views, "status": out.status,
+            "metrics": out.metrics, "verification": traj.get("verification"),
+            "burns": traj["burn_plan"], "safety": safety,
             "mc": request.mc if request.safety else 0,
             "seed": request.seed, "warnings": out.warnings, "solve_s": out.solve_s,
             "wall_s": out.wall_s}
 
 
-def verification(traj: dict[str, Any], mc: int, seed: int) -> dict[str, Any]:
-    """The independent verification of a posted trajectory dict
-    (`scp.verify.verify_trajectory`), strict JSON."""
+def verification(traj: Trajectory, mc: int, seed: int) -> dict[str, Any]:
+    """The independent verification of a posted trajectory (`scp.verify.verify`), strict
+    JSON."""
     from ..schemas import json_safe
-    from ..scp.verify import plan_truth, trajectory_arrays, verify_trajectory
+    from ..scp.verify import plan_truth, verify
 
-    shared = plan_truth(*trajectory_arrays(traj))  # one truth drift, as the plan job's
-    return json_safe(verify_trajectory(traj, mc=mc, seed=seed, shared=shared).to_dict())
+    traj.check_grid()
+    shared = plan_truth(traj)  # one truth drift, as the plan job's
+    return json_safe(verify(traj, mc=mc, seed=seed, shared=shared).to_dict())
 
 
-def trajectory_of(body: dict[str, Any]) -> dict[str, Any]:
+def trajectory_of(body: dict[str, Any]) -> Trajectory:
     """The body's `trajectory`, checked exactly as the CLI checks a trajectory file
-    (`schemas.trajectory_data`: schema, scenario, array shapes)."""
-    from ..schemas import trajectory_data
+    (`scp.trajectory.Trajectory.from_json`: schema, scenario, array shapes)."""
+    from ..scp.trajectory import Trajectory
 
     if "trajectory" not in body:
         raise InputError("trajectory", "is required (an intentguide.trajectory/1 object)")
-    return trajectory_data(body["trajectory"])
+    return Trajectory.from_json(body["trajectory"])
 
 
 def verify(body: dict[str, Any]) -> dict[str, Any]:
@@ -427,39 +432,39 @@ def safety(body: dict[str, Any]) -> dict[str, Any]:
 
 
 # --- export ----------------------------------------------------------------------------
-def _export_json(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
-    return json.dumps(traj, indent=1, allow_nan=False) + "\n"
+def _export_json(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
+    return json.dumps(traj.to_json(), indent=1, allow_nan=False) + "\n"
 
 
-def _export_oem(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
+def _export_oem(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_kvn
 
     return oem_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
                    opts["notes"])
 
 
-def _export_oem_xml(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
+def _export_oem_xml(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, oem_xml
 
     return oem_xml(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
                    opts["notes"])
 
 
-def _export_csv(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
+def _export_csv(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
     from ..export import burns_csv, relative_csv
 
     write = relative_csv if part == "states" else burns_csv
     return write(traj, opts["notes"], opts["plan"])
 
 
-def _export_opm(traj: dict[str, Any], part: str, opts: dict[str, Any]) -> str:
+def _export_opm(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
     from ..export import ephemeris_of, opm_kvn
 
     return opm_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]),
                    opts["mass_kg"], opts["isp_s"], opts["notes"])
 
 
-Writer = Callable[[dict[str, Any], str, dict[str, Any]], str]
+Writer = Callable[["Trajectory", str, dict[str, Any]], str]
 Exporter = tuple[str, tuple[str, ...], str, Writer]
 EXPORTERS: dict[str, Exporter] = {
     "json": ("application/json", ("trajectory",), "json", _export_json),
@@ -493,7 +498,7 @@ def export(body: dict[str, Any]) -> tuple[bytes, str, str]:
     from ..export import export_notes
     from ..export.ephemeris import DEFAULT_SAMPLES_PER_STEP
     from ..export.opm import DEFAULT_ISP_S, DEFAULT_MASS_KG
-    from ..scp.burns import burn_plan, recorded_min_impulse
+    from ..scp.burns import burn_plan
 
     body = _obj(body, "body")
     _known_keys(body, ("trajectory", "format", "part", "samples_per_step", "mass_kg",
@@ -512,7 +517,7 @@ def export(body: dict[str, Any]) -> tuple[bytes, str, str]:
     allow = _bool(body, "allow_unverified", False)
     traj = trajectory_of(body)
     if fmt not in AS_IS_FORMATS:  # the burn plan every other format flies (scp.burns)
-        opts["plan"] = burn_plan(traj, min_impulse_of(body, recorded_min_impulse(traj)))
+        opts["plan"] = burn_plan(traj, min_impulse_of(body, traj.min_impulse_mps))
     opts["notes"] = [] if fmt in AS_IS_FORMATS else export_notes(traj, allow, opts["plan"])
     name = "trajectory" if part == parts[0] else f"trajectory.{part}"
     return write(traj, part, opts).encode(), media, f"{name}.{suffix}"

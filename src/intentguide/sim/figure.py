@@ -30,12 +30,10 @@ def range_matrix(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
 
 def _nominal_range(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
     from ..plotting import dense_rtn
-    from ..schemas import dump
+    from ..scp.trajectory import Trajectory
 
     f = sim.flown
-    traj = {"scenario": dump(f.scenario), "t_s": f.t_s.tolist(), "roe_m": f.x_m.tolist(),
-            "dv_rtn_mps": f.u_mps.tolist(), "rtn_m": [[0.0] * 3] * (f.N + 1)}
-    t, pos = dense_rtn(traj)
+    t, pos = dense_rtn(Trajectory.of_arrays(f.scenario, f.t_s, f.x_m, f.u_mps, "converged"))
     return t[:-1], np.linalg.norm(pos[:-1], axis=1)
 
 

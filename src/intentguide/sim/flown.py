@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -18,10 +17,11 @@ from ..safety.koz import KeepOutZone
 from ..safety.start import koz_of
 from ..scenario.context import chief_elements
 from ..scenario.domains import domain_scale
-from ..schemas import Plan, Scenario, Trajectory, Waypoints, parse_model
+from ..schemas import Plan, Scenario, Waypoints
 from ..scp.api import waypoint_regions
 from ..scp.problem import WaypointRegion
 from ..scp.solver import SCPSettings, operator_settings
+from ..scp.trajectory import Trajectory
 from .settings import BURN_MIN_MPS, MIN_RESOLVE_STEPS
 
 
@@ -136,24 +136,17 @@ def mean_offsets(flown: FlownPlan, last_node: int
             np.ascontiguousarray(ref))
 
 
-def flown_plan(trajectory: dict[str, Any]) -> FlownPlan:
-    """The FlownPlan of a trajectory file's dict (schema checked; InputError naming the
-    field). A trajectory that did not converge is refused (InputError on `status`: the
-    caller reports it with exit code 3)."""
-    traj = parse_model(trajectory, Trajectory, "trajectory", strict=True)
-    scen = parse_model(traj.scenario, Scenario, "trajectory.scenario", strict=True)
+def flown_plan(traj: Trajectory) -> FlownPlan:
+    """The FlownPlan of a trajectory (InputError naming the field). A trajectory that did
+    not converge is refused (InputError on `status`: the caller reports it with exit code
+    3)."""
+    scen = traj.scenario
     if traj.waypoints is None:
         raise InputError("trajectory.waypoints", "the plan's waypoints are missing")
-    wps = parse_model(traj.waypoints, Waypoints, "trajectory.waypoints", strict=True)
-    plan = (parse_model(traj.plan, Plan, "trajectory.plan", strict=True)
-            if traj.plan else None)
-    t = np.asarray(traj.t_s, float)
-    x = np.asarray(traj.roe_m, float)
-    u = np.asarray(traj.dv_rtn_mps, float)
-    N = t.size - 1
-    if N < 1 or x.shape != (N + 1, 6) or u.shape != (N, 3):
-        raise InputError("trajectory.roe_m", f"expected {N + 1} x 6 states and {N} x 3 "
-                         "impulses")
+    wps = traj.waypoints
+    plan = traj.plan
+    t, x, u = traj.t_s, traj.roe_m, traj.dv_rtn_mps
+    N = traj.steps
     nodes = [int(v) for v in np.cumsum([w.steps for w in wps.waypoints])]
     if not nodes or nodes[-1] != N:
         raise InputError("trajectory.waypoints", f"the waypoints' steps must add up to the "
@@ -161,9 +154,7 @@ def flown_plan(trajectory: dict[str, Any]) -> FlownPlan:
     if traj.status != "converged":
         raise InputError("status", f"the trajectory did not converge ({traj.status}); only "
                          "a converged plan is flown")
-    info = trajectory.get("solver") or {}
-    scp = operator_settings(str(info.get("safety_model", "separation")), "learned",
-                            bool(info.get("missed_burn_safe", False)))
+    scp = operator_settings(traj.safety_model, "learned", traj.missed_burn_safe)
     return FlownPlan(scenario=scen, plan=plan, waypoints=wps, chief=chief_elements(scen),
                      t_s=t, x_m=x, u_mps=u, wp_nodes=nodes,
                      wp_states_m=np.array([w.roe_m for w in wps.waypoints], float),

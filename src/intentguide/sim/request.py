@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import MAX_SIM_RUNS_API
+from ..scp.trajectory import Trajectory
 from .engine import simulate
 from .figure import _nominal_range, range_matrix
 from .flown import flown_plan
@@ -69,7 +70,7 @@ def simulate_request(data: Any) -> dict[str, Any]:
         raise InputError("trajectory", "expected a trajectory object (intentguide.trajectory/1)")
     runs = _int(data, "runs", 20, 1, MAX_SIM_RUNS_API)
     seed = _int(data, "seed", 0, 0, 2**63 - 1)
-    flown = flown_plan(traj)
+    flown = flown_plan(Trajectory.from_json(traj))
     cfg = _settings(data)
     if isinstance(cfg.missed_burn, int) and cfg.missed_burn >= len(flown.burn_nodes):
         raise InputError("missed_burn", f"the plan has {len(flown.burn_nodes)} burns "
