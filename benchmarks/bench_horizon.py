@@ -91,9 +91,10 @@ def truth_mc(sol, draws: int, seed: int, missed: bool) -> tuple[int, int]:
 
 def _table_job(args) -> list[dict[str, Any]]:
     seed, i, horizons, draws, mc_first = args
+    from intentguide.metrics.trajectory import solution_trajectory
     from intentguide.scp.api import solve
     from intentguide.scp.solver import PAPER_SETTINGS, SCPSettings
-    from intentguide.scp.verify import verify_solution
+    from intentguide.scp.verify import verify
 
     sc0, pl = _case(seed, i)
     rows = []
@@ -118,7 +119,7 @@ def _table_job(args) -> list[dict[str, Any]]:
             solve(sc, wps, pl, cfg)
             peak = tracemalloc.get_traced_memory()[1]
             tracemalloc.stop()
-        ok = sol.status == "converged" and verify_solution(sol, truth=False).passed
+        ok = sol.status == "converged" and verify(solution_trajectory(sol), truth=False).passed
         row = {"i": i, "h": h, "wk": wk, "reg": reg, "model": model, "ok": bool(ok),
                "status": sol.status, "fuel": sol.result.fuel_mps, "wall": wall,
                "peak_mb": peak / 2**20, "mc": None}

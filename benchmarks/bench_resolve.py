@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 from benchmarks._record import machine, record, today  # noqa: E402
 from intentguide.astro.stm import rtn_map  # noqa: E402
 from intentguide.safety.covariance import nav_std_coeffs  # noqa: E402
+from intentguide.scp.trajectory import Trajectory  # noqa: E402
 from intentguide.sim import flown_plan  # noqa: E402
 from intentguide.sim.replan import Replanner, carried_reference  # noqa: E402
 from intentguide.sim.settings import BURN_MIN_MPS, MIN_RESOLVE_STEPS  # noqa: E402
@@ -55,7 +56,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--record", action="store_true")
     args = ap.parse_args()
-    flown = flown_plan(json.loads((args.plan_dir / "trajectory.json").read_text()))
+    flown = flown_plan(Trajectory.from_json(json.loads(
+        (args.plan_dir / "trajectory.json").read_text())))
     rng = np.random.default_rng(args.seed)
     nodes = resolve_nodes(flown)
     s = nav_std_coeffs(flown.scenario.beta)

@@ -273,24 +273,25 @@ def horizon_table(items, horizons: list[float], args) -> None:
 
 def mc_timing(items, args) -> None:
     """Safety report time per plan: linear arcs, truth arcs, Monte Carlo for N draws."""
-    from intentguide.scp.certify import solution_safety
+    from intentguide.metrics.trajectory import solution_trajectory
+    from intentguide.scp.certify import trajectory_safety
     trajs = []
     for _i, sc, pl, wp in items:
         sol = solve(sc, wp, pl)
         if sol.status == "converged":
-            trajs.append(sol)
-    solution_safety(trajs[0], mc=10)              # imports, caches
+            trajs.append(solution_trajectory(sol))
+    trajectory_safety(trajs[0], mc=10)            # imports, caches
     ns = (0, 100, 200, 500, 1000, 2000)
     rows = {n: [] for n in ns}
     truth_s, lin_s, burns = [], [], []
     for traj in trajs:
         for n in ns:
-            rep = solution_safety(traj, mc=n, seed=1, truth=(n == 0))
-            rows[n].append(rep["timing_s"]["monte_carlo"])
+            rep = trajectory_safety(traj, mc=n, seed=1, truth=(n == 0))
+            rows[n].append(rep.timing_s["monte_carlo"])
             if n == 0:
-                truth_s.append(rep["timing_s"]["truth"])
-                lin_s.append(rep["timing_s"]["linear"])
-                burns.append(rep["n_burns"])
+                truth_s.append(rep.timing_s["truth"])
+                lin_s.append(rep.timing_s["linear"])
+                burns.append(rep.n_burns)
     lines = [f"Command: `OMP_NUM_THREADS=1 .venv/bin/python -m benchmarks.bench_scp --cases "
              f"{args.cases} --mc-timing --record` ({len(trajs)} converged plans of seed "
              f"{args.seed}, 1-orbit horizon, median {np.median(burns):.0f} burns per plan)",

@@ -24,6 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # before numpy is imported
 
 from benchmarks._record import machine, record, today  # noqa: E402
 from intentguide.gitinfo import code_version  # noqa: E402
+from intentguide.scp.trajectory import Trajectory  # noqa: E402
 from intentguide.sim import SimSettings, flown_plan, simulate, write_simulation  # noqa: E402
 
 RESULTS_MD = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
@@ -60,7 +61,8 @@ def main() -> None:
     ap.add_argument("--record", action="store_true")
     args = ap.parse_args()
     out = args.out or args.plan_dir / "closed_loop"
-    flown = flown_plan(json.loads((args.plan_dir / "trajectory.json").read_text()))
+    flown = flown_plan(Trajectory.from_json(json.loads(
+        (args.plan_dir / "trajectory.json").read_text())))
     load = os.getloadavg()
     rows, walls = [], {}
     cases = [("re-planning at every burn", "every-burn", args.runs, None, "domains"),

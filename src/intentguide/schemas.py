@@ -55,6 +55,12 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
+class _File(_Strict):
+    """A file format: its `schema` key is the field `schema_` (read by either name)."""
+
+    model_config = ConfigDict(populate_by_name=True)
+
+
 MIN_PERIGEE_RADIUS_M = R_E_M + MIN_PERIGEE_ALTITUDE_M
 """Smallest perigee radius a(1 - e) of a chief orbit [m] (astro.constants)."""
 
@@ -112,7 +118,7 @@ DEFAULT_CHIEF = {"a_m": 6738140.0, "e": 5.581e-4, "i_deg": 51.64, "raan_deg": 30
                  "argp_deg": 26.18, "mean_anomaly_deg": 0.0}
 
 
-class Scenario(_Strict):
+class Scenario(_File):
     schema_: Literal["intentguide.scenario/1"] = Field(SCENARIO_SCHEMA, alias="schema")
     chief: Chief
     x0_roe_m: Vec6
@@ -134,8 +140,6 @@ class Scenario(_Strict):
         "RTN-aligned keep-out ellipsoid semi-axes [m]; when given it replaces the sphere "
         "r_koz_m for passive safety and the safety-margin metric (r_koz_m stays the "
         "radius of the observation region)"))
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
 
     @field_validator("epoch_utc")
     @classmethod
@@ -164,14 +168,12 @@ class Scenario(_Strict):
         return v
 
 
-class Plan(_Strict):
+class Plan(_File):
     schema_: Literal["intentguide.plan/1"] = Field(PLAN_SCHEMA, alias="schema")
     reasoning: str = ""
     tf_s: Finite = Field(gt=0.0)
     b_seq: list[Behavior] = Field(min_length=1)
     source: Source = "operator"
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
 
 
 class Waypoint(_Strict):
@@ -181,13 +183,11 @@ class Waypoint(_Strict):
     steps: int = Field(ge=1)
 
 
-class Waypoints(_Strict):
+class Waypoints(_File):
     schema_: Literal["intentguide.waypoints/1"] = Field(WAYPOINTS_SCHEMA, alias="schema")
     dt_s: Finite = Field(DT_S, gt=0.0)
     waypoints: list[Waypoint] = Field(min_length=1)
     source: Source = "operator"
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
 
 
 class Metrics(BaseModel):
@@ -242,15 +242,13 @@ class Candidate(_Strict):
     diagnosis: str = ""
 
 
-class Candidates(_Strict):
+class Candidates(_File):
     """What the decision stage evaluated and which one it chose (null: none converged)."""
 
     schema_: Literal["intentguide.candidates/1"] = Field(CANDIDATES_SCHEMA, alias="schema")
     intent: list[Metric] = Field(min_length=4, max_length=4)
     chosen: int | None = Field(ge=0)
     candidates: list[Candidate] = Field(min_length=1)
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
 
 
 # --- reading -------------------------------------------------------------------------

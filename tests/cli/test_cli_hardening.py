@@ -117,9 +117,9 @@ def test_plan_not_converged_exits_3_without_fake_results(cli, tmp_path, monkeypa
 
 
 def test_plan_failed_verification_exits_3(cli, tmp_path, monkeypatch):
-    import intentguide.pipeline.run as run
+    import intentguide.scp.verify as verification
 
-    real = run.verify_measured
+    real = verification.verify
 
     def failing(*a, **k):
         rep = real(*a, **k)
@@ -127,7 +127,7 @@ def test_plan_failed_verification_exits_3(cli, tmp_path, monkeypatch):
         rep.checks[0].passed = False
         return rep
 
-    monkeypatch.setattr(run, "verify_measured", failing)
+    monkeypatch.setattr(verification, "verify", failing)
     out = tmp_path / "run"
     args = [a for a in FAST if a != "--no-verify"]
     res = cli("plan", "--scenario", "default", "--out", out, *args)

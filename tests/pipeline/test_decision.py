@@ -15,7 +15,7 @@ import pytest
 
 from intentguide.errors import InputError
 from intentguide.metrics.compute import compute_metrics
-from intentguide.metrics.trajectory import MeasuredSolution, solution_json
+from intentguide.metrics.trajectory import MeasuredSolution, solution_trajectory
 from intentguide.pipeline import SCPStageSolver, make_reasoner, make_waypointer, prepare
 from intentguide.pipeline.decision import (
     DecisionEngine,
@@ -134,7 +134,7 @@ class _NeverConverges:
         v = 0.001 * plan.tf_s / scenario.dt_s
         res = replace(t.solution.result, status="max_iterations", max_violation=v,
                       diagnosis=f"violation {v:g}")
-        return MeasuredSolution(replace(t.solution, result=res), None)
+        return MeasuredSolution.of(replace(t.solution, result=res), None)
 
 
 def test_none_converged_is_a_status_with_the_best_attempt(engine):
@@ -158,13 +158,13 @@ def test_two_workers_decide_as_one():
         a, b = decide(sc, intent, reasoner, one, 6), decide(sc, intent, reasoner, two, 6)
     assert a.chosen == b.chosen and a.reason == b.reason
     assert [t.metrics for t in a.trajectories] == [t.metrics for t in b.trajectories]
-    assert [t.to_json()["roe_m"] for t in a.trajectories] == \
-        [t.to_json()["roe_m"] for t in b.trajectories]
+    assert [t.trajectory().to_json()["roe_m"] for t in a.trajectories] == \
+        [t.trajectory().to_json()["roe_m"] for t in b.trajectories]
 
 
 def test_the_scp_stage_returns_the_typed_solution_with_its_metrics_recomputed(engine):
     """The SCP stage's MeasuredSolution: its metrics are the trajectory's, recomputed from
-    its arrays (`compute_metrics`); its JSON is the file's (`solution_json` with the
+    its arrays (`compute_metrics`); its JSON is the file's (`solution_trajectory` with the
     strict-JSON solver info); it survives the pool's pickling unchanged."""
     sc = default_scenario()
     plan = make_reasoner("heuristic", 1).plan(sc, list(METRICS))
@@ -176,14 +176,14 @@ def test_the_scp_stage_returns_the_typed_solution_with_its_metrics_recomputed(en
                             sc.r_koz_m)
     assert ms.metrics == again
     assert np.array_equal(ms.roe_m, ms.solution.result.x) and ms.waypoints.waypoints
-    doc = ms.to_json()
-    ref = solution_json(ms.solution)
+    doc = ms.trajectory().to_json()
+    ref = solution_trajectory(ms.solution).to_json()
     assert {k: v for k, v in doc.items() if k != "solver"} == \
         {k: v for k, v in ref.items() if k != "solver"}
     assert doc["metrics"]["fuel_mps"] == float(np.linalg.norm(ms.dv_rtn_mps, axis=1).sum())
     back = pickle.loads(pickle.dumps(ms))
     assert back.metrics == ms.metrics and np.array_equal(back.roe_m, ms.roe_m)
-    assert back.to_json()["roe_m"] == doc["roe_m"]
+    assert back.trajectory().to_json()["roe_m"] == doc["roe_m"]
 
 
 class _EarlyEngine(DecisionEngine):

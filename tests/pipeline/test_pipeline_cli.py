@@ -130,6 +130,7 @@ def test_plan_figures_are_those_drawn_inline(tmp_path, monkeypatch):
     from intentguide.plotting import plot_trajectory
     from intentguide.safety.figure import plot_safety
     from intentguide.scp.certify import trajectory_safety
+    from intentguide.scp.trajectory import Trajectory
 
     args = ("plan", "--scenario", "default", "--behaviors", SEQ, "--seed", 2, "--mc", 50)
     assert _cli(*args, "--out", tmp_path / "fork").exit_code in (0, 3)
@@ -139,7 +140,7 @@ def test_plan_figures_are_those_drawn_inline(tmp_path, monkeypatch):
         got = (tmp_path / "fork" / name).read_bytes()
         assert got[:8] == PNG_MAGIC
         assert got == (tmp_path / "inline" / name).read_bytes(), name
-    traj = json.loads((tmp_path / "fork" / "trajectory.json").read_text())
+    traj = Trajectory.from_json(json.loads((tmp_path / "fork" / "trajectory.json").read_text()))
     ref = plot_trajectory(traj, tmp_path / "ref.png").read_bytes()
     assert ref == (tmp_path / "fork" / "trajectory.png").read_bytes()
     rep = trajectory_safety(traj, mc=50, seed=2)

@@ -197,7 +197,7 @@ def test_run_pipeline_with_overrides(scenario):
                        SCPStageSolver(), plan_override=plan, waypoints_override=wps,
                        verify=False)
     assert (res.plan_source, res.waypoints_source) == ("override", "override")
-    doc = res.trajectory.to_json()
+    doc = res.trajectory.trajectory().to_json()
     assert res.trajectory.plan == plan and doc["plan"] == dump(plan)
     assert res.trajectory.waypoints == wps and doc["waypoints"] == dump(wps)
     assert res.trajectory.scenario.intent == INTENT and doc["scenario"]["intent"] == INTENT

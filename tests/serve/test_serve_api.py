@@ -218,9 +218,9 @@ def test_plan_candidates_are_the_decision_stages(planned):
 
 
 def test_plan_safety_report(planned, fast):
-    from intentguide.safety.report import report_json
     from intentguide.scp.certify import trajectory_safety
-    from intentguide.scp.verify import plan_truth, trajectory_arrays
+    from intentguide.scp.trajectory import Trajectory
+    from intentguide.scp.verify import plan_truth
 
     rep = planned["safety"]
     assert rep["schema"] == "intentguide.safety/1" and rep["status"] == "converged"
@@ -230,10 +230,9 @@ def test_plan_safety_report(planned, fast):
     assert rep["guarantee"].startswith("no keep-out violation for 1 orbit")
     # the library called directly, same draws and seed, the truth drift shared with the
     # verification as the plan job shares it: the same report
-    traj = planned["trajectory"]
-    direct = json.loads(json.dumps(json_safe(report_json(trajectory_safety(
-        traj, mc=MC_DRAWS_PLAN, seed=fast["seed"],
-        shared=plan_truth(*trajectory_arrays(traj)))))))
+    traj = Trajectory.from_json(planned["trajectory"])
+    direct = json.loads(json.dumps(json_safe(trajectory_safety(
+        traj, mc=MC_DRAWS_PLAN, seed=fast["seed"], shared=plan_truth(traj)).to_json())))
     assert {k: v for k, v in rep.items() if k != "timing_s"} == \
         {k: v for k, v in direct.items() if k != "timing_s"}
     # the drift fan is the report's arcs: one per entry, starting at its node's epoch,
@@ -507,6 +506,7 @@ def test_export_oem_parses_and_matches_the_trajectory(client, epoch_traj, tmp_pa
     from oem import OrbitEphemerisMessage
 
     from intentguide.export import ephemeris_of, oem_kvn, oem_xml
+    from intentguide.scp.trajectory import Trajectory
 
     r = client.post("/api/export", json={"trajectory": epoch_traj, "format": fmt,
                                          "part": part, "samples_per_step": 2})
@@ -516,7 +516,7 @@ def test_export_oem_parses_and_matches_the_trajectory(client, epoch_traj, tmp_pa
     def body(text: str) -> list[str]:  # all but the creation time
         return [ln for ln in text.splitlines() if "CREATION_DATE" not in ln]
 
-    assert body(r.text) == body(write(ephemeris_of(epoch_traj, 2), part))
+    assert body(r.text) == body(write(ephemeris_of(Trajectory.from_json(epoch_traj), 2), part))
     path = tmp_path / name
     path.write_bytes(r.content)
     t0 = Time(EPOCH.rstrip("Z"), scale="utc")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pytest
 
+from intentguide.scp.trajectory import Trajectory
 from intentguide.sim import SimSettings, flown_plan, simulate, summary
 from intentguide.sim.summary import TIMING_KEYS, describe, runs_table
 
@@ -21,7 +22,7 @@ def test_simulate_answers_the_librarys_summary(client, planned):
                                            "replan": "none"})
     assert r.status_code == 200, r.text
     data = r.json()
-    sim = simulate(flown_plan(traj), SimSettings(replan="none"), 2, 3)
+    sim = simulate(flown_plan(Trajectory.from_json(traj)), SimSettings(replan="none"), 2, 3)
     assert _untimed(data["simulation"]) == _untimed(summary(runs_table(sim), describe(sim)))
     env = data["envelope"]
     assert len(env["t_h"]) == len(env["p50"]) == len(env["p0"]) > 10

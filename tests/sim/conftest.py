@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from intentguide.cli import app
+from intentguide.scp.trajectory import Trajectory
 from intentguide.sim import flown_plan
 
 SHORT_WAYPOINTS = {"schema": "intentguide.waypoints/1", "dt_s": 900.0, "source": "heuristic",
@@ -60,5 +61,5 @@ def trajectory(plan_dir: Path) -> dict[str, Any]:
 def flown(trajectory: dict[str, Any]):
     """The short plan, its mean -> osculating offsets prepared once for every node a run
     can reach (safe modes included)."""
-    f = flown_plan(trajectory)
+    f = flown_plan(Trajectory.from_json(trajectory))
     return f.prepare()

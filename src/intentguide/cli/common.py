@@ -265,13 +265,6 @@ MISSED_HELP = ("also certify the free drift when any burn is missed (from the st
                "before it, navigation error only)")
 
 
-# the solve options of `plan` and `solve` (one definition each, shared)
-DRIFT_ORBITS_OPTION: Any = typer.Option(
-    None, "--drift-orbits", help="passive-safety horizon H [chief orbits] of free drift after "
-    "every burn, in (0, 32] (default: the scenario's, 1; 16 = a day at the ISS-like chief)")
-SAFETY_MODEL_OPTION: Any = typer.Option("separation", "--safety-model", help=SAFETY_MODEL_HELP)
-REGIONS_OPTION: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP)
-MISSED_OPTION: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
 MIN_IMPULSE_OPTION: Any = typer.Option(
     None, "--min-impulse-mps", help="minimum impulse [m/s], in [0, "
     f"{MIN_IMPULSE_MAX_MPS:g}] (e.g. the thruster's minimum impulse bit): smaller impulses "
@@ -279,6 +272,20 @@ MIN_IMPULSE_OPTION: Any = typer.Option(
     "retargeted to the waypoints, the trajectory re-verified); default "
     f"{MIN_IMPULSE_DEFAULT_MPS:g} (solver round-off), for export and metrics the "
     "trajectory's recorded one")
+
+
+class SolveOptions:
+    """The solve options of `plan` and `solve`, one definition each (the verbs' parameter
+    defaults: `drift_orbits: float | None = SolveOptions.drift_orbits`)."""
+
+    drift_orbits: Any = typer.Option(
+        None, "--drift-orbits", help="passive-safety horizon H [chief orbits] of free drift "
+        "after every burn, in (0, 32] (default: the scenario's, 1; 16 = a day at the "
+        "ISS-like chief)")
+    safety_model: Any = typer.Option("separation", "--safety-model", help=SAFETY_MODEL_HELP)
+    waypoint_regions: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP)
+    missed_burn_safe: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
+    min_impulse_mps: Any = MIN_IMPULSE_OPTION
 
 
 

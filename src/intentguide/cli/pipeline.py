@@ -17,14 +17,10 @@ from ..jobs.plan import DEFAULT_MC, DEFAULT_SEARCH
 from ..limits import MAX_MC, MAX_SEARCH, MAX_WORKERS
 from ..vocab import BEHAVIOR_IDS
 from .common import (
-    DRIFT_ORBITS_OPTION,
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
-    MIN_IMPULSE_OPTION,
-    MISSED_OPTION,
-    REGIONS_OPTION,
-    SAFETY_MODEL_OPTION,
+    SolveOptions,
     command,
     console,
     user_line,
@@ -212,14 +208,14 @@ def plan_cmd(
                                "--behaviors, --plan or --waypoints)"),
     workers: int = typer.Option(1, "--workers", help="processes evaluating the proposals, "
                                 f"at most {MAX_WORKERS}"),
-    drift_orbits: float | None = DRIFT_ORBITS_OPTION,
-    safety_model: str = SAFETY_MODEL_OPTION,
-    waypoint_regions: str | None = REGIONS_OPTION,
-    missed_burn_safe: bool = MISSED_OPTION,
+    drift_orbits: float | None = SolveOptions.drift_orbits,
+    safety_model: str = SolveOptions.safety_model,
+    waypoint_regions: str | None = SolveOptions.waypoint_regions,
+    missed_burn_safe: bool = SolveOptions.missed_burn_safe,
     mc: int = typer.Option(DEFAULT_MC, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none, at "
                            f"most {MAX_MC})"),
-    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
+    min_impulse_mps: float | None = SolveOptions.min_impulse_mps,
 ) -> None:
     """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,
     trajectory.json, candidates.json, safety.json, safety.png, trajectory.png and run.json

@@ -9,14 +9,10 @@ from typing import TYPE_CHECKING
 import typer
 
 from .common import (
-    DRIFT_ORBITS_OPTION,
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
-    MIN_IMPULSE_OPTION,
-    MISSED_OPTION,
-    REGIONS_OPTION,
-    SAFETY_MODEL_OPTION,
+    SolveOptions,
     check_out_file,
     command,
     console,
@@ -58,11 +54,11 @@ def solve_cmd(
                                      "waypoints against its admissible sequence)"),
     out: Path = typer.Option(..., "--out", help="trajectory JSON to write"),
     plot: Path | None = typer.Option(None, "--plot", help="also draw the trajectory (PNG)"),
-    drift_orbits: float | None = DRIFT_ORBITS_OPTION,
-    safety_model: str = SAFETY_MODEL_OPTION,
-    waypoint_regions: str | None = REGIONS_OPTION,
-    missed_burn_safe: bool = MISSED_OPTION,
-    min_impulse_mps: float | None = MIN_IMPULSE_OPTION,
+    drift_orbits: float | None = SolveOptions.drift_orbits,
+    safety_model: str = SolveOptions.safety_model,
+    waypoint_regions: str | None = SolveOptions.waypoint_regions,
+    missed_burn_safe: bool = SolveOptions.missed_burn_safe,
+    min_impulse_mps: float | None = SolveOptions.min_impulse_mps,
 ) -> None:
     """Chance-constrained safe SCP through the waypoints; writes a trajectory JSON.
 

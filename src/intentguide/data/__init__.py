@@ -15,12 +15,7 @@
 - `cases`: the sample case files of `intentguide sample`.
 """
 
-from .config import (
-    DATASET_SCHEMA,
-    DETERMINISTIC_COLUMNS,
-    NONDETERMINISTIC_COLUMNS,
-    DatagenConfig,
-)
+from .config import DATASET_SCHEMA, DETERMINISTIC_COLUMNS, NONDETERMINISTIC_COLUMNS, DatagenConfig
 from .generate import DatagenReport, generate_dataset
 from .info import DatasetInfo, dataset_info, read_dataset
 from .sample import generate_sample

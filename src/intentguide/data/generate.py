@@ -17,9 +17,8 @@ call finishes the rest. Timings are the only columns that differ between runs.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from .config import (
     DATASET_SCHEMA,
@@ -29,7 +28,7 @@ from .config import (
     fixed_parameters,
 )
 from .sample import run_chunk
-from .shards import ShardFn, TableSpec, generate_shards
+from .shards import ShardedReport, ShardFn, TableSpec, generate_shards
 from .store import dataset_stats, shard_summary
 
 ProgressFn = Callable[[int, int], None]
@@ -42,22 +41,18 @@ def dataset_spec(distribution: str = "paper") -> TableSpec:
 
 
 @dataclass
-class DatagenReport:
-    out_dir: Path
-    config: DatagenConfig
-    manifest: dict[str, Any]
-    kept_shards: list[int] = field(default_factory=list)
-    new_shards: list[int] = field(default_factory=list)
-    new_samples: int = 0
-    wall_s: float = 0.0
+class DatagenReport(ShardedReport):
+    """A dataset run (`data.shards.ShardedReport`) with its config; the items are samples."""
+
+    config: DatagenConfig | None = None
 
     @property
-    def complete(self) -> bool:
-        return bool(self.manifest.get("complete"))
+    def new_samples(self) -> int:
+        return self.new_items
 
     @property
     def samples_per_s(self) -> float:
-        return self.new_samples / self.wall_s if self.wall_s > 0 else float("nan")
+        return self.new_items / self.wall_s if self.wall_s > 0 else float("nan")
 
 
 def generate_dataset(out_dir: str | Path, config: DatagenConfig, *, backend: str = "local",
@@ -75,5 +70,5 @@ def generate_dataset(out_dir: str | Path, config: DatagenConfig, *, backend: str
         chunk_size=chunk_size, progress=progress, on_shard=on_shard,
         extra={"fixed": fixed_parameters(config.distribution)}, stats=dataset_stats,
         summaries_in_entries=False, items="samples")
-    return DatagenReport(rep.out_dir, config, rep.manifest, rep.kept_shards, rep.new_shards,
-                         rep.new_items, rep.wall_s)
+    return DatagenReport(rep.out_dir, rep.manifest, rep.kept_shards, rep.new_shards,
+                         rep.new_items, rep.wall_s, config)

@@ -70,7 +70,6 @@ from ..scenario.heuristics import heuristic_plan, heuristic_waypoints
 from ..scenario.inputs import STEPS_PER_ORBIT
 from ..scenario.sampling import sample_scenario
 from ..schemas import (
-    PLAN_SCHEMA,
     Plan,
     Scenario,
     json_safe,
@@ -78,7 +77,7 @@ from ..schemas import (
     write_json_atomic,
 )
 from ..seeds import stream_rng
-from .e2e import _rate
+from .e2e import _plan, _rate
 
 SCHEMA = "intentguide.generalisation-eval/1"
 DEFAULT_SEED = 1515
@@ -200,11 +199,6 @@ def _solve(scenario: Scenario, plan: Plan, wps: Any, verify: bool) -> dict[str, 
     return {"status": sol.status, "metrics": sol.metrics, "verified": ok}
 
 
-def _plan(b_seq: Sequence[str], n: int, dt: float) -> Plan:
-    return Plan.model_validate({"schema": PLAN_SCHEMA, "reasoning": "", "tf_s": n * dt,
-                                "b_seq": list(b_seq), "source": "heuristic"})
-
-
 def _reward(m: dict[str, Any] | None) -> float | None:
     """R = -lambda fuel + R_o (`metrics.compute.reward`, recomputed from the metrics)."""
     if not m:
@@ -272,7 +266,7 @@ def evaluate_case(seed: int, row: str, case: int, search: int) -> dict[str, Any]
             alts = []
             for c in [c for c in pool if c != key][:3]:
                 if c not in solved:
-                    solved[c] = _solve(sc, _plan(c[0], c[1], sc.dt_s), nwp.waypoints,
+                    solved[c] = _solve(sc, _plan(c[0], c[1], sc.dt_s, ""), nwp.waypoints,
                                        verify=False)
                 alts.append(solved[c])
             win = bool(alts) and wins_metric(dec.trajectory, alts, intent[0])

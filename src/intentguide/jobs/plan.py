@@ -156,8 +156,30 @@ def waypointer_stage(name: str, seed: int) -> Any:
     return make_waypointer(name, seed)
 
 
+class Outcome:
+    """What every job's outcome answers from its trajectory (no metrics there unless it
+    converged: an iterate's numbers are no results, in every front end)."""
+
+    trajectory: Trajectory
+
+    @property
+    def status(self) -> str:
+        return self.trajectory.status
+
+    @property
+    def converged(self) -> bool:
+        """The trajectory converged (a plan may still miss a limit of the intent)."""
+        return self.trajectory.converged
+
+    @property
+    def metrics(self) -> dict[str, Any] | None:
+        """The trajectory's metrics, None unless it converged."""
+        m = self.trajectory.metrics
+        return None if m is None else dict(m)
+
+
 @dataclass
-class PlanOutcome:
+class PlanOutcome(Outcome):
     """What a plan produced, for any front end to format: the pipeline's typed result
     (its verification filled in when asked), the trajectory with its verification and
     burn-plan records (no metrics unless it converged), the safety report (None when not
@@ -176,12 +198,8 @@ class PlanOutcome:
 
     @property
     def status(self) -> str:
+        """The trajectory's, or "no plan satisfies" (`pipeline.run.PipelineResult.status`)."""
         return str(self.result.status)
-
-    @property
-    def converged(self) -> bool:
-        """The trajectory converged (it may still miss a limit of the intent: `status`)."""
-        return self.result.trajectory.status == "converged"
 
     @property
     def ok(self) -> bool:
@@ -189,12 +207,6 @@ class PlanOutcome:
         else 3)."""
         ver = self.result.verification
         return self.status == "converged" and (ver is None or ver.passed)
-
-    @property
-    def metrics(self) -> dict[str, Any] | None:
-        """The trajectory's metrics, None unless it converged (an iterate's numbers are no
-        results)."""
-        return self.result.trajectory.metrics if self.converged else None
 
     @property
     def diagnosis(self) -> str:

@@ -15,7 +15,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ..schemas import Plan, Scenario, Waypoints
-from .plan import DEFAULT_MC, MAX_SEED, SAFETY_MODEL_DEFAULT, check_count, with_drift_orbits
+from .plan import (
+    DEFAULT_MC,
+    MAX_SEED,
+    SAFETY_MODEL_DEFAULT,
+    Outcome,
+    check_count,
+    with_drift_orbits,
+)
 
 if TYPE_CHECKING:  # the solver stack is imported when a job runs, not with the front end
     from ..safety.report import SafetyReport
@@ -66,7 +73,7 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
 
 
 @dataclass
-class SolveOutcome:
+class SolveOutcome(Outcome):
     """The measured solve (`metrics.trajectory.MeasuredSolution`), its trajectory (with
     the verification record when verified and the burn-plan record; no metrics unless it
     converged), the safety report (None unless asked) and the warnings."""
@@ -82,22 +89,9 @@ class SolveOutcome:
     wall_s: float = 0.0
 
     @property
-    def status(self) -> str:
-        return str(self.solution.status)
-
-    @property
-    def converged(self) -> bool:
-        return self.status == "converged"
-
-    @property
     def ok(self) -> bool:
         """Converged and, where run, verified (exit code 0; else 3)."""
         return self.converged and (self.verification is None or self.verification.passed)
-
-    @property
-    def metrics(self) -> dict[str, Any] | None:
-        """The metrics, None unless the solve converged."""
-        return self.solution.metrics if self.converged else None
 
 
 def solve(request: SolveRequest) -> SolveOutcome:

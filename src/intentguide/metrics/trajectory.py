@@ -49,66 +49,31 @@ def solution_trajectory(sol: Solution) -> Trajectory:
 
 
 @dataclass(frozen=True)
-class MeasuredSolution:
-    """A solve and its metrics (`compute_metrics` keys, non-finite values as None; None
-    for a solve without impulses), in memory (module docstring)."""
+class MeasuredSolution(Solution):
+    """A solve (`scp.api.Solution`: its inputs, arrays and solver result) and its metrics
+    (`compute_metrics` keys, non-finite values as None; None for a solve without
+    impulses), in memory (module docstring)."""
 
-    solution: Solution
-    metrics: dict[str, Any] | None
+    metrics: dict[str, Any] | None = None
 
-    @property
-    def status(self) -> str:
-        return self.solution.status
-
-    @property
-    def diagnosis(self) -> str:
-        """The solver's diagnosis ("" when it has none)."""
-        return self.solution.result.diagnosis
+    @classmethod
+    def of(cls, sol: Solution, metrics: dict[str, Any] | None) -> MeasuredSolution:
+        return cls(sol.scenario, sol.waypoints, sol.plan, sol.t_s, sol.result,
+                   sol.start_waypoints, metrics)
 
     @property
-    def max_violation(self) -> float:
-        """The solver's final constraint violation."""
-        return float(self.solution.result.max_violation)
-
-    @property
-    def iterations(self) -> int:
-        return int(self.solution.result.iterations)
-
-    @property
-    def wall_s(self) -> float:
-        return float(self.solution.result.wall_s)
-
-    @property
-    def scenario(self) -> Scenario:
-        return self.solution.scenario
-
-    @property
-    def waypoints(self) -> Waypoints:
-        return self.solution.waypoints
-
-    @property
-    def plan(self) -> Plan | None:
-        return self.solution.plan
-
-    @property
-    def t_s(self) -> np.ndarray:
-        return self.solution.t_s
-
-    @property
-    def roe_m(self) -> np.ndarray:
-        return self.solution.roe_m
-
-    @property
-    def dv_rtn_mps(self) -> np.ndarray:
-        return self.solution.dv_rtn_mps
+    def solution(self) -> Solution:
+        """The solve without its metrics."""
+        return Solution(self.scenario, self.waypoints, self.plan, self.t_s, self.result,
+                        self.start_waypoints)
 
     def trajectory(self) -> Trajectory:
         """The solve's trajectory with these metrics (its JSON, `Trajectory.to_json`, is
         the file `plan` and `solve` write and the service answers)."""
-        return Trajectory.of_solution(self.solution, self.metrics)
+        return Trajectory.of_solution(self, self.metrics)
 
 
 def measure(sol: Solution) -> MeasuredSolution:
     """The solution with its metrics (`solution_metrics`, strict-JSON values)."""
     m = solution_metrics(sol)
-    return MeasuredSolution(sol, None if m is None else json_safe(m))
+    return MeasuredSolution.of(sol, None if m is None else json_safe(m))

@@ -1,6 +1,6 @@
 """From file-level objects (Scenario, Waypoints, Plan) to a solve: the typed, in-memory
-`Solution` (arrays). Its metrics and its JSON are made above, in `metrics.trajectory`
-(`measure`; `MeasuredSolution.to_json` only at the file or HTTP boundary)."""
+`Solution` (arrays). Its metrics are computed above, in `metrics.trajectory` (`measure`);
+its trajectory is `scp.trajectory.Trajectory.of_solution`."""
 
 from __future__ import annotations
 
@@ -75,6 +75,24 @@ class Solution:
     @property
     def dv_rtn_mps(self) -> np.ndarray:
         return self.result.u
+
+    @property
+    def diagnosis(self) -> str:
+        """The solver's diagnosis ("" when it has none)."""
+        return self.result.diagnosis
+
+    @property
+    def max_violation(self) -> float:
+        """The solver's final constraint violation."""
+        return float(self.result.max_violation)
+
+    @property
+    def iterations(self) -> int:
+        return int(self.result.iterations)
+
+    @property
+    def wall_s(self) -> float:
+        return float(self.result.wall_s)
 
     def pinned(self) -> Solution | None:
         """The solve with the stage's waypoints pinned, when this one moved them and both

@@ -9,7 +9,6 @@ payload errors, tensor names or shapes different from the config's network.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from ...schemas import error_line, write_bytes_atomic, write_json_atomic
 from .config import ModelConfig
 from .encoding import ENCODING_VERSION, INPUT_DIM, K_MAX
 from .model import WaypointMLP
+from .numpy_model import read_model_json
 
 WEIGHTS = "model.safetensors"
 CONFIG = "config.json"
@@ -58,21 +58,9 @@ def save_model(model_dir: str | Path, model: WaypointMLP, config: ModelConfig,
     return d
 
 
-def _read_json_file(p: Path) -> Any:
-    if not p.is_file():
-        raise InputError(str(p), "is missing (a model directory holds model.safetensors, "
-                         "config.json and model_card.json)")
-    try:
-        return json.loads(p.read_text())
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(str(p), f"cannot be read ({exc})") from None
-    except ValueError as exc:
-        raise InputError(str(p), f"is not valid JSON ({exc})") from None
-
-
 def read_config(model_dir: str | Path) -> ModelConfig:
     p = Path(model_dir) / CONFIG
-    data = _read_json_file(p)
+    data = read_model_json(p)
     try:
         cfg = ModelConfig.model_validate(data)
     except ValidationError as err:
@@ -107,7 +95,7 @@ def load_model(model_dir: str | Path) -> LoadedModel:
         raise InputError(str(d), "is not a model directory (expected model.safetensors, "
                          "config.json and model_card.json)")
     cfg = read_config(d)
-    card = _read_json_file(d / CARD)
+    card = read_model_json(d / CARD)
     if not isinstance(card, dict):
         raise InputError(str(d / CARD), "is not a JSON object")
     wp = d / WEIGHTS

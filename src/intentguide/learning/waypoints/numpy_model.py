@@ -28,13 +28,17 @@ OUT_PER_SLOT = 2 * TARGET_DIM + 1  # mean, log-std, sign logit (model.OUT_PER_SL
 WEIGHTS, CONFIG, CARD = "model.safetensors", "config.json", "model_card.json"
 
 
-def _json(p: Path) -> Any:
+def read_model_json(p: Path) -> Any:
+    """A JSON file of a model directory (config.json, model_card.json); InputError naming
+    the file when it is missing, unreadable or not JSON."""
     if not p.is_file():
         raise InputError(str(p), "is missing (a model directory holds model.safetensors, "
                          "config.json and model_card.json)")
     try:
         return json.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(str(p), f"cannot be read ({exc})") from None
+    except ValueError as exc:
         raise InputError(str(p), f"is not valid JSON ({exc})") from None
 
 
@@ -77,7 +81,7 @@ def load_numpy_model(model_dir: str | Path) -> LoadedNumpyModel:
         raise InputError(str(d), "is not a model directory (expected model.safetensors, "
                          "config.json and model_card.json)")
     try:
-        cfg = ModelConfig.model_validate(_json(d / CONFIG))
+        cfg = ModelConfig.model_validate(read_model_json(d / CONFIG))
     except ValidationError as err:
         e = error_line("config", err)
         raise InputError(str(d / CONFIG), f"is not a waypoint-model config ({e})") from None
@@ -86,7 +90,7 @@ def load_numpy_model(model_dir: str | Path) -> LoadedNumpyModel:
         raise InputError(str(d / CONFIG), f"encoding {cfg.encoding_version!r} / input_dim "
                          f"{cfg.input_dim} / k_max {cfg.k_max} differ from this code's "
                          f"{ENCODING_VERSION!r} / {INPUT_DIM} / {K_MAX}; retrain the model")
-    card = _json(d / CARD)
+    card = read_model_json(d / CARD)
     if not isinstance(card, dict):
         raise InputError(str(d / CARD), "is not a JSON object")
     wp = d / WEIGHTS
