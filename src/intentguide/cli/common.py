@@ -10,7 +10,7 @@ import tempfile
 from collections.abc import Callable
 from functools import wraps
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import typer
 from rich.console import Console
@@ -18,6 +18,9 @@ from typer._click import exceptions as click_exc  # typer vendors its own click
 
 from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS, MIN_IMPULSE_MAX_MPS
 from ..errors import InputError
+
+if TYPE_CHECKING:  # the trajectory type is imported by the verbs that read one
+    from ..scp.trajectory import Trajectory
 
 # rich_markup_mode=None: plain help text, so that units and examples in square brackets
 # ("[m/s]", "[[r,t,n], ...]") are printed as written instead of being read as rich markup.
@@ -262,13 +265,6 @@ MISSED_HELP = ("also certify the free drift when any burn is missed (from the st
                "before it, navigation error only)")
 
 
-# the solve options of `plan` and `solve` (one definition each, shared)
-DRIFT_ORBITS_OPTION: Any = typer.Option(
-    None, "--drift-orbits", help="passive-safety horizon H [chief orbits] of free drift after "
-    "every burn, in (0, 32] (default: the scenario's, 1; 16 = a day at the ISS-like chief)")
-SAFETY_MODEL_OPTION: Any = typer.Option("separation", "--safety-model", help=SAFETY_MODEL_HELP)
-REGIONS_OPTION: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP)
-MISSED_OPTION: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
 MIN_IMPULSE_OPTION: Any = typer.Option(
     None, "--min-impulse-mps", help="minimum impulse [m/s], in [0, "
     f"{MIN_IMPULSE_MAX_MPS:g}] (e.g. the thruster's minimum impulse bit): smaller impulses "
@@ -278,14 +274,29 @@ MIN_IMPULSE_OPTION: Any = typer.Option(
     "trajectory's recorded one")
 
 
+class SolveOptions:
+    """The solve options of `plan` and `solve`, one definition each (the verbs' parameter
+    defaults: `drift_orbits: float | None = SolveOptions.drift_orbits`)."""
+
+    drift_orbits: Any = typer.Option(
+        None, "--drift-orbits", help="passive-safety horizon H [chief orbits] of free drift "
+        "after every burn, in (0, 32] (default: the scenario's, 1; 16 = a day at the "
+        "ISS-like chief)")
+    safety_model: Any = typer.Option("separation", "--safety-model", help=SAFETY_MODEL_HELP)
+    waypoint_regions: Any = typer.Option(None, "--waypoint-regions", help=REGIONS_HELP)
+    missed_burn_safe: Any = typer.Option(False, "--missed-burn-safe", help=MISSED_HELP)
+    min_impulse_mps: Any = MIN_IMPULSE_OPTION
+
+
 
 # --- trajectory files ----------------------------------------------------------------
-def read_trajectory(path: str | Path) -> dict[str, Any]:
-    """A trajectory JSON file (intentguide.trajectory/1) as a dict, checked as every front
-    end checks one (`schemas.trajectory_data`)."""
-    from ..schemas import read_json, trajectory_data
+def read_trajectory(path: str | Path) -> Trajectory:
+    """A trajectory JSON file (intentguide.trajectory/1), checked as every front end checks
+    one (`scp.trajectory.Trajectory.from_json`)."""
+    from ..schemas import read_json
+    from ..scp.trajectory import Trajectory
 
-    return trajectory_data(read_json(path, "trajectory"))
+    return Trajectory.from_json(read_json(path, "trajectory"))
 
 
 def fmt_value(v: Any) -> str:

@@ -21,12 +21,16 @@ from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SEARCH, MAX_WORKERS
 from ..safety.draws import MC_DRAWS_PLAN
 from ..schemas import Plan, Scenario, Waypoints
+
+if TYPE_CHECKING:  # the solver stack is imported when a job runs, not with the front end
+    from ..safety.report import SafetyReport
+    from ..scp.trajectory import Trajectory
 
 DEFAULT_MC = MC_DRAWS_PLAN
 """Monte Carlo draws per burn of a plan's safety report."""
@@ -152,17 +156,40 @@ def waypointer_stage(name: str, seed: int) -> Any:
     return make_waypointer(name, seed)
 
 
+class Outcome:
+    """What every job's outcome answers from its trajectory (no metrics there unless it
+    converged: an iterate's numbers are no results, in every front end)."""
+
+    trajectory: Trajectory
+
+    @property
+    def status(self) -> str:
+        return self.trajectory.status
+
+    @property
+    def converged(self) -> bool:
+        """The trajectory converged (a plan may still miss a limit of the intent)."""
+        return self.trajectory.converged
+
+    @property
+    def metrics(self) -> dict[str, Any] | None:
+        """The trajectory's metrics, None unless it converged."""
+        m = self.trajectory.metrics
+        return None if m is None else dict(m)
+
+
 @dataclass
-class PlanOutcome:
+class PlanOutcome(Outcome):
     """What a plan produced, for any front end to format: the pipeline's typed result
-    (its verification filled in when asked), the trajectory JSON with its verification
-    record, the safety report (None when not asked), the warnings a user must see, the
-    figures (PNG bytes by name, when asked) and the wall times."""
+    (its verification filled in when asked), the trajectory with its verification and
+    burn-plan records (no metrics unless it converged), the safety report (None when not
+    asked), the warnings a user must see, the figures (PNG bytes by name, when asked) and
+    the wall times."""
 
     request: PlanRequest
     result: Any                       # pipeline.run.PipelineResult
-    trajectory: dict[str, Any]
-    safety: dict[str, Any] | None
+    trajectory: Trajectory
+    safety: SafetyReport | None
     warnings: list[str] = field(default_factory=list)
     figures: dict[str, bytes] = field(default_factory=dict)
     burns: Any = None                 # scp.burns.BurnPlan: the burns that are executed
@@ -171,12 +198,8 @@ class PlanOutcome:
 
     @property
     def status(self) -> str:
+        """The trajectory's, or "no plan satisfies" (`pipeline.run.PipelineResult.status`)."""
         return str(self.result.status)
-
-    @property
-    def converged(self) -> bool:
-        """The trajectory converged (it may still miss a limit of the intent: `status`)."""
-        return self.result.trajectory.status == "converged"
 
     @property
     def ok(self) -> bool:
@@ -184,12 +207,6 @@ class PlanOutcome:
         else 3)."""
         ver = self.result.verification
         return self.status == "converged" and (ver is None or ver.passed)
-
-    @property
-    def metrics(self) -> dict[str, Any] | None:
-        """The trajectory's metrics, None unless it converged (an iterate's numbers are no
-        results)."""
-        return self.result.trajectory.metrics if self.converged else None
 
     @property
     def diagnosis(self) -> str:
@@ -262,12 +279,11 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     truth drift (`scp.verify.plan_truth`); the report runs first, so that the safety figure
     is drawn while the verification runs."""
     from ..pipeline import SCPStageSolver, run_pipeline
-    from ..pipeline.run import verify_measured
     from ..schemas import json_safe
     from ..scp.burns import with_burn_plan
-    from ..scp.certify import solution_safety
+    from ..scp.certify import trajectory_safety
     from ..scp.solver import operator_settings
-    from ..scp.verify import plan_truth
+    from ..scp.verify import plan_truth, verify
     from .background import Background
 
     t0 = time.perf_counter()
@@ -286,31 +302,29 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
         result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
                               SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
                               search=r.search, workers=r.workers, wanted=r.wanted)
-        traj = result.trajectory.to_json()  # the trajectory JSON, made here only
-        if result.trajectory.status != "converged":
-            traj["metrics"] = None  # an iterate's numbers are no results, in every front end
+        solved = result.trajectory.trajectory()  # with the metrics the verification checks
+        # an iterate's numbers are no results, in every front end
+        traj = solved if solved.converged else solved.without_metrics()
         if bg is not None:
             from ..plotting import trajectory_png
 
             pngs["trajectory"] = bg.submit(trajectory_png, traj)  # needs no verification
-        sol = result.trajectory.solution
-        shared = (plan_truth(sol.scenario, sol.t_s, sol.roe_m, sol.dv_rtn_mps)
-                  if r.verify or r.safety else None)  # one truth drift for both
+        shared = plan_truth(solved) if r.verify or r.safety else None  # one truth drift
         # the safety report first: its figure (the last thing the figure process draws)
         # then renders while the verification runs, instead of after it
         t1 = time.perf_counter()
         if r.safety:
-            safety = solution_safety(sol, mc=r.mc, seed=r.seed,
-                                     min_impulse_mps=r.min_impulse_mps, shared=shared)
+            safety = trajectory_safety(solved, mc=r.mc, seed=r.seed,
+                                       min_impulse_mps=r.min_impulse_mps, shared=shared)
             if bg is not None:
                 from ..safety.figure import safety_png
 
                 pngs["safety"] = bg.submit(safety_png, safety)
-        t2 = time.perf_counter()
         if r.verify:
-            ver = verify_measured(result.trajectory, shared=shared)
+            ver = verify(solved, shared=shared)
             result = replace(result, verification=ver)
-            traj = {**traj, "verification": json_safe(ver.to_dict())}
+            traj = traj.with_record("verification", json_safe(ver.to_dict()))
+        t2 = time.perf_counter()
         traj, burns = with_burn_plan(traj, r.min_impulse_mps)  # what is executed
         drawn = {k: v.result() for k, v in pngs.items()}  # a failed figure fails here
     note = search_note(r, result)
