@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pytest
 
+from intentguide.scp.trajectory import Trajectory
 from intentguide.sim import SimSettings, flown_plan, simulate, summary
 from intentguide.sim.summary import TIMING_KEYS, describe, runs_table
 
@@ -21,13 +22,14 @@ def test_simulate_answers_the_librarys_summary(client, planned):
                                            "replan": "none"})
     assert r.status_code == 200, r.text
     data = r.json()
-    sim = simulate(flown_plan(traj), SimSettings(replan="none"), 2, 3)
+    sim = simulate(flown_plan(Trajectory.from_json(traj)), SimSettings(replan="none"), 2, 3)
     assert _untimed(data["simulation"]) == _untimed(summary(runs_table(sim), describe(sim)))
     env = data["envelope"]
     assert len(env["t_h"]) == len(env["p50"]) == len(env["p0"]) > 10
     assert all(lo <= mid <= hi for lo, mid, hi in zip(env["p0"], env["p50"], env["p100"],
                                                       strict=True))
     assert data["r_koz_m"] == traj["scenario"]["r_koz_m"]
+    assert data["worst_run_seed"] == str(data["simulation"]["worst_run"]["seed"])
 
 
 @pytest.mark.parametrize("extra,field", [

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import MAX_SIM_RUNS_API
+from ..scp.trajectory import Trajectory
 from .engine import simulate
 from .figure import _nominal_range, range_matrix
 from .flown import flown_plan
@@ -56,7 +57,8 @@ def simulate_request(data: Any) -> dict[str, Any]:
     """{"trajectory": {...}, "runs": N, "seed": S, "replan", "missed_burn",
     "thrust_scale_sigma", "nav_bias_sigma", "safe_mode", "error_scale"} -> {"simulation":
     simulation.json's summary, "envelope": the true range over time (t_h and the
-    percentiles ENVELOPE_PERCENTILES over runs), "nominal": the plan's linear range}.
+    percentiles ENVELOPE_PERCENTILES over runs), "nominal": the plan's linear range,
+    "r_koz_m", "worst_run_seed": the worst run's seed as a decimal string}.
     InputError naming the key on bad input."""
     if not isinstance(data, dict):
         raise InputError("body", "expected a JSON object")
@@ -69,7 +71,7 @@ def simulate_request(data: Any) -> dict[str, Any]:
         raise InputError("trajectory", "expected a trajectory object (intentguide.trajectory/1)")
     runs = _int(data, "runs", 20, 1, MAX_SIM_RUNS_API)
     seed = _int(data, "seed", 0, 0, 2**63 - 1)
-    flown = flown_plan(traj)
+    flown = flown_plan(Trajectory.from_json(traj))
     cfg = _settings(data)
     if isinstance(cfg.missed_burn, int) and cfg.missed_burn >= len(flown.burn_nodes):
         raise InputError("missed_burn", f"the plan has {len(flown.burn_nodes)} burns "
@@ -86,4 +88,7 @@ def simulate_request(data: Any) -> dict[str, Any]:
                          **{f"p{q}": row.tolist() for q, row in
                             zip(ENVELOPE_PERCENTILES, pct, strict=True)}},
             "nominal": {"t_h": (tn / 3600.0).tolist(), "range_m": rn.tolist()},
-            "r_koz_m": float(flown.koz.scale_m)}
+            "r_koz_m": float(flown.koz.scale_m),
+            # a run seed is a 64-bit integer, which a JavaScript number rounds: the worst
+            # run's seed as text, for `simulate --replay-seed`
+            "worst_run_seed": str(doc["worst_run"]["seed"])}
