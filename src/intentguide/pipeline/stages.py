@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import seeds
 from ..decision.propose import OnFirst, Proposal, Proposals, check_search
-from ..decision.select import strict_best
+from ..decision.select import scored, strict_best
 from ..errors import InputError
 from ..intent.limits import Admit
 from ..learning.reasoning.reasoner import neural_reasoner
@@ -201,8 +201,7 @@ class SCPStageSolver:
         if alt is None or scenario.intent is None:
             return moved
         pinned = measure(alt)
-        scores = [m.metrics if m.status == "converged" else None for m in (moved, pinned)]
-        return [moved, pinned][strict_best(scores, scenario.intent) or 0]
+        return [moved, pinned][strict_best(scored([moved, pinned]), scenario.intent) or 0]
 
 
 class StageEvaluator:
