@@ -57,6 +57,9 @@ def _numbers(s: str) -> str:
         v = _number_value(words)
         return words if v is None else _digits(v)
 
+    s = re.sub(r"(?<![\w.\d])\.(\d)", r"0.\1", s)   # ".02 m/s"
+    s = re.sub(r"(?<![\w.])(\d*\.\d+) (?:relative|fractional|in relative terms)\b",
+               lambda m: _digits(100 * float(m.group(1))) + " percent", s)   # "0.05 relative"
     s = re.sub(r"(?<![\w.,])\d{1,3}(?:,\d{3})+(?![\d,])", lambda m: m.group(0).replace(",", ""),
                s)   # "10,000 s"
     s = re.sub(r"(?<![\w.,])(\d+),(\d{1,2})(?=\s*(?:mm|cm|m|km|h|s|min|percent|orbit|day|step"
@@ -116,6 +119,9 @@ _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"(?<=\d) ?mps\b", " m/s"), (r"\bfortnight\b", "14 days"),
     (r"\s*%", " percent"), (r"(\d)\s*(?:percent\b|per ?cent\b|pct\b)", r"\1 percent"),
     (r"\b(?:per ?cent|pct)\b", "percent"),
+    (r"\b(?:a|one) tenth\b(?! of an? (?:orbit|day|hour|minute|week|revolution))",
+     "10 percent"),
+
     (r"(\d)-(?=[a-z])", r"\1 "),   # "a 12-hour deadline"
     (r"\btime[\s-]?steps?\b", "steps"),
     (r"\borbit(?:al)? (?:periods?|revolutions?|revs?|laps?)\b", "orbit"),
@@ -167,6 +173,11 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
      r"|approach|pass|drift)\s+(?:to\s+)?within\b", "never closer than"),
     (r"\bnearer than\b", "closer than"),
+    (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
+    (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
+    (r"\bsplit(?:ting)? hairs\b", "tolerance"),
+    (r"\b(?:follow|in|keep|use) (?:the |its )?(?:usual|default|normal|standard|regular)"
+     r" (?:order(?:ing)?|ranking|priorit\w*)\b", "anyway"),
     (r"\bnothing else (?:really )?(?:matters|counts|is important)\b|\bthat(?:'s| is) all\b",
      "anyway"),
     (r"\bsafe(?:ty)? distance\b", "distance"),
@@ -283,12 +294,12 @@ METRIC_WORDS: dict[str, str] = {
     r"safety|safe\w*|margins?|clearance|buffer|risk\w*|stand-?off|(?:far|clear|away|distance"
     r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
     r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
-    r"|as far away as possible": "safety_margin",
-    r"observation|observ\w*|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
+    r"|as far away as possible|distance|separation": "safety_margin",
+    r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
     r"|line of sight": "observation",
 }
-TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchangeable"
+TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|count as 0|the same|equivalent|indistinguishable|interchangeable"
              r"|good enough|as good|no different|tie band|tolerance|band|slack|leeway|more|extra"
              r"|worse|longer|higher|close enough|similar|comparable")
 
@@ -317,6 +328,8 @@ KEEPOUT = re.compile(
 # --- the priority ---------------------------------------------------------------------
 ORDINALS: tuple[tuple[str, int], ...] = (
     (r"least important|lowest priority|last priority|least (?:of all|concern|priority)"
+     r"|(?:matters?|counts?|care\w* (?:about )?(?:\w+ )?) ?(?:the )?least"
+     r"|the least of (?:my|our|the|your) (?:worries|concerns|problems|priorities)"
      r"|last(?:ly)?|fourth|at the bottom|bottom", 4),
     (r"first and foremost|first(?:ly)?|foremost|above all(?: else)?|above everything"
      r"|over everything|before anything else|most important\w*|mostly|primarily|mainly"
@@ -335,7 +348,8 @@ NEGATION = re.compile(
     r"\b|\bunimportant\b|\bforget(?: about)?\b|\bdisregard\w*\b|\bnever mind\b"
     r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
-    r"|\bcan be ignored\b|\bno concern\b|\bbe damned\b|\bwho cares\b"
+    r"|\bcan be ignored\b|\bno concern\b|\bwhatever\b|\bfreely\b|\banything goes\b"
+    r"|\bas much (?:as (?:needed|necessary|it takes|you like|you want))\b|\bbe damned\b|\bwho cares\b"
     r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
     r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b"
     r"|\beven (?:if|though) it (?:costs|takes|uses|means|burns|wastes|needs)\b"
@@ -378,7 +392,7 @@ things stuff large larger big bigger biggest largest small smaller smallest low 
 higher little less more minimal maximal optimal optimum good better great nice okay ok fine
 sure thanks thank kindly just only simply too well either any some every each feasible
 could will shall may might ought needs needed wants wanted require requires required
-ideally preferably hopefully if at possibly reasonably roughly approximately around
+ideally preferably hopefully if at possibly those these among reasonably roughly approximately around
 subject request formal requirement requirements condition conditions goal goals objective
 objectives criterion criteria spec task job operation operator spacecraft servicer chaser
 inspector vehicle satellite client object craft sat rank ranked ranking order ordering

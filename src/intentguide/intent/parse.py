@@ -161,6 +161,7 @@ class _Builder:
         self.forbidden_domains: list[str] = []
         self.max_phases: int | None = None
         self.notes: dict[str, str] = {}
+        self.tie_words: set[int] = set()   # where the metric word of a tie band starts
 
     def set_limit(self, key: str, value: float | int, note: str) -> None:
         old = self.limits.get(key)
@@ -214,18 +215,28 @@ def _refusals(t: _Text) -> None:
 _TIE_CUES = re.compile(r"\b(?:" + TIE_WORDS + r")\b")
 
 
+def _metrics_in(t: _Text, a: int, b: int, m: re.Match[str]
+                ) -> list[tuple[int, str, tuple[int, int]]]:
+    """The metric words in [a, b), each with its distance to the match `m`."""
+    said: list[tuple[int, str, tuple[int, int]]] = []
+    for pat, metric in METRIC_WORDS.items():
+        for w in re.finditer(r"\b(?:" + pat + r")\b", t.s[a:b]):
+            span = (a + w.start(), a + w.end())
+            if not any(x[2][0] <= span[0] < x[2][1] for x in said):
+                said.append((min(abs(span[1] - m.start()), abs(span[0] - m.end())),
+                             metric, span))
+    return said
+
+
 def _ties(t: _Text, out: _Builder) -> None:
     """A percentage is always a tie band ("fuel within 5 % counts as equal", "a tie band
     of 4 % on delta-v"): of the metric said nearest to it in its clause."""
     for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
         a, b = t.labelled(m.start())
-        said: list[tuple[int, str, tuple[int, int]]] = []
-        for pat, metric in METRIC_WORDS.items():
-            for w in re.finditer(r"\b(?:" + pat + r")\b", t.s[a:b]):
-                span = (a + w.start(), a + w.end())
-                if not any(x[2][0] <= span[0] < x[2][1] for x in said):
-                    said.append((min(abs(span[1] - m.start()), abs(span[0] - m.end())),
-                                 metric, span))
+        said = _metrics_in(t, a, b, m)
+        if not said and a > 0 and not re.search(r"[;.]", t.s[t.clause(a - 1)[1]:a]):
+            # said of the clause before: "observation first, with a 15 % tie band"
+            said = _metrics_in(t, t.clause(a - 1)[0], a, m)
         clause = t.s[a:b]
         cue = _TIE_CUES.search(clause)
         if not said:
@@ -242,8 +253,8 @@ def _ties(t: _Text, out: _Builder) -> None:
             raise Abstain(f"contradiction: two tie bands for {metric}")
         out.ties[metric] = band
         out.notes[f"ties.{metric}_rel"] = f"from {t.s[a:b].strip()!r}"
+        out.tie_words.add(span[0])
         t.take(*m.span())
-        t.take(*span)
         for w in re.finditer(r"\bwithin\b|" + _TIE_CUES.pattern, t.s[a:b]):
             t.take(a + w.start(), a + w.end())
 
@@ -697,10 +708,15 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
             a, b = t.scope(m.start())
             scopes.add((a, b))
             clause = said[a:b]
-            ordinal = next((k for p, k in _ORDINAL_RES if p.search(clause)), None)
+            ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), clause)  # "secondary to"
+            ordinal = next((k for p, k in _ORDINAL_RES if p.search(ranked)), None)
             neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
             mentions.append((m.start(), metric, ordinal, neg))
             t.take(*m.span())
+    strong = {x[1] for x in mentions if x[0] not in out.tie_words}
+    # the metric of a tie band ranks only where no other word ranks it
+    mentions = [x for x in mentions if x[0] not in out.tie_words or strong
+                and x[1] not in strong]
     for a, b in scopes:  # the ordinal and negation words said of a metric
         for pat in [p for p, _k in _ORDINAL_RES] + [NEGATION, POSITIVE]:
             for m in pat.finditer(said[a:b]):
@@ -772,24 +788,55 @@ def _known_modifier(s: str, pos: int, word: str) -> None:
                   "time, observation and safety_margin)")
 
 
+_FORWARD = re.compile(r"\b(?:over|before|above|ahead of|in front of|then|followed by|trumps?"
+                      r"|beats?|outranks?|more important than|matters? more than|comes? before"
+                      r"|ranks? above|ranked above)\b")
+"""Said between two metrics, the first one ranks first: "time over fuel", "fuel ahead of
+time"."""
+
+
 def _reversed(t: _Text, mentions: list[tuple[int, str, int | None, bool]]
               ) -> list[tuple[int, str, int | None, bool]]:
-    """The mentions in the order they rank: a reversal said between two plain ones swaps
-    them ("time is less important than fuel", "clearance comes after observation")."""
-    out = list(mentions)
-    k = 0
-    while k + 1 < len(out):
-        (p0, m0, o0, n0), (p1, m1, o1, n1) = out[k], out[k + 1]
+    """The mentions in the order they rank. Each pair of plain mentions next to each other
+    says which ranks above: a reversal between them the second ("time is less important
+    than fuel", "clearance comes after observation"), a forward word the first ("time over
+    fuel", "fuel ahead of time"); where a reversal was said, the plain mentions are put in
+    the order these pairs make ("safety below time, and time below observation"), and two
+    pairs that say opposite things are a contradiction."""
+    above: set[tuple[str, str]] = set()
+    reversed_ = False
+    for (p0, m0, o0, n0), (p1, m1, o1, n1) in zip(mentions, mentions[1:], strict=False):
         between = t.s[p0:p1]
+        if m0 == m1 or o0 is not None or o1 is not None or n0 or n1 \
+                or re.search(r"[;.]", between):
+            continue
         rev = REVERSAL.search(between)
-        if rev is not None and m0 != m1 and None is o0 is o1 and not (n0 or n1) \
-                and not re.search(r"[;.]", between):
+        fwd = _FORWARD.search(between)
+        if rev is not None:
             t.take(p0 + rev.start(), p0 + rev.end())
-            out[k], out[k + 1] = (p0, m1, o1, n1), (p1, m0, o0, n0)
-            k += 2
-        else:
-            k += 1
-    return out
+            above.add((m1, m0))
+            reversed_ = True
+        elif fwd is not None:
+            above.add((m0, m1))
+            if fwd.group(0) in ("ahead of", "in front of"):
+                t.take(p0 + fwd.start(), p0 + fwd.end())
+    for hi, lo in above:
+        if (lo, hi) in above:
+            raise Abstain(f"contradiction: {hi} is said to rank both above and below {lo}")
+    if not reversed_:
+        return list(mentions)
+    plain = [x for x in mentions if x[2] is None and not x[3]]
+    todo = list(dict.fromkeys(x[1] for x in plain))
+    ranked: list[str] = []
+    while todo:
+        free = [m for m in todo if not any((o, m) in above for o in todo)]
+        if not free:
+            raise Abstain("contradiction: the metrics are ranked in a circle")
+        ranked.append(free[0])
+        todo.remove(free[0])
+    pos = sorted(x[0] for x in plain)[:len(ranked)]
+    return [x for x in mentions if x not in plain] + [
+        (p, m, None, False) for p, m in zip(pos, ranked, strict=True)]
 
 
 def _placed(before: str, after: str, a: int, b: int) -> bool:
