@@ -175,7 +175,10 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bnearer than\b", "closer than"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
-    (r"\bsplit(?:ting)? hairs\b", "tolerance"),
+    (r"\b(?:do_not |no )?split(?:ting)? hairs\b", "tolerance"),
+    (r"(?<![\w.])\d+ (plans?|options?|candidates?|trajector(?:y|ies)|solutions?)\b", r"\1"),
+    (r"\b(?:safety|flight dynamics|ops|operations|science|mission|fuel|propulsion|timeline)"
+     r" (?:people|team|officers?|folks|guys|lead|engineers?|board|review|desk)\b", "team"),
     (r"\b(?:follow|in|keep|use) (?:the |its )?(?:usual|default|normal|standard|regular)"
      r" (?:order(?:ing)?|ranking|priorit\w*)\b", "anyway"),
     (r"\bnothing else (?:really )?(?:matters|counts|is important)\b|\bthat(?:'s| is) all\b",
@@ -323,7 +326,10 @@ KEEPOUT = re.compile(
     r"|it gets)|closest possible|minimise (?:the )?(?:range|distance|separation)"
     r"|hug\w* (?:the )?(?:target|chief|keepout))\b"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
-    r"|closer than|to)\s+-?\d+(?:\.\d+)?")
+    r"|closer than|to)\s+-?\d+(?:\.\d+)?"
+    r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:by\s+|at"
+    r"\s+)?(?:just\s+|only\s+)?-?\d+(?:\.\d+)?\s*(?:mm|cm|m|km)\s+(?:from|of|off)\s+(?:the\s+)?"
+    r"(?:target|chief)\b")
 
 # --- the priority ---------------------------------------------------------------------
 ORDINALS: tuple[tuple[str, int], ...] = (

@@ -234,9 +234,10 @@ def _ties(t: _Text, out: _Builder) -> None:
     for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
         a, b = t.labelled(m.start())
         said = _metrics_in(t, a, b, m)
-        if not said and a > 0 and not re.search(r"[;.]", t.s[t.clause(a - 1)[1]:a]):
+        before = [c for c in t.clauses if c[1] <= a and re.search(r"[a-z]", t.s[c[0]:c[1]])]
+        if not said and before and not re.search(r"[;.]", t.s[before[-1][1]:a]):
             # said of the clause before: "observation first, with a 15 % tie band"
-            said = _metrics_in(t, t.clause(a - 1)[0], a, m)
+            said = _metrics_in(t, before[-1][0], a, m)
         clause = t.s[a:b]
         cue = _TIE_CUES.search(clause)
         if not said:
@@ -272,7 +273,7 @@ _AVOID_DOMAIN = re.compile(
     r"|without|ban|skip|bypass"
     r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
-    r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:is|are)\s+(?:off[\s-]limits"
+    r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
         r"|wind(?:s|ing)? up|(?:final|last)(?: position| waypoint| point| state| location)"
@@ -295,6 +296,19 @@ _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDE
                        + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
 
 
+_AVOID_SIDE = re.compile(
+    r"\b(?:avoid\w*(?: (?:being|going|flying|passing|drifting))?|(?:stay|keep)\w* out of the"
+    r" (?:region|space|area|half) |(?:do_not|never|not|must not|should not|will not)"
+    r" (?:ever )?(?:go|fly|move|drift|wander|pass|venture|end up|get|be|spend time))\s+"
+    r"(behind|ahead of|in front of|aft of|trailing|leading) (?:the )?(?:target|chief)"
+    r"(?: at all| ever)?\b")
+"""A half of the V-bar forbidden: behind the chief is domains d and e, ahead b and c."""
+_SIDE_END = re.compile(r"(?<![\w+-])(?:(?:on|at|in)\s+)?(?:the\s+)?(\+vbar|-vbar|ahead|behind"
+                       r"|in front|trailing|leading)(?:\s+(?:side|half))?\s+(?:at the end"
+                       r"|end(?:ing|point| point)?|finish|terminal (?:side|point|position)"
+                       r"|final (?:side|point|position))\b(?!\s+(?:in|at|on)\b)")
+
+
 def _domains(t: _Text, out: _Builder) -> None:
     def letters(m: re.Match[str]) -> list[str]:
         got = [m.group(1)] + re.findall(r"\b([a-z])\b", re.sub(
@@ -310,9 +324,17 @@ def _domains(t: _Text, out: _Builder) -> None:
             t.take(*m.span())
     for m in re.finditer(r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:off|clear of|away from"
                          r"|out of)|keepout of|away from|off|(?:do_not|never|not) (?:go|fly|move"
-                         r"|drift|wander) (?:near|to|onto|on|along))\s+(?:the\s+)?(?<![+-])vbar"
-                         r"(?: axis)?\b", t.s):
-        out.forbidden_domains += [d for d in ("c", "e") if d not in out.forbidden_domains]
+                         r"|drift|wander) (?:near|to|onto|on|along))\s+(?:the\s+)?([+-]?)vbar"
+                         r"(?: axis)?(?![\w+-])", t.s):
+        axis = {"+": ("c",), "-": ("e",)}.get(m.group(1), ("c", "e"))
+        out.forbidden_domains += [d for d in axis if d not in out.forbidden_domains]
+        t.take(*m.span())
+    for m in _AVOID_SIDE.finditer(t.s):   # "do not go behind the chief"
+        half = ("b", "c") if _side(m.group(1)) == "+v" else ("d", "e")
+        out.forbidden_domains += [d for d in half if d not in out.forbidden_domains]
+        t.take(*m.span())
+    for m in _SIDE_END.finditer(t.s):   # "+V-bar end", "on the +V-bar side at the end"
+        _terminal(out, "side", _side(m.group(1)), m.group(0))
         t.take(*m.span())
     for m in _END_SIDE.finditer(t.s):   # "end ahead of the chief (in domain b)"
         for g in (m.group(1), m.group(2)):
@@ -338,7 +360,7 @@ def _domains(t: _Text, out: _Builder) -> None:
         raise Abstain(f"could not place {loose.group(0)!r} (avoid it, or end in it?)")
 
 
-_IN_DOMAIN = re.compile(r"\s+(?:in|at|inside)\s+(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\b")
+_IN_DOMAIN = re.compile(r"\s*,?\s+(?:in|at|inside)\s+(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\b")
 _THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES)
 
 
@@ -381,6 +403,11 @@ _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden
                               r"|off the table|out of the question|not wanted|unwanted"
                               r"|(?:must|should|may|can) not be (?:used|included|flown)"
                               r"|(?:to|should) be avoided)\b")
+_ALLOWED_AFTER = re.compile(r"\s*(?:(?:is|are)\s+)?(?:(?:also|still|perfectly|totally|just)\s+)?"
+                            r"(?:fine|ok|okay|allowed|permitted|acceptable|optional|alright"
+                            r"|up to you|your call)\b")
+"""Said after a behaviour, what neither requires nor forbids it: "X is fine"."""
+_ANSWER = re.compile(r"\s*[:=]\s*(yes|no|never|required|forbidden|banned|a must|mandatory)\b")
 _BEHAVIOUR_RE = re.compile(r"\b(" + "|".join(sorted(BEHAVIORS, key=len, reverse=True)) + r")\b")
 _LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor))\s*")
 
@@ -414,6 +441,20 @@ def _behaviours(t: _Text, out: _Builder) -> None:
         post = _FORBIDDEN_AFTER.match(right) or _REQUIRED_AFTER.match(right)
         after = None if post is None else (
             "forbidden" if post.re is _FORBIDDEN_AFTER else "required")
+        answer = _ANSWER.match(t.s[final.end():])   # "X: yes", "X: no"
+        if post is None and answer is not None:
+            post, after = answer, ("forbidden" if answer.group(1) in ("no", "never", "banned",
+                                                                      "forbidden")
+                                   else "required")
+        allowed = None if post is not None else _ALLOWED_AFTER.match(right)
+        if before is None and after is None and allowed is not None:
+            # "X is fine": no slot; taken with its joining words
+            t.take(final.end(), final.end() + allowed.end())
+            for prev, m in zip(group, group[1:], strict=False):
+                t.take(prev.end(), m.start())
+            for m in group:
+                t.take(*m.span())
+            continue
         if before is None and after is None:
             raise Abstain(f"could not place behaviour {first.group(1)!r}: required or "
                           "forbidden?")
@@ -463,7 +504,12 @@ def _phases(t: _Text, out: _Builder) -> None:
             (re.compile(r"\b(?:fewer than|less than|under)\s+" + NUM + r"\s+" + _PHASE
                         + r"\b"), 1),
             (re.compile(r"\b" + NUM + r"\s+" + _PHASE + r"\s+(?:at most|or fewer|or less|max"
-                        r"|maximum|tops|at the most)\b"), 0))
+                        r"|maximum|tops|at the most|only|in total|at the very most)\b"), 0),
+            (re.compile(r"\b(?:do_not|never|not|must not|should not|will not|may not)(?:\s+\w+)?"
+                        r"\s+(?:more than|over|exceed\w*|above)\s+" + NUM + r"\s+" + _PHASE
+                        + r"\b"), 0),
+            (re.compile(r"(?<![\w.])(?<!than )(?<!under )(?<!least )" + NUM + r"\s+"
+                        + _PHASE + r"(?! of (?:the )?(?:plan|sequence))\b"), 0))
     for p, fewer in pats:
         for m in p.finditer(t.s):
             n = _num(m.group(1)) - fewer
@@ -478,7 +524,8 @@ def _phases(t: _Text, out: _Builder) -> None:
 
 _MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief)"
               r"|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
-              r"|(?:fly|go|loop|travel|move) a?round(?: (?:the )?(?:target|chief|it))?"
+              r"|(?:fly|go|loop|travel|move|swing)(?: all the way)? a?round(?: (?:the )?"
+              r"(?:target|chief|it))?"
               r"|orbit a?round|(?:a )?(?:full )?(?:lap|loop|circuit|ring) (?:a?round|of)"
               r"(?: (?:the )?(?:target|chief|it))?|encircl\w*",
               "circumnavigation"),
@@ -718,7 +765,11 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     mentions = [x for x in mentions if x[0] not in out.tie_words or strong
                 and x[1] not in strong]
     for a, b in scopes:  # the ordinal and negation words said of a metric
-        for pat in [p for p, _k in _ORDINAL_RES] + [NEGATION, POSITIVE]:
+        ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), said[a:b])
+        for pat in _PLAIN_ORDINALS:
+            for m in pat.finditer(ranked):
+                t.take(a + m.start(), a + m.end())
+        for pat in (NEGATION, POSITIVE):
             for m in pat.finditer(said[a:b]):
                 t.take(a + m.start(), a + m.end())
     mentions.sort()
@@ -776,7 +827,8 @@ def _known_modifier(s: str, pos: int, word: str) -> None:
     if word not in NOUN_METRICS:
         return
     prev = re.search(r"([a-z][a-z_']*)\s$", s[max(0, pos - 40):pos])
-    if prev is None or prev.group(1) in MODIFIERS or prev.group(1) in NEGATORS:
+    if prev is None or prev.group(1) in MODIFIERS or prev.group(1) in NEGATORS \
+            or prev.group(1).endswith(("'", "'s")):   # "the plans' margins"
         return   # a negation left unplaced abstains later, naming it
     start = pos - len(prev.group(0))
     if any(m.start() <= start < m.end() for p in (NEGATION, POSITIVE, *_PLAIN_ORDINALS)
@@ -805,13 +857,21 @@ def _reversed(t: _Text, mentions: list[tuple[int, str, int | None, bool]]
     pairs that say opposite things are a contradiction."""
     above: set[tuple[str, str]] = set()
     reversed_ = False
+    subject: str | None = None   # the first metric of the last pair that said a rank
     for (p0, m0, o0, n0), (p1, m1, o1, n1) in zip(mentions, mentions[1:], strict=False):
         between = t.s[p0:p1]
         if m0 == m1 or o0 is not None or o1 is not None or n0 or n1 \
                 or re.search(r"[;.]", between):
+            subject = None
             continue
         rev = REVERSAL.search(between)
         fwd = _FORWARD.search(between)
+        said = rev or fwd
+        if subject is not None and said is not None and re.match(
+                r"\s*,?\s*(?:but|yet|and|while)\s+(?:still\s+|also\s+)?$",
+                between[:said.start()]):
+            m0 = subject   # "fuel ahead of time but behind safety": fuel behind safety
+        subject = m0 if said is not None else None
         if rev is not None:
             t.take(p0 + rev.start(), p0 + rev.end())
             above.add((m1, m0))
