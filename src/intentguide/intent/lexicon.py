@@ -176,6 +176,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
     (r"\b(?:do_not |no )?split(?:ting)? hairs\b", "tolerance"),
+    (r"\b(?:but )?not (?:too|overly|excessively) (?:much|hard|aggressive\w*|strict\w*"
+     r"|tight\w*|obsessive\w*)\b|\bbut not (?:at all costs|religiously|obsessively)\b",
+     "anyway"),
     (r"(?<![\w.])\d+ (plans?|options?|candidates?|trajector(?:y|ies)|solutions?)\b", r"\1"),
     (r"\b(?:safety|flight dynamics|ops|operations|science|mission|fuel|propulsion|timeline)"
      r" (?:people|team|officers?|folks|guys|lead|engineers?|board|review|desk)\b", "team"),

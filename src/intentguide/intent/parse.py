@@ -105,6 +105,14 @@ _SPLIT = re.compile(
 "before", "after" where no number follows ("fuel over time"), and before "even if"."""
 
 
+_REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as|given(?: that)?|in order to"
+                     r"|so as to|for the sake of|due to|owing to|to allow|to let|to make sure"
+                     r"|to keep|to give|which means|that way|otherwise|as discussed|as agreed"
+                     r"|as usual|per|after all)\b)")
+"""Where a clause of reasons or of the mission's context starts, after a comma or at the
+start; with "because", "since" and "so that" (`_SPLIT`) such a clause sets no slot."""
+
+
 @dataclass
 class _Text:
     """The normalised text with the words already placed blanked out."""
@@ -112,17 +120,23 @@ class _Text:
     s: str
     clauses: list[tuple[int, int]]
     after_colon: set[int] = field(default_factory=set)   # clause starts after a ":"
+    reasons: set[int] = field(default_factory=set)   # clause starts after "because", ...
 
     @classmethod
     def of(cls, s: str) -> _Text:
         cuts = [0]
-        colons = set()
+        colons, reasons = set(), set()
         for m in _SPLIT.finditer(s):
             cuts += [m.start(), m.end()]
             if m.group(0) == ":":
                 colons.add(m.end())
+            if m.group(0) in ("because", "since", "so that"):
+                reasons.add(m.end())
         cuts.append(len(s))
-        return cls(s, [(cuts[i], cuts[i + 1]) for i in range(0, len(cuts), 2)], colons)
+        for m in _REASON.finditer(s):   # "as the panels are fragile", "in order to ..."
+            reasons.add(m.start())
+        return cls(s, [(cuts[i], cuts[i + 1]) for i in range(0, len(cuts), 2)], colons,
+                   reasons)
 
     def take(self, a: int, b: int) -> None:
         self.s = self.s[:a] + " " * (b - a) + self.s[b:]
@@ -904,9 +918,13 @@ def _placed(before: str, after: str, a: int, b: int) -> bool:
 
 
 def _leftover(t: _Text, s0: str) -> None:
-    """The words no pass placed: a number or a negation abstains; any other word is fine
-    when it is a filler word, or in a clause where something was placed, or in a label
-    before a colon; else the parser cannot tell what it asks for."""
+    """The words no pass placed: a number, a negation or a side word abstains (outside a
+    clause of reasons); any other word is fine, unless its clause placed nothing and asks
+    for something ("minimise the thermal load": an unknown metric) or is one or two bare
+    words ("fuel, radiation, time"). So filler, politeness,
+    hedges, reasons ("because the panels are fragile", "so that we can take pictures")
+    and words about the mission's context set no slot and refuse nothing; a text that
+    places nothing at all abstains."""
     if not _placed(s0, t.s, 0, len(s0)):
         if OBJECTIVE.search(s0):
             raise Abstain(f"unknown metric in {s0.strip()[:40]!r} (the metrics are fuel, "
@@ -920,6 +938,8 @@ def _leftover(t: _Text, s0: str) -> None:
         a, b = t.clause(m.start())
         if a == b:
             continue   # a joining word between clauses
+        if _reason(t, a):
+            continue
         if w[0].isdigit():
             raise Abstain(f"could not place {w!r}: which limit is it?")
         if w in SIDE_WORDS:
@@ -931,10 +951,18 @@ def _leftover(t: _Text, s0: str) -> None:
         if w in FILLER or _placed(s0, t.s, a, b) or b + 1 in t.after_colon:
             continue
         words = " ".join(x for x in re.findall(r"[a-z_']+", t.s[a:b]) if x not in FILLER)
-        if OBJECTIVE.search(s0[a:b]):
+        if OBJECTIVE.search(s0[a:b]):   # "minimise the thermal load"
             raise Abstain(f"unknown metric {words!r} (the metrics are fuel, time, "
                           "observation and safety_margin)")
-        raise Abstain(f"could not place {words!r}")
+        if len(re.findall(r"[a-z_']+", s0[a:b])) <= 2:   # a list item: "fuel, radiation"
+            raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
+                          "observation and safety_margin")
+
+
+def _reason(t: _Text, a: int) -> bool:
+    """Whether the clause starting at `a` gives a reason or context: said after "because",
+    "since", "so that", or starting with "as", "given that", "in order to", ... ."""
+    return a in t.reasons or any(a <= r < a + 3 and not t.s[a:r].strip() for r in t.reasons)
 
 
 def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
