@@ -115,7 +115,7 @@ NAMES = tuple((re.compile(r"(?<![\w+-])" + r"[\s_-]*".join(
 _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
     (r"\bmillimet(?:re|er)s?\b", "mm"), (r"\bmet(?:re|er)s?\b|\bmtrs?\b", "m"),
-    (r"(?<![\w/])(km|mm|cm|m) ?(?:/|per|an?|each) ?(?:s|sec|second)\b", r"\1/s"),
+    (r"(?<![\w/])(km|mm|cm|m) ?(?:/ ?|per ?|an? |each )(?:s|sec|second)\b", r"\1/s"),
     (r"(?<=\d) ?mps\b", " m/s"), (r"\bfortnight\b", "14 days"),
     (r"\s*%", " percent"), (r"(\d)\s*(?:percent\b|per ?cent\b|pct\b)", r"\1 percent"),
     (r"\b(?:per ?cent|pct)\b", "percent"),
@@ -175,7 +175,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bnearer than\b", "closer than"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
-    (r"\b(?:do_not |no )?split(?:ting)? hairs\b", "tolerance"),
+    (r"\b(?:do_not |no )?split(?:ting)? hairs(?: (?:on|over|about))?", "tolerance for"),
+    (r"\b(?:i'm |i am |we're |we are )?not (?:entirely |quite |completely |100 percent )?"
+     r"(?:sure|certain)\b", "anyway"),
     (r"\b(?:but )?not (?:too|overly|excessively) (?:much|hard|aggressive\w*|strict\w*"
      r"|tight\w*|obsessive\w*)\b|\bbut not (?:at all costs|religiously|obsessively)\b",
      "anyway"),
@@ -297,7 +299,7 @@ METRIC_WORDS: dict[str, str] = {
     r"time of flight|time|times|fast\w*|quick\w*|soon\w*|duration\w*|short\w*|speed\w*"
     r"|rapid\w*|swift\w*|hurry|rush|prompt\w*|early|earliest|how long it takes|snappy"
     r"|pronto|expedit\w*|without delay": "time",
-    r"safety|safe\w*|margins?|clearance|buffer|risk\w*|stand-?off|(?:far|clear|away|distance"
+    r"safety|safe\w*|margins?|clearances?|buffers?|risk\w*|stand-?off|(?:far|clear|away|distance"
     r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
     r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
     r"|as far away as possible|distance|separation": "safety_margin",
@@ -330,8 +332,8 @@ KEEPOUT = re.compile(
     r"|hug\w* (?:the )?(?:target|chief|keepout))\b"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?"
-    r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:by\s+|at"
-    r"\s+)?(?:just\s+|only\s+)?-?\d+(?:\.\d+)?\s*(?:mm|cm|m|km)\s+(?:from|of|off)\s+(?:the\s+)?"
+    r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:(?:by"
+    r"|at|past|in|close)\s+)?(?:(?:at|by)\s+)?(?:just\s+|only\s+)?-?\d+(?:\.\d+)?\s*(?:mm|cm|m|km)\s+(?:from|of|off)\s+(?:the\s+)?"
     r"(?:target|chief)\b")
 
 # --- the priority ---------------------------------------------------------------------
@@ -357,7 +359,7 @@ NEGATION = re.compile(
     r"\b|\bunimportant\b|\bforget(?: about)?\b|\bdisregard\w*\b|\bnever mind\b"
     r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
-    r"|\bcan be ignored\b|\bno concern\b|\bwhatever\b|\bfreely\b|\banything goes\b"
+    r"|\bcan be ignored\b|\bno concern\b|\bwhatever(?=\s*$|\s*[,;.])|\bfreely\b|\banything goes\b"
     r"|\bas much (?:as (?:needed|necessary|it takes|you like|you want))\b|\bbe damned\b|\bwho cares\b"
     r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
     r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b"
@@ -401,7 +403,8 @@ things stuff large larger big bigger biggest largest small smaller smallest low 
 higher little less more minimal maximal optimal optimum good better great nice okay ok fine
 sure thanks thank kindly just only simply too well either any some every each feasible
 could will shall may might ought needs needed wants wanted require requires required
-ideally preferably hopefully if at possibly those these among reasonably roughly approximately around
+ideally preferably hopefully if at possibly those these among reckon suppose believe feel
+figure imagine assume reasonably roughly approximately around
 subject request formal requirement requirements condition conditions goal goals objective
 objectives criterion criteria spec task job operation operator spacecraft servicer chaser
 inspector vehicle satellite client object craft sat rank ranked ranking order ordering
@@ -446,7 +449,7 @@ trip journey transit completion execution onboard collision sensor overall
 saves costs cost uses needs takes spends burns wastes gets has had lose loses losing
 trump outranks outrank versus vs against rather below behind without plus instead
 """.split())
-NOUN_METRICS = frozenset("""time times margin margins clearance buffer fuel propellant gas
+NOUN_METRICS = frozenset("""time times margin margins clearance clearances buffer buffers fuel propellant gas
 observation duration durations safety risk speed deltav inspection""".split())
 """The metric words that are nouns: only these take a modifier ("flight time")."""
 """Words that may stand right before a metric word ("an ample margin", "flight time");

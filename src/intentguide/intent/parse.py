@@ -105,10 +105,11 @@ _SPLIT = re.compile(
 "before", "after" where no number follows ("fuel over time"), and before "even if"."""
 
 
-_REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as|given(?: that)?|in order to"
-                     r"|so as to|for the sake of|due to|owing to|to allow|to let|to make sure"
-                     r"|to keep|to give|which means|that way|otherwise|as discussed|as agreed"
-                     r"|as usual|per|after all)\b)")
+_REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this|that|there|he|she|you|i|a"
+                     r"|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
+                     r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
+                     r"|to allow|to let|to make sure|to keep|to give|which means|that way"
+                     r"|otherwise|per|after all)\b)")
 """Where a clause of reasons or of the mission's context starts, after a comma or at the
 start; with "because", "since" and "so that" (`_SPLIT`) such a clause sets no slot."""
 
@@ -121,22 +122,25 @@ class _Text:
     clauses: list[tuple[int, int]]
     after_colon: set[int] = field(default_factory=set)   # clause starts after a ":"
     reasons: set[int] = field(default_factory=set)   # clause starts after "because", ...
+    items: set[int] = field(default_factory=set)   # clause starts of a list: after "," ...
 
     @classmethod
     def of(cls, s: str) -> _Text:
         cuts = [0]
-        colons, reasons = set(), set()
+        colons, reasons, items = set(), set(), {0}
         for m in _SPLIT.finditer(s):
             cuts += [m.start(), m.end()]
             if m.group(0) == ":":
                 colons.add(m.end())
+            if m.group(0) in (",", "and", "or", "then", "plus", "followed by", ";"):
+                items.add(m.end())
             if m.group(0) in ("because", "since", "so that"):
                 reasons.add(m.end())
         cuts.append(len(s))
         for m in _REASON.finditer(s):   # "as the panels are fragile", "in order to ..."
             reasons.add(m.start())
         return cls(s, [(cuts[i], cuts[i + 1]) for i in range(0, len(cuts), 2)], colons,
-                   reasons)
+                   reasons, items)
 
     def take(self, a: int, b: int) -> None:
         self.s = self.s[:a] + " " * (b - a) + self.s[b:]
@@ -275,7 +279,8 @@ def _ties(t: _Text, out: _Builder) -> None:
 
 
 _DOMAIN = r"(?:domains?|regions?)"
-_DOMAIN_END = r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please)\b))"
+_DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please|off"
+               r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out)\b))")
 _DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
                 + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
 _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
@@ -318,7 +323,8 @@ _AVOID_SIDE = re.compile(
     r"(?: at all| ever)?\b")
 """A half of the V-bar forbidden: behind the chief is domains d and e, ahead b and c."""
 _SIDE_END = re.compile(r"(?<![\w+-])(?:(?:on|at|in)\s+)?(?:the\s+)?(\+vbar|-vbar|ahead|behind"
-                       r"|in front|trailing|leading)(?:\s+(?:side|half))?\s+(?:at the end"
+                       r"|in front|trailing|leading)(?: of)?(?: (?:the )?(?:target|chief))?"
+                       r"(?:\s+(?:side|half))?\s+(?:at the end"
                        r"|end(?:ing|point| point)?|finish|terminal (?:side|point|position)"
                        r"|final (?:side|point|position))\b(?!\s+(?:in|at|on)\b)")
 
@@ -406,6 +412,7 @@ _FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not|will not|may
                      r"|leave out|rule out|omit\w*|drop|refrain from|eliminat\w*|anything but"
                      r"|(?:stay|keep|steer) (?:away from|clear of))\b")
 _REQUIRE = re.compile(r"\b(?:include\w*|with|use|using|must use|require\w*|need\w*"
+                      r"|(?:must|should|has to|have to|needs? to|will|shall) be"
                       r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
                       r"|do|fly|execut\w*|want|add)\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
@@ -772,8 +779,9 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
             ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), clause)  # "secondary to"
             ordinal = next((k for p, k in _ORDINAL_RES if p.search(ranked)), None)
             neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
-            mentions.append((m.start(), metric, ordinal, neg))
             t.take(*m.span())
+            if not _reason(t, t.clause(m.start())[0]):   # "so that we can still see it"
+                mentions.append((m.start(), metric, ordinal, neg))
     strong = {x[1] for x in mentions if x[0] not in out.tie_words}
     # the metric of a tie band ranks only where no other word ranks it
     mentions = [x for x in mentions if x[0] not in out.tie_words or strong
@@ -954,7 +962,8 @@ def _leftover(t: _Text, s0: str) -> None:
         if OBJECTIVE.search(s0[a:b]):   # "minimise the thermal load"
             raise Abstain(f"unknown metric {words!r} (the metrics are fuel, time, "
                           "observation and safety_margin)")
-        if len(re.findall(r"[a-z_']+", s0[a:b])) <= 2:   # a list item: "fuel, radiation"
+        if a in t.items and len(re.findall(r"[a-z_']+", s0[a:b])) <= 2:
+            # a bare item of a list: "fuel, radiation, time"
             raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
                           "observation and safety_margin")
 

@@ -35,7 +35,7 @@ from typing import Any
 from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
-GOLD_PARTS: tuple[str, ...] = ("heldout3", "heldout2", "heldout", "dev", "dev2")
+GOLD_PARTS: tuple[str, ...] = ("heldout3", "heldout2", "heldout", "dev", "dev2", "dev3")
 """The parts of the gold set, the last one written by another author first (module
 docstring)."""
 
