@@ -173,8 +173,15 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
      r"|approach|pass|drift)\s+(?:to\s+)?within\b", "never closer than"),
     (r"\bnearer than\b", "closer than"),
+    (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector|two vehicles|two spacecraft)"
+     r"|(?:the )?(?:deputy|servicer|chaser|inspector)) and (?:the )?(target|chief)\b",
+     r"from the \1"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
+    (r"\b(?:last|next|past|this|previous|coming) (?:year|month|week|night|quarter|weekend"
+     r"|session|campaign|shift|summer|winter|spring|autumn)\b", "anyway"),
+    (r"\b(?:within reason|where (?:possible|feasible)|if (?:possible|feasible|you can|we can)"
+     r"|when(?:ever)? possible|to the extent possible)\b", "anyway"),
     (r"\b(?:do_not |no )?split(?:ting)? hairs(?: (?:on|over|about))?", "tolerance for"),
     (r"\b(?:i'm |i am |we're |we are )?not (?:entirely |quite |completely |100 percent )?"
      r"(?:sure|certain)\b", "anyway"),

@@ -529,6 +529,11 @@ def _phases(t: _Text, out: _Builder) -> None:
             (re.compile(r"\b(?:do_not|never|not|must not|should not|will not|may not)(?:\s+\w+)?"
                         r"\s+(?:more than|over|exceed\w*|above)\s+" + NUM + r"\s+" + _PHASE
                         + r"\b"), 0),
+            (re.compile(r"\b" + _PHASE + r"\s*(?:[:,=]\s*)?(?:at most|no more than|not more than"
+                        r"|up to|max(?:imum)?(?: of)?)\s+" + NUM + r"(?!\s*(?:" + UNIT_RE
+                        + r")\b)"), 0),
+            (re.compile(r"\b" + _PHASE + r"\s*(?:[:,=]\s*)?(?:fewer than|less than|under)\s+"
+                        + NUM + r"(?!\s*(?:" + UNIT_RE + r")\b)"), 1),
             (re.compile(r"(?<![\w.])(?<!than )(?<!under )(?<!least )" + NUM + r"\s+"
                         + _PHASE + r"(?! of (?:the )?(?:plan|sequence))\b"), 0))
     for p, fewer in pats:
