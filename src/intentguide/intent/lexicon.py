@@ -456,6 +456,22 @@ trip journey transit completion execution onboard collision sensor overall
 saves costs cost uses needs takes spends burns wastes gets has had lose loses losing
 trump outranks outrank versus vs against rather below behind without plus instead
 """.split())
+REQUEST = re.compile(
+    r"^\s*(?:(?:please|and|then|also|but|just|now|finally|so|kindly|ok|okay|oh|next|after that)"
+    r"\s+)*(?:(?:we|i) (?:would like|'d like|want|need|wish|intend|plan|expect) (?:you )?to\s+"
+    r"|let's\s+|(?:could|can|would|will) you\s+(?:please\s+)?|make sure (?:to|you)\s+|try to\s+"
+    r"|remember to\s+|do_not forget to\s+|be sure to\s+|you (?:should|must|need to)\s+)?"
+    r"(keep|use|make|put|turn|switch|point|aim|orient|rotate|spin|fire|release|deploy|extend"
+    r"|retract|open|close|send|transmit|record|image|scan|measure|sample|drop|jettison|dump"
+    r"|vent|charge|heat|cool|power|activate|deactivate|enable|disable|start|stop|hold|maintain"
+    r"|track|align|lock|unlock|shoot|film|map|probe|drill|cut|spray|paint|illuminate|light"
+    r"|shine|beam|ping|talk|call|relay|upload|download|deliver|drop off|pick up|collect"
+    r"|launch|fix|mend|patch|replace|install|remove|inspect|check|test|calibrat\w*|wake"
+    r"|reboot|restart|safe|tilt|roll|pitch|yaw|flip|raise|lower|boost|push|pull|tug|nudge"
+    r"|stabili[sz]e|catch|hit|touch|join|meet|approach|visit|carry|bring|return|go to|head to)"
+    r"\s+(?!(?:it|things|everything|this|that|them)(?:\s+[\w']+){0,2}\s*$)\S")
+"""A clause that asks for an action: an imperative verb, after "please", "let's",
+"could you", "we want to", ...: a request that places no slot is out of scope ("keep it tidy" is no request)."""
 NOUN_METRICS = frozenset("""time times margin margins clearance clearances buffer buffers fuel propellant gas
 observation duration durations safety risk speed deltav inspection""".split())
 """The metric words that are nouns: only these take a modifier ("flight time")."""

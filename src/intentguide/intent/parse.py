@@ -67,6 +67,7 @@ from .lexicon import (
     OUT_OF_SCOPE,
     POSITIVE,
     QUANTITY,
+    REQUEST,
     REVERSAL,
     SIDE_WORDS,
     TIE_WORDS,
@@ -967,6 +968,10 @@ def _leftover(t: _Text, s0: str) -> None:
         if OBJECTIVE.search(s0[a:b]):   # "minimise the thermal load"
             raise Abstain(f"unknown metric {words!r} (the metrics are fuel, time, "
                           "observation and safety_margin)")
+        req = REQUEST.match(s0[a:b])
+        if req is not None:   # "use the robotic arm", "keep the antenna pointed at earth"
+            raise Abstain(f"out of scope: {s0[a:b].strip()!r} (intentguide plans passively "
+                          "safe motion around the target; this asks for something else)")
         if a in t.items and len(re.findall(r"[a-z_']+", s0[a:b])) <= 2:
             # a bare item of a list: "fuel, radiation, time"
             raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
