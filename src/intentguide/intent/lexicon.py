@@ -208,7 +208,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "anyway"),
     (r"\b(end|terminal|final|finish)(?: side| point| position| location)?\s*[:=]\s*", r"\1 "),
     (r"\b(end|terminal|final|finish) side\b", r"\1"),
-    (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time|on time"
+    (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time"
+     r"|(?<!percent )(?<!tolerance )(?<!band )(?<!slack )(?<!leeway )on time"
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
@@ -314,7 +315,8 @@ METRIC_WORDS: dict[str, str] = {
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
     r"|line of sight": "observation",
 }
-TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|count as 0|the same|equivalent|indistinguishable|interchangeable"
+TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equivalent"
+             r"|indistinguishable|interchangeable"
              r"|good enough|as good|no different|tie band|tolerance|band|slack|leeway|more|extra"
              r"|worse|longer|higher|close enough|similar|comparable")
 
@@ -367,7 +369,8 @@ NEGATION = re.compile(
     r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
     r"|\bcan be ignored\b|\bno concern\b|\bwhatever(?=\s*$|\s*[,;.])|\bfreely\b|\banything goes\b"
-    r"|\bas much (?:as (?:needed|necessary|it takes|you like|you want))\b|\bbe damned\b|\bwho cares\b"
+    r"|\bas much (?:as (?:needed|necessary|it takes|you like|you want))\b|\bbe damned\b"
+    r"|\bwho cares\b"
     r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
     r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b"
     r"|\beven (?:if|though) it (?:costs|takes|uses|means|burns|wastes|needs)\b"
@@ -471,9 +474,10 @@ REQUEST = re.compile(
     r"|stabili[sz]e|catch|hit|touch|join|meet|approach|visit|carry|bring|return|go to|head to)"
     r"\s+(?!(?:it|things|everything|this|that|them)(?:\s+[\w']+){0,2}\s*$)\S")
 """A clause that asks for an action: an imperative verb, after "please", "let's",
-"could you", "we want to", ...: a request that places no slot is out of scope ("keep it tidy" is no request)."""
-NOUN_METRICS = frozenset("""time times margin margins clearance clearances buffer buffers fuel propellant gas
-observation duration durations safety risk speed deltav inspection""".split())
+"could you", "we want to", ...: a request that places no slot is out of scope ("keep it
+tidy" is no request)."""
+NOUN_METRICS = frozenset("""time times margin margins clearance clearances buffer buffers fuel
+propellant gas observation duration durations safety risk speed deltav inspection""".split())
 """The metric words that are nouns: only these take a modifier ("flight time")."""
 """Words that may stand right before a metric word ("an ample margin", "flight time");
 any other word there names another quantity ("communication time", "thermal margin")."""

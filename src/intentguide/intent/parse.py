@@ -106,8 +106,8 @@ _SPLIT = re.compile(
 "before", "after" where no number follows ("fuel over time"), and before "even if"."""
 
 
-_REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this|that|there|he|she|you|i|a"
-                     r"|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
+_REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this"
+                     r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
                      r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
                      r"|to allow|to let|to make sure|to keep|to give|which means|that way"
                      r"|otherwise|per|after all)\b)")
@@ -940,6 +940,9 @@ def _leftover(t: _Text, s0: str) -> None:
     and words about the mission's context set no slot and refuse nothing; a text that
     places nothing at all abstains."""
     if not _placed(s0, t.s, 0, len(s0)):
+        if REQUEST.match(s0):
+            raise Abstain(f"out of scope: {s0.strip()[:40]!r} (intentguide plans passively "
+                          "safe motion around the target; this asks for something else)")
         if OBJECTIVE.search(s0):
             raise Abstain(f"unknown metric in {s0.strip()[:40]!r} (the metrics are fuel, "
                           "time, observation and safety_margin)")
