@@ -2,24 +2,33 @@
 (docs/CONCEPTS.md, "Intent in words").
 
 The text is first put in one spelling (`lexicon.normalise`: case, symbols such as <= and
-delta, numbers written as words, decimal commas and exponents, units, behaviour names as
-tokens), cut into clauses (punctuation, joining words, "over" / "than" / "before" where no
-number follows), then read by a small grammar over the project's vocabulary
-(`intent.lexicon`) in passes that each consume the words they place:
+delta, numbers written as words, decimal commas, leading decimal points and exponents,
+units, behaviour names as tokens), cut into clauses (punctuation, joining words, "over" /
+"than" / "before" where no number follows), then read by a small grammar over the
+project's vocabulary (`intent.lexicon`) in passes that each consume the words they place:
 1. refusals: requests out of scope (docking, capture, deorbit, attitude, ...) and requests
-   to enter the keep-out zone (a negative margin, "get within 5 m", "fly through the
-   keep-out zone", "ignore the keep-out zone"; "without entering it" is no request);
-2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause
-   ("fuel within 5 % counts as equal", "a tie band of 4 % on delta-v");
-3. domains (forbidden: "avoid", "no waypoint in", "... is off limits"; terminal: "end in",
-   "the final waypoint should be in"), the V-bar axis, the terminal side (+V-bar, ahead,
-   trailing, ...), a side and a domain said together;
+   to enter the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the
+   chief", "fly through the keep-out zone", "ignore the keep-out zone"; "without entering
+   it" is no request);
+2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause,
+   or in the clause before ("fuel within 5 % counts as equal", "a tie band of 4 % on
+   delta-v", "observation first, with a 15 % band", "margins that differ by less than
+   25 %"); that metric word still ranks its metric where no other word does ("fuel within
+   5 % counts as equal, then time");
+3. domains (forbidden: "avoid", "no waypoint in", "... is off limits", "domain e
+   forbidden"; terminal: "end in", "the final waypoint should be in"), the V-bar axis and
+   its halves ("stay off the -V-bar axis": e; "never go behind the chief": d and e), the
+   terminal side (+V-bar, ahead, trailing, ...; also said before the end: "+V-bar end",
+   "on the +V-bar side at the end"), a side and a domain said together ("end ahead, in
+   domain b");
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
-   (required: include, use, contain, "... is mandatory"; forbidden: no, without, avoid,
-   leave out, "avoid using", "... is off the table"); one cue covers a list of names
-   ("avoid X and Y", "no X, Y or Z"); a required choice ("X or Y is required") abstains;
-5. the largest number of phases; the mission (circumnavigate, fly around, lap, flyby, fly
-   past, duck or pass under the chief);
+   (required: include, use, contain, "... is mandatory", "it must be X", "X: yes";
+   forbidden: no, without, avoid, leave out, "avoid using", "... is off the table", "X:
+   no"; "X is fine" sets nothing); one cue covers a list of names ("avoid X and Y", "no X,
+   Y or Z"); a required choice ("X or Y is required") abstains;
+5. the largest number of phases ("at most 2 phases", "a single phase only", "do not use
+   more than 3 phases", "phases: at most 2"); the mission (circumnavigate, fly all the way
+   around, lap, flyby, fly past, duck or pass under the chief);
 6. quantities (a number and its unit: m, km, mm/s, cm/s, m/s, s, min, h, days, weeks,
    orbits, orbital periods, steps; the unit may come before the number: "observation steps
    at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
@@ -27,17 +36,26 @@ number follows), then read by a small grammar over the project's vocabulary
    "margin: 11 m") or, without one, to its unit's kind, with its comparator said before or
    after it and turned round by a negation ("do not spend more than", "never drop below");
    the other cue words of that limit next to it are its own;
-7. the priority: metric words (synonyms: propellant, delta-v, clearance, quick, inspect,
-   look at, ...) with ordinals (first, second, last, top priority, what we care about
-   most), negations ("fuel does not matter", "no rush", "forget about fuel", "fuel is no
-   object": last) and reversals ("time is less important than fuel": fuel first).
-Whatever is left must be a filler word, or stand in a clause where something was placed
-(or in a label before a colon); a number, a negation or a side word left over abstains.
-It abstains (`Abstain`, one line) instead of guessing: nothing placed at all, a clause of
-unknown words, an unknown metric (also a metric noun with an unknown modifier:
-"communication time", "thermal margin"), an out-of-scope request, a contradiction, a bare
-time, a unit of the wrong kind. A bare delta-v or distance takes the file's unit (m/s, m)
-and `understood` says so.
+7. the priority: metric words (synonyms: propellant, delta-v, clearance, distance, quick,
+   inspect, look at, obs, ...) with ordinals (first, second, "the second most important",
+   last, "matters least", top priority, what we care about most), negations ("fuel does
+   not matter", "no rush", "forget about fuel", "fuel is no object", "spend fuel freely":
+   last) and the ranks said between two metrics: reversals ("time is less important than
+   fuel", "observation is secondary to safety") and forward words ("fuel ahead of time"),
+   chained ("safety below time, and time below observation") or elliptic ("fuel ahead of
+   time but behind safety"); opposite ranks ("time > fuel, fuel > time") are a
+   contradiction. Metric words in a clause of reasons ("so that the ground can still see
+   us") rank nothing.
+Whatever is left refuses nothing unless it is a number, a negation or a side word (outside
+a clause of reasons), or its clause placed nothing and asks for something: a metric the
+parser does not know ("minimise the thermal load", a bare list item: "fuel, radiation,
+time") or an action ("point the antenna at the sun": out of scope). Filler, politeness,
+hedges, reasons ("because the panels are fragile", "so that we can take more passes") and
+words about the mission's context set no slot. It abstains (`Abstain`, one line) instead
+of guessing: nothing placed at all, an unknown metric (also a metric noun with an unknown
+modifier: "communication time", "thermal margin"), an out-of-scope request, a
+contradiction, a bare time, a unit of the wrong kind, a request to enter the keep-out
+zone. A bare delta-v or distance takes the file's unit (m/s, m) and `understood` says so.
 """
 
 from __future__ import annotations
@@ -249,7 +267,8 @@ def _metrics_in(t: _Text, a: int, b: int, m: re.Match[str]
 
 def _ties(t: _Text, out: _Builder) -> None:
     """A percentage is always a tie band ("fuel within 5 % counts as equal", "a tie band
-    of 4 % on delta-v"): of the metric said nearest to it in its clause."""
+    of 4 % on delta-v"): of the metric said nearest to it in its clause, or in the clause
+    before ("observation first, with a 15 % band")."""
     for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
         a, b = t.labelled(m.start())
         said = _metrics_in(t, a, b, m)
