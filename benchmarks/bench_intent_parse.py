@@ -2,8 +2,8 @@
 match, slot precision / recall / F1, abstention precision / recall and the parse time per
 text, on each part of the gold set (`intent.score.GOLD_PARTS`: heldout3 and heldout2, by
 other authors, each scored once clean and read and tuned on since; heldout, the first
-held-out part; dev, dev2 and dev3, the development parts), with the default scenario's chief period and dt (the units of orbits and of
-observation times).
+held-out part; dev, dev2 and dev3, the development parts), with the default scenario's
+chief period and dt (the units of orbits and of observation times).
 
     python -m benchmarks.bench_intent_parse --record
     python -m benchmarks.bench_intent_parse --part dev --failures

@@ -14,8 +14,9 @@ written by another author from the intent file's rules alone (never seeing the p
 tests or the other parts), scored once clean after the parser's tuning ended, then read
 and tuned on: its misses were grouped into phrasing classes and each class fixed in
 general, so it is a development part now; `heldout2`, written the same way by another
-author, scored once clean and then read and tuned on the same way; `heldout`, written before the parser and never tuned on, but its misses were read
-and fixed in general, so it is no longer a clean held-out measure either; `dev`, the first
+author, scored once clean and then read and tuned on the same way; `heldout`, written
+before the parser and never tuned on, but its misses were read and fixed in general, so it
+is no longer a clean held-out measure either; `dev`, the first
 development part the parser is tuned on; `dev2`, a second development part written to vary
 paraphrase, word order, spelling, jargon, long and terse sentences, numbers as words and
 units; `dev3`, a third development part written to cover the classes fixed on heldout3 in
