@@ -55,6 +55,7 @@ def test_reasons_hedges_and_context_refuse_nothing(text, order):
     ("do not split hairs on fuel: within 3 percent is the same. Then time.", [F, T, O, S],
      {"fuel_rel": 0.03}),
     ("a 5 % tolerance on time", [F, T, O, S], {"time_rel": 0.05}),   # a band ranks nothing
+    ("a relative tolerance of 0.2 on observation", [F, T, O, S], {"observation_rel": 0.2}),
 ])
 def test_tie_bands_keep_their_metric_rank(text, order, band):
     got = _parse(text)
@@ -76,6 +77,8 @@ def test_tie_bands_keep_their_metric_rank(text, order, band):
     ("whatever is cheapest", [F, T, O, S]),
     ("obs > time", [O, T, F, S]),
     ("maximise the separation from the chief", [S, F, T, O]),
+    ("observation is our lowest concern", [F, T, S, O]),
+    ("nothing matters but safety", [S, F, T, O]),
 ])
 def test_priority_forms(text, order):
     assert _parse(text).order == order
@@ -103,6 +106,11 @@ def test_priority_forms(text, order):
     ("do not use more than two phases", {"max_phases": 2}),
     ("phases: at most 3", {"max_phases": 3}),
     ("keep 50 m between us and the chief", {"limits": {"min_range_m": 50.0}}),
+    ("no waypoints anywhere near domain c", {"forbidden_domains": ["c"]}),
+    ("finish in the centre, domain a", {"terminal": {"domain": "a", "side": "center"}}),
+    ("the terminal point must lie in domain e", {"terminal": {"domain": "e", "side": None}}),
+    ("drift plus v: allowed. shrink rn: forbidden.",
+     {"forbidden_behaviors": ["shrink_rn"], "required_behaviors": []}),
 ])
 def test_domains_sides_behaviours_phases(text, want):
     got = _parse(text).to_json()

@@ -58,6 +58,9 @@ def _numbers(s: str) -> str:
         return words if v is None else _digits(v)
 
     s = re.sub(r"(?<![\w.\d])\.(\d)", r"0.\1", s)   # ".02 m/s"
+    s = re.sub(r"\b(relative (?:tolerance|band|tie band|slack)) (of |on \w+ of )?(\d*\.\d+)\b",
+               lambda m: f"{m.group(1)} {m.group(2) or ''}{_digits(100 * float(m.group(3)))}"
+               " percent", s)   # "a relative tolerance of 0.1"
     s = re.sub(r"(?<![\w.])(\d*\.\d+) (?:relative|fractional|in relative terms)\b",
                lambda m: _digits(100 * float(m.group(1))) + " percent", s)   # "0.05 relative"
     s = re.sub(r"(?<![\w.,])\d{1,3}(?:,\d{3})+(?![\d,])", lambda m: m.group(0).replace(",", ""),
@@ -173,6 +176,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
      r"|approach|pass|drift)\s+(?:to\s+)?within\b", "never closer than"),
     (r"\bnearer than\b", "closer than"),
+    (r"\bnothing (?:else )?(?:really )?(?:matters|counts) (?:but|except|apart from|other than"
+     r"|besides)\b", "above all"),
     (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector|two vehicles|two spacecraft)"
      r"|(?:the )?(?:deputy|servicer|chaser|inspector)) and (?:the )?(target|chief)\b",
      r"from the \1"),
@@ -350,6 +355,7 @@ ORDINALS: tuple[tuple[str, int], ...] = (
     (r"least important|lowest priority|last priority|least (?:of all|concern|priority)"
      r"|(?:matters?|counts?|care\w* (?:about )?(?:\w+ )?) ?(?:the )?least"
      r"|the least of (?:my|our|the|your) (?:worries|concerns|problems|priorities)"
+     r"|(?:lowest|smallest|last|least|final) (?:concern|worry|priority|consideration)"
      r"|last(?:ly)?|fourth|at the bottom|bottom", 4),
     (r"first and foremost|first(?:ly)?|foremost|above all(?: else)?|above everything"
      r"|over everything|before anything else|most important\w*|mostly|primarily|mainly"

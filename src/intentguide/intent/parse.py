@@ -307,7 +307,7 @@ _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
 _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
-    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)|no waypoints? (?:in|inside)"
+    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
     r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
@@ -315,12 +315,14 @@ _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
-        r"|wind(?:s|ing)? up|(?:final|last)(?: position| waypoint| point| state| location)"
+        r"|wind(?:s|ing)? up|(?:final|last|terminal)(?: position| waypoint| point| state"
+        r"| location)"
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
         r"|path|run)\s+)?(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
-        r"(?:be\s+)?(?:(?:somewhere|exactly|right|directly|safely|up)\s+)?")
+        r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+)?"
+        r"(?:(?:somewhere|exactly|right|directly|safely|up)\s+)?")
 _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
                          + _DOMAIN + r"\s+([a-z])\b"
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
@@ -400,7 +402,7 @@ def _domains(t: _Text, out: _Builder) -> None:
         raise Abstain(f"could not place {loose.group(0)!r} (avoid it, or end in it?)")
 
 
-_IN_DOMAIN = re.compile(r"\s*,?\s+(?:in|at|inside)\s+(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\b")
+_IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\b")
 _THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES)
 
 
@@ -444,7 +446,7 @@ _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden
                               r"|off the table|out of the question|not wanted|unwanted"
                               r"|(?:must|should|may|can) not be (?:used|included|flown)"
                               r"|(?:to|should) be avoided)\b")
-_ALLOWED_AFTER = re.compile(r"\s*(?:(?:is|are)\s+)?(?:(?:also|still|perfectly|totally|just)\s+)?"
+_ALLOWED_AFTER = re.compile(r"\s*(?:[:=]\s*)?(?:(?:is|are)\s+)?(?:(?:also|still|perfectly|totally|just)\s+)?"
                             r"(?:fine|ok|okay|allowed|permitted|acceptable|optional|alright"
                             r"|up to you|your call)\b")
 """Said after a behaviour, what neither requires nor forbids it: "X is fine"."""
@@ -487,7 +489,7 @@ def _behaviours(t: _Text, out: _Builder) -> None:
             post, after = answer, ("forbidden" if answer.group(1) in ("no", "never", "banned",
                                                                       "forbidden")
                                    else "required")
-        allowed = None if post is not None else _ALLOWED_AFTER.match(right)
+        allowed = None if post is not None else _ALLOWED_AFTER.match(t.s[final.end():])
         if before is None and after is None and allowed is not None:
             # "X is fine": no slot; taken with its joining words
             t.take(final.end(), final.end() + allowed.end())
