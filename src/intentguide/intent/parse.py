@@ -307,7 +307,8 @@ _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
 _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
-    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)|no waypoints? (?:anywhere )?(?:in|inside|near)"
+    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)"
+    r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
     r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
@@ -402,7 +403,8 @@ def _domains(t: _Text, out: _Builder) -> None:
         raise Abstain(f"could not place {loose.group(0)!r} (avoid it, or end in it?)")
 
 
-_IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\b")
+_IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN
+                        + r"\s+([a-z])\b")
 _THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES)
 
 
@@ -446,7 +448,8 @@ _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden
                               r"|off the table|out of the question|not wanted|unwanted"
                               r"|(?:must|should|may|can) not be (?:used|included|flown)"
                               r"|(?:to|should) be avoided)\b")
-_ALLOWED_AFTER = re.compile(r"\s*(?:[:=]\s*)?(?:(?:is|are)\s+)?(?:(?:also|still|perfectly|totally|just)\s+)?"
+_ALLOWED_AFTER = re.compile(r"\s*(?:[:=]\s*)?(?:(?:is|are)\s+)?"
+                            r"(?:(?:also|still|perfectly|totally|just)\s+)?"
                             r"(?:fine|ok|okay|allowed|permitted|acceptable|optional|alright"
                             r"|up to you|your call)\b")
 """Said after a behaviour, what neither requires nor forbids it: "X is fine"."""
