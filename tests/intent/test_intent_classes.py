@@ -144,6 +144,10 @@ def test_normalise_second_round():
     ("time first, not", "what it denies"),
     ("safety first, ahead", "where should the plan end"),
     ("the chief is an old satellite", "could not place"),
+    ("How much time do we have left?", "question"),
+    ("move us to a graveyard orbit, fuel first", "out of scope"),
+    ("let the clearance drop below zero to save time", "keep-out"),
+    ("lowest peak acceleration, then time", "unknown metric"),
 ])
 def test_what_still_abstains(text, why):
     with pytest.raises(Abstain, match=why) as err:

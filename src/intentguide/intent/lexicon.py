@@ -332,6 +332,7 @@ OUT_OF_SCOPE = re.compile(
     r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|mate|mating"
     r"|servic\w*|retriev\w*|salvag\w*|refurbish\w*|board(?:ing)?|sample return"
     r"|(?:push|boost|nudg|shov|mov)\w* (?:the )?(?:target|chief)(?! to (?:see|look|view))"
+    r"|(?:higher|lower|graveyard|disposal|parking|different|new|another|final) orbit"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
     r" orbit)\b")
 KEEPOUT = re.compile(
@@ -344,6 +345,9 @@ KEEPOUT = re.compile(
     r"|impact(?:ing)? (?:the |with )?(?:target|chief)|as close as (?:possible|you can|we can"
     r"|it gets)|closest possible|minimise (?:the )?(?:range|distance|separation)"
     r"|hug\w* (?:the )?(?:target|chief|keepout))\b"
+    r"|\bnegative (?:margin|clearance|buffer)|\b(?:margin|clearance|buffer)\w* (?:may |can "
+    r"|is allowed to |to )?(?:go|goes|become|becomes|get|gets|turn|turns|dip|dips|drop|drops"
+    r"|fall|falls) (?:negative|(?:below|under|to) (?:zero|0)\b)"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?"
     r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:(?:by"
@@ -401,7 +405,9 @@ SIDE_WORDS = frozenset({"+vbar", "-vbar", "ahead", "behind", "trailing", "leadin
 """Side words left unplaced make the parser abstain: where the plan ends is not a filler."""
 OBJECTIVE = re.compile(r"\b(?:minimise|maximise|best|least|lowest|highest|most|fewest|max"
                        r"|min|first|second|third|last|prioritise|optimi\w*|reduce|increase"
-                       r"|improve|better|more|less|top|priority|important)\b")
+                       r"|improve|better|more|less|top|priority|important|smallest|largest"
+                       r"|biggest|greatest|maximum|minimum|maximal|minimal|optimal|smoothest"
+                       r"|gentlest|fewer|lower|higher)\b")
 """Words that ask for a metric: a clause with one and no metric names an unknown one."""
 
 FILLER = frozenset("""

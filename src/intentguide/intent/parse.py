@@ -1011,6 +1011,11 @@ def _reason(t: _Text, a: int) -> bool:
     return a in t.reasons or any(a <= r < a + 3 and not t.s[a:r].strip() for r in t.reasons)
 
 
+_QUESTION = re.compile(r"(?:^|[.!?;:]\s*)(?:what|what's|how(?! about)|where|when|which|who"
+                       r"|why|is|are|do|does|did|have|has|am)\b[^.!?;]*\?")
+"""A question ("how much fuel do we have left?"); "could you plan ...?" is a request."""
+
+
 def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
     """The intent of `text` (module docstring), orbits converted with the chief period
     `period_s` and observation times with the step `dt_s`; Abstain when it will not
@@ -1020,6 +1025,10 @@ def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
     s = normalise(text)
     if not re.search(r"[a-z0-9]", s):
         raise Abstain("nothing to place: the text is empty")
+    question = _QUESTION.search(text.lower())
+    if question is not None:
+        raise Abstain(f"out of scope: {question.group(0).strip()!r} is a question; "
+                      "intentguide plans, it does not answer")
     t = _Text.of(s)
     out = _Builder(period_s, dt_s)
     _refusals(t)
