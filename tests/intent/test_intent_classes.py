@@ -79,6 +79,8 @@ def test_tie_bands_keep_their_metric_rank(text, order, band):
     ("maximise the separation from the chief", [S, F, T, O]),
     ("observation is our lowest concern", [F, T, S, O]),
     ("nothing matters but safety", [S, F, T, O]),
+    ("time and observation, but observation is the top priority", [O, T, F, S]),
+    ("fuel first, the review board is watching", [F, T, O, S]),
 ])
 def test_priority_forms(text, order):
     assert _parse(text).order == order

@@ -176,6 +176,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
      r"|approach|pass|drift)\s+(?:to\s+)?within\b", "never closer than"),
     (r"\bnearer than\b", "closer than"),
+    (r"\b(?:running |run |are |is )?(?:short|low|tight) on\b", "anyway"),
+    (r"\b(?:is|are) (?:watching|looking|observing)\b(?!\s+(?:at |on |after )?(?:the )?(?:target"
+     r"|chief|it)\b)", "anyway"),
     (r"\bnothing (?:else )?(?:really )?(?:matters|counts) (?:but|except|apart from|other than"
      r"|besides)\b", "above all"),
     (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector|two vehicles|two spacecraft)"
@@ -330,7 +333,8 @@ OUT_OF_SCOPE = re.compile(
     r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
     r"|camera|photo\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*|tether\w*|tow|towing"
     r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|mate|mating"
-    r"|servic\w*|retriev\w*|salvag\w*|refurbish\w*|board(?:ing)?|sample return"
+    r"|servic\w*|retriev\w*|salvag\w*|refurbish\w*|boarding|board (?:the )?(?:target|chief"
+    r"|client|it)|sample return"
     r"|(?:push|boost|nudg|shov|mov)\w* (?:the )?(?:target|chief)(?! to (?:see|look|view))"
     r"|(?:higher|lower|graveyard|disposal|parking|different|new|another|final) orbit"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"

@@ -849,8 +849,8 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
                 raise Abstain(f"contradiction: {metric} is both important and last")
             if metric not in seq and metric not in slots:
                 seq.append(metric)
-    rest = seq + [m for m in DEFAULT_ORDER if m not in seq and m not in slots
-                  and m not in last]
+    rest = [m for m in seq if m not in slots] + [
+        m for m in DEFAULT_ORDER if m not in seq and m not in slots and m not in last]
     for i in range(4):
         if slots[i] is None and rest and i < 4 - len(last):
             slots[i] = rest.pop(0)
