@@ -53,9 +53,10 @@ time") or an action ("point the antenna at the sun": out of scope). Filler, poli
 hedges, reasons ("because the panels are fragile", "so that we can take more passes") and
 words about the mission's context set no slot. It abstains (`Abstain`, one line) instead
 of guessing: nothing placed at all, an unknown metric (also a metric noun with an unknown
-modifier: "communication time", "thermal margin"), an out-of-scope request, a
-contradiction, a bare time, a unit of the wrong kind, a request to enter the keep-out
-zone. A bare delta-v or distance takes the file's unit (m/s, m) and `understood` says so.
+modifier: "communication time", "thermal margin"), an out-of-scope request (also a
+question: "how much fuel is left?"), a contradiction, a bare time, a unit of the wrong
+kind, a request to enter the keep-out zone. A bare delta-v or distance takes the file's
+unit (m/s, m) and `understood` says so.
 """
 
 from __future__ import annotations
