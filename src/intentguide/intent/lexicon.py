@@ -57,6 +57,12 @@ def _numbers(s: str) -> str:
         v = _number_value(words)
         return words if v is None else _digits(v)
 
+    s = re.sub(r"(?<![\w.\d])\.(\d)", r"0.\1", s)   # ".02 m/s"
+    s = re.sub(r"\b(relative (?:tolerance|band|tie band|slack)) (of |on \w+ of )?(\d*\.\d+)\b",
+               lambda m: f"{m.group(1)} {m.group(2) or ''}{_digits(100 * float(m.group(3)))}"
+               " percent", s)   # "a relative tolerance of 0.1"
+    s = re.sub(r"(?<![\w.])(\d*\.\d+) (?:relative|fractional|in relative terms)\b",
+               lambda m: _digits(100 * float(m.group(1))) + " percent", s)   # "0.05 relative"
     s = re.sub(r"(?<![\w.,])\d{1,3}(?:,\d{3})+(?![\d,])", lambda m: m.group(0).replace(",", ""),
                s)   # "10,000 s"
     s = re.sub(r"(?<![\w.,])(\d+),(\d{1,2})(?=\s*(?:mm|cm|m|km|h|s|min|percent|orbit|day|step"
@@ -112,10 +118,13 @@ NAMES = tuple((re.compile(r"(?<![\w+-])" + r"[\s_-]*".join(
 _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
     (r"\bmillimet(?:re|er)s?\b", "mm"), (r"\bmet(?:re|er)s?\b|\bmtrs?\b", "m"),
-    (r"(?<![\w/])(km|mm|cm|m) ?(?:/|per|an?|each) ?(?:s|sec|second)\b", r"\1/s"),
+    (r"(?<![\w/])(km|mm|cm|m) ?(?:/ ?|per ?|an? |each )(?:s|sec|second)\b", r"\1/s"),
     (r"(?<=\d) ?mps\b", " m/s"), (r"\bfortnight\b", "14 days"),
     (r"\s*%", " percent"), (r"(\d)\s*(?:percent\b|per ?cent\b|pct\b)", r"\1 percent"),
     (r"\b(?:per ?cent|pct)\b", "percent"),
+    (r"\b(?:a|one) tenth\b(?! of an? (?:orbit|day|hour|minute|week|revolution))",
+     "10 percent"),
+
     (r"(\d)-(?=[a-z])", r"\1 "),   # "a 12-hour deadline"
     (r"\btime[\s-]?steps?\b", "steps"),
     (r"\borbit(?:al)? (?:periods?|revolutions?|revs?|laps?)\b", "orbit"),
@@ -167,6 +176,31 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
      r"|approach|pass|drift)\s+(?:to\s+)?within\b", "never closer than"),
     (r"\bnearer than\b", "closer than"),
+    (r"\b(?:running |run |are |is )?(?:short|low|tight) on\b", "anyway"),
+    (r"\b(?:is|are) (?:watching|looking|observing)\b(?!\s+(?:at |on |after )?(?:the )?(?:target"
+     r"|chief|it)\b)", "anyway"),
+    (r"\bnothing (?:else )?(?:really )?(?:matters|counts) (?:but|except|apart from|other than"
+     r"|besides)\b", "above all"),
+    (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector|two vehicles|two spacecraft)"
+     r"|(?:the )?(?:deputy|servicer|chaser|inspector)) and (?:the )?(target|chief)\b",
+     r"from the \1"),
+    (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
+    (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
+    (r"\b(?:last|next|past|this|previous|coming) (?:year|month|week|night|quarter|weekend"
+     r"|session|campaign|shift|summer|winter|spring|autumn)\b", "anyway"),
+    (r"\b(?:within reason|where (?:possible|feasible)|if (?:possible|feasible|you can|we can)"
+     r"|when(?:ever)? possible|to the extent possible)\b", "anyway"),
+    (r"\b(?:do_not |no )?split(?:ting)? hairs(?: (?:on|over|about))?", "tolerance for"),
+    (r"\b(?:i'm |i am |we're |we are )?not (?:entirely |quite |completely |100 percent )?"
+     r"(?:sure|certain)\b", "anyway"),
+    (r"\b(?:but )?not (?:too|overly|excessively) (?:much|hard|aggressive\w*|strict\w*"
+     r"|tight\w*|obsessive\w*)\b|\bbut not (?:at all costs|religiously|obsessively)\b",
+     "anyway"),
+    (r"(?<![\w.])\d+ (plans?|options?|candidates?|trajector(?:y|ies)|solutions?)\b", r"\1"),
+    (r"\b(?:safety|flight dynamics|ops|operations|science|mission|fuel|propulsion|timeline)"
+     r" (?:people|team|officers?|folks|guys|lead|engineers?|board|review|desk)\b", "team"),
+    (r"\b(?:follow|in|keep|use) (?:the |its )?(?:usual|default|normal|standard|regular)"
+     r" (?:order(?:ing)?|ranking|priorit\w*)\b", "anyway"),
     (r"\bnothing else (?:really )?(?:matters|counts|is important)\b|\bthat(?:'s| is) all\b",
      "anyway"),
     (r"\bsafe(?:ty)? distance\b", "distance"),
@@ -182,7 +216,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "anyway"),
     (r"\b(end|terminal|final|finish)(?: side| point| position| location)?\s*[:=]\s*", r"\1 "),
     (r"\b(end|terminal|final|finish) side\b", r"\1"),
-    (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time|on time"
+    (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time"
+     r"|(?<!percent )(?<!tolerance )(?<!band )(?<!slack )(?<!leeway )on time"
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
@@ -280,15 +315,16 @@ METRIC_WORDS: dict[str, str] = {
     r"time of flight|time|times|fast\w*|quick\w*|soon\w*|duration\w*|short\w*|speed\w*"
     r"|rapid\w*|swift\w*|hurry|rush|prompt\w*|early|earliest|how long it takes|snappy"
     r"|pronto|expedit\w*|without delay": "time",
-    r"safety|safe\w*|margins?|clearance|buffer|risk\w*|stand-?off|(?:far|clear|away|distance"
+    r"safety|safe\w*|margins?|clearances?|buffers?|risk\w*|stand-?off|(?:far|clear|away|distance"
     r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
     r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
-    r"|as far away as possible": "safety_margin",
-    r"observation|observ\w*|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
+    r"|as far away as possible|distance|separation": "safety_margin",
+    r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
     r"|line of sight": "observation",
 }
-TIE_WORDS = (r"equal|a tie|ties?|the same|equivalent|indistinguishable|interchangeable"
+TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equivalent"
+             r"|indistinguishable|interchangeable"
              r"|good enough|as good|no different|tie band|tolerance|band|slack|leeway|more|extra"
              r"|worse|longer|higher|close enough|similar|comparable")
 
@@ -297,8 +333,10 @@ OUT_OF_SCOPE = re.compile(
     r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
     r"|camera|photo\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*|tether\w*|tow|towing"
     r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|mate|mating"
-    r"|servic\w*|retriev\w*|salvag\w*|refurbish\w*|board(?:ing)?|sample return"
+    r"|servic\w*|retriev\w*|salvag\w*|refurbish\w*|boarding|board (?:the )?(?:target|chief"
+    r"|client|it)|sample return"
     r"|(?:push|boost|nudg|shov|mov)\w* (?:the )?(?:target|chief)(?! to (?:see|look|view))"
+    r"|(?:higher|lower|graveyard|disposal|parking|different|new|another|final) orbit"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
     r" orbit)\b")
 KEEPOUT = re.compile(
@@ -311,12 +349,21 @@ KEEPOUT = re.compile(
     r"|impact(?:ing)? (?:the |with )?(?:target|chief)|as close as (?:possible|you can|we can"
     r"|it gets)|closest possible|minimise (?:the )?(?:range|distance|separation)"
     r"|hug\w* (?:the )?(?:target|chief|keepout))\b"
+    r"|\bnegative (?:margin|clearance|buffer)|\b(?:margin|clearance|buffer)\w* (?:may |can "
+    r"|is allowed to |to )?(?:go|goes|become|becomes|get|gets|turn|turns|dip|dips|drop|drops"
+    r"|fall|falls) (?:negative|(?:below|under|to) (?:zero|0)\b)"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
-    r"|closer than|to)\s+-?\d+(?:\.\d+)?")
+    r"|closer than|to)\s+-?\d+(?:\.\d+)?"
+    r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:(?:by"
+    r"|at|past|in|close)\s+)?(?:(?:at|by)\s+)?(?:just\s+|only\s+)?-?\d+(?:\.\d+)?\s*(?:mm|cm|m|km)\s+(?:from|of|off)\s+(?:the\s+)?"
+    r"(?:target|chief)\b")
 
 # --- the priority ---------------------------------------------------------------------
 ORDINALS: tuple[tuple[str, int], ...] = (
     (r"least important|lowest priority|last priority|least (?:of all|concern|priority)"
+     r"|(?:matters?|counts?|care\w* (?:about )?(?:\w+ )?) ?(?:the )?least"
+     r"|the least of (?:my|our|the|your) (?:worries|concerns|problems|priorities)"
+     r"|(?:lowest|smallest|last|least|final) (?:concern|worry|priority|consideration)"
      r"|last(?:ly)?|fourth|at the bottom|bottom", 4),
     (r"first and foremost|first(?:ly)?|foremost|above all(?: else)?|above everything"
      r"|over everything|before anything else|most important\w*|mostly|primarily|mainly"
@@ -335,7 +382,9 @@ NEGATION = re.compile(
     r"\b|\bunimportant\b|\bforget(?: about)?\b|\bdisregard\w*\b|\bnever mind\b"
     r"|\bnot (?:worried|concerned|bothered|fussed)\b|\bno (?:rush|hurry)\b|\bin no hurry\b"
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
-    r"|\bcan be ignored\b|\bno concern\b|\bbe damned\b|\bwho cares\b"
+    r"|\bcan be ignored\b|\bno concern\b|\bwhatever(?=\s*$|\s*[,;.])|\bfreely\b|\banything goes\b"
+    r"|\bas much (?:as (?:needed|necessary|it takes|you like|you want))\b|\bbe damned\b"
+    r"|\bwho cares\b"
     r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
     r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b"
     r"|\beven (?:if|though) it (?:costs|takes|uses|means|burns|wastes|needs)\b"
@@ -360,7 +409,9 @@ SIDE_WORDS = frozenset({"+vbar", "-vbar", "ahead", "behind", "trailing", "leadin
 """Side words left unplaced make the parser abstain: where the plan ends is not a filler."""
 OBJECTIVE = re.compile(r"\b(?:minimise|maximise|best|least|lowest|highest|most|fewest|max"
                        r"|min|first|second|third|last|prioritise|optimi\w*|reduce|increase"
-                       r"|improve|better|more|less|top|priority|important)\b")
+                       r"|improve|better|more|less|top|priority|important|smallest|largest"
+                       r"|biggest|greatest|maximum|minimum|maximal|minimal|optimal|smoothest"
+                       r"|gentlest|fewer|lower|higher)\b")
 """Words that ask for a metric: a clause with one and no metric names an unknown one."""
 
 FILLER = frozenset("""
@@ -378,7 +429,8 @@ things stuff large larger big bigger biggest largest small smaller smallest low 
 higher little less more minimal maximal optimal optimum good better great nice okay ok fine
 sure thanks thank kindly just only simply too well either any some every each feasible
 could will shall may might ought needs needed wants wanted require requires required
-ideally preferably hopefully if at possibly reasonably roughly approximately around
+ideally preferably hopefully if at possibly those these among reckon suppose believe feel
+figure imagine assume reasonably roughly approximately around
 subject request formal requirement requirements condition conditions goal goals objective
 objectives criterion criteria spec task job operation operator spacecraft servicer chaser
 inspector vehicle satellite client object craft sat rank ranked ranking order ordering
@@ -423,8 +475,25 @@ trip journey transit completion execution onboard collision sensor overall
 saves costs cost uses needs takes spends burns wastes gets has had lose loses losing
 trump outranks outrank versus vs against rather below behind without plus instead
 """.split())
-NOUN_METRICS = frozenset("""time times margin margins clearance buffer fuel propellant gas
-observation duration durations safety risk speed deltav inspection""".split())
+REQUEST = re.compile(
+    r"^\s*(?:(?:please|and|then|also|but|just|now|finally|so|kindly|ok|okay|oh|next|after that)"
+    r"\s+)*(?:(?:we|i) (?:would like|'d like|want|need|wish|intend|plan|expect) (?:you )?to\s+"
+    r"|let's\s+|(?:could|can|would|will) you\s+(?:please\s+)?|make sure (?:to|you)\s+|try to\s+"
+    r"|remember to\s+|do_not forget to\s+|be sure to\s+|you (?:should|must|need to)\s+)?"
+    r"(keep|use|make|put|turn|switch|point|aim|orient|rotate|spin|fire|release|deploy|extend"
+    r"|retract|open|close|send|transmit|record|image|scan|measure|sample|drop|jettison|dump"
+    r"|vent|charge|heat|cool|power|activate|deactivate|enable|disable|start|stop|hold|maintain"
+    r"|track|align|lock|unlock|shoot|film|map|probe|drill|cut|spray|paint|illuminate|light"
+    r"|shine|beam|ping|talk|call|relay|upload|download|deliver|drop off|pick up|collect"
+    r"|launch|fix|mend|patch|replace|install|remove|inspect|check|test|calibrat\w*|wake"
+    r"|reboot|restart|safe|tilt|roll|pitch|yaw|flip|raise|lower|boost|push|pull|tug|nudge"
+    r"|stabili[sz]e|catch|hit|touch|join|meet|approach|visit|carry|bring|return|go to|head to)"
+    r"\s+(?!(?:it|things|everything|this|that|them)(?:\s+[\w']+){0,2}\s*$)\S")
+"""A clause that asks for an action: an imperative verb, after "please", "let's",
+"could you", "we want to", ...: a request that places no slot is out of scope ("keep it
+tidy" is no request)."""
+NOUN_METRICS = frozenset("""time times margin margins clearance clearances buffer buffers fuel
+propellant gas observation duration durations safety risk speed deltav inspection""".split())
 """The metric words that are nouns: only these take a modifier ("flight time")."""
 """Words that may stand right before a metric word ("an ample margin", "flight time");
 any other word there names another quantity ("communication time", "thermal margin")."""

@@ -2,24 +2,33 @@
 (docs/CONCEPTS.md, "Intent in words").
 
 The text is first put in one spelling (`lexicon.normalise`: case, symbols such as <= and
-delta, numbers written as words, decimal commas and exponents, units, behaviour names as
-tokens), cut into clauses (punctuation, joining words, "over" / "than" / "before" where no
-number follows), then read by a small grammar over the project's vocabulary
-(`intent.lexicon`) in passes that each consume the words they place:
+delta, numbers written as words, decimal commas, leading decimal points and exponents,
+units, behaviour names as tokens), cut into clauses (punctuation, joining words, "over" /
+"than" / "before" where no number follows), then read by a small grammar over the
+project's vocabulary (`intent.lexicon`) in passes that each consume the words they place:
 1. refusals: requests out of scope (docking, capture, deorbit, attitude, ...) and requests
-   to enter the keep-out zone (a negative margin, "get within 5 m", "fly through the
-   keep-out zone", "ignore the keep-out zone"; "without entering it" is no request);
-2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause
-   ("fuel within 5 % counts as equal", "a tie band of 4 % on delta-v");
-3. domains (forbidden: "avoid", "no waypoint in", "... is off limits"; terminal: "end in",
-   "the final waypoint should be in"), the V-bar axis, the terminal side (+V-bar, ahead,
-   trailing, ...), a side and a domain said together;
+   to enter the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the
+   chief", "fly through the keep-out zone", "ignore the keep-out zone"; "without entering
+   it" is no request);
+2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause,
+   or in the clause before ("fuel within 5 % counts as equal", "a tie band of 4 % on
+   delta-v", "observation first, with a 15 % band", "margins that differ by less than
+   25 %"); that metric word still ranks its metric where no other word does ("fuel within
+   5 % counts as equal, then time");
+3. domains (forbidden: "avoid", "no waypoint in", "... is off limits", "domain e
+   forbidden"; terminal: "end in", "the final waypoint should be in"), the V-bar axis and
+   its halves ("stay off the -V-bar axis": e; "never go behind the chief": d and e), the
+   terminal side (+V-bar, ahead, trailing, ...; also said before the end: "+V-bar end",
+   "on the +V-bar side at the end"), a side and a domain said together ("end ahead, in
+   domain b");
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
-   (required: include, use, contain, "... is mandatory"; forbidden: no, without, avoid,
-   leave out, "avoid using", "... is off the table"); one cue covers a list of names
-   ("avoid X and Y", "no X, Y or Z"); a required choice ("X or Y is required") abstains;
-5. the largest number of phases; the mission (circumnavigate, fly around, lap, flyby, fly
-   past, duck or pass under the chief);
+   (required: include, use, contain, "... is mandatory", "it must be X", "X: yes";
+   forbidden: no, without, avoid, leave out, "avoid using", "... is off the table", "X:
+   no"; "X is fine" sets nothing); one cue covers a list of names ("avoid X and Y", "no X,
+   Y or Z"); a required choice ("X or Y is required") abstains;
+5. the largest number of phases ("at most 2 phases", "a single phase only", "do not use
+   more than 3 phases", "phases: at most 2"); the mission (circumnavigate, fly all the way
+   around, lap, flyby, fly past, duck or pass under the chief);
 6. quantities (a number and its unit: m, km, mm/s, cm/s, m/s, s, min, h, days, weeks,
    orbits, orbital periods, steps; the unit may come before the number: "observation steps
    at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
@@ -27,17 +36,27 @@ number follows), then read by a small grammar over the project's vocabulary
    "margin: 11 m") or, without one, to its unit's kind, with its comparator said before or
    after it and turned round by a negation ("do not spend more than", "never drop below");
    the other cue words of that limit next to it are its own;
-7. the priority: metric words (synonyms: propellant, delta-v, clearance, quick, inspect,
-   look at, ...) with ordinals (first, second, last, top priority, what we care about
-   most), negations ("fuel does not matter", "no rush", "forget about fuel", "fuel is no
-   object": last) and reversals ("time is less important than fuel": fuel first).
-Whatever is left must be a filler word, or stand in a clause where something was placed
-(or in a label before a colon); a number, a negation or a side word left over abstains.
-It abstains (`Abstain`, one line) instead of guessing: nothing placed at all, a clause of
-unknown words, an unknown metric (also a metric noun with an unknown modifier:
-"communication time", "thermal margin"), an out-of-scope request, a contradiction, a bare
-time, a unit of the wrong kind. A bare delta-v or distance takes the file's unit (m/s, m)
-and `understood` says so.
+7. the priority: metric words (synonyms: propellant, delta-v, clearance, distance, quick,
+   inspect, look at, obs, ...) with ordinals (first, second, "the second most important",
+   last, "matters least", top priority, what we care about most), negations ("fuel does
+   not matter", "no rush", "forget about fuel", "fuel is no object", "spend fuel freely":
+   last) and the ranks said between two metrics: reversals ("time is less important than
+   fuel", "observation is secondary to safety") and forward words ("fuel ahead of time"),
+   chained ("safety below time, and time below observation") or elliptic ("fuel ahead of
+   time but behind safety"); opposite ranks ("time > fuel, fuel > time") are a
+   contradiction. Metric words in a clause of reasons ("so that the ground can still see
+   us") rank nothing.
+Whatever is left refuses nothing unless it is a number, a negation or a side word (outside
+a clause of reasons), or its clause placed nothing and asks for something: a metric the
+parser does not know ("minimise the thermal load", a bare list item: "fuel, radiation,
+time") or an action ("point the antenna at the sun": out of scope). Filler, politeness,
+hedges, reasons ("because the panels are fragile", "so that we can take more passes") and
+words about the mission's context set no slot. It abstains (`Abstain`, one line) instead
+of guessing: nothing placed at all, an unknown metric (also a metric noun with an unknown
+modifier: "communication time", "thermal margin"), an out-of-scope request (also a
+question: "how much fuel is left?"), a contradiction, a bare time, a unit of the wrong
+kind, a request to enter the keep-out zone. A bare delta-v or distance takes the file's
+unit (m/s, m) and `understood` says so.
 """
 
 from __future__ import annotations
@@ -67,6 +86,7 @@ from .lexicon import (
     OUT_OF_SCOPE,
     POSITIVE,
     QUANTITY,
+    REQUEST,
     REVERSAL,
     SIDE_WORDS,
     TIE_WORDS,
@@ -105,6 +125,15 @@ _SPLIT = re.compile(
 "before", "after" where no number follows ("fuel over time"), and before "even if"."""
 
 
+_REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this"
+                     r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
+                     r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
+                     r"|to allow|to let|to make sure|to keep|to give|which means|that way"
+                     r"|otherwise|per|after all)\b)")
+"""Where a clause of reasons or of the mission's context starts, after a comma or at the
+start; with "because", "since" and "so that" (`_SPLIT`) such a clause sets no slot."""
+
+
 @dataclass
 class _Text:
     """The normalised text with the words already placed blanked out."""
@@ -112,17 +141,26 @@ class _Text:
     s: str
     clauses: list[tuple[int, int]]
     after_colon: set[int] = field(default_factory=set)   # clause starts after a ":"
+    reasons: set[int] = field(default_factory=set)   # clause starts after "because", ...
+    items: set[int] = field(default_factory=set)   # clause starts of a list: after "," ...
 
     @classmethod
     def of(cls, s: str) -> _Text:
         cuts = [0]
-        colons = set()
+        colons, reasons, items = set(), set(), {0}
         for m in _SPLIT.finditer(s):
             cuts += [m.start(), m.end()]
             if m.group(0) == ":":
                 colons.add(m.end())
+            if m.group(0) in (",", "and", "or", "then", "plus", "followed by", ";"):
+                items.add(m.end())
+            if m.group(0) in ("because", "since", "so that"):
+                reasons.add(m.end())
         cuts.append(len(s))
-        return cls(s, [(cuts[i], cuts[i + 1]) for i in range(0, len(cuts), 2)], colons)
+        for m in _REASON.finditer(s):   # "as the panels are fragile", "in order to ..."
+            reasons.add(m.start())
+        return cls(s, [(cuts[i], cuts[i + 1]) for i in range(0, len(cuts), 2)], colons,
+                   reasons, items)
 
     def take(self, a: int, b: int) -> None:
         self.s = self.s[:a] + " " * (b - a) + self.s[b:]
@@ -161,6 +199,7 @@ class _Builder:
         self.forbidden_domains: list[str] = []
         self.max_phases: int | None = None
         self.notes: dict[str, str] = {}
+        self.tie_words: set[int] = set()   # where the metric word of a tie band starts
 
     def set_limit(self, key: str, value: float | int, note: str) -> None:
         old = self.limits.get(key)
@@ -214,18 +253,30 @@ def _refusals(t: _Text) -> None:
 _TIE_CUES = re.compile(r"\b(?:" + TIE_WORDS + r")\b")
 
 
+def _metrics_in(t: _Text, a: int, b: int, m: re.Match[str]
+                ) -> list[tuple[int, str, tuple[int, int]]]:
+    """The metric words in [a, b), each with its distance to the match `m`."""
+    said: list[tuple[int, str, tuple[int, int]]] = []
+    for pat, metric in METRIC_WORDS.items():
+        for w in re.finditer(r"\b(?:" + pat + r")\b", t.s[a:b]):
+            span = (a + w.start(), a + w.end())
+            if not any(x[2][0] <= span[0] < x[2][1] for x in said):
+                said.append((min(abs(span[1] - m.start()), abs(span[0] - m.end())),
+                             metric, span))
+    return said
+
+
 def _ties(t: _Text, out: _Builder) -> None:
     """A percentage is always a tie band ("fuel within 5 % counts as equal", "a tie band
-    of 4 % on delta-v"): of the metric said nearest to it in its clause."""
+    of 4 % on delta-v"): of the metric said nearest to it in its clause, or in the clause
+    before ("observation first, with a 15 % band")."""
     for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
         a, b = t.labelled(m.start())
-        said: list[tuple[int, str, tuple[int, int]]] = []
-        for pat, metric in METRIC_WORDS.items():
-            for w in re.finditer(r"\b(?:" + pat + r")\b", t.s[a:b]):
-                span = (a + w.start(), a + w.end())
-                if not any(x[2][0] <= span[0] < x[2][1] for x in said):
-                    said.append((min(abs(span[1] - m.start()), abs(span[0] - m.end())),
-                                 metric, span))
+        said = _metrics_in(t, a, b, m)
+        before = [c for c in t.clauses if c[1] <= a and re.search(r"[a-z]", t.s[c[0]:c[1]])]
+        if not said and before and not re.search(r"[;.]", t.s[before[-1][1]:a]):
+            # said of the clause before: "observation first, with a 15 % tie band"
+            said = _metrics_in(t, before[-1][0], a, m)
         clause = t.s[a:b]
         cue = _TIE_CUES.search(clause)
         if not said:
@@ -242,34 +293,38 @@ def _ties(t: _Text, out: _Builder) -> None:
             raise Abstain(f"contradiction: two tie bands for {metric}")
         out.ties[metric] = band
         out.notes[f"ties.{metric}_rel"] = f"from {t.s[a:b].strip()!r}"
+        out.tie_words.add(span[0])
         t.take(*m.span())
-        t.take(*span)
         for w in re.finditer(r"\bwithin\b|" + _TIE_CUES.pattern, t.s[a:b]):
             t.take(a + w.start(), a + w.end())
 
 
 _DOMAIN = r"(?:domains?|regions?)"
-_DOMAIN_END = r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please)\b))"
+_DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please|off"
+               r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out)\b))")
 _DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
                 + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
 _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
 _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
-    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)|no waypoints? (?:in|inside)"
+    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)"
+    r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
     r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
-    r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:is|are)\s+(?:off[\s-]limits"
+    r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
-        r"|wind(?:s|ing)? up|(?:final|last)(?: position| waypoint| point| state| location)"
+        r"|wind(?:s|ing)? up|(?:final|last|terminal)(?: position| waypoint| point| state"
+        r"| location)"
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
         r"|path|run)\s+)?(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
-        r"(?:be\s+)?(?:(?:somewhere|exactly|right|directly|safely|up)\s+)?")
+        r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+)?"
+        r"(?:(?:somewhere|exactly|right|directly|safely|up)\s+)?")
 _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
                          + _DOMAIN + r"\s+([a-z])\b"
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
@@ -282,6 +337,20 @@ _SIDES = (r"(\+vbar|ahead(?: of (?:the )?(?:target|chief))?|in front(?: of (?:th
           r"|around (?:the )?(?:target|chief))")
 _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
                        + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
+
+
+_AVOID_SIDE = re.compile(
+    r"\b(?:avoid\w*(?: (?:being|going|flying|passing|drifting))?|(?:stay|keep)\w* out of the"
+    r" (?:region|space|area|half) |(?:do_not|never|not|must not|should not|will not)"
+    r" (?:ever )?(?:go|fly|move|drift|wander|pass|venture|end up|get|be|spend time))\s+"
+    r"(behind|ahead of|in front of|aft of|trailing|leading) (?:the )?(?:target|chief)"
+    r"(?: at all| ever)?\b")
+"""A half of the V-bar forbidden: behind the chief is domains d and e, ahead b and c."""
+_SIDE_END = re.compile(r"(?<![\w+-])(?:(?:on|at|in)\s+)?(?:the\s+)?(\+vbar|-vbar|ahead|behind"
+                       r"|in front|trailing|leading)(?: of)?(?: (?:the )?(?:target|chief))?"
+                       r"(?:\s+(?:side|half))?\s+(?:at the end"
+                       r"|end(?:ing|point| point)?|finish|terminal (?:side|point|position)"
+                       r"|final (?:side|point|position))\b(?!\s+(?:in|at|on)\b)")
 
 
 def _domains(t: _Text, out: _Builder) -> None:
@@ -299,9 +368,17 @@ def _domains(t: _Text, out: _Builder) -> None:
             t.take(*m.span())
     for m in re.finditer(r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:off|clear of|away from"
                          r"|out of)|keepout of|away from|off|(?:do_not|never|not) (?:go|fly|move"
-                         r"|drift|wander) (?:near|to|onto|on|along))\s+(?:the\s+)?(?<![+-])vbar"
-                         r"(?: axis)?\b", t.s):
-        out.forbidden_domains += [d for d in ("c", "e") if d not in out.forbidden_domains]
+                         r"|drift|wander) (?:near|to|onto|on|along))\s+(?:the\s+)?([+-]?)vbar"
+                         r"(?: axis)?(?![\w+-])", t.s):
+        axis = {"+": ("c",), "-": ("e",)}.get(m.group(1), ("c", "e"))
+        out.forbidden_domains += [d for d in axis if d not in out.forbidden_domains]
+        t.take(*m.span())
+    for m in _AVOID_SIDE.finditer(t.s):   # "do not go behind the chief"
+        half = ("b", "c") if _side(m.group(1)) == "+v" else ("d", "e")
+        out.forbidden_domains += [d for d in half if d not in out.forbidden_domains]
+        t.take(*m.span())
+    for m in _SIDE_END.finditer(t.s):   # "+V-bar end", "on the +V-bar side at the end"
+        _terminal(out, "side", _side(m.group(1)), m.group(0))
         t.take(*m.span())
     for m in _END_SIDE.finditer(t.s):   # "end ahead of the chief (in domain b)"
         for g in (m.group(1), m.group(2)):
@@ -327,7 +404,8 @@ def _domains(t: _Text, out: _Builder) -> None:
         raise Abstain(f"could not place {loose.group(0)!r} (avoid it, or end in it?)")
 
 
-_IN_DOMAIN = re.compile(r"\s+(?:in|at|inside)\s+(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\b")
+_IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN
+                        + r"\s+([a-z])\b")
 _THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES)
 
 
@@ -359,6 +437,7 @@ _FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not|will not|may
                      r"|leave out|rule out|omit\w*|drop|refrain from|eliminat\w*|anything but"
                      r"|(?:stay|keep|steer) (?:away from|clear of))\b")
 _REQUIRE = re.compile(r"\b(?:include\w*|with|use|using|must use|require\w*|need\w*"
+                      r"|(?:must|should|has to|have to|needs? to|will|shall) be"
                       r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
                       r"|do|fly|execut\w*|want|add)\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
@@ -370,6 +449,12 @@ _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden
                               r"|off the table|out of the question|not wanted|unwanted"
                               r"|(?:must|should|may|can) not be (?:used|included|flown)"
                               r"|(?:to|should) be avoided)\b")
+_ALLOWED_AFTER = re.compile(r"\s*(?:[:=]\s*)?(?:(?:is|are)\s+)?"
+                            r"(?:(?:also|still|perfectly|totally|just)\s+)?"
+                            r"(?:fine|ok|okay|allowed|permitted|acceptable|optional|alright"
+                            r"|up to you|your call)\b")
+"""Said after a behaviour, what neither requires nor forbids it: "X is fine"."""
+_ANSWER = re.compile(r"\s*[:=]\s*(yes|no|never|required|forbidden|banned|a must|mandatory)\b")
 _BEHAVIOUR_RE = re.compile(r"\b(" + "|".join(sorted(BEHAVIORS, key=len, reverse=True)) + r")\b")
 _LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor))\s*")
 
@@ -403,6 +488,20 @@ def _behaviours(t: _Text, out: _Builder) -> None:
         post = _FORBIDDEN_AFTER.match(right) or _REQUIRED_AFTER.match(right)
         after = None if post is None else (
             "forbidden" if post.re is _FORBIDDEN_AFTER else "required")
+        answer = _ANSWER.match(t.s[final.end():])   # "X: yes", "X: no"
+        if post is None and answer is not None:
+            post, after = answer, ("forbidden" if answer.group(1) in ("no", "never", "banned",
+                                                                      "forbidden")
+                                   else "required")
+        allowed = None if post is not None else _ALLOWED_AFTER.match(t.s[final.end():])
+        if before is None and after is None and allowed is not None:
+            # "X is fine": no slot; taken with its joining words
+            t.take(final.end(), final.end() + allowed.end())
+            for prev, m in zip(group, group[1:], strict=False):
+                t.take(prev.end(), m.start())
+            for m in group:
+                t.take(*m.span())
+            continue
         if before is None and after is None:
             raise Abstain(f"could not place behaviour {first.group(1)!r}: required or "
                           "forbidden?")
@@ -452,7 +551,17 @@ def _phases(t: _Text, out: _Builder) -> None:
             (re.compile(r"\b(?:fewer than|less than|under)\s+" + NUM + r"\s+" + _PHASE
                         + r"\b"), 1),
             (re.compile(r"\b" + NUM + r"\s+" + _PHASE + r"\s+(?:at most|or fewer|or less|max"
-                        r"|maximum|tops|at the most)\b"), 0))
+                        r"|maximum|tops|at the most|only|in total|at the very most)\b"), 0),
+            (re.compile(r"\b(?:do_not|never|not|must not|should not|will not|may not)(?:\s+\w+)?"
+                        r"\s+(?:more than|over|exceed\w*|above)\s+" + NUM + r"\s+" + _PHASE
+                        + r"\b"), 0),
+            (re.compile(r"\b" + _PHASE + r"\s*(?:[:,=]\s*)?(?:at most|no more than|not more than"
+                        r"|up to|max(?:imum)?(?: of)?)\s+" + NUM + r"(?!\s*(?:" + UNIT_RE
+                        + r")\b)"), 0),
+            (re.compile(r"\b" + _PHASE + r"\s*(?:[:,=]\s*)?(?:fewer than|less than|under)\s+"
+                        + NUM + r"(?!\s*(?:" + UNIT_RE + r")\b)"), 1),
+            (re.compile(r"(?<![\w.])(?<!than )(?<!under )(?<!least )" + NUM + r"\s+"
+                        + _PHASE + r"(?! of (?:the )?(?:plan|sequence))\b"), 0))
     for p, fewer in pats:
         for m in p.finditer(t.s):
             n = _num(m.group(1)) - fewer
@@ -467,7 +576,8 @@ def _phases(t: _Text, out: _Builder) -> None:
 
 _MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief)"
               r"|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
-              r"|(?:fly|go|loop|travel|move) a?round(?: (?:the )?(?:target|chief|it))?"
+              r"|(?:fly|go|loop|travel|move|swing)(?: all the way)? a?round(?: (?:the )?"
+              r"(?:target|chief|it))?"
               r"|orbit a?round|(?:a )?(?:full )?(?:lap|loop|circuit|ring) (?:a?round|of)"
               r"(?: (?:the )?(?:target|chief|it))?|encircl\w*",
               "circumnavigation"),
@@ -697,12 +807,22 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
             a, b = t.scope(m.start())
             scopes.add((a, b))
             clause = said[a:b]
-            ordinal = next((k for p, k in _ORDINAL_RES if p.search(clause)), None)
+            ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), clause)  # "secondary to"
+            ordinal = next((k for p, k in _ORDINAL_RES if p.search(ranked)), None)
             neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
-            mentions.append((m.start(), metric, ordinal, neg))
             t.take(*m.span())
+            if not _reason(t, t.clause(m.start())[0]):   # "so that we can still see it"
+                mentions.append((m.start(), metric, ordinal, neg))
+    strong = {x[1] for x in mentions if x[0] not in out.tie_words}
+    # the metric of a tie band ranks only where no other word ranks it
+    mentions = [x for x in mentions if x[0] not in out.tie_words or strong
+                and x[1] not in strong]
     for a, b in scopes:  # the ordinal and negation words said of a metric
-        for pat in [p for p, _k in _ORDINAL_RES] + [NEGATION, POSITIVE]:
+        ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), said[a:b])
+        for pat in _PLAIN_ORDINALS:
+            for m in pat.finditer(ranked):
+                t.take(a + m.start(), a + m.end())
+        for pat in (NEGATION, POSITIVE):
             for m in pat.finditer(said[a:b]):
                 t.take(a + m.start(), a + m.end())
     mentions.sort()
@@ -730,8 +850,8 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
                 raise Abstain(f"contradiction: {metric} is both important and last")
             if metric not in seq and metric not in slots:
                 seq.append(metric)
-    rest = seq + [m for m in DEFAULT_ORDER if m not in seq and m not in slots
-                  and m not in last]
+    rest = [m for m in seq if m not in slots] + [
+        m for m in DEFAULT_ORDER if m not in seq and m not in slots and m not in last]
     for i in range(4):
         if slots[i] is None and rest and i < 4 - len(last):
             slots[i] = rest.pop(0)
@@ -760,7 +880,8 @@ def _known_modifier(s: str, pos: int, word: str) -> None:
     if word not in NOUN_METRICS:
         return
     prev = re.search(r"([a-z][a-z_']*)\s$", s[max(0, pos - 40):pos])
-    if prev is None or prev.group(1) in MODIFIERS or prev.group(1) in NEGATORS:
+    if prev is None or prev.group(1) in MODIFIERS or prev.group(1) in NEGATORS \
+            or prev.group(1).endswith(("'", "'s")):   # "the plans' margins"
         return   # a negation left unplaced abstains later, naming it
     start = pos - len(prev.group(0))
     if any(m.start() <= start < m.end() for p in (NEGATION, POSITIVE, *_PLAIN_ORDINALS)
@@ -772,24 +893,63 @@ def _known_modifier(s: str, pos: int, word: str) -> None:
                   "time, observation and safety_margin)")
 
 
+_FORWARD = re.compile(r"\b(?:over|before|above|ahead of|in front of|then|followed by|trumps?"
+                      r"|beats?|outranks?|more important than|matters? more than|comes? before"
+                      r"|ranks? above|ranked above)\b")
+"""Said between two metrics, the first one ranks first: "time over fuel", "fuel ahead of
+time"."""
+
+
 def _reversed(t: _Text, mentions: list[tuple[int, str, int | None, bool]]
               ) -> list[tuple[int, str, int | None, bool]]:
-    """The mentions in the order they rank: a reversal said between two plain ones swaps
-    them ("time is less important than fuel", "clearance comes after observation")."""
-    out = list(mentions)
-    k = 0
-    while k + 1 < len(out):
-        (p0, m0, o0, n0), (p1, m1, o1, n1) = out[k], out[k + 1]
+    """The mentions in the order they rank. Each pair of plain mentions next to each other
+    says which ranks above: a reversal between them the second ("time is less important
+    than fuel", "clearance comes after observation"), a forward word the first ("time over
+    fuel", "fuel ahead of time"); where a reversal was said, the plain mentions are put in
+    the order these pairs make ("safety below time, and time below observation"), and two
+    pairs that say opposite things are a contradiction."""
+    above: set[tuple[str, str]] = set()
+    reversed_ = False
+    subject: str | None = None   # the first metric of the last pair that said a rank
+    for (p0, m0, o0, n0), (p1, m1, o1, n1) in zip(mentions, mentions[1:], strict=False):
         between = t.s[p0:p1]
+        if m0 == m1 or o0 is not None or o1 is not None or n0 or n1 \
+                or re.search(r"[;.]", between):
+            subject = None
+            continue
         rev = REVERSAL.search(between)
-        if rev is not None and m0 != m1 and None is o0 is o1 and not (n0 or n1) \
-                and not re.search(r"[;.]", between):
+        fwd = _FORWARD.search(between)
+        said = rev or fwd
+        if subject is not None and said is not None and re.match(
+                r"\s*,?\s*(?:but|yet|and|while)\s+(?:still\s+|also\s+)?$",
+                between[:said.start()]):
+            m0 = subject   # "fuel ahead of time but behind safety": fuel behind safety
+        subject = m0 if said is not None else None
+        if rev is not None:
             t.take(p0 + rev.start(), p0 + rev.end())
-            out[k], out[k + 1] = (p0, m1, o1, n1), (p1, m0, o0, n0)
-            k += 2
-        else:
-            k += 1
-    return out
+            above.add((m1, m0))
+            reversed_ = True
+        elif fwd is not None:
+            above.add((m0, m1))
+            if fwd.group(0) in ("ahead of", "in front of"):
+                t.take(p0 + fwd.start(), p0 + fwd.end())
+    for hi, lo in above:
+        if (lo, hi) in above:
+            raise Abstain(f"contradiction: {hi} is said to rank both above and below {lo}")
+    if not reversed_:
+        return list(mentions)
+    plain = [x for x in mentions if x[2] is None and not x[3]]
+    todo = list(dict.fromkeys(x[1] for x in plain))
+    ranked: list[str] = []
+    while todo:
+        free = [m for m in todo if not any((o, m) in above for o in todo)]
+        if not free:
+            raise Abstain("contradiction: the metrics are ranked in a circle")
+        ranked.append(free[0])
+        todo.remove(free[0])
+    pos = sorted(x[0] for x in plain)[:len(ranked)]
+    return [x for x in mentions if x not in plain] + [
+        (p, m, None, False) for p, m in zip(pos, ranked, strict=True)]
 
 
 def _placed(before: str, after: str, a: int, b: int) -> bool:
@@ -797,10 +957,17 @@ def _placed(before: str, after: str, a: int, b: int) -> bool:
 
 
 def _leftover(t: _Text, s0: str) -> None:
-    """The words no pass placed: a number or a negation abstains; any other word is fine
-    when it is a filler word, or in a clause where something was placed, or in a label
-    before a colon; else the parser cannot tell what it asks for."""
+    """The words no pass placed: a number, a negation or a side word abstains (outside a
+    clause of reasons); any other word is fine, unless its clause placed nothing and asks
+    for something ("minimise the thermal load": an unknown metric) or is one or two bare
+    words ("fuel, radiation, time"). So filler, politeness,
+    hedges, reasons ("because the panels are fragile", "so that we can take pictures")
+    and words about the mission's context set no slot and refuse nothing; a text that
+    places nothing at all abstains."""
     if not _placed(s0, t.s, 0, len(s0)):
+        if REQUEST.match(s0):
+            raise Abstain(f"out of scope: {s0.strip()[:40]!r} (intentguide plans passively "
+                          "safe motion around the target; this asks for something else)")
         if OBJECTIVE.search(s0):
             raise Abstain(f"unknown metric in {s0.strip()[:40]!r} (the metrics are fuel, "
                           "time, observation and safety_margin)")
@@ -813,6 +980,8 @@ def _leftover(t: _Text, s0: str) -> None:
         a, b = t.clause(m.start())
         if a == b:
             continue   # a joining word between clauses
+        if _reason(t, a):
+            continue
         if w[0].isdigit():
             raise Abstain(f"could not place {w!r}: which limit is it?")
         if w in SIDE_WORDS:
@@ -824,10 +993,28 @@ def _leftover(t: _Text, s0: str) -> None:
         if w in FILLER or _placed(s0, t.s, a, b) or b + 1 in t.after_colon:
             continue
         words = " ".join(x for x in re.findall(r"[a-z_']+", t.s[a:b]) if x not in FILLER)
-        if OBJECTIVE.search(s0[a:b]):
+        if OBJECTIVE.search(s0[a:b]):   # "minimise the thermal load"
             raise Abstain(f"unknown metric {words!r} (the metrics are fuel, time, "
                           "observation and safety_margin)")
-        raise Abstain(f"could not place {words!r}")
+        req = REQUEST.match(s0[a:b])
+        if req is not None:   # "use the robotic arm", "keep the antenna pointed at earth"
+            raise Abstain(f"out of scope: {s0[a:b].strip()!r} (intentguide plans passively "
+                          "safe motion around the target; this asks for something else)")
+        if a in t.items and len(re.findall(r"[a-z_']+", s0[a:b])) <= 2:
+            # a bare item of a list: "fuel, radiation, time"
+            raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
+                          "observation and safety_margin")
+
+
+def _reason(t: _Text, a: int) -> bool:
+    """Whether the clause starting at `a` gives a reason or context: said after "because",
+    "since", "so that", or starting with "as", "given that", "in order to", ... ."""
+    return a in t.reasons or any(a <= r < a + 3 and not t.s[a:r].strip() for r in t.reasons)
+
+
+_QUESTION = re.compile(r"(?:^|[.!?;:]\s*)(?:what|what's|how(?! about)|where|when|which|who"
+                       r"|why|is|are|do|does|did|have|has|am)\b[^.!?;]*\?")
+"""A question ("how much fuel do we have left?"); "could you plan ...?" is a request."""
 
 
 def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
@@ -839,6 +1026,10 @@ def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
     s = normalise(text)
     if not re.search(r"[a-z0-9]", s):
         raise Abstain("nothing to place: the text is empty")
+    question = _QUESTION.search(text.lower())
+    if question is not None:
+        raise Abstain(f"out of scope: {question.group(0).strip()!r} is a question; "
+                      "intentguide plans, it does not answer")
     t = _Text.of(s)
     out = _Builder(period_s, dt_s)
     _refusals(t)
