@@ -29,11 +29,14 @@ def test_gold_set_size_and_split():
     dev2 = load_gold(GOLD / "dev2.jsonl", PERIOD_S)
     held3 = load_gold(GOLD / "heldout3.jsonl", PERIOD_S)
     assert len(held3) == 280 and sum(i.intent is None for i in held3) == 55
+    held4 = load_gold(GOLD / "heldout4.jsonl", PERIOD_S)
+    dev3 = load_gold(GOLD / "dev3.jsonl", PERIOD_S)
+    assert len(held4) == 289 and sum(i.intent is None for i in held4) == 71
     assert len(dev) + len(held) >= 300 and len(held2) == 160
     assert sum(i.intent is None for i in dev + held) >= 30
     assert sum(i.intent is None for i in held2) == 45
     assert len(dev2) >= 120 and sum(i.intent is None for i in dev2) >= 25
-    texts = [{i.text for i in part} for part in (dev, held, held2, dev2, held3)]
+    texts = [{i.text for i in part} for part in (dev, held, held2, dev2, held3, held4, dev3)]
     for k, a in enumerate(texts):
         for b in texts[k + 1:]:
             assert not a & b
