@@ -1,9 +1,10 @@
 """Fixtures shared by the test folders (the CLI, the intent parser, ...): an in-process
-CLI runner and checks of the bad-input rule."""
+CLI runner and checks of the bad-input rule; one math thread per test process."""
 
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,18 @@ from typer.testing import CliRunner
 
 from intentguide.cli import app
 from intentguide.schemas import default_scenario, dump
+
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """`make test` runs two xdist workers on two cores: numpy's OpenBLAS and torch, each with
+    a pool of one thread per core in every worker, would oversubscribe the cores and spin
+    (the learning tests took twice the CPU). One thread each, set before numpy or torch is
+    first imported (nothing above imports them; the workers of the code under test inherit
+    the variables). A value already in the environment is kept."""
+    for var in THREAD_VARS:
+        os.environ.setdefault(var, "1")
 
 
 @pytest.fixture

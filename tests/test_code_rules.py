@@ -5,6 +5,7 @@ numbers in the code, tests, benchmarks and docs."""
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -13,7 +14,9 @@ CASE_RUNNER = Path("data") / "case.py"
 CLI_TOP = Path("cli") / "common.py"  # `guarded`: an internal error -> one line, exit 1
 
 
+@functools.cache
 def _trees() -> list[tuple[Path, ast.AST]]:
+    """Every module of the package, parsed once per test run."""
     return [(p.relative_to(PKG), ast.parse(p.read_text(), str(p))) for p in PKG.rglob("*.py")]
 
 

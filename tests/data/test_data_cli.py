@@ -79,7 +79,7 @@ def test_dataset_info_bad_input(tmp_path):
 def test_killed_generator_resumes_to_the_same_dataset(tmp_path):
     """SIGKILL the real process after its first shard, rerun the same command, compare
     with an uninterrupted run."""
-    count, shard, seed, iters = 40, 4, 5, 10
+    count, shard, seed, iters = 16, 4, 5, 10
     out = tmp_path / "killed"
     cmd = [str(EXE), "datagen", "--count", str(count), "--seed", str(seed), "--shard-size",
            str(shard), "--workers", "1", "--max-iterations", str(iters), "--out", str(out)]

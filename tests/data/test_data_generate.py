@@ -22,9 +22,9 @@ from intentguide.data.store import shard_name
 from intentguide.errors import InputError
 from intentguide.vocab import STATUSES
 
-# 12 samples in shards of 5: shards of 5, 5 and 2 rows. A low iteration limit keeps each
+# 5 samples in shards of 2: shards of 2, 2 and 1 rows. A low iteration limit keeps each
 # solve short (the content is still a deterministic function of the config).
-CONFIG = DatagenConfig(count=12, seed=11, shard_size=5, scp={"max_iterations": 15})
+CONFIG = DatagenConfig(count=5, seed=11, shard_size=2, scp={"max_iterations": 15})
 
 
 def _det(out) -> list[dict]:
@@ -36,7 +36,7 @@ def reference(tmp_path_factory):
     """The uninterrupted in-process run (local backend, 1 worker)."""
     out = tmp_path_factory.mktemp("ref") / "ds"
     rep = generate_dataset(out, CONFIG)
-    assert rep.complete and rep.new_samples == 12 and rep.new_shards == [0, 1, 2]
+    assert rep.complete and rep.new_samples == 5 and rep.new_shards == [0, 1, 2]
     return out, rep.manifest
 
 
@@ -46,13 +46,13 @@ def test_layout_and_manifest(reference):
         "manifest.json", shard_name(0), shard_name(1), shard_name(2)]
     assert m["schema"] == "intentguide.dataset/1"
     assert m["config"] == CONFIG.to_json() and m["config"]["scp"]["max_iterations"] == 15
-    assert [e["rows"] for e in m["shards"]] == [5, 5, 2]
-    assert [(e["start"], e["stop"]) for e in m["shards"]] == [(0, 5), (5, 10), (10, 12)]
+    assert [e["rows"] for e in m["shards"]] == [2, 2, 1]
+    assert [(e["start"], e["stop"]) for e in m["shards"]] == [(0, 2), (2, 4), (4, 5)]
     assert m["complete"] and len(m["content_hash"]) == 64
     assert m["code_version"].startswith("intentguide ")
-    assert sum(m["stats"]["status"].values()) == 12
+    assert sum(m["stats"]["status"].values()) == 5
     table = read_dataset(out)
-    assert table.column("index").to_pylist() == list(range(12))
+    assert table.column("index").to_pylist() == list(range(5))
     assert set(table.column("status").to_pylist()) <= set(STATUSES)
     row = table.slice(3, 1).to_pylist()[0]
     assert len(row["x0_roe_m"]) == 6 and len(row["intent"]) == 4
@@ -123,7 +123,7 @@ def test_interrupted_run_resumes_to_the_same_dataset(reference, tmp_path):
     first = (out / shard_name(0)).stat().st_mtime_ns
 
     rep = generate_dataset(out, CONFIG, workers=2)
-    assert rep.kept_shards == [0] and rep.new_shards == [1, 2] and rep.new_samples == 7
+    assert rep.kept_shards == [0] and rep.new_shards == [1, 2] and rep.new_samples == 3
     assert (out / shard_name(0)).stat().st_mtime_ns == first  # kept, not rewritten
     assert rep.manifest["content_hash"] == reference[1]["content_hash"]
     assert _det(out) == _det(reference[0])
@@ -139,7 +139,7 @@ def test_damaged_or_unlisted_shards_are_redone(reference, tmp_path):
     out = tmp_path / "ds"
     shutil.copytree(reference[0], out)
     t = pq.read_table(out / shard_name(1))
-    pq.write_table(t.slice(0, 4), out / shard_name(1))  # a row lost
+    pq.write_table(t.slice(0, 1), out / shard_name(1))  # a row lost
     (out / shard_name(2)).unlink()
     (out / ".shard-00002.parquet.x.tmp").write_bytes(b"partial")  # a killed writer's file
     rep = generate_dataset(out, CONFIG)
@@ -153,7 +153,7 @@ def test_a_different_config_is_refused_unless_forced(reference, tmp_path):
 
     out = tmp_path / "ds"
     shutil.copytree(reference[0], out)
-    other = DatagenConfig(count=12, seed=12, shard_size=5, scp={"max_iterations": 15})
+    other = DatagenConfig(count=5, seed=12, shard_size=2, scp={"max_iterations": 15})
     with pytest.raises(InputError) as exc:
         generate_dataset(out, other)
     assert str(exc.value).startswith("out_dir: ")

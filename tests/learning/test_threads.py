@@ -22,3 +22,12 @@ def test_prediction_does_not_change_the_process_thread_count():
     net = NeuralWaypointer(threads=1 if before != 1 else 2)
     net.predict_raw(np.zeros((1, INPUT_DIM)))
     assert torch.get_num_threads() == before
+
+
+def test_the_suite_runs_one_torch_thread_per_process():
+    """tests/conftest.py sets OMP_NUM_THREADS=1 before torch is imported (two xdist workers
+    on two cores must not each start a pool of one thread per core)."""
+    import os
+
+    if os.environ.get("OMP_NUM_THREADS") == "1":
+        assert torch.get_num_threads() == 1

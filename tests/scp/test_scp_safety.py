@@ -121,13 +121,14 @@ def _dense_check(cases):
     return n_conv
 
 
-def test_dense_guarantee_on_twenty_cases():
-    assert _dense_check(range(20)) >= 15
+def test_dense_guarantee_on_ten_cases():
+    """The default suite's ten cases (8 converge); 320 more in the slow test."""
+    assert _dense_check(range(10)) >= 8
 
 
 @pytest.mark.slow
 def test_dense_guarantee_on_three_hundred_cases():
-    assert _dense_check(range(20, 340)) >= 250
+    assert _dense_check(range(10, 340)) >= 257
 
 
 def test_without_the_dense_pass_some_solutions_violate_between_samples():
