@@ -17,6 +17,27 @@ from intentguide.schemas import default_scenario, dump
 
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
+# The order in which `make test` hands out the test files (`--dist loadfile
+# --no-loadscope-reorder`): longest first, so that no long file starts last and keeps one
+# worker busy alone at the end. A file's duration is the sum of its tests' in the last run
+# that ran it (pytest's cache); else its estimate here (the heaviest files of the default
+# suite, seconds on the 2-core machine); else 0 (collection order, after the others).
+DURATIONS_KEY = "intentguide/file_durations"
+DEFAULT_MARKEXPR = "not slow and not browser"  # pyproject.toml's addopts
+ESTIMATED_S = {
+    "tests/pipeline/test_pipeline_cli.py": 27, "tests/serve/test_serve_api.py": 23,
+    "tests/pipeline/test_decision.py": 22, "tests/learning/test_reasoning_propose.py": 20,
+    "tests/scenario/test_scenario_sampling.py": 17, "tests/test_readme_commands.py": 16,
+    "tests/learning/test_reasoning_model.py": 16, "tests/astro/test_truth_validation.py": 15,
+    "tests/eval/test_eval_e2e_run.py": 13, "tests/data/test_data_cli.py": 13,
+    "tests/cli/test_cli_hardening.py": 13, "tests/scp/test_scp_safety.py": 12,
+    "tests/data/test_data_generate.py": 12, "tests/cli/test_cli_horizon.py": 12,
+    "tests/test_pinned_outputs.py": 11, "tests/safety/test_truth_monte_carlo.py": 10,
+    "tests/jobs/test_front_end_parity.py": 10, "tests/learning/test_waypoints_training.py": 9,
+    "tests/safety/test_safety_report.py": 7, "tests/serve/test_serve_simulate.py": 6,
+    "tests/learning/test_reasoning_lean.py": 6, "tests/cli/test_cli_solve.py": 6,
+    "tests/astro/test_mean_osculating.py": 6, "tests/test_code_rules.py": 5}
+
 
 def pytest_configure(config: pytest.Config) -> None:
     """`make test` runs two xdist workers on two cores: numpy's OpenBLAS and torch, each with
@@ -26,6 +47,46 @@ def pytest_configure(config: pytest.Config) -> None:
     the variables). A value already in the environment is kept."""
     for var in THREAD_VARS:
         os.environ.setdefault(var, "1")
+
+
+def _file_of(nodeid: str) -> str:
+    return nodeid.split("::", 1)[0]
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The files longest first; the tests of a file in their own order."""
+    cache = getattr(config, "cache", None)
+    known: dict[str, float] = cache.get(DURATIONS_KEY, {}) if cache is not None else {}
+
+    def key(item: pytest.Item) -> float:
+        f = _file_of(item.nodeid)
+        return -known.get(f, ESTIMATED_S.get(f, 0.0))
+
+    items.sort(key=key)  # stable: collection order within a file and among equals
+
+
+_RUN_DURATIONS: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    """Sum each file's setup, call and teardown times (the xdist controller sees every
+    worker's reports)."""
+    f = _file_of(report.nodeid)
+    _RUN_DURATIONS[f] = _RUN_DURATIONS.get(f, 0.0) + report.duration
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Record the files' durations for the next run's order: those of the files this run
+    ran, the others kept. Only a run of the default suite's whole files records (not one
+    with `-m slow`, `-k` or a test's node id)."""
+    config = session.config
+    cache = getattr(config, "cache", None)
+    if (cache is None or hasattr(config, "workerinput") or not _RUN_DURATIONS
+            or config.option.markexpr != DEFAULT_MARKEXPR or config.option.keyword
+            or any("::" in a for a in config.args)):
+        return
+    known = cache.get(DURATIONS_KEY, {})
+    cache.set(DURATIONS_KEY, {**known, **{k: round(v, 2) for k, v in _RUN_DURATIONS.items()}})
 
 
 @pytest.fixture
