@@ -135,9 +135,8 @@ def test_plan_failed_verification_exits_3(cli, tmp_path, monkeypatch):
     assert "FAILED" in res.stdout
 
 
-def test_solve_not_converged_exits_3(cli, tmp_path, monkeypatch):
-    first = tmp_path / "first"
-    assert _plan(cli, first).exit_code == 0
+def test_solve_not_converged_exits_3(cli, tmp_path, monkeypatch, fast_plan):
+    first = fast_plan
     _not_converged(monkeypatch)
     out = tmp_path / "t.json"
     res = cli("solve", "--scenario", "default", "--waypoints", first / "waypoints.json",
@@ -147,9 +146,8 @@ def test_solve_not_converged_exits_3(cli, tmp_path, monkeypatch):
     assert "not converged" in res.stdout and "diagnosis from the test" in res.stdout
 
 
-def test_solve_drift_orbits(cli, tmp_path, out_dir, assert_bad_input):
-    first = tmp_path / "first"
-    assert _plan(cli, first).exit_code == 0
+def test_solve_drift_orbits(cli, tmp_path, out_dir, assert_bad_input, fast_plan):
+    first = fast_plan
     out = tmp_path / "t.json"
     res = cli("solve", "--scenario", "default", "--waypoints", first / "waypoints.json",
               "--out", out, "--drift-orbits", "1.5")
@@ -163,7 +161,7 @@ def test_solve_drift_orbits(cli, tmp_path, out_dir, assert_bad_input):
 
 @pytest.fixture(scope="module")
 def fast_plan(tmp_path_factory):
-    """One FAST plan of the default scenario for the verify tests (built once)."""
+    """One FAST plan of the default scenario for the verify and solve tests (built once)."""
     from typer.testing import CliRunner
 
     from intentguide.cli import app
