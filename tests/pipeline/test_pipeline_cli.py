@@ -60,7 +60,7 @@ def test_plan_default_writes_everything(tmp_path):
         assert word in res.stdout
     # same seed, same plan and waypoints
     again = tmp_path / "again"
-    assert _cli("plan", "--scenario", "default", "--out", again, "--seed", 3,
+    assert _cli("plan", "--scenario", "default", "--out", again, "--seed", 3, "--mc", 0,
                 "--no-verify").exit_code == 0
     for name in ("plan.json", "waypoints.json"):
         assert (out / name).read_text() == (again / name).read_text()
@@ -73,7 +73,7 @@ def test_plan_search_writes_the_candidates(tmp_path):
     out = tmp_path / "out"
     intent = "observation,safety_margin,fuel,time"
     res = _cli("plan", "--scenario", "default", "--out", out, "--search", 6, "--intent",
-               intent, "--no-verify")
+               intent, "--mc", 0, "--no-verify")
     assert res.exit_code == 0, res.stderr
     doc = Candidates.model_validate(json.loads((out / "candidates.json").read_text()))
     assert len(doc.candidates) == 6 and doc.intent == intent.split(",")
@@ -90,7 +90,7 @@ def test_plan_search_writes_the_candidates(tmp_path):
     # --search 1: the paper's single answer, still a candidates file of one
     one = tmp_path / "one"
     assert _cli("plan", "--scenario", "default", "--out", one, "--search", 1, "--intent",
-                intent, "--no-verify").exit_code == 0
+                intent, "--mc", 0, "--no-verify").exit_code == 0
     doc1 = json.loads((one / "candidates.json").read_text())
     assert len(doc1["candidates"]) == 1 and doc1["candidates"][0]["rank"] == 0
     assert doc1["candidates"][0]["b_seq"] == cands[0]["b_seq"]
@@ -104,7 +104,7 @@ def test_plan_with_operator_overrides(tmp_path):
     out = tmp_path / "out"
     res = _cli("plan", "--scenario", "default", "--behaviors", SEQ, "--waypoints", wfile,
                "--intent", "fuel,time,observation,safety_margin", "--out", out,
-               "--no-verify")
+               "--mc", 0, "--no-verify")
     status = json.loads((out / "trajectory.json").read_text())["status"]
     assert res.exit_code == (0 if status == "converged" else 3), res.stderr
     got = Plan.model_validate(json.loads((out / "plan.json").read_text()))
@@ -118,7 +118,8 @@ def test_plan_with_operator_overrides(tmp_path):
     # a plan file works the same way
     pfile = _write(tmp_path / "in" / "p.json", dump(plan))
     out2 = tmp_path / "out2"
-    res = _cli("plan", "--scenario", "default", "--plan", pfile, "--out", out2, "--no-verify")
+    res = _cli("plan", "--scenario", "default", "--plan", pfile, "--out", out2, "--mc", 0,
+               "--no-verify")
     assert res.exit_code in (0, 3), res.stderr
     assert json.loads((out2 / "plan.json").read_text()) == dump(plan)
 
