@@ -49,20 +49,45 @@ def pytest_configure(config: pytest.Config) -> None:
         os.environ.setdefault(var, "1")
 
 
+# Folders whose conftest builds session fixtures (a console app with its worker process and
+# a plan; a solved plan to fly): each is one unit of work for xdist, so that only one worker
+# builds them.
+SESSION_FOLDERS = ("tests/serve/", "tests/sim/")
+
+
 def _file_of(nodeid: str) -> str:
     return nodeid.split("::", 1)[0]
 
 
+def _unit_of(nodeid: str) -> str:
+    """What one xdist worker runs whole: the test's file, or its folder in SESSION_FOLDERS."""
+    f = _file_of(nodeid)
+    return next((d for d in SESSION_FOLDERS if f.startswith(d)), f)
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The files longest first; the tests of a file in their own order."""
+    """The units longest first; the tests of a unit in their own order."""
     cache = getattr(config, "cache", None)
     known: dict[str, float] = cache.get(DURATIONS_KEY, {}) if cache is not None else {}
+    unit_s: dict[str, float] = {}
+    for f in {_file_of(i.nodeid) for i in items}:
+        unit_s[_unit_of(f)] = unit_s.get(_unit_of(f), 0.0) + known.get(
+            f, ESTIMATED_S.get(f, 0.0))
+    order = {u: k for k, u in enumerate(dict.fromkeys(_unit_of(i.nodeid) for i in items))}
+    items.sort(key=lambda i: (-unit_s[_unit_of(i.nodeid)], order[_unit_of(i.nodeid)]))
 
-    def key(item: pytest.Item) -> float:
-        f = _file_of(item.nodeid)
-        return -known.get(f, ESTIMATED_S.get(f, 0.0))
 
-    items.sort(key=key)  # stable: collection order within a file and among equals
+def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
+    """`--dist loadfile` with the units of `_unit_of` (a SESSION_FOLDERS folder whole)."""
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    class UnitScheduling(LoadFileScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            return _unit_of(nodeid)
+
+    return UnitScheduling(config, log)
 
 
 _RUN_DURATIONS: dict[str, float] = {}
