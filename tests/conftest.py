@@ -1,5 +1,7 @@
 """Fixtures shared by the test folders (the CLI, the intent parser, ...): an in-process
-CLI runner and checks of the bad-input rule; one math thread per test process."""
+CLI runner and checks of the bad-input rule. Hooks of the run: one math thread per test
+process, and the units of work of `--dist loadfile` (a file, or a folder whose conftest
+builds session fixtures) handed out to the xdist workers longest first."""
 
 from __future__ import annotations
 
@@ -17,11 +19,12 @@ from intentguide.schemas import default_scenario, dump
 
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
-# The order in which `make test` hands out the test files (`--dist loadfile
-# --no-loadscope-reorder`): longest first, so that no long file starts last and keeps one
-# worker busy alone at the end. A file's duration is the sum of its tests' in the last run
-# that ran it (pytest's cache); else its estimate here (the heaviest files of the default
-# suite, seconds on the 2-core machine); else 0 (collection order, after the others).
+# The order in which `make test` hands out its units of work (`--dist loadfile
+# --no-loadscope-reorder`; `_unit_of`): longest first, so that no long unit starts last and
+# keeps one worker busy alone at the end. A unit's duration is the sum of its files'; a
+# file's is the sum of its tests' in the last run that ran it (pytest's cache); else its
+# estimate here (the heaviest files of the default suite, seconds on the 2-core machine);
+# else 0 (collection order, after the others).
 DURATIONS_KEY = "intentguide/file_durations"
 DEFAULT_MARKEXPR = "not slow and not browser"  # pyproject.toml's addopts
 ESTIMATED_S = {
@@ -42,9 +45,9 @@ ESTIMATED_S = {
 def pytest_configure(config: pytest.Config) -> None:
     """`make test` runs two xdist workers on two cores: numpy's OpenBLAS and torch, each with
     a pool of one thread per core in every worker, would oversubscribe the cores and spin
-    (the learning tests took twice the CPU). One thread each, set before numpy or torch is
-    first imported (nothing above imports them; the workers of the code under test inherit
-    the variables). A value already in the environment is kept."""
+    (the torch-heavy test files use about twice the CPU so). One thread each, set before
+    numpy or torch is first imported (nothing above imports them; the workers of the code
+    under test inherit the variables). A value already in the environment is kept."""
     for var in THREAD_VARS:
         os.environ.setdefault(var, "1")
 
@@ -77,6 +80,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     items.sort(key=lambda i: (-unit_s[_unit_of(i.nodeid)], order[_unit_of(i.nodeid)]))
 
 
+@pytest.hookimpl(optionalhook=True)  # an xdist hook
 def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
     """`--dist loadfile` with the units of `_unit_of` (a SESSION_FOLDERS folder whole)."""
     if config.getvalue("dist") != "loadfile":
