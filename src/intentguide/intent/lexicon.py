@@ -111,10 +111,23 @@ _SPACING: tuple[tuple[str, str], ...] = (
     (r"\s+", " "))
 _NAME_WORDS = {"plus": r"(?:plus|\+|positive)", "minus": r"(?:minus|-|negative)",
                "vbar": r"v[\s_-]?bar", "rn": r"r[\s_/-]?n"}
-NAMES = tuple((re.compile(r"(?<![\w+-])" + r"[\s_-]*".join(
-    _NAME_WORDS.get(w, w) for w in b.split("_")) + r"\b"), b)
+_NAME_GAP = r"(?:[\s_-]+(?:the|towards?|to|from|along|on|at|of)(?=\s))?[\s_-]*"
+NAMES = tuple((re.compile(r"(?<![\w+-])" + _NAME_GAP.join(
+    _NAME_WORDS.get(w, w) for w in b.split("_"))
+    + (r"(?:\s+(?:separation|distance|gap|spacing))?" if b.endswith("_rn") else "")
+    + r"\b"), b)
     for b in sorted(BEHAVIORS, key=len, reverse=True))
-"""Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`: one token each."""
+"""Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`, with a joining word
+("drift toward minus V", "approach from the -V-bar", "expand the RN separation"): one
+token each."""
+_NAME_TURNS: tuple[tuple[str, str], ...] = (
+    (r"(?<![\w+-])(?:the\s+)?(plus|\+|positive)\s?v[\s-]?bar approach\b", "approach_from_plus_vbar"),
+    (r"(?<![\w+-])(?:the\s+)?(minus|-|negative)\s?v[\s-]?bar approach\b", "approach_from_minus_vbar"),
+    (r"(?<![\w+-])(?:the\s+)?(plus|\+|positive)\s?v[\s-]?bar retreat\b", "retreat_to_plus_vbar"),
+    (r"(?<![\w+-])(?:the\s+)?(minus|-|negative)\s?v[\s-]?bar retreat\b", "retreat_to_minus_vbar"),
+    (r"\b(?:keep|keeping|hold|holding) (?:the )?station\b", "station_keeping"),
+)
+"""Behaviour names said the other way round: "the minus V-bar approach", "keep station"."""
 _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
     (r"\bmillimet(?:re|er)s?\b", "mm"), (r"\bmet(?:re|er)s?\b|\bmtrs?\b", "m"),
@@ -135,6 +148,7 @@ _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
 _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\b(?:an?|1) (day|hour|orbit|week|minute|revolution|rev)s? and a half\b", r"1.5 \1"),
     (r"\b(\d+) and a half (day|hour|orbit|week|minute|revolution|rev)s?\b", r"\1.5 \2"),
+    (r"\b(\d+) and a half (mm/s|cm/s|m/s|km/s|mm|cm|m|km|steps?)(?![\w/])", r"\1.5 \2"),
     (r"\b(?:a )?quarter of an? (day|hour|orbit|revolution)\b", r"0.25 \1"),
     (r"\bhalf (?:of )?an? (day|hour|orbit|week|minute|revolution|m/s|cm/s|mm/s|km|m)(?!\w)",
      r"0.5 \1"),
@@ -142,6 +156,10 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
     (r"\ba single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
 )
+_SUM = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?) (orbit|day|hour|h|min|minute|week|s|m|km|cm/s"
+                  r"|mm/s|m/s)s? (?:and|plus) (?:another|an additional|a further|an extra"
+                  r"|additional|extra) (\d+(?:\.\d+)?) (?:more )?\2s?\b")
+"""Two amounts of one unit added: "8 orbits and another half an orbit" -> "8.5 orbit"."""
 _LIMITED = (r"(?:fuel|propellant|deltav|time|time of flight|duration|margin|clearance|range"
             r"|observation)")
 """What a limit is on, in "no fuel limit", "delta-v is not limited": no limit to place."""
@@ -151,10 +169,10 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "first"),
     (r"\b(?:2nd|#2|number 2|priority 2)\b", "second"), (r"\b3rd\b", "third"),
     (r"\b4th\b", "fourth"),
-    (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\bpositive v[\s-]?bar\b|\+v\b",
-     "+vbar"),
+    (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\bpositive v[\s-]?bar\b|\+v\b"
+     r"|\b(?:plus|positive) v\b", "+vbar"),
     (r"(?<![\w+-])-\s?v[\s-]?bar\b|\bminus v[\s-]?bar\b|\bnegative v[\s-]?bar\b"
-     r"|(?<![\w+-])-v\b", "-vbar"),
+     r"|(?<![\w+-])-v\b|\b(?:minus|negative) v\b", "-vbar"),
     (r"\bv[\s-]?bar\b", "vbar"), (r"\bkeep[\s-]?out\b|\bkoz\b", "keepout"),
     (r"\bdelta[\s-]?v\b|\bd-?v\b|\bdeltav\b", "deltav"), (r"\bfly[\s-]by\b", "flyby"),
     (r"\bde-?orbit", "deorbit"), (r"\bre-?fuel", "refuel"),
@@ -184,6 +202,13 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector|two vehicles|two spacecraft)"
      r"|(?:the )?(?:deputy|servicer|chaser|inspector)) and (?:the )?(target|chief)\b",
      r"from the \1"),
+    (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector)|(?:the )?(?:deputy|servicer"
+     r"|chaser|inspector)) and (?:the )?keepout\b", "from the keepout"),
+    (r"\b(?:look(?:s|ing)? at|think(?:ing)? about|consider(?:ing)?|focus(?:ing)? on)\s+"
+     r"(?=(?:the )?(?:fuel|propellant|deltav|time|duration|margins?|clearances?|safety|buffer"
+     r"|risk|separation|distance)\b)", ""),
+    (r"\b(?:the |our |this )?next (?:inspection |observation |survey )?(?:pass|run|attempt"
+     r"|session|mission|campaign|window|sortie|visit|flight|opportunity)\b", "anyway"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
     (r"\b(?:last|next|past|this|previous|coming) (?:year|month|week|night|quarter|weekend"
@@ -233,6 +258,8 @@ def normalise(text: str) -> str:
     s = text.lower()
     for pat, rep in _SPACING:
         s = re.sub(pat, rep, s)
+    for pat, b in _NAME_TURNS:
+        s = re.sub(pat, b, s)
     for name, b in NAMES:
         s = name.sub(b, s)
     s = re.sub(r"\bstation[\s_-]?keep\b", "station_keeping", s)
@@ -241,6 +268,7 @@ def normalise(text: str) -> str:
     s = _numbers(s)
     for pat, rep in _PRE_NUMBER + _REWRITES:
         s = re.sub(pat, rep, s)
+    s = _SUM.sub(lambda m: f"{_digits(float(m.group(1)) + float(m.group(3)))} {m.group(2)}", s)
     if len(_LIST_MARK.findall(s)) >= 2:   # "priorities: 1. safety 2. fuel 3. time"
         s = _LIST_MARK.sub(" ; ", s)
     return re.sub(r"\s+", " ", s).strip()
@@ -445,7 +473,7 @@ something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
 considered regard regarded treat treated values value difference differences else rest
 others remaining sparing sparingly easy advance ops hmm um uh er urgent usual usually
-question answer request requested asap team's
+question answer request requested asap team's otherwise
 hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
 control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
 meeting briefing agreed decided noted note remember remind reminder usual standard normal

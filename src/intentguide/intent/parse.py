@@ -129,7 +129,7 @@ _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|th
                      r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
                      r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
                      r"|to allow|to let|to make sure|to keep|to give|which means|that way"
-                     r"|otherwise|per|after all)\b)")
+                     r"|otherwise (?=the|we|it|they|our|this|that|there|you|i|he|she)|per|after all)\b)")
 """Where a clause of reasons or of the mission's context starts, after a comma or at the
 start; with "because", "since" and "so that" (`_SPLIT`) such a clause sets no slot."""
 
@@ -301,7 +301,9 @@ def _ties(t: _Text, out: _Builder) -> None:
 
 _DOMAIN = r"(?:domains?|regions?)"
 _DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please|off"
-               r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out)\b))")
+               r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out|during|while"
+               r"|throughout|for|in|on|when|along|as|if|entirely|completely|altogether"
+               r"|anywhere|too|either|both|always|from|of)\b))")
 _DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
                 + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
 _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
@@ -312,12 +314,14 @@ _AVOID_DOMAIN = re.compile(
     r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
-    r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
+    r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST + r"\b"
+    r"|\b(?:forbid\w*|exclud\w*|banned|avoid|no[\s-]go|off[\s-]limits)\s*[:=]\s*(?:the\s+)?"
+    + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
-        r"|wind(?:s|ing)? up|(?:final|last|terminal)(?: position| waypoint| point| state"
+        r"|wind(?:s|ing)? up|wrap(?:s|ping)? up|(?:final|last|terminal)(?: position| waypoint| point| state"
         r"| location)"
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
@@ -355,8 +359,9 @@ _SIDE_END = re.compile(r"(?<![\w+-])(?:(?:on|at|in)\s+)?(?:the\s+)?(\+vbar|-vbar
 
 def _domains(t: _Text, out: _Builder) -> None:
     def letters(m: re.Match[str]) -> list[str]:
-        got = [m.group(1)] + re.findall(r"\b([a-z])\b", re.sub(
-            r"\b(?:and|or|nor|the)\b|\b" + _DOMAIN + r"\b", " ", m.group(2) or ""))
+        k = 1 if m.group(1) is not None else 3   # the label form: "forbidden: domain b"
+        got = [m.group(k)] + re.findall(r"\b([a-z])\b", re.sub(
+            r"\b(?:and|or|nor|the)\b|\b" + _DOMAIN + r"\b", " ", m.group(k + 1) or ""))
         bad = [d for d in got if d not in "abcde"]
         if bad:
             raise Abstain(f"unknown domain {bad[0]!r} (domains are a to e)")
@@ -436,7 +441,7 @@ _FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not|will not|may
                      r"|forbid\w*|exclud\w*|skip|neither|ban|disallow\w*|prohibit\w*"
                      r"|leave out|rule out|omit\w*|drop|refrain from|eliminat\w*|anything but"
                      r"|(?:stay|keep|steer) (?:away from|clear of))\b")
-_REQUIRE = re.compile(r"\b(?:include\w*|with|use|using|must use|require\w*|need\w*"
+_REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w*"
                       r"|(?:must|should|has to|have to|needs? to|will|shall) be"
                       r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
                       r"|do|fly|execut\w*|want|add)\b")
@@ -456,7 +461,13 @@ _ALLOWED_AFTER = re.compile(r"\s*(?:[:=]\s*)?(?:(?:is|are)\s+)?"
 """Said after a behaviour, what neither requires nor forbids it: "X is fine"."""
 _ANSWER = re.compile(r"\s*[:=]\s*(yes|no|never|required|forbidden|banned|a must|mandatory)\b")
 _BEHAVIOUR_RE = re.compile(r"\b(" + "|".join(sorted(BEHAVIORS, key=len, reverse=True)) + r")\b")
-_LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor))\s*")
+_LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor)|,?\s*(?:and )?then"
+                        r"|,?\s*followed by)\s*")
+_IMPERATIVE = re.compile(r"\s*(?:(?:please|then|and|first|also|just|next|finally|so|now|start"
+                         r"|begin|by)\s+)*(?:(?:with|to)\s+)?")
+"""What may come before a behaviour said as an order at the start of its clause
+("expand the RN separation", "then drift toward -V"): it is required."""
+_VERB_NAMES = ("drift_", "expand_", "shrink_", "approach_", "retreat_")
 
 
 def _behaviours(t: _Text, out: _Builder) -> None:
@@ -502,6 +513,11 @@ def _behaviours(t: _Text, out: _Builder) -> None:
             for m in group:
                 t.take(*m.span())
             continue
+        if before is None and after is None and first.group(1).startswith(_VERB_NAMES) \
+                and _IMPERATIVE.fullmatch(t.s[a:first.start()]) \
+                and not any(w in NEGATORS for w in re.findall(r"[a-z_]+", t.s[a:t.clause(
+                    final.start())[1]])):
+            before = "required"   # said as an order: "expand the RN separation"
         if before is None and after is None:
             raise Abstain(f"could not place behaviour {first.group(1)!r}: required or "
                           "forbidden?")
@@ -629,7 +645,11 @@ def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | No
 _UPPER_BEFORE = re.compile(r"\b(?:" + UPPER + r")\s*(?:(?:of|an?)\s+)?$")
 _LOWER_BEFORE = re.compile(r"\b(?:" + LOWER + r")\s*(?:(?:of|an?)\s+)?$")
 _AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
-_LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$")
+_LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$|(?:not|no|never) .*(?:less|fewer|lower"
+                          r"|shorter|closer)$")
+_AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less|longer"
+                        r"|fewer|higher|lower|shorter|closer))\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
+"""A limit said after its number as what it must not pass: "1.5 cm/s, not more"."""
 
 
 def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] | None]:
@@ -649,7 +669,7 @@ def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] 
             d = "lower" if d == "upper" else "upper"
             span = (a + neg.start(), span[1])
         return d, span
-    m = _AFTER.match(t.s[qb:])
+    m = _AFTER.match(t.s[qb:]) or _AFTER_NOT.match(t.s[qb:])
     if m:
         d = "lower" if _LOWER_AFTER.match(m.group(1)) else "upper"
         return d, (qb + m.start(), qb + m.end())
