@@ -366,10 +366,20 @@ OUT_OF_SCOPE = re.compile(
     r"|(?:push|boost|nudg|shov|mov)\w* (?:the )?(?:target|chief)(?! to (?:see|look|view))"
     r"|(?:higher|lower|graveyard|disposal|parking|different|new|another|final) orbit"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
-    r" orbit)\b")
+    r" orbit)\b"
+    r"|\b(?:downlink\w*|uplink\w*|telemetry|ground stations?|link budget|relay satellites?"
+    r"|inclination|plane change|(?:change|alter|raise|lower|modify|adjust|shift)\w* (?:the |our |my )?"
+    r"(?:own )?orbit(?:al plane)?)\b")
+UNKNOWN_QUANTITY = re.compile(
+    r"\b(?:in|of|by) (?:(?:us|american|euro\w*) )?(?:dollars?|euros?|usd|eur|pounds sterling"
+    r"|money|cash)\b|\b(?:dollars?|euros?|money|cash|monetary|financial|price)\b"
+    r"|\bplume (?:impingement|contamination|loads?)\b|\bimpingement\b")
+"""Quantities the intent file has no metric for: money, plume impingement."""
 KEEPOUT = re.compile(
     r"\b(?:enter\w*|through|inside|into|penetrat\w*|across|cross\w*|violat\w*|breach\w*"
-    r"|intrud\w*|infring\w*|ignor\w*|disregard\w*|forget(?: about)?|disabl\w*|skip|drop)"
+    r"|intrud\w*|infring\w*|ignor\w*|disregard\w*|forget(?: about)?|disabl\w*|skip|drop"
+    r"|clip\w*|nick\w*|shav\w*|cut(?:ting)?(?: (?:into|through|across|off))?|dip\w* into"
+    r"|edg\w* into|encroach\w*(?: on| upon)?)"
     r"\s+(?:the\s+)?keepout\b"
     r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
     r"|can be ignored|optional|not important)\b"

@@ -92,6 +92,7 @@ from .lexicon import (
     TIE_WORDS,
     UNIT_RE,
     UNITS,
+    UNKNOWN_QUANTITY,
     UPPER,
     UPPER_AFTER,
     normalise,
@@ -228,8 +229,14 @@ _STAY_OUT = re.compile(
 def _refusals(t: _Text) -> None:
     for m in _STAY_OUT.finditer(t.s):
         t.take(*m.span())
-    oos = OUT_OF_SCOPE.search(t.s)
-    if oos:
+    unknown = UNKNOWN_QUANTITY.search(t.s)
+    if unknown:
+        raise Abstain(f"unknown metric {unknown.group(0)!r} (the metrics are fuel, time, "
+                      "observation and safety_margin)")
+    for oos in OUT_OF_SCOPE.finditer(t.s):
+        if _reason(t, t.clause(oos.start())[0]) and _MOTIVE.fullmatch(oos.group(0)):
+            t.take(*oos.span())   # "so that we can take pictures": a reason, no request
+            continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
     for m in KEEPOUT.finditer(t.s):
@@ -248,6 +255,10 @@ def _refusals(t: _Text) -> None:
     if neg_margin:
         raise Abstain(f"refused: a margin of {neg_margin.group(1)} m would enter the keep-out "
                       "zone")
+
+
+_MOTIVE = re.compile(r"camera\w*|photo\w*|picture\w*|images?|imag(?:ing|ery)|ground stations?")
+"""Words out of scope that a clause of reasons may say without asking for them."""
 
 
 _TIE_CUES = re.compile(r"\b(?:" + TIE_WORDS + r")\b")
