@@ -209,6 +209,7 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|risk|separation|distance)\b)", ""),
     (r"\b(?:the |our |this )?next (?:inspection |observation |survey )?(?:pass|run|attempt"
      r"|session|mission|campaign|window|sortie|visit|flight|opportunity)\b", "anyway"),
+    (r"\b(?:start|begin|lead|open)(?:s|ing)? (?:off )?with\b(?!\s+(?:an? |the )?\d)", "first"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
     (r"\b(?:last|next|past|this|previous|coming) (?:year|month|week|night|quarter|weekend"
@@ -431,7 +432,7 @@ REVERSAL = re.compile(
     r"\b(?:less important than|matters? less than|(?:but )?not as (?:much|important) as|after"
     r"|comes? after|below|secondary to"
     r"|second to|subordinate to|less than|behind|outranked by|trumped by)\b(?! that\b| this\b"
-    r"| which\b| \d)")
+    r"| which\b| \d| it\b| them\b| those\b| these\b)")
 """Said between two metrics, the second one ranks first: "time is less important than
 fuel", "clearance comes after observation"."""
 POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squander\w*"

@@ -144,6 +144,7 @@ class _Text:
     after_colon: set[int] = field(default_factory=set)   # clause starts after a ":"
     reasons: set[int] = field(default_factory=set)   # clause starts after "because", ...
     items: set[int] = field(default_factory=set)   # clause starts of a list: after "," ...
+    raw: str = ""   # the text as written, in lower case
 
     @classmethod
     def of(cls, s: str) -> _Text:
@@ -345,10 +346,10 @@ _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:t
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
                          r"|\b(?:terminal|end|final|arrival|ending) (?:domain|region)\s*(?:[:=]|is"
                          r"|should be|must be)?\s*([a-z])\b")
-_SIDES = (r"(\+vbar|ahead(?: of (?:the )?(?:target|chief))?|in front(?: of (?:the )?"
-          r"(?:target|chief))?|leading(?: (?:the )?(?:target|chief))?|forward of (?:the )?"
-          r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief))?|trailing(?: (?:the )?"
-          r"(?:target|chief))?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
+_SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: of (?:(?:the )?"
+          r"(?:target|chief)|it))?|leading(?: (?:the )?(?:target|chief)| it)?|forward of (?:the )?"
+          r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief)| it)?|trailing(?: (?:the )?"
+          r"(?:target|chief)| it)?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
           r"|around (?:the )?(?:target|chief))")
 _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
                        + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
@@ -476,8 +477,9 @@ _LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor)|
                         r"|,?\s*followed by)\s*")
 _IMPERATIVE = re.compile(r"\s*(?:(?:please|then|and|first|also|just|next|finally|so|now|start"
                          r"|begin|by)\s+)*(?:(?:with|to)\s+)?")
-"""What may come before a behaviour said as an order at the start of its clause
-("expand the RN separation", "then drift toward -V"): it is required."""
+"""What may come before a behaviour said in words as an order at the start of its clause
+("expand the RN separation", "then drift toward -V"): it is required (a bare identifier,
+"expand_rn", is no order)."""
 _VERB_NAMES = ("drift_", "expand_", "shrink_", "approach_", "retreat_")
 
 
@@ -525,6 +527,7 @@ def _behaviours(t: _Text, out: _Builder) -> None:
                 t.take(*m.span())
             continue
         if before is None and after is None and first.group(1).startswith(_VERB_NAMES) \
+                and first.group(1) not in t.raw \
                 and _IMPERATIVE.fullmatch(t.s[a:first.start()]) \
                 and not any(w in NEGATORS for w in re.findall(r"[a-z_]+", t.s[a:t.clause(
                     final.start())[1]])):
@@ -832,6 +835,7 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     mentions: list[tuple[int, str, int | None, bool]] = []   # pos, metric, ordinal, negated
     said = t.s
     scopes: set[tuple[int, int]] = set()
+    orphans = _orphan_ordinals(t, said)
     for pat, metric in _METRIC_RES:
         for m in pat.finditer(t.s):
             _known_modifier(said, m.start(), m.group(0))
@@ -840,6 +844,9 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
             clause = said[a:b]
             ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), clause)  # "secondary to"
             ordinal = next((k for p, k in _ORDINAL_RES if p.search(ranked)), None)
+            if ordinal is None and t.clause(m.start())[0] in orphans:
+                ordinal, span = orphans[t.clause(m.start())[0]]
+                t.take(*span)
             neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
             t.take(*m.span())
             if not _reason(t, t.clause(m.start())[0]):   # "so that we can still see it"
@@ -903,6 +910,47 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
 
 
 _PLAIN_ORDINALS = tuple(p for p, _k in _ORDINAL_RES)
+
+
+def _orphan_ordinals(t: _Text, said: str) -> dict[int, tuple[int, tuple[int, int]]]:
+    """A rank said in a clause of its own ("and last, time", "observing it is nice to have
+    but least important"): {the start of the clause of the metric it ranks: (the rank,
+    where it is said)}. It ranks the metric of the next clause of its sentence, or where
+    none follows, of the clause before; only a clause with nothing but filler besides its
+    rank word is such a rank."""
+    def metrics(c: tuple[int, int]) -> bool:
+        return any(p.search(said[c[0]:c[1]]) for p, _m in _METRIC_RES)
+
+    def own_rank(c: tuple[int, int]) -> bool:
+        ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), said[c[0]:c[1]])
+        return any(p.search(ranked) for p, _k in _ORDINAL_RES) or NEGATION.search(ranked) \
+            is not None
+
+    out: dict[int, tuple[int, tuple[int, int]]] = {}
+    cl = [c for c in t.clauses if re.search(r"[a-z]", said[c[0]:c[1]])]
+    for i, (a, b) in enumerate(cl):
+        if metrics((a, b)) or _reason(t, a):
+            continue
+        found = next(((k, p.search(said[a:b])) for p, k in _ORDINAL_RES
+                      if p.search(said[a:b])), None)
+        if found is None or found[1] is None:
+            continue
+        k, m = found
+        rest = said[a:a + m.start()] + " " + said[a + m.end():b]
+        if any(w not in FILLER for w in re.findall(r"[a-z_']+", rest)):
+            continue
+        nxt = cl[i + 1] if i + 1 < len(cl) else None
+        prv = cl[i - 1] if i > 0 else None
+        target = None
+        if nxt is not None and not re.search(r"[;.]", said[b:nxt[0]]) and metrics(nxt) \
+                and not own_rank(nxt):
+            target = nxt
+        elif prv is not None and not re.search(r"[;.]", said[prv[1]:a]) and metrics(prv) \
+                and not own_rank(prv):
+            target = prv
+        if target is not None and target[0] not in out:
+            out[target[0]] = (k, (a + m.start(), a + m.end()))
+    return out
 
 
 def _known_modifier(s: str, pos: int, word: str) -> None:
@@ -1004,6 +1052,9 @@ def _leftover(t: _Text, s0: str) -> None:
                           "time, observation and safety_margin)")
         raise Abstain(f"could not place {s0.strip()[:40]!r}: no metric, limit, mission, end, "
                       "behaviour or domain")
+    for pm in POSITIVE.finditer(t.s):   # "not at the expense of clearance: at least 20 m"
+        if _placed(s0, t.s, *t.clause(pm.start())):
+            t.take(*pm.span())
     for m in re.finditer(r"[a-z_+\-/']+|\d+(?:\.\d+)?", t.s):
         w = m.group(0).strip("'")
         if not w or w in ("-", "+"):
@@ -1062,6 +1113,7 @@ def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
         raise Abstain(f"out of scope: {question.group(0).strip()!r} is a question; "
                       "intentguide plans, it does not answer")
     t = _Text.of(s)
+    t.raw = text.lower()
     out = _Builder(period_s, dt_s)
     _refusals(t)
     _ties(t, out)
