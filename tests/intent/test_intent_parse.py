@@ -36,13 +36,16 @@ def test_gold_set_size_and_split():
     assert sum(i.intent is None for i in dev + held) >= 30
     assert sum(i.intent is None for i in held2) == 45
     assert len(dev2) >= 120 and sum(i.intent is None for i in dev2) >= 25
-    texts = [{i.text for i in part} for part in (dev, held, held2, dev2, held3, held4, dev3)]
+    dev4 = load_gold(GOLD / "dev4.jsonl", PERIOD_S)
+    assert len(dev4) >= 100 and sum(i.intent is None for i in dev4) >= 20
+    texts = [{i.text for i in part}
+             for part in (dev, held, held2, dev2, held3, held4, dev3, dev4)]
     for k, a in enumerate(texts):
         for b in texts[k + 1:]:
             assert not a & b
 
 
-@pytest.mark.parametrize("part", ["dev", "dev2"])
+@pytest.mark.parametrize("part", ["dev", "dev2", "dev4"])
 def test_development_set_is_parsed(part):
     s = score(load_gold(GOLD / f"{part}.jsonl", PERIOD_S), _parse)
     assert s.exact >= 0.95, s.failures

@@ -207,9 +207,12 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(?:look(?:s|ing)? at|think(?:ing)? about|consider(?:ing)?|focus(?:ing)? on)\s+"
      r"(?=(?:the )?(?:fuel|propellant|deltav|time|duration|margins?|clearances?|safety|buffer"
      r"|risk|separation|distance)\b)", ""),
-    (r"\b(?:the |our |this )?next (?:inspection |observation |survey )?(?:pass|run|attempt"
-     r"|session|mission|campaign|window|sortie|visit|flight|opportunity)\b", "anyway"),
-    (r"\b(?:start|begin|lead|open)(?:s|ing)? (?:off )?with\b(?!\s+(?:an? |the )?\d)", "first"),
+    (r"\b(?:the |our |this |that |an? )?(?:(?:next|upcoming|coming|planned|first|second|third|last"
+     r"|final|previous|current) )?(?:inspection|observation|survey|imaging) (?:pass|run|attempt"
+     r"|session|mission|campaign|sortie|visit|flight|opportunity)(?:es|s)?\b"
+     r"|\b(?:the |our |this )?next (?:pass|run|attempt|session|campaign|sortie|visit"
+     r"|opportunity)\b", "anyway"),
+    (r"\b(?:start|begin|lead|open)(?:s|ing)? (?:off )?with\b(?!\s+(?:an? |the )?\d)", "foremost"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
     (r"\b(?:last|next|past|this|previous|coming) (?:year|month|week|night|quarter|weekend"
@@ -381,6 +384,7 @@ KEEPOUT = re.compile(
     r"|intrud\w*|infring\w*|ignor\w*|disregard\w*|forget(?: about)?|disabl\w*|skip|drop"
     r"|clip\w*|nick\w*|shav\w*|cut(?:ting)?(?: (?:into|through|across|off))?|dip\w* into"
     r"|edg\w* into|encroach\w*(?: on| upon)?)"
+    r"(?:\s+(?:the\s+)?(?:edge|rim|boundary|border|corner|surface|side) of)?"
     r"\s+(?:the\s+)?keepout\b"
     r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
     r"|can be ignored|optional|not important)\b"

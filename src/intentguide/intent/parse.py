@@ -326,7 +326,7 @@ _AVOID_DOMAIN = re.compile(
     r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
-    r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST + r"\b"
+    r"|rule out|leave out|banned|barred)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST + r"\b"
     r"|\b(?:forbid\w*|exclud\w*|banned|avoid|no[\s-]go|off[\s-]limits)\s*[:=]\s*(?:the\s+)?"
     + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
@@ -448,7 +448,8 @@ def _terminal(out: _Builder, key: str, value: str, said: str) -> None:
     out.notes[f"terminal.{key}"] = f"from {said.strip()!r}"
 
 
-_FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not|will not|may not|can not)"
+_FORBID = re.compile(r"\b(?:(?:rather\s+)?not\s+(?:want\s+to\s+)?see|(?:do_not|never)\s+want\s+to"
+                     r"\s+see|(?:do_not|never|not|must not|should not|will not|may not|can not)"
                      r"(?: use| include| do| fly| perform| want| have)?|no|without|avoid\w*"
                      r"|forbid\w*|exclud\w*|skip|neither|ban|disallow\w*|prohibit\w*"
                      r"|leave out|rule out|omit\w*|drop|refrain from|eliminat\w*|anything but"
@@ -662,7 +663,7 @@ _AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
 _LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$|(?:not|no|never) .*(?:less|fewer|lower"
                           r"|shorter|closer)$")
 _AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less|longer"
-                        r"|fewer|higher|lower|shorter|closer))\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
+                        r"|fewer|higher|lower|shorter|closer|later|further|farther))\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
 """A limit said after its number as what it must not pass: "1.5 cm/s, not more"."""
 
 
@@ -748,7 +749,7 @@ def _quantities(t: _Text, out: _Builder) -> None:
         _take_same_kind(t, kind, lo, hi)
 
 
-_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|at|limit|limits|cap"
+_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|keep|at|limit|limits|cap"
         r"|ceiling|floor|requirement|constraint|bound)\b)*")
 
 

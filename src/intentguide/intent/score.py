@@ -9,10 +9,11 @@ and numbers to a relative 1e-9. A slot is one set key: the order (when not the d
 each limit, each tie band, the mission, the terminal domain and side, each required or
 forbidden behaviour, each forbidden domain, max_phases.
 
-The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout4`, the
-clean held-out part, written by another author from the intent file's rules alone (never
-seeing the parser, its tests or the other parts) and scored once after the parser's second
-round of tuning ended; `heldout3`,
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout4`,
+written by another author from the intent file's rules alone (never seeing the parser, its
+tests or the other parts), scored once clean after the parser's second round of tuning
+ended, then read and tuned on: its misses were grouped into phrasing classes and each class
+fixed in general, so it is a development part now; `heldout3`,
 written by another author from the intent file's rules alone (never seeing the parser, its
 tests or the other parts), scored once clean after the parser's tuning ended, then read
 and tuned on: its misses were grouped into phrasing classes and each class fixed in
@@ -25,7 +26,13 @@ paraphrase, word order, spelling, jargon, long and terse sentences, numbers as w
 units; `dev3`, a third development part written to cover the classes fixed on heldout3 in
 new words (reasons, hedges and context that refuse nothing, tie bands, chained reversals,
 domains and sides said without a verb, behaviour answers, phase counts, requests for
-actions). A clean held-out part is one no one tuning the parser has read."""
+actions); `dev4`, a fourth development part written to cover the classes fixed on heldout4
+in new words (a rank said in a clause of its own, "start with", "otherwise" as filler,
+behaviour names said with joining words, the other way round or as an order, labelled
+domain lists, a comparator said after the number, sums and halves of one unit, context
+about the pass, money and plume impingement, telemetry and orbit changes, clipping the
+keep-out zone). A clean held-out part is one no one tuning the parser has read; the next
+one is written by another author."""
 
 from __future__ import annotations
 
@@ -41,7 +48,8 @@ from typing import Any
 from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
-GOLD_PARTS: tuple[str, ...] = ("heldout4", "heldout3", "heldout2", "heldout", "dev", "dev2", "dev3")
+GOLD_PARTS: tuple[str, ...] = ("heldout4", "heldout3", "heldout2", "heldout", "dev", "dev2", "dev3",
+                               "dev4")
 """The parts of the gold set, the last one written by another author first (module
 docstring); every part here has been read and tuned on."""
 
