@@ -212,6 +212,7 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|session|mission|campaign|sortie|visit|flight|opportunity)(?:es|s)?\b"
      r"|\b(?:the |our |this )?next (?:pass|run|attempt|session|campaign|sortie|visit"
      r"|opportunity)\b", "anyway"),
+    (r"\b(?:and )?follow(?:ed)?(?: it| that)?(?: up)? with\b", "then"),
     (r"\b(?:start|begin|lead|open)(?:s|ing)? (?:off )?with\b(?!\s+(?:an? |the )?\d)", "foremost"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
