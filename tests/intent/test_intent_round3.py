@@ -32,6 +32,8 @@ def _parse(text: str):
     ("fuel first, otherwise the mission is in trouble", [F, T, O, S]),
     ("for our third survey pass, the fastest plan please", [T, F, O, S]),
     ("time first, and then look at the margin", [T, S, F, O]),
+    ("time is the priority, fuel second, and last, hmm, safety", [T, F, O, S]),
+    ("observation goes last; otherwise whatever", [F, T, S, O]),
 ])
 def test_ranks_said_apart_and_context(text, order):
     assert _parse(text).order == order
@@ -39,6 +41,7 @@ def test_ranks_said_apart_and_context(text, order):
 
 @pytest.mark.parametrize(("text", "required", "forbidden"), [
     ("drift toward plus V is needed", ["drift_plus_v"], []),
+    ("drift toward the minus V-bar is a must", ["drift_minus_v"], []),
     ("the plan has to contain an approach from the plus V-bar", ["approach_from_plus_vbar"],
      []),
     ("fly the plus V-bar approach", ["approach_from_plus_vbar"], []),
@@ -74,6 +77,7 @@ def test_domain_lists(text, domains):
 
 @pytest.mark.parametrize(("text", "key", "value"), [
     ("we can spend 4 cm/s, not more", "max_dv_mps", 0.04),
+    ("spend 2 cm/s, not more than that", "max_dv_mps", 0.02),
     ("a margin of 6 m, no less", "min_margin_m", 6.0),
     ("finish in 2 orbits, no later", "max_tf_s", 2 * PERIOD_S),
     ("three and a half cm/s at most", "max_dv_mps", 0.035),

@@ -111,10 +111,11 @@ _SPACING: tuple[tuple[str, str], ...] = (
     (r"\s+", " "))
 _NAME_WORDS = {"plus": r"(?:plus|\+|positive)", "minus": r"(?:minus|-|negative)",
                "vbar": r"v[\s_-]?bar", "rn": r"r[\s_/-]?n"}
-_NAME_GAP = r"(?:[\s_-]+(?:the|towards?|to|from|along|on|at|of)(?=\s))?[\s_-]*"
+_NAME_GAP = r"(?:[\s_-]+(?:the|towards?|to|from|along|on|at|of)(?=\s)){0,2}[\s_-]*"
 NAMES = tuple((re.compile(r"(?<![\w+-])" + _NAME_GAP.join(
     _NAME_WORDS.get(w, w) for w in b.split("_"))
     + (r"(?:\s+(?:separation|distance|gap|spacing))?" if b.endswith("_rn") else "")
+    + (r"(?:[\s-]?bar(?:\s+side)?)?" if b.endswith("_v") else "")
     + r"\b"), b)
     for b in sorted(BEHAVIORS, key=len, reverse=True))
 """Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`, with a joining word
@@ -489,7 +490,7 @@ something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
 considered regard regarded treat treated values value difference differences else rest
 others remaining sparing sparingly easy advance ops hmm um uh er urgent usual usually
-question answer request requested asap team's otherwise
+question answer request requested asap team's otherwise whatever
 hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
 control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
 meeting briefing agreed decided noted note remember remind reminder usual standard normal

@@ -663,7 +663,8 @@ _AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
 _LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$|(?:not|no|never) .*(?:less|fewer|lower"
                           r"|shorter|closer)$")
 _AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less|longer"
-                        r"|fewer|higher|lower|shorter|closer|later|further|farther))\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
+                        r"|fewer|higher|lower|shorter|closer|later|further|farther)(?: than (?:that|this))?)\b"
+                        r"(?!\s+than)(?=\s*(?:$|[,;.:]))")
 """A limit said after its number as what it must not pass: "1.5 cm/s, not more"."""
 
 
@@ -928,7 +929,8 @@ def _orphan_ordinals(t: _Text, said: str) -> dict[int, tuple[int, tuple[int, int
             is not None
 
     out: dict[int, tuple[int, tuple[int, int]]] = {}
-    cl = [c for c in t.clauses if re.search(r"[a-z]", said[c[0]:c[1]])]
+    cl = [c for c in t.clauses if any(w not in FILLER for w in re.findall(
+        r"[a-z_']+", said[c[0]:c[1]])) or any(p.search(said[c[0]:c[1]]) for p, _k in _ORDINAL_RES)]
     for i, (a, b) in enumerate(cl):
         if metrics((a, b)) or _reason(t, a):
             continue
