@@ -121,13 +121,11 @@ NAMES = tuple((re.compile(r"(?<![\w+-])" + _NAME_GAP.join(
 """Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`, with a joining word
 ("drift toward minus V", "approach from the -V-bar", "expand the RN separation"): one
 token each."""
-_NAME_TURNS: tuple[tuple[str, str], ...] = (
-    (r"(?<![\w+-])(?:the\s+)?(plus|\+|positive)\s?v[\s-]?bar approach\b", "approach_from_plus_vbar"),
-    (r"(?<![\w+-])(?:the\s+)?(minus|-|negative)\s?v[\s-]?bar approach\b", "approach_from_minus_vbar"),
-    (r"(?<![\w+-])(?:the\s+)?(plus|\+|positive)\s?v[\s-]?bar retreat\b", "retreat_to_plus_vbar"),
-    (r"(?<![\w+-])(?:the\s+)?(minus|-|negative)\s?v[\s-]?bar retreat\b", "retreat_to_minus_vbar"),
-    (r"\b(?:keep|keeping|hold|holding) (?:the )?station\b", "station_keeping"),
-)
+_NAME_TURNS: tuple[tuple[str, str], ...] = tuple(
+    (r"(?<![\w+-])(?:the\s+)?" + _NAME_WORDS[sign] + r"\s?v[\s-]?bar " + verb + r"\b",
+     f"{verb}_{'from' if verb == 'approach' else 'to'}_{sign}_vbar")
+    for verb in ("approach", "retreat") for sign in ("plus", "minus")) + (
+    (r"\b(?:keep|keeping|hold|holding) (?:the )?station\b", "station_keeping"),)
 """Behaviour names said the other way round: "the minus V-bar approach", "keep station"."""
 _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
@@ -374,8 +372,8 @@ OUT_OF_SCOPE = re.compile(
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
     r" orbit)\b"
     r"|\b(?:downlink\w*|uplink\w*|telemetry|ground stations?|link budget|relay satellites?"
-    r"|inclination|plane change|(?:change|alter|raise|lower|modify|adjust|shift)\w* (?:the |our |my )?"
-    r"(?:own )?orbit(?:al plane)?)\b")
+    r"|inclination|plane change|(?:change|alter|raise|lower|modify|adjust|shift)\w*"
+    r" (?:the |our |my )?(?:own )?orbit(?:al plane)?)\b")
 UNKNOWN_QUANTITY = re.compile(
     r"\b(?:in|of|by) (?:(?:us|american|euro\w*) )?(?:dollars?|euros?|usd|eur|pounds sterling"
     r"|money|cash)\b|\b(?:dollars?|euros?|money|cash|monetary|financial|price)\b"

@@ -130,7 +130,8 @@ _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|th
                      r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
                      r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
                      r"|to allow|to let|to make sure|to keep|to give|which means|that way"
-                     r"|otherwise (?=the|we|it|they|our|this|that|there|you|i|he|she)|per|after all)\b)")
+                     r"|otherwise (?=the|we|it|they|our|this|that|there|you|i|he|she)|per"
+                     r"|after all)\b)")
 """Where a clause of reasons or of the mission's context starts, after a comma or at the
 start; with "because", "since" and "so that" (`_SPLIT`) such a clause sets no slot."""
 
@@ -326,15 +327,15 @@ _AVOID_DOMAIN = re.compile(
     r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
-    r"|rule out|leave out|banned|barred)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST + r"\b"
-    r"|\b(?:forbid\w*|exclud\w*|banned|avoid|no[\s-]go|off[\s-]limits)\s*[:=]\s*(?:the\s+)?"
+    r"|rule out|leave out|banned|barred)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST
+    + r"\b|\b(?:forbid\w*|exclud\w*|banned|avoid|no[\s-]go|off[\s-]limits)\s*[:=]\s*(?:the\s+)?"
     + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
-        r"|wind(?:s|ing)? up|wrap(?:s|ping)? up|(?:final|last|terminal)(?: position| waypoint| point| state"
-        r"| location)"
+        r"|wind(?:s|ing)? up|wrap(?:s|ping)? up|(?:final|last|terminal)(?: position| waypoint"
+        r"| point| state| location)"
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
@@ -662,9 +663,9 @@ _LOWER_BEFORE = re.compile(r"\b(?:" + LOWER + r")\s*(?:(?:of|an?)\s+)?$")
 _AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
 _LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$|(?:not|no|never) .*(?:less|fewer|lower"
                           r"|shorter|closer)$")
-_AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less|longer"
-                        r"|fewer|higher|lower|shorter|closer|later|further|farther)(?: than (?:that|this))?)\b"
-                        r"(?!\s+than)(?=\s*(?:$|[,;.:]))")
+_AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less"
+                        r"|longer|fewer|higher|lower|shorter|closer|later|further|farther)"
+                        r"(?: than (?:that|this))?)\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
 """A limit said after its number as what it must not pass: "1.5 cm/s, not more"."""
 
 
@@ -934,11 +935,10 @@ def _orphan_ordinals(t: _Text, said: str) -> dict[int, tuple[int, tuple[int, int
     for i, (a, b) in enumerate(cl):
         if metrics((a, b)) or _reason(t, a):
             continue
-        found = next(((k, p.search(said[a:b])) for p, k in _ORDINAL_RES
-                      if p.search(said[a:b])), None)
-        if found is None or found[1] is None:
+        hits = [(k, x) for p, k in _ORDINAL_RES if (x := p.search(said[a:b])) is not None]
+        if not hits:
             continue
-        k, m = found
+        k, m = hits[0]
         rest = said[a:a + m.start()] + " " + said[a + m.end():b]
         if any(w not in FILLER for w in re.findall(r"[a-z_']+", rest)):
             continue
