@@ -3,20 +3,25 @@
 
 The text is first put in one spelling (`lexicon.normalise`: case, symbols such as <= and
 delta, numbers written as words, decimal commas, leading decimal points and exponents,
-units, behaviour names as tokens), cut into clauses (punctuation, joining words, "over" /
+halves and sums of one unit ("one and a half cm/s", "8 orbits and another half an orbit"),
+units, behaviour names as tokens, also with joining words or the other way round: "drift
+toward minus V", "the minus V-bar approach", "keep station"), cut into clauses (punctuation, joining words, "over" /
 "than" / "before" where no number follows), then read by a small grammar over the
 project's vocabulary (`intent.lexicon`) in passes that each consume the words they place:
-1. refusals: requests out of scope (docking, capture, deorbit, attitude, ...) and requests
-   to enter the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the
-   chief", "fly through the keep-out zone", "ignore the keep-out zone"; "without entering
-   it" is no request);
+1. refusals: quantities with no metric (money, plume impingement), requests out of scope
+   (docking, capture, deorbit, attitude, downlink, telemetry, orbit changes, ...; a camera
+   or a ground station said in a clause of reasons asks for nothing) and requests to enter
+   the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the chief", "fly
+   through the keep-out zone", "clip its edge", "ignore the keep-out zone"; "without
+   entering it" is no request);
 2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause,
    or in the clause before ("fuel within 5 % counts as equal", "a tie band of 4 % on
    delta-v", "observation first, with a 15 % band", "margins that differ by less than
    25 %"); that metric word still ranks its metric where no other word does ("fuel within
    5 % counts as equal, then time");
 3. domains (forbidden: "avoid", "no waypoint in", "... is off limits", "domain e
-   forbidden"; terminal: "end in", "the final waypoint should be in"), the V-bar axis and
+   forbidden", "forbidden: domain b, domain c"; terminal: "end in", "wrap up in", "the
+   final waypoint should be in"), the V-bar axis and
    its halves ("stay off the -V-bar axis": e; "never go behind the chief": d and e), the
    terminal side (+V-bar, ahead, trailing, ...; also said before the end: "+V-bar end",
    "on the +V-bar side at the end"), a side and a domain said together ("end ahead, in
@@ -24,8 +29,10 @@ project's vocabulary (`intent.lexicon`) in passes that each consume the words th
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
    (required: include, use, contain, "... is mandatory", "it must be X", "X: yes";
    forbidden: no, without, avoid, leave out, "avoid using", "... is off the table", "X:
-   no"; "X is fine" sets nothing); one cue covers a list of names ("avoid X and Y", "no X,
-   Y or Z"); a required choice ("X or Y is required") abstains;
+   no"; "X is fine" sets nothing; a name said in words as an order at the start of its
+   clause, "expand the RN separation", is required, a bare identifier is not); one cue
+   covers a list of names ("avoid X and Y", "no X, Y or Z", "X, then Y"); a required
+   choice ("X or Y is required") abstains;
 5. the largest number of phases ("at most 2 phases", "a single phase only", "do not use
    more than 3 phases", "phases: at most 2"); the mission (circumnavigate, fly all the way
    around, lap, flyby, fly past, duck or pass under the chief);
@@ -34,11 +41,14 @@ project's vocabulary (`intent.lexicon`) in passes that each consume the words th
    at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
    buffer, range, separation, observation, deadline ...; a label before a colon counts:
    "margin: 11 m") or, without one, to its unit's kind, with its comparator said before or
-   after it and turned round by a negation ("do not spend more than", "never drop below");
+   after it ("3 cm/s or less", "1.5 cm/s, not more") and turned round by a negation ("do
+   not spend more than", "never drop below");
    the other cue words of that limit next to it are its own;
 7. the priority: metric words (synonyms: propellant, delta-v, clearance, distance, quick,
    inspect, look at, obs, ...) with ordinals (first, second, "the second most important",
-   last, "matters least", top priority, what we care about most), negations ("fuel does
+   last, "matters least", top priority, what we care about most, "start with"; a rank said
+   in a clause of its own ranks the metric of the clause next to it: "and last, time",
+   "nice to have but least important"), negations ("fuel does
    not matter", "no rush", "forget about fuel", "fuel is no object", "spend fuel freely":
    last) and the ranks said between two metrics: reversals ("time is less important than
    fuel", "observation is secondary to safety") and forward words ("fuel ahead of time"),
