@@ -7,7 +7,8 @@ halves and sums of one unit ("one and a half cm/s", "8 orbits and another half a
 units, behaviour names as tokens, also with joining words or the other way round: "drift
 toward minus V", "the minus V-bar approach", "keep station"), cut into clauses
 (punctuation, joining words, "over" / "than" / "before" where no number follows), then read
-by a small grammar over the project's vocabulary (`intent.lexicon`) in passes that each consume the words they place:
+by a small grammar over the project's vocabulary (`intent.lexicon`) in passes that each
+consume the words they place:
 1. refusals: quantities with no metric (money, plume impingement), requests out of scope
    (docking, capture, deorbit, attitude, downlink, telemetry, orbit changes, ...; a camera
    or a ground station said in a clause of reasons asks for nothing) and requests to enter
