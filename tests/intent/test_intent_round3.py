@@ -34,6 +34,7 @@ def _parse(text: str):
     ("time first, and then look at the margin", [T, S, F, O]),
     ("time is the priority, fuel second, and last, hmm, safety", [T, F, O, S]),
     ("observation goes last; otherwise whatever", [F, T, S, O]),
+    ("fuel counts, but observation counts even more", [O, F, T, S]),
 ])
 def test_ranks_said_apart_and_context(text, order):
     assert _parse(text).order == order
@@ -104,11 +105,16 @@ def test_sides_and_ends():
     "change the inclination slightly, fuel first",
     "clip the keep-out zone if it helps",
     "nicking the edge of the keep-out sphere is fine",
+    "trim a few metres off the keep-out zone",
     "take pictures of the target, fuel first",   # a request, not a reason
 ])
 def test_new_refusals(text):
     with pytest.raises(Abstain):
         _parse(text)
+
+
+def test_a_route_said_beside_the_keep_out_zone_is_no_request_to_enter_it():
+    assert _parse("take a path 9 m from the keep-out zone").limits.min_margin_m == 9.0
 
 
 def test_reasons_may_name_cameras_and_ground_stations():

@@ -212,6 +212,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|\b(?:the |our |this )?next (?:pass|run|attempt|session|campaign|sortie|visit"
      r"|opportunity)\b", "anyway"),
     (r"\b(?:and )?follow(?:ed)?(?: it| that)?(?: up)? with\b", "then"),
+    (r"\s*,?\s*\b(?:but|yet|though|however)\s+((?:the )?[a-z]+(?: margin)?) (?:matters?|counts?"
+     r"|is|are) (?:(?:even|much|far|a lot|still|a bit|slightly) )?more(?: important| crucial)?\b"
+     r"(?! than)", r" less important than \1"),
     (r"\b(?:start|begin|lead|open)(?:s|ing)? (?:off )?with\b(?!\s+(?:an? |the )?\d)", "foremost"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
@@ -386,6 +389,9 @@ KEEPOUT = re.compile(
     r"|edg\w* into|encroach\w*(?: on| upon)?)"
     r"(?:\s+(?:the\s+)?(?:edge|rim|boundary|border|corner|surface|side) of)?"
     r"\s+(?:the\s+)?keepout\b"
+    r"|\b(?:shav\w*|trim\w*|cut\w*|shrink\w*|knock\w*)\s+(?:[\w.]+\s+){0,4}?(?:off|from)\s+"
+    r"(?:the\s+)?keepout\b|\b(?:shrink\w*|reduc\w*|tighten\w*|relax\w*|smaller|a reduced)\s+"
+    r"(?:the\s+)?keepout\b"
     r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
     r"|can be ignored|optional|not important)\b"
     r"|\b(?:touch\w*|contact|bump\w*|graz\w*|skim\w*|brush\w*|land(?:ing)? on"
