@@ -106,6 +106,7 @@ def test_sides_and_ends():
     "clip the keep-out zone if it helps",
     "nicking the edge of the keep-out sphere is fine",
     "trim a few metres off the keep-out zone",
+    "the margin may be negative if that saves time",
     "take pictures of the target, fuel first",   # a request, not a reason
 ])
 def test_new_refusals(text):

@@ -399,7 +399,7 @@ KEEPOUT = re.compile(
     r"|it gets)|closest possible|minimise (?:the )?(?:range|distance|separation)"
     r"|hug\w* (?:the )?(?:target|chief|keepout))\b"
     r"|\bnegative (?:margin|clearance|buffer)|\b(?:margin|clearance|buffer)\w* (?:may |can "
-    r"|is allowed to |to )?(?:go|goes|become|becomes|get|gets|turn|turns|dip|dips|drop|drops"
+    r"|could |might |is allowed to |to )?(?:be|go|goes|become|becomes|get|gets|turn|turns|dip|dips|drop|drops"
     r"|fall|falls) (?:negative|(?:below|under|to) (?:zero|0)\b)"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?"
