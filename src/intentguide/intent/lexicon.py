@@ -212,6 +212,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|\b(?:the |our |this )?next (?:pass|run|attempt|session|campaign|sortie|visit"
      r"|opportunity)\b", "anyway"),
     (r"\b(?:and )?follow(?:ed)?(?: it| that)?(?: up)? with\b", "then"),
+    (r"\b(?:behind|ahead of|on|off) (?:the )?(?:schedule|timeline|plan)\b(?! (?:of|for|to)\b)"
+     r"|\bnothing (?:fancy|special|unusual|complicated|exotic|clever|new|more)\b|\bno frills\b",
+     "anyway"),
     (r"\s*,?\s*\b(?:but|yet|though|however)\s+((?:the )?[a-z]+(?: margin)?) (?:matters?|counts?"
      r"|is|are) (?:(?:even|much|far|a lot|still|a bit|slightly) )?more(?: important| crucial)?\b"
      r"(?! than)", r" less important than \1"),

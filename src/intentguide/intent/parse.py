@@ -141,7 +141,9 @@ _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|th
                      r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
                      r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
                      r"|to allow|to let|to make sure|to keep|to give|which means|that way"
-                     r"|otherwise (?=the|we|it|they|our|this|that|there|you|i|he|she)|per"
+                     r"|otherwise (?=the|we|it|they|our|this|that|there|you|i|he|she)"
+                     r"(?!the (?:cheap|fast|quick|safe|short|best|most|least|low|small|larg|great"
+                     r"|high)\w*|(?:we|i) (?:want|need|prefer|would|'d|like|care|ask))|per"
                      r"|after all)\b)")
 """Where a clause of reasons or of the mission's context starts, after a comma or at the
 start; with "because", "since" and "so that" (`_SPLIT`) such a clause sets no slot."""
