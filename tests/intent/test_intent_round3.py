@@ -54,6 +54,9 @@ def test_ranks_said_apart_and_context(text, order):
     ("shrink the RN spacing, then keep station", ["shrink_rn", "station_keeping"], []),
     ("we would rather not see station keeping", [], ["station_keeping"]),
     ("three phases at most, including shrink_rn", ["shrink_rn"], []),
+    ("no expanding the RN gap", [], ["expand_rn"]),
+    ("sequence: drift toward minus V then keep station", ["drift_minus_v", "station_keeping"],
+     []),
 ])
 def test_behaviour_names_in_words(text, required, forbidden):
     got = _parse(text)
@@ -75,6 +78,7 @@ def test_behaviour_without_cue_still_abstains(text):
     ("excluded domains: b and e", ["b", "e"]),
     ("stay out of regions c and d while observing", ["c", "d"]),
     ("banned region: c", ["c"]),
+    ("leave regions a and e alone", ["a", "e"]),
 ])
 def test_domain_lists(text, domains):
     assert _parse(text).forbidden_domains == domains
@@ -93,6 +97,11 @@ def test_domain_lists(text, domains):
 ])
 def test_number_forms(text, key, value):
     assert getattr(_parse(text).limits, key) == pytest.approx(value, rel=1e-12)
+
+
+def test_a_phase_count_as_the_label_of_a_behaviour():
+    got = _parse("limit it to one phase: station keeping")
+    assert got.max_phases == 1 and got.required_behaviors == ["station_keeping"]
 
 
 def test_sides_and_ends():

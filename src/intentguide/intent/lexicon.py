@@ -112,8 +112,11 @@ _SPACING: tuple[tuple[str, str], ...] = (
 _NAME_WORDS = {"plus": r"(?:plus|\+|positive)", "minus": r"(?:minus|-|negative)",
                "vbar": r"v[\s_-]?bar", "rn": r"r[\s_/-]?n"}
 _NAME_GAP = r"(?:[\s_-]+(?:the|towards?|to|from|along|on|at|of)(?=\s)){0,2}[\s_-]*"
+_VERB_FORMS = {"drift": r"drift(?:s|ing|ed)?", "expand": r"expand(?:s|ing|ed)?",
+               "shrink": r"shrink(?:s|ing)?", "approach": r"approach(?:es|ing|ed)?",
+               "retreat": r"retreat(?:s|ing|ed)?"}
 NAMES = tuple((re.compile(r"(?<![\w+-])" + _NAME_GAP.join(
-    _NAME_WORDS.get(w, w) for w in b.split("_"))
+    _NAME_WORDS.get(w, _VERB_FORMS.get(w, w)) for w in b.split("_"))
     + (r"(?:\s+(?:separation|distance|gap|spacing))?" if b.endswith("_rn") else "")
     + (r"(?:[\s-]?bar(?:\s+side)?)?" if b.endswith("_v") else "")
     + r"\b"), b)

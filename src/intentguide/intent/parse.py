@@ -329,7 +329,7 @@ _DOMAIN = r"(?:domains?|regions?)"
 _DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please|off"
                r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out|during|while"
                r"|throughout|for|in|on|when|along|as|if|entirely|completely|altogether"
-               r"|anywhere|too|either|both|always|from|of)\b))")
+               r"|anywhere|too|either|both|always|from|of|alone|untouched)\b))")
 _DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
                 + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
 _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
@@ -345,7 +345,8 @@ _AVOID_DOMAIN = re.compile(
     + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
-    r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
+    r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go"
+    r"|alone|untouched)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
         r"|wind(?:s|ing)? up|wrap(?:s|ping)? up|(?:final|last|terminal)(?: position| waypoint"
         r"| point| state| location)"
@@ -471,7 +472,7 @@ _FORBID = re.compile(r"\b(?:(?:rather\s+)?not\s+(?:want\s+to\s+)?see|(?:do_not|n
 _REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w*"
                       r"|(?:must|should|has to|have to|needs? to|will|shall) be"
                       r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
-                      r"|do|fly|execut\w*|want|add)\b")
+                      r"|do|fly|execut\w*|want|add|(?:behaviour|phases?|sequence)(?=\s*:))\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
                              r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
@@ -571,8 +572,8 @@ def _behaviours(t: _Text, out: _Builder) -> None:
                 raise Abstain(f"contradiction: {m.group(1)!r} is both required and forbidden")
             if m.group(1) not in lst:
                 lst.append(m.group(1))
-        if cue is not None:
-            t.take(lead + cue.start(), lead + cue.end())
+        if cue is not None and cue.group(0) not in ("behaviour", "phase", "phases", "sequence"):
+            t.take(lead + cue.start(), lead + cue.end())   # a label keeps its count: "1 phase:"
         if post is not None:
             t.take(final.end(), final.end() + post.end())
         for prev, m in zip(group, group[1:], strict=False):
