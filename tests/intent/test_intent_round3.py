@@ -131,6 +131,14 @@ def test_a_route_said_beside_the_keep_out_zone_is_no_request_to_enter_it():
     assert _parse("take a path 9 m from the keep-out zone").limits.min_margin_m == 9.0
 
 
+def test_a_number_in_a_cause_sets_no_limit_but_one_in_a_purpose_does():
+    got = _parse("fuel first, because the last transfer burned 7 cm/s")
+    assert got.limits.max_dv_mps is None and got.order[0] == F
+    assert _parse("as the chief is 30 m across, time first").limits.min_range_m is None
+    assert _parse("go gently so that we stay under 2 cm/s").limits.max_dv_mps == 0.02
+    assert _parse("fly slowly to keep the delta-v under 3 cm/s").limits.max_dv_mps == 0.03
+
+
 def test_reasons_may_name_cameras_and_ground_stations():
     assert _parse("fuel first, so that the camera can see the arrays").order[0] == F
     assert _parse("quickest, because the ground station loses us soon").order[0] == T

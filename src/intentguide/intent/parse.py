@@ -163,8 +163,10 @@ class _Text:
     @classmethod
     def of(cls, s: str) -> _Text:
         cuts = [0]
-        colons, reasons, items = set(), set(), {0}
-        for m in _SPLIT.finditer(s):
+        colons, reasons, items = set(), set(), set()
+        for k, m in enumerate(_SPLIT.finditer(s)):
+            if k == 0 and m.group(0) in (",", "and", "or", "then", "plus", "followed by", ";"):
+                items.add(0)   # the first item of a list: "radiation, fuel, time"
             cuts += [m.start(), m.end()]
             if m.group(0) == ":":
                 colons.add(m.end())
@@ -719,6 +721,8 @@ def _quantities(t: _Text, out: _Builder) -> None:
         if not t.s[m.start():m.end()].strip():
             continue
         qa, qb = m.span()
+        if _cause(t, t.clause(qa)[0]):
+            continue   # "because the last pass burned 5 cm/s": a cause sets no limit
         value, unit = _num(m.group(1)), m.group(2)
         pre = None if unit is not None else _unit_before(t, qa)
         if pre is not None:  # "observation steps at least 4", "time in hours: under 12"
@@ -1099,7 +1103,8 @@ def _leftover(t: _Text, s0: str) -> None:
         if req is not None:   # "use the robotic arm", "keep the antenna pointed at earth"
             raise Abstain(f"out of scope: {s0[a:b].strip()!r} (intentguide plans passively "
                           "safe motion around the target; this asks for something else)")
-        if a in t.items and len(re.findall(r"[a-z_']+", s0[a:b])) <= 2:
+        if a in t.items and len(re.findall(r"[a-z_']+", s0[a:b])) <= 2 \
+                and not all(x.endswith("ly") for x in words.split()):
             # a bare item of a list: "fuel, radiation, time"
             raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
                           "observation and safety_margin")
@@ -1109,6 +1114,18 @@ def _reason(t: _Text, a: int) -> bool:
     """Whether the clause starting at `a` gives a reason or context: said after "because",
     "since", "so that", or starting with "as", "given that", "in order to", ... ."""
     return a in t.reasons or any(a <= r < a + 3 and not t.s[a:r].strip() for r in t.reasons)
+
+
+_PURPOSE = re.compile(r"\s*(?:in order to|so as to|to allow|to let|to make sure|to keep|to give"
+                      r"|that way)\b")
+
+
+def _cause(t: _Text, a: int) -> bool:
+    """Whether the clause starting at `a` gives a cause ("because the last pass burned 5
+    cm/s", "since the chief is 2 km away"): a number there sets no limit. A purpose ("so
+    that we stay under 3 cm/s", "to keep the delta-v under 3 cm/s") may set one."""
+    return _reason(t, a) and _PURPOSE.match(t.s[a:]) is None \
+        and re.search(r"so that\s*$", t.s[max(0, a - 9):a]) is None
 
 
 _QUESTION = re.compile(r"(?:^|[.!?;:]\s*)(?:what|what's|how(?! about)|where|when|which|who"
