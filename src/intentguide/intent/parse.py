@@ -44,7 +44,9 @@ consume the words they place:
    "margin: 11 m") or, without one, to its unit's kind, with its comparator said before or
    after it ("3 cm/s or less", "1.5 cm/s, not more") and turned round by a negation ("do
    not spend more than", "never drop below");
-   the other cue words of that limit next to it are its own;
+   the other cue words of that limit next to it are its own; a number in a clause of
+   causes ("because the last pass burned 5 cm/s") sets no limit, one of purpose ("so that
+   we stay under 3 cm/s") does;
 7. the priority: metric words (synonyms: propellant, delta-v, clearance, distance, quick,
    inspect, look at, obs, ...) with ordinals (first, second, "the second most important",
    last, "matters least", top priority, what we care about most, "start with"; a rank said
