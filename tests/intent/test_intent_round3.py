@@ -142,3 +142,18 @@ def test_a_number_in_a_cause_sets_no_limit_but_one_in_a_purpose_does():
 def test_reasons_may_name_cameras_and_ground_stations():
     assert _parse("fuel first, so that the camera can see the arrays").order[0] == F
     assert _parse("quickest, because the ground station loses us soon").order[0] == T
+
+
+def test_causes_and_context_may_name_what_is_out_of_scope_but_requests_may_not():
+    assert _parse("time first; the client is losing attitude control").order[0] == T
+    assert _parse("safety first, because the target lost its attitude control").order[0] == S
+    for text in ("fuel first, and dock with the client afterwards",
+                 "approach to 8 m from the keep-out zone so that we can dock"):
+        with pytest.raises(Abstain):
+            _parse(text)
+
+
+def test_a_list_label_and_a_budget_not_to_blow():
+    assert _parse("our priorities, in order: time, fuel, margin").order == [T, F, S, O]
+    got = _parse("observation first, but don't blow the fuel budget: 4 cm/s max")
+    assert got.order[0] == O and got.limits.max_dv_mps == 0.04

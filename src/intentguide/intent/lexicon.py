@@ -451,7 +451,8 @@ REVERSAL = re.compile(
     r"| which\b| \d| it\b| them\b| those\b| these\b)")
 """Said between two metrics, the second one ranks first: "time is less important than
 fuel", "clearance comes after observation"."""
-POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squander\w*"
+POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squander\w*|blow\w*"
+                      r"|bust\w*|overrun\w*|overspend\w*|burn through"
                       r"|compromis\w*(?: on)?|skimp\w* on|sacrific\w*|risk\w*)\b"
                       r"|\b(?:never|not) at the (?:cost|expense) of\b")
 """A negation that keeps its metric important: "do not waste fuel"."""
@@ -500,7 +501,7 @@ something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
 considered regard regarded treat treated values value difference differences else rest
 others remaining sparing sparingly easy advance ops hmm um uh er urgent usual usually
-question answer request requested asap team's otherwise whatever
+question answer request requested asap team's otherwise whatever priorities preferences wishes
 hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
 control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
 meeting briefing agreed decided noted note remember remind reminder usual standard normal

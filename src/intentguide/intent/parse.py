@@ -11,7 +11,8 @@ by a small grammar over the project's vocabulary (`intent.lexicon`) in passes th
 consume the words they place:
 1. refusals: quantities with no metric (money, plume impingement), requests out of scope
    (docking, capture, deorbit, attitude, downlink, telemetry, orbit changes, ...; a camera
-   or a ground station said in a clause of reasons asks for nothing) and requests to enter
+   or a ground station said in a clause of reasons, and any of them said in a clause of
+   causes or of what the target is or has, asks for nothing) and requests to enter
    the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the chief", "fly
    through the keep-out zone", "clip its edge", "ignore the keep-out zone"; "without
    entering it" is no request);
@@ -253,8 +254,12 @@ def _refusals(t: _Text) -> None:
         raise Abstain(f"unknown metric {unknown.group(0)!r} (the metrics are fuel, time, "
                       "observation and safety_margin)")
     for oos in OUT_OF_SCOPE.finditer(t.s):
-        if _reason(t, t.clause(oos.start())[0]) and _MOTIVE.fullmatch(oos.group(0)):
-            t.take(*oos.span())   # "so that we can take pictures": a reason, no request
+        a = t.clause(oos.start())[0]
+        if _reason(t, a) and _MOTIVE.fullmatch(oos.group(0)) or _cause(t, a) \
+                or _CONTEXT.match(t.s[a:oos.start()]):
+            # "so that we can take pictures", "because the client lost attitude control",
+            # "the client is losing attitude control": a reason or context, no request
+            t.take(*oos.span())
             continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
@@ -276,6 +281,9 @@ def _refusals(t: _Text) -> None:
                       "zone")
 
 
+_CONTEXT = re.compile(r"\s*(?:the|our|this|that) (?:client|target|chief|customer|object)(?:'s)?"
+                      r"\s+(?:[a-z]+\s+){0,2}?(?:is|are|has|have|had|was|were|seems?|appears?)\b")
+"""A clause that tells of the target ("the client is losing attitude control"): context."""
 _MOTIVE = re.compile(r"camera\w*|photo\w*|picture\w*|images?|imag(?:ing|ery)|ground stations?")
 """Words out of scope that a clause of reasons may say without asking for them."""
 
