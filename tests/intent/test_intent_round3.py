@@ -137,6 +137,7 @@ def test_a_number_in_a_cause_sets_no_limit_but_one_in_a_purpose_does():
     assert _parse("as the chief is 30 m across, time first").limits.min_range_m is None
     assert _parse("go gently so that we stay under 2 cm/s").limits.max_dv_mps == 0.02
     assert _parse("fly slowly to keep the delta-v under 3 cm/s").limits.max_dv_mps == 0.03
+    assert _parse("as a maximum, 3 cm/s of delta-v").limits.max_dv_mps == 0.03
 
 
 def test_reasons_may_name_cameras_and_ground_stations():

@@ -1127,13 +1127,15 @@ def _reason(t: _Text, a: int) -> bool:
 
 
 _PURPOSE = re.compile(r"\s*(?:in order to|so as to|to allow|to let|to make sure|to keep|to give"
-                      r"|that way)\b")
+                      r"|that way|as (?:an?|agreed|discussed|usual|requested|mentioned|noted"
+                      r"|planned|briefed|per)|per)\b")
 
 
 def _cause(t: _Text, a: int) -> bool:
     """Whether the clause starting at `a` gives a cause ("because the last pass burned 5
     cm/s", "since the chief is 2 km away"): a number there sets no limit. A purpose ("so
-    that we stay under 3 cm/s", "to keep the delta-v under 3 cm/s") may set one."""
+    that we stay under 3 cm/s", "to keep the delta-v under 3 cm/s") or a reference ("as
+    agreed", "as a maximum", "per the plan") may set one."""
     return _reason(t, a) and _PURPOSE.match(t.s[a:]) is None \
         and re.search(r"so that\s*$", t.s[max(0, a - 9):a]) is None
 
