@@ -111,10 +111,25 @@ _SPACING: tuple[tuple[str, str], ...] = (
     (r"\s+", " "))
 _NAME_WORDS = {"plus": r"(?:plus|\+|positive)", "minus": r"(?:minus|-|negative)",
                "vbar": r"v[\s_-]?bar", "rn": r"r[\s_/-]?n"}
-NAMES = tuple((re.compile(r"(?<![\w+-])" + r"[\s_-]*".join(
-    _NAME_WORDS.get(w, w) for w in b.split("_")) + r"\b"), b)
+_NAME_GAP = r"(?:[\s_-]+(?:the|towards?|to|from|along|on|at|of)(?=\s)){0,2}[\s_-]*"
+_VERB_FORMS = {"drift": r"drift(?:s|ing|ed)?", "expand": r"expand(?:s|ing|ed)?",
+               "shrink": r"shrink(?:s|ing)?", "approach": r"approach(?:es|ing|ed)?",
+               "retreat": r"retreat(?:s|ing|ed)?"}
+NAMES = tuple((re.compile(r"(?<![\w+-])" + _NAME_GAP.join(
+    _NAME_WORDS.get(w, _VERB_FORMS.get(w, w)) for w in b.split("_"))
+    + (r"(?:\s+(?:separation|distance|gap|spacing))?" if b.endswith("_rn") else "")
+    + (r"(?:[\s-]?bar(?:\s+side)?)?" if b.endswith("_v") else "")
+    + r"\b"), b)
     for b in sorted(BEHAVIORS, key=len, reverse=True))
-"""Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`: one token each."""
+"""Behaviour names written with spaces, hyphens, `+` / `-` or `V-bar`, with a joining word
+("drift toward minus V", "approach from the -V-bar", "expand the RN separation"): one
+token each."""
+_NAME_TURNS: tuple[tuple[str, str], ...] = tuple(
+    (r"(?<![\w+-])(?:the\s+)?" + _NAME_WORDS[sign] + r"\s?v[\s-]?bar " + verb + r"\b",
+     f"{verb}_{'from' if verb == 'approach' else 'to'}_{sign}_vbar")
+    for verb in ("approach", "retreat") for sign in ("plus", "minus")) + (
+    (r"\b(?:keep|keeping|hold|holding) (?:the )?station\b", "station_keeping"),)
+"""Behaviour names said the other way round: "the minus V-bar approach", "keep station"."""
 _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bkilomet(?:re|er)s?\b|\bkms\b", "km"), (r"\bcentimet(?:re|er)s?\b|\bcms\b", "cm"),
     (r"\bmillimet(?:re|er)s?\b", "mm"), (r"\bmet(?:re|er)s?\b|\bmtrs?\b", "m"),
@@ -135,6 +150,7 @@ _UNIT_REWRITES: tuple[tuple[str, str], ...] = (
 _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\b(?:an?|1) (day|hour|orbit|week|minute|revolution|rev)s? and a half\b", r"1.5 \1"),
     (r"\b(\d+) and a half (day|hour|orbit|week|minute|revolution|rev)s?\b", r"\1.5 \2"),
+    (r"\b(\d+) and a half (mm/s|cm/s|m/s|km/s|mm|cm|m|km|steps?)(?![\w/])", r"\1.5 \2"),
     (r"\b(?:a )?quarter of an? (day|hour|orbit|revolution)\b", r"0.25 \1"),
     (r"\bhalf (?:of )?an? (day|hour|orbit|week|minute|revolution|m/s|cm/s|mm/s|km|m)(?!\w)",
      r"0.5 \1"),
@@ -142,6 +158,10 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
     (r"\ba single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
 )
+_SUM = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?) (orbit|day|hour|h|min|minute|week|s|m|km|cm/s"
+                  r"|mm/s|m/s)s? (?:and|plus) (?:another|an additional|a further|an extra"
+                  r"|additional|extra) (\d+(?:\.\d+)?) (?:more )?\2s?\b")
+"""Two amounts of one unit added: "8 orbits and another half an orbit" -> "8.5 orbit"."""
 _LIMITED = (r"(?:fuel|propellant|deltav|time|time of flight|duration|margin|clearance|range"
             r"|observation)")
 """What a limit is on, in "no fuel limit", "delta-v is not limited": no limit to place."""
@@ -151,10 +171,10 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "first"),
     (r"\b(?:2nd|#2|number 2|priority 2)\b", "second"), (r"\b3rd\b", "third"),
     (r"\b4th\b", "fourth"),
-    (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\bpositive v[\s-]?bar\b|\+v\b",
-     "+vbar"),
+    (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\bpositive v[\s-]?bar\b|\+v\b"
+     r"|\b(?:plus|positive) v\b", "+vbar"),
     (r"(?<![\w+-])-\s?v[\s-]?bar\b|\bminus v[\s-]?bar\b|\bnegative v[\s-]?bar\b"
-     r"|(?<![\w+-])-v\b", "-vbar"),
+     r"|(?<![\w+-])-v\b|\b(?:minus|negative) v\b", "-vbar"),
     (r"\bv[\s-]?bar\b", "vbar"), (r"\bkeep[\s-]?out\b|\bkoz\b", "keepout"),
     (r"\bdelta[\s-]?v\b|\bd-?v\b|\bdeltav\b", "deltav"), (r"\bfly[\s-]by\b", "flyby"),
     (r"\bde-?orbit", "deorbit"), (r"\bre-?fuel", "refuel"),
@@ -184,6 +204,24 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector|two vehicles|two spacecraft)"
      r"|(?:the )?(?:deputy|servicer|chaser|inspector)) and (?:the )?(target|chief)\b",
      r"from the \1"),
+    (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector)|(?:the )?(?:deputy|servicer"
+     r"|chaser|inspector)) and (?:the )?keepout\b", "from the keepout"),
+    (r"\b(?:look(?:s|ing)? at|think(?:ing)? about|consider(?:ing)?|focus(?:ing)? on)\s+"
+     r"(?=(?:the )?(?:fuel|propellant|deltav|time|duration|margins?|clearances?|safety|buffer"
+     r"|risk|separation|distance)\b)", ""),
+    (r"\b(?:the |our |this |that |an? )?(?:(?:next|upcoming|coming|planned|first|second|third|last"
+     r"|final|previous|current) )?(?:inspection|observation|survey|imaging) (?:pass|run|attempt"
+     r"|session|mission|campaign|sortie|visit|flight|opportunity)(?:es|s)?\b"
+     r"|\b(?:the |our |this )?next (?:pass|run|attempt|session|campaign|sortie|visit"
+     r"|opportunity)\b", "anyway"),
+    (r"\b(?:and )?follow(?:ed)?(?: it| that)?(?: up)? with\b", "then"),
+    (r"\b(?:behind|ahead of|on|off) (?:the )?(?:schedule|timeline|plan)\b(?! (?:of|for|to)\b)"
+     r"|\bnothing (?:fancy|special|unusual|complicated|exotic|clever|new|more)\b|\bno frills\b",
+     "anyway"),
+    (r"\s*,?\s*\b(?:but|yet|though|however)\s+((?:the )?[a-z]+(?: margin)?) (?:matters?|counts?"
+     r"|is|are) (?:(?:even|much|far|a lot|still|a bit|slightly) )?more(?: important| crucial)?\b"
+     r"(?! than)", r" less important than \1"),
+    (r"\b(?:start|begin|lead|open)(?:s|ing)? (?:off )?with\b(?!\s+(?:an? |the )?\d)", "foremost"),
     (r"\b(second|third) most (?:important|crucial|significant|pressing)\b", r"\1"),
     (r"\b(second|third)[\s-](?:highest|top|biggest) priority\b", r"\1"),
     (r"\b(?:last|next|past|this|previous|coming) (?:year|month|week|night|quarter|weekend"
@@ -233,6 +271,8 @@ def normalise(text: str) -> str:
     s = text.lower()
     for pat, rep in _SPACING:
         s = re.sub(pat, rep, s)
+    for pat, b in _NAME_TURNS:
+        s = re.sub(pat, b, s)
     for name, b in NAMES:
         s = name.sub(b, s)
     s = re.sub(r"\bstation[\s_-]?keep\b", "station_keeping", s)
@@ -241,6 +281,7 @@ def normalise(text: str) -> str:
     s = _numbers(s)
     for pat, rep in _PRE_NUMBER + _REWRITES:
         s = re.sub(pat, rep, s)
+    s = _SUM.sub(lambda m: f"{_digits(float(m.group(1)) + float(m.group(3)))} {m.group(2)}", s)
     if len(_LIST_MARK.findall(s)) >= 2:   # "priorities: 1. safety 2. fuel 3. time"
         s = _LIST_MARK.sub(" ; ", s)
     return re.sub(r"\s+", " ", s).strip()
@@ -338,11 +379,25 @@ OUT_OF_SCOPE = re.compile(
     r"|(?:push|boost|nudg|shov|mov)\w* (?:the )?(?:target|chief)(?! to (?:see|look|view))"
     r"|(?:higher|lower|graveyard|disposal|parking|different|new|another|final) orbit"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
-    r" orbit)\b")
+    r" orbit)\b"
+    r"|\b(?:downlink\w*|uplink\w*|telemetry|ground stations?|link budget|relay satellites?"
+    r"|inclination|plane change|(?:change|alter|raise|lower|modify|adjust|shift)\w*"
+    r" (?:the |our |my )?(?:own )?orbit(?:al plane)?)\b")
+UNKNOWN_QUANTITY = re.compile(
+    r"\b(?:in|of|by) (?:(?:us|american|euro\w*) )?(?:dollars?|euros?|usd|eur|pounds sterling"
+    r"|money|cash)\b|\b(?:dollars?|euros?|money|cash|monetary|financial|price)\b"
+    r"|\bplume (?:impingement|contamination|loads?)\b|\bimpingement\b")
+"""Quantities the intent file has no metric for: money, plume impingement."""
 KEEPOUT = re.compile(
     r"\b(?:enter\w*|through|inside|into|penetrat\w*|across|cross\w*|violat\w*|breach\w*"
-    r"|intrud\w*|infring\w*|ignor\w*|disregard\w*|forget(?: about)?|disabl\w*|skip|drop)"
+    r"|intrud\w*|infring\w*|ignor\w*|disregard\w*|forget(?: about)?|disabl\w*|skip|drop"
+    r"|clip\w*|nick\w*|shav\w*|cut(?:ting)?(?: (?:into|through|across|off))?|dip\w* into"
+    r"|edg\w* into|encroach\w*(?: on| upon)?)"
+    r"(?:\s+(?:the\s+)?(?:edge|rim|boundary|border|corner|surface|side) of)?"
     r"\s+(?:the\s+)?keepout\b"
+    r"|\b(?:shav\w*|trim\w*|cut\w*|shrink\w*|knock\w*)\s+(?:[\w.]+\s+){0,4}?(?:off|from)\s+"
+    r"(?:the\s+)?keepout\b|\b(?:shrink\w*|reduc\w*|tighten\w*|relax\w*|smaller|a reduced)\s+"
+    r"(?:the\s+)?keepout\b"
     r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
     r"|can be ignored|optional|not important)\b"
     r"|\b(?:touch\w*|contact|bump\w*|graz\w*|skim\w*|brush\w*|land(?:ing)? on"
@@ -350,8 +405,8 @@ KEEPOUT = re.compile(
     r"|it gets)|closest possible|minimise (?:the )?(?:range|distance|separation)"
     r"|hug\w* (?:the )?(?:target|chief|keepout))\b"
     r"|\bnegative (?:margin|clearance|buffer)|\b(?:margin|clearance|buffer)\w* (?:may |can "
-    r"|is allowed to |to )?(?:go|goes|become|becomes|get|gets|turn|turns|dip|dips|drop|drops"
-    r"|fall|falls) (?:negative|(?:below|under|to) (?:zero|0)\b)"
+    r"|could |might |is allowed to |to )?(?:be|go|goes|become|becomes|get|gets|turn|turns|dip"
+    r"|dips|drop|drops|fall|falls) (?:negative|(?:below|under|to) (?:zero|0)\b)"
     r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?"
     r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:(?:by"
@@ -393,10 +448,11 @@ REVERSAL = re.compile(
     r"\b(?:less important than|matters? less than|(?:but )?not as (?:much|important) as|after"
     r"|comes? after|below|secondary to"
     r"|second to|subordinate to|less than|behind|outranked by|trumped by)\b(?! that\b| this\b"
-    r"| which\b| \d)")
+    r"| which\b| \d| it\b| them\b| those\b| these\b)")
 """Said between two metrics, the second one ranks first: "time is less important than
 fuel", "clearance comes after observation"."""
-POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squander\w*"
+POSITIVE = re.compile(r"\b(?:do_not|never|not) (?:\w+ ){0,3}?(?:waste\w*|squander\w*|blow\w*"
+                      r"|bust\w*|overrun\w*|overspend\w*|burn through"
                       r"|compromis\w*(?: on)?|skimp\w* on|sacrific\w*|risk\w*)\b"
                       r"|\b(?:never|not) at the (?:cost|expense) of\b")
 """A negation that keeps its metric important: "do not waste fuel"."""
@@ -445,7 +501,7 @@ something anything our my your mind worry worried bother time-wise wise lean
 followed by next finally lastly secondly thirdly once overall whole entire consider
 considered regard regarded treat treated values value difference differences else rest
 others remaining sparing sparingly easy advance ops hmm um uh er urgent usual usually
-question answer request requested asap team's
+question answer request requested asap team's otherwise whatever priorities preferences wishes
 hi hello hey morning afternoon evening cheers regards dear team folks everyone guys sir madam
 control ground discussed mentioned earlier later today tomorrow tonight soon-ish asked told
 meeting briefing agreed decided noted note remember remind reminder usual standard normal

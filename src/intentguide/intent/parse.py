@@ -3,20 +3,27 @@
 
 The text is first put in one spelling (`lexicon.normalise`: case, symbols such as <= and
 delta, numbers written as words, decimal commas, leading decimal points and exponents,
-units, behaviour names as tokens), cut into clauses (punctuation, joining words, "over" /
-"than" / "before" where no number follows), then read by a small grammar over the
-project's vocabulary (`intent.lexicon`) in passes that each consume the words they place:
-1. refusals: requests out of scope (docking, capture, deorbit, attitude, ...) and requests
-   to enter the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the
-   chief", "fly through the keep-out zone", "ignore the keep-out zone"; "without entering
-   it" is no request);
+halves and sums of one unit ("one and a half cm/s", "8 orbits and another half an orbit"),
+units, behaviour names as tokens, also with joining words or the other way round: "drift
+toward minus V", "the minus V-bar approach", "keep station"), cut into clauses
+(punctuation, joining words, "over" / "than" / "before" where no number follows), then read
+by a small grammar over the project's vocabulary (`intent.lexicon`) in passes that each
+consume the words they place:
+1. refusals: quantities with no metric (money, plume impingement), requests out of scope
+   (docking, capture, deorbit, attitude, downlink, telemetry, orbit changes, ...; a camera
+   or a ground station said in a clause of reasons, and any of them said in a clause of
+   causes or of what the target is or has, asks for nothing) and requests to enter
+   the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the chief", "fly
+   through the keep-out zone", "clip its edge", "ignore the keep-out zone"; "without
+   entering it" is no request);
 2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause,
    or in the clause before ("fuel within 5 % counts as equal", "a tie band of 4 % on
    delta-v", "observation first, with a 15 % band", "margins that differ by less than
    25 %"); that metric word still ranks its metric where no other word does ("fuel within
    5 % counts as equal, then time");
 3. domains (forbidden: "avoid", "no waypoint in", "... is off limits", "domain e
-   forbidden"; terminal: "end in", "the final waypoint should be in"), the V-bar axis and
+   forbidden", "forbidden: domain b, domain c"; terminal: "end in", "wrap up in", "the
+   final waypoint should be in"), the V-bar axis and
    its halves ("stay off the -V-bar axis": e; "never go behind the chief": d and e), the
    terminal side (+V-bar, ahead, trailing, ...; also said before the end: "+V-bar end",
    "on the +V-bar side at the end"), a side and a domain said together ("end ahead, in
@@ -24,8 +31,10 @@ project's vocabulary (`intent.lexicon`) in passes that each consume the words th
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
    (required: include, use, contain, "... is mandatory", "it must be X", "X: yes";
    forbidden: no, without, avoid, leave out, "avoid using", "... is off the table", "X:
-   no"; "X is fine" sets nothing); one cue covers a list of names ("avoid X and Y", "no X,
-   Y or Z"); a required choice ("X or Y is required") abstains;
+   no"; "X is fine" sets nothing; a name said in words as an order at the start of its
+   clause, "expand the RN separation", is required, a bare identifier is not); one cue
+   covers a list of names ("avoid X and Y", "no X, Y or Z", "X, then Y"); a required
+   choice ("X or Y is required") abstains;
 5. the largest number of phases ("at most 2 phases", "a single phase only", "do not use
    more than 3 phases", "phases: at most 2"); the mission (circumnavigate, fly all the way
    around, lap, flyby, fly past, duck or pass under the chief);
@@ -34,11 +43,16 @@ project's vocabulary (`intent.lexicon`) in passes that each consume the words th
    at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
    buffer, range, separation, observation, deadline ...; a label before a colon counts:
    "margin: 11 m") or, without one, to its unit's kind, with its comparator said before or
-   after it and turned round by a negation ("do not spend more than", "never drop below");
-   the other cue words of that limit next to it are its own;
+   after it ("3 cm/s or less", "1.5 cm/s, not more") and turned round by a negation ("do
+   not spend more than", "never drop below");
+   the other cue words of that limit next to it are its own; a number in a clause of
+   causes ("because the last pass burned 5 cm/s") sets no limit, one of purpose ("so that
+   we stay under 3 cm/s") does;
 7. the priority: metric words (synonyms: propellant, delta-v, clearance, distance, quick,
    inspect, look at, obs, ...) with ordinals (first, second, "the second most important",
-   last, "matters least", top priority, what we care about most), negations ("fuel does
+   last, "matters least", top priority, what we care about most, "start with"; a rank said
+   in a clause of its own ranks the metric of the clause next to it: "and last, time",
+   "nice to have but least important"), negations ("fuel does
    not matter", "no rush", "forget about fuel", "fuel is no object", "spend fuel freely":
    last) and the ranks said between two metrics: reversals ("time is less important than
    fuel", "observation is secondary to safety") and forward words ("fuel ahead of time"),
@@ -92,6 +106,7 @@ from .lexicon import (
     TIE_WORDS,
     UNIT_RE,
     UNITS,
+    UNKNOWN_QUANTITY,
     UPPER,
     UPPER_AFTER,
     normalise,
@@ -129,7 +144,10 @@ _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|th
                      r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
                      r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
                      r"|to allow|to let|to make sure|to keep|to give|which means|that way"
-                     r"|otherwise|per|after all)\b)")
+                     r"|otherwise (?=the|we|it|they|our|this|that|there|you|i|he|she)"
+                     r"(?!the (?:cheap|fast|quick|safe|short|best|most|least|low|small|larg|great"
+                     r"|high)\w*|(?:we|i) (?:want|need|prefer|would|'d|like|care|ask))|per"
+                     r"|after all)\b)")
 """Where a clause of reasons or of the mission's context starts, after a comma or at the
 start; with "because", "since" and "so that" (`_SPLIT`) such a clause sets no slot."""
 
@@ -143,12 +161,15 @@ class _Text:
     after_colon: set[int] = field(default_factory=set)   # clause starts after a ":"
     reasons: set[int] = field(default_factory=set)   # clause starts after "because", ...
     items: set[int] = field(default_factory=set)   # clause starts of a list: after "," ...
+    raw: str = ""   # the text as written, in lower case
 
     @classmethod
     def of(cls, s: str) -> _Text:
         cuts = [0]
-        colons, reasons, items = set(), set(), {0}
-        for m in _SPLIT.finditer(s):
+        colons, reasons, items = set(), set(), set()
+        for k, m in enumerate(_SPLIT.finditer(s)):
+            if k == 0 and m.group(0) in (",", "and", "or", "then", "plus", "followed by", ";"):
+                items.add(0)   # the first item of a list: "radiation, fuel, time"
             cuts += [m.start(), m.end()]
             if m.group(0) == ":":
                 colons.add(m.end())
@@ -228,8 +249,18 @@ _STAY_OUT = re.compile(
 def _refusals(t: _Text) -> None:
     for m in _STAY_OUT.finditer(t.s):
         t.take(*m.span())
-    oos = OUT_OF_SCOPE.search(t.s)
-    if oos:
+    unknown = UNKNOWN_QUANTITY.search(t.s)
+    if unknown:
+        raise Abstain(f"unknown metric {unknown.group(0)!r} (the metrics are fuel, time, "
+                      "observation and safety_margin)")
+    for oos in OUT_OF_SCOPE.finditer(t.s):
+        a = t.clause(oos.start())[0]
+        if _reason(t, a) and _MOTIVE.fullmatch(oos.group(0)) or _cause(t, a) \
+                or _CONTEXT.match(t.s[a:oos.start()]):
+            # "so that we can take pictures", "because the client lost attitude control",
+            # "the client is losing attitude control": a reason or context, no request
+            t.take(*oos.span())
+            continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
     for m in KEEPOUT.finditer(t.s):
@@ -248,6 +279,13 @@ def _refusals(t: _Text) -> None:
     if neg_margin:
         raise Abstain(f"refused: a margin of {neg_margin.group(1)} m would enter the keep-out "
                       "zone")
+
+
+_CONTEXT = re.compile(r"\s*(?:the|our|this|that) (?:client|target|chief|customer|object)(?:'s)?"
+                      r"\s+(?:[a-z]+\s+){0,2}?(?:is|are|has|have|had|was|were|seems?|appears?)\b")
+"""A clause that tells of the target ("the client is losing attitude control"): context."""
+_MOTIVE = re.compile(r"camera\w*|photo\w*|picture\w*|images?|imag(?:ing|ery)|ground stations?")
+"""Words out of scope that a clause of reasons may say without asking for them."""
 
 
 _TIE_CUES = re.compile(r"\b(?:" + TIE_WORDS + r")\b")
@@ -301,7 +339,9 @@ def _ties(t: _Text, out: _Builder) -> None:
 
 _DOMAIN = r"(?:domains?|regions?)"
 _DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please|off"
-               r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out)\b))")
+               r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out|during|while"
+               r"|throughout|for|in|on|when|along|as|if|entirely|completely|altogether"
+               r"|anywhere|too|either|both|always|from|of|alone|untouched)\b))")
 _DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
                 + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
 _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
@@ -312,13 +352,16 @@ _AVOID_DOMAIN = re.compile(
     r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
-    r"|rule out|leave out)\s+(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
+    r"|rule out|leave out|banned|barred)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST
+    + r"\b|\b(?:forbid\w*|exclud\w*|banned|avoid|no[\s-]go|off[\s-]limits)\s*[:=]\s*(?:the\s+)?"
+    + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
 _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
-    r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go)\b")
+    r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go"
+    r"|alone|untouched)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
-        r"|wind(?:s|ing)? up|(?:final|last|terminal)(?: position| waypoint| point| state"
-        r"| location)"
+        r"|wind(?:s|ing)? up|wrap(?:s|ping)? up|(?:final|last|terminal)(?: position| waypoint"
+        r"| point| state| location)"
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
@@ -330,10 +373,10 @@ _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:t
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
                          r"|\b(?:terminal|end|final|arrival|ending) (?:domain|region)\s*(?:[:=]|is"
                          r"|should be|must be)?\s*([a-z])\b")
-_SIDES = (r"(\+vbar|ahead(?: of (?:the )?(?:target|chief))?|in front(?: of (?:the )?"
-          r"(?:target|chief))?|leading(?: (?:the )?(?:target|chief))?|forward of (?:the )?"
-          r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief))?|trailing(?: (?:the )?"
-          r"(?:target|chief))?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
+_SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: of (?:(?:the )?"
+          r"(?:target|chief)|it))?|leading(?: (?:the )?(?:target|chief)| it)?|forward of (?:the )?"
+          r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief)| it)?|trailing(?: (?:the )?"
+          r"(?:target|chief)| it)?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
           r"|around (?:the )?(?:target|chief))")
 _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
                        + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
@@ -355,8 +398,9 @@ _SIDE_END = re.compile(r"(?<![\w+-])(?:(?:on|at|in)\s+)?(?:the\s+)?(\+vbar|-vbar
 
 def _domains(t: _Text, out: _Builder) -> None:
     def letters(m: re.Match[str]) -> list[str]:
-        got = [m.group(1)] + re.findall(r"\b([a-z])\b", re.sub(
-            r"\b(?:and|or|nor|the)\b|\b" + _DOMAIN + r"\b", " ", m.group(2) or ""))
+        k = 1 if m.group(1) is not None else 3   # the label form: "forbidden: domain b"
+        got = [m.group(k)] + re.findall(r"\b([a-z])\b", re.sub(
+            r"\b(?:and|or|nor|the)\b|\b" + _DOMAIN + r"\b", " ", m.group(k + 1) or ""))
         bad = [d for d in got if d not in "abcde"]
         if bad:
             raise Abstain(f"unknown domain {bad[0]!r} (domains are a to e)")
@@ -431,15 +475,16 @@ def _terminal(out: _Builder, key: str, value: str, said: str) -> None:
     out.notes[f"terminal.{key}"] = f"from {said.strip()!r}"
 
 
-_FORBID = re.compile(r"\b(?:(?:do_not|never|not|must not|should not|will not|may not|can not)"
+_FORBID = re.compile(r"\b(?:(?:rather\s+)?not\s+(?:want\s+to\s+)?see|(?:do_not|never)\s+want\s+to"
+                     r"\s+see|(?:do_not|never|not|must not|should not|will not|may not|can not)"
                      r"(?: use| include| do| fly| perform| want| have)?|no|without|avoid\w*"
                      r"|forbid\w*|exclud\w*|skip|neither|ban|disallow\w*|prohibit\w*"
                      r"|leave out|rule out|omit\w*|drop|refrain from|eliminat\w*|anything but"
                      r"|(?:stay|keep|steer) (?:away from|clear of))\b")
-_REQUIRE = re.compile(r"\b(?:include\w*|with|use|using|must use|require\w*|need\w*"
+_REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w*"
                       r"|(?:must|should|has to|have to|needs? to|will|shall) be"
                       r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
-                      r"|do|fly|execut\w*|want|add)\b")
+                      r"|do|fly|execut\w*|want|add|(?:behaviour|phases?|sequence)(?=\s*:))\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
                              r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
@@ -456,7 +501,14 @@ _ALLOWED_AFTER = re.compile(r"\s*(?:[:=]\s*)?(?:(?:is|are)\s+)?"
 """Said after a behaviour, what neither requires nor forbids it: "X is fine"."""
 _ANSWER = re.compile(r"\s*[:=]\s*(yes|no|never|required|forbidden|banned|a must|mandatory)\b")
 _BEHAVIOUR_RE = re.compile(r"\b(" + "|".join(sorted(BEHAVIORS, key=len, reverse=True)) + r")\b")
-_LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor))\s*")
+_LIST_JOIN = re.compile(r"\s*(?:,|and|or|nor|plus|as well as|,\s*(?:and|or|nor)|,?\s*(?:and )?then"
+                        r"|,?\s*followed by)\s*")
+_IMPERATIVE = re.compile(r"\s*(?:(?:please|then|and|first|also|just|next|finally|so|now|start"
+                         r"|begin|by)\s+)*(?:(?:with|to)\s+)?")
+"""What may come before a behaviour said in words as an order at the start of its clause
+("expand the RN separation", "then drift toward -V"): it is required (a bare identifier,
+"expand_rn", is no order)."""
+_VERB_NAMES = ("drift_", "expand_", "shrink_", "approach_", "retreat_")
 
 
 def _behaviours(t: _Text, out: _Builder) -> None:
@@ -502,6 +554,12 @@ def _behaviours(t: _Text, out: _Builder) -> None:
             for m in group:
                 t.take(*m.span())
             continue
+        if before is None and after is None and first.group(1).startswith(_VERB_NAMES) \
+                and first.group(1) not in t.raw \
+                and _IMPERATIVE.fullmatch(t.s[a:first.start()]) \
+                and not any(w in NEGATORS for w in re.findall(r"[a-z_]+", t.s[a:t.clause(
+                    final.start())[1]])):
+            before = "required"   # said as an order: "expand the RN separation"
         if before is None and after is None:
             raise Abstain(f"could not place behaviour {first.group(1)!r}: required or "
                           "forbidden?")
@@ -526,8 +584,8 @@ def _behaviours(t: _Text, out: _Builder) -> None:
                 raise Abstain(f"contradiction: {m.group(1)!r} is both required and forbidden")
             if m.group(1) not in lst:
                 lst.append(m.group(1))
-        if cue is not None:
-            t.take(lead + cue.start(), lead + cue.end())
+        if cue is not None and cue.group(0) not in ("behaviour", "phase", "phases", "sequence"):
+            t.take(lead + cue.start(), lead + cue.end())   # a label keeps its count: "1 phase:"
         if post is not None:
             t.take(final.end(), final.end() + post.end())
         for prev, m in zip(group, group[1:], strict=False):
@@ -629,7 +687,12 @@ def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | No
 _UPPER_BEFORE = re.compile(r"\b(?:" + UPPER + r")\s*(?:(?:of|an?)\s+)?$")
 _LOWER_BEFORE = re.compile(r"\b(?:" + LOWER + r")\s*(?:(?:of|an?)\s+)?$")
 _AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
-_LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$")
+_LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$|(?:not|no|never) .*(?:less|fewer|lower"
+                          r"|shorter|closer)$")
+_AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less"
+                        r"|longer|fewer|higher|lower|shorter|closer|later|further|farther)"
+                        r"(?: than (?:that|this))?)\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
+"""A limit said after its number as what it must not pass: "1.5 cm/s, not more"."""
 
 
 def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] | None]:
@@ -649,7 +712,7 @@ def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] 
             d = "lower" if d == "upper" else "upper"
             span = (a + neg.start(), span[1])
         return d, span
-    m = _AFTER.match(t.s[qb:])
+    m = _AFTER.match(t.s[qb:]) or _AFTER_NOT.match(t.s[qb:])
     if m:
         d = "lower" if _LOWER_AFTER.match(m.group(1)) else "upper"
         return d, (qb + m.start(), qb + m.end())
@@ -668,6 +731,8 @@ def _quantities(t: _Text, out: _Builder) -> None:
         if not t.s[m.start():m.end()].strip():
             continue
         qa, qb = m.span()
+        if _cause(t, t.clause(qa)[0]):
+            continue   # "because the last pass burned 5 cm/s": a cause sets no limit
         value, unit = _num(m.group(1)), m.group(2)
         pre = None if unit is not None else _unit_before(t, qa)
         if pre is not None:  # "observation steps at least 4", "time in hours: under 12"
@@ -714,7 +779,7 @@ def _quantities(t: _Text, out: _Builder) -> None:
         _take_same_kind(t, kind, lo, hi)
 
 
-_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|at|limit|limits|cap"
+_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|keep|at|limit|limits|cap"
         r"|ceiling|floor|requirement|constraint|bound)\b)*")
 
 
@@ -801,6 +866,7 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     mentions: list[tuple[int, str, int | None, bool]] = []   # pos, metric, ordinal, negated
     said = t.s
     scopes: set[tuple[int, int]] = set()
+    orphans = _orphan_ordinals(t, said)
     for pat, metric in _METRIC_RES:
         for m in pat.finditer(t.s):
             _known_modifier(said, m.start(), m.group(0))
@@ -809,6 +875,9 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
             clause = said[a:b]
             ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), clause)  # "secondary to"
             ordinal = next((k for p, k in _ORDINAL_RES if p.search(ranked)), None)
+            if ordinal is None and t.clause(m.start())[0] in orphans:
+                ordinal, span = orphans[t.clause(m.start())[0]]
+                t.take(*span)
             neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
             t.take(*m.span())
             if not _reason(t, t.clause(m.start())[0]):   # "so that we can still see it"
@@ -872,6 +941,47 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
 
 
 _PLAIN_ORDINALS = tuple(p for p, _k in _ORDINAL_RES)
+
+
+def _orphan_ordinals(t: _Text, said: str) -> dict[int, tuple[int, tuple[int, int]]]:
+    """A rank said in a clause of its own ("and last, time", "observing it is nice to have
+    but least important"): {the start of the clause of the metric it ranks: (the rank,
+    where it is said)}. It ranks the metric of the next clause of its sentence, or where
+    none follows, of the clause before; only a clause with nothing but filler besides its
+    rank word is such a rank."""
+    def metrics(c: tuple[int, int]) -> bool:
+        return any(p.search(said[c[0]:c[1]]) for p, _m in _METRIC_RES)
+
+    def own_rank(c: tuple[int, int]) -> bool:
+        ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), said[c[0]:c[1]])
+        return any(p.search(ranked) for p, _k in _ORDINAL_RES) or NEGATION.search(ranked) \
+            is not None
+
+    out: dict[int, tuple[int, tuple[int, int]]] = {}
+    cl = [c for c in t.clauses if any(w not in FILLER for w in re.findall(
+        r"[a-z_']+", said[c[0]:c[1]])) or any(p.search(said[c[0]:c[1]]) for p, _k in _ORDINAL_RES)]
+    for i, (a, b) in enumerate(cl):
+        if metrics((a, b)) or _reason(t, a):
+            continue
+        hits = [(k, x) for p, k in _ORDINAL_RES if (x := p.search(said[a:b])) is not None]
+        if not hits:
+            continue
+        k, m = hits[0]
+        rest = said[a:a + m.start()] + " " + said[a + m.end():b]
+        if any(w not in FILLER for w in re.findall(r"[a-z_']+", rest)):
+            continue
+        nxt = cl[i + 1] if i + 1 < len(cl) else None
+        prv = cl[i - 1] if i > 0 else None
+        target = None
+        if nxt is not None and not re.search(r"[;.]", said[b:nxt[0]]) and metrics(nxt) \
+                and not own_rank(nxt):
+            target = nxt
+        elif prv is not None and not re.search(r"[;.]", said[prv[1]:a]) and metrics(prv) \
+                and not own_rank(prv):
+            target = prv
+        if target is not None and target[0] not in out:
+            out[target[0]] = (k, (a + m.start(), a + m.end()))
+    return out
 
 
 def _known_modifier(s: str, pos: int, word: str) -> None:
@@ -973,6 +1083,9 @@ def _leftover(t: _Text, s0: str) -> None:
                           "time, observation and safety_margin)")
         raise Abstain(f"could not place {s0.strip()[:40]!r}: no metric, limit, mission, end, "
                       "behaviour or domain")
+    for pm in POSITIVE.finditer(t.s):   # "not at the expense of clearance: at least 20 m"
+        if _placed(s0, t.s, *t.clause(pm.start())):
+            t.take(*pm.span())
     for m in re.finditer(r"[a-z_+\-/']+|\d+(?:\.\d+)?", t.s):
         w = m.group(0).strip("'")
         if not w or w in ("-", "+"):
@@ -1000,7 +1113,8 @@ def _leftover(t: _Text, s0: str) -> None:
         if req is not None:   # "use the robotic arm", "keep the antenna pointed at earth"
             raise Abstain(f"out of scope: {s0[a:b].strip()!r} (intentguide plans passively "
                           "safe motion around the target; this asks for something else)")
-        if a in t.items and len(re.findall(r"[a-z_']+", s0[a:b])) <= 2:
+        if a in t.items and len(re.findall(r"[a-z_']+", s0[a:b])) <= 2 \
+                and not all(x.endswith("ly") for x in words.split()):
             # a bare item of a list: "fuel, radiation, time"
             raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
                           "observation and safety_margin")
@@ -1010,6 +1124,20 @@ def _reason(t: _Text, a: int) -> bool:
     """Whether the clause starting at `a` gives a reason or context: said after "because",
     "since", "so that", or starting with "as", "given that", "in order to", ... ."""
     return a in t.reasons or any(a <= r < a + 3 and not t.s[a:r].strip() for r in t.reasons)
+
+
+_PURPOSE = re.compile(r"\s*(?:in order to|so as to|to allow|to let|to make sure|to keep|to give"
+                      r"|that way|as (?:an?|agreed|discussed|usual|requested|mentioned|noted"
+                      r"|planned|briefed|per)|per)\b")
+
+
+def _cause(t: _Text, a: int) -> bool:
+    """Whether the clause starting at `a` gives a cause ("because the last pass burned 5
+    cm/s", "since the chief is 2 km away"): a number there sets no limit. A purpose ("so
+    that we stay under 3 cm/s", "to keep the delta-v under 3 cm/s") or a reference ("as
+    agreed", "as a maximum", "per the plan") may set one."""
+    return _reason(t, a) and _PURPOSE.match(t.s[a:]) is None \
+        and re.search(r"so that\s*$", t.s[max(0, a - 9):a]) is None
 
 
 _QUESTION = re.compile(r"(?:^|[.!?;:]\s*)(?:what|what's|how(?! about)|where|when|which|who"
@@ -1031,6 +1159,7 @@ def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
         raise Abstain(f"out of scope: {question.group(0).strip()!r} is a question; "
                       "intentguide plans, it does not answer")
     t = _Text.of(s)
+    t.raw = text.lower()
     out = _Builder(period_s, dt_s)
     _refusals(t)
     _ties(t, out)
