@@ -324,10 +324,13 @@ LOWER = (r"(?:at least|at the least|no less than|not less than|no fewer than|not
          r"|exceed\w*)") + _SOFT
 UPPER_AFTER = r"or less|or fewer|or under|or below|or shorter|at most|at the most|max(?:imum)?|tops"
 LOWER_AFTER = r"or more|or above|or longer|or greater|at least|min(?:imum)?|plus"
-NEGATED_COMPARATOR = re.compile(r"\b(?:do_not|never|not|must not|should not|can not|will not"
-                                r"|may not|need not|nothing)\b(?:\s+\w+){0,4}\s*$")
+NEGATED_COMPARATOR = re.compile(r"(?:\b(?:do_not|never|not|must not|should not|can not"
+                                r"|will not|may not|need not|nothing|without)\b(?:\s+\w+){0,4}"
+                                r"|\b(?:do_not|never|not) (?:let|allow|permit)\b(?:\s+\w+){0,7})"
+                                r"\s*$")
 """A negation just before a comparator turns it round: "do not spend more than",
-"never drop below"."""
+"never drop below", "without spending more than", "do not let the range to the target drop
+below"."""
 
 CUES: dict[str, str] = {   # limit cue -> limit kind
     r"fuel budget|budget|(?:fuel|propellant|deltav|gas)(?: use| usage| consumption| cap"

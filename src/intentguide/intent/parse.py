@@ -379,7 +379,7 @@ _SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: o
           r"(?:target|chief)| it)?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
           r"|around (?:the )?(?:target|chief))")
 _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
-                       + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
+                       + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?(?:\s+(?:side|half))?")
 
 
 _AVOID_SIDE = re.compile(
@@ -433,6 +433,12 @@ def _domains(t: _Text, out: _Builder) -> None:
         if dom is not None:
             _terminal(out, "domain", _domain(dom.group(1)), m.group(0) + dom.group(0))
             end += dom.end()
+        again = _THEN_SIDE.match(t.s[end:])
+        while again is not None and again.group(1) not in ("centre", "the centre"):
+            # the side said again in other words: "on +V-bar, in front of the chief"
+            _terminal(out, "side", _side(again.group(1)), m.group(0) + again.group(0))
+            end += again.end()
+            again = _THEN_SIDE.match(t.s[end:])
         t.take(m.start(), end)
     for m in _END_DOMAIN.finditer(t.s):   # "end in domain b (ahead of the chief)"
         _terminal(out, "domain", _domain(m.group(1) or m.group(2) or m.group(3)), m.group(0))
@@ -450,7 +456,8 @@ def _domains(t: _Text, out: _Builder) -> None:
 
 _IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN
                         + r"\s+([a-z])\b")
-_THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES)
+_THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
+                        + r"(?:\s+(?:side|half))?(?![\w+-])")
 
 
 def _domain(letter: str) -> str:
@@ -488,7 +495,9 @@ _REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
                              r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
-                             r"|should be (?:used|included|in it|flown))\b")
+                             r"|should be (?:used|included|in it|flown)"
+                             r"|(?:must|should|has to|needs to|is to) (?:be )?(?:a )?part of"
+                             r" (?:the|this|our) (?:sequence|plan|trajectory|transfer|route))\b")
 _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden|not allowed"
                               r"|not permitted|banned|prohibited|excluded|off[\s-]limits"
                               r"|off the table|out of the question|not wanted|unwanted"
@@ -719,6 +728,20 @@ def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] 
     return None, None
 
 
+_WEAK_TF = frozenset({"within", "in"})
+"""Time cues that are also comparators: beside a speed they bound a delta-v."""
+
+
+def _bounds_dv(t: _Text, qa: int, qb: int, cue: tuple[int, int]) -> bool:
+    """A speed beside a weak time cue bounds a delta-v when its clause names a delta-v or
+    the cue follows the number ("4 cm/s in total"), and nothing in it names a time."""
+    a, b = t.clause(qa)
+    here = t.s[a:cue[0]] + " " + t.s[cue[1]:b]
+    if any(pat.search(here) for pat, k in _CUE_RES if k == "tf"):
+        return False
+    return cue[0] >= qb or any(pat.search(here) for pat, k in _CUE_RES if k == "dv")
+
+
 _KIND_OF_UNIT = {"speed": "dv", "time": "tf", "orbits": "tf", "steps": "tf",
                  "obs_steps": "obs"}
 _LIMIT_WORDS = {"dv": "a delta-v", "margin": "a margin", "range": "a range",
@@ -743,6 +766,9 @@ def _quantities(t: _Text, out: _Builder) -> None:
         kind = cue[0] if cue else None
         if ukind == "obs_steps" or (kind is None and ukind in _KIND_OF_UNIT):
             kind = _KIND_OF_UNIT[ukind] if ukind else None
+        if (kind == "tf" and ukind == "speed" and cue is not None
+                and t.s[cue[1][0]:cue[1][1]] in _WEAK_TF and _bounds_dv(t, qa, qb, cue[1])):
+            kind = "dv"   # "delta-v within 0.04 m/s", "at most 4 cm/s in total"
         if kind == "tf" and ukind == "speed" and cue is not None:
             raise Abstain(f"{m.group(0)!r} is a speed where a time is meant")
         if kind is None:
@@ -790,7 +816,7 @@ def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
     pats = r"\b(?:" + "|".join(p for p, k in CUES.items() if k == kind) + r")\b"
     while True:
         m = re.search(pats + _GAP + r"$", t.s[:lo])
-        if m is None or not m.group(0).strip():
+        if m is None or not m.group(0).strip() or _in_metric_phrase(t.s, m.start()):
             break
         t.take(m.start(), lo)
         lo = m.start()
@@ -803,6 +829,13 @@ def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
             return  # the cue starts another phrase: "3 cm/s fuel first"
         t.take(hi, end)
         hi = end
+
+
+def _in_metric_phrase(s: str, pos: int) -> bool:
+    """Whether the cue word at pos ends a longer metric phrase that is not a cue itself:
+    the "takes" of "we do not mind how long it takes within 2 days"."""
+    return re.search(r"\bhow long (?:it|this|that|the \w+) (?:takes?|lasts?)\s*$",
+                     s[:pos] + s[pos:].split(" ", 1)[0]) is not None
 
 
 def _unit_before(t: _Text, qa: int) -> tuple[str, tuple[int, int]] | None:
