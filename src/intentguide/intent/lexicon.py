@@ -259,6 +259,11 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
+    (r"(?<![\w.])(?:only )?[1-4] (?:priorities|priority|metrics|criteria)(?: only)?(?=\s*(?:[:;,.]"
+     r"|$))", "priorities"),
+    (r"\b([a-z]+)\s+(?:comes?|goes|ranks?|is|should come|must come)?\s*(?:before|over|above"
+     r"|ahead of) (?:everything|anything|all)(?: else)? (?:except|but|apart from|other than"
+     r"|save(?: for)?) (?:the )?([a-z]+)\b", r"\2 first, \1 second"),
 )
 
 

@@ -348,7 +348,7 @@ _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
 _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
-    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)"
+    + r" (?:in|in ?to|to|through|near)|enter\w*|visit\w*|use|touch\w*|go(?:es)?)"
     r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
