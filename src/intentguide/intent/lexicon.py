@@ -340,7 +340,8 @@ below"."""
 CUES: dict[str, str] = {   # limit cue -> limit kind
     r"fuel budget|budget|(?:fuel|propellant|deltav|gas)(?: use| usage| consumption| cap"
     r"| expenditure| spend)?|consumption|expenditure|spend\w*": "dv",
-    r"safety margin|keepout margin|margin|clearance|buffer|cushion|(?:beyond|outside|from"
+    r"safety margin|keepout (?:margin|distance|clearance|buffer)|margin|clearance|buffer|cushion"
+    r"|(?:beyond|outside|from|over|above"
     r"|clear of|away from|off|past|to|of) (?:the )?(?:(?:edge|boundary|surface|border) of"
     r" the )?keepout(?: zone| sphere| region| boundary| radius| ellipsoid| volume| limit)?"
     : "margin",

@@ -135,9 +135,10 @@ _SPLIT = re.compile(
     r"[;,:]|(?<!\d)\.|\.(?!\d)|\b(?:then|and|but|with|after that|also|while|whilst|although"
     r"|(?<!even )though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
     r"|(?=\beven (?:if|though)\b)"
-    r"|\b(?:over|than|before|after|plus)\b" + _NOT_NUMBER)
+    r"|\b(?:over(?! (?:the )?keepout)|than|before|after|plus)\b" + _NOT_NUMBER)
 """Where a clause ends: punctuation (not a decimal point), joining words, "over", "than",
-"before", "after" where no number follows ("fuel over time"), and before "even if"."""
+"before", "after" where no number follows ("fuel over time"; not "over the keep-out zone"),
+and before "even if"."""
 
 
 _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this"
