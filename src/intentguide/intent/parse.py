@@ -1133,6 +1133,8 @@ def _leftover(t: _Text, s0: str) -> None:
             raise Abstain(f"could not place {w!r}: which limit is it?")
         if w in SIDE_WORDS:
             raise Abstain(f"could not place {w!r}: where should the plan end?")
+        if w in NEGATORS and _RESTATED.match(t.s, a, b):
+            continue   # "avoid shrink_rn, we do not trust them": a reason for what came before
         if w in NEGATORS:
             nxt = re.match(r"\s*([a-z_']+)", t.s[m.end():b])
             said = w + (" " + nxt.group(1) if nxt else "")
@@ -1152,6 +1154,17 @@ def _leftover(t: _Text, s0: str) -> None:
             # a bare item of a list: "fuel, radiation, time"
             raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
                           "observation and safety_margin")
+
+
+_RESTATED = re.compile(r"(?![^,;.]*\b(?:care|mind|matter|worry|bother|want|need|like to"
+                       r"|prefer|important)\b)\s*(?:(?:we|i|they|you|the (?:team|crew|operators?))\s+)?(?:really\s+)?"
+                       r"(?:do_not|never|not|can not|would not|will not)\s+(?:\w+\s+){0,2}?"
+                       r"(?!(?:want|like|need|use|allow|permit|include|fly|do|have)\b)[a-z]+\s+"
+                       r"(?:them|it|those|these|that|this one|either)\b"
+                       r"(?:\s+(?:on|for|with|in|at|here|now|much|very|at all|anymore|any more"
+                       r"|this|that|the|our|[a-z]+))*\s*$")
+"""A clause that only says how the operator feels about what was just named, with a
+pronoun for it: "we do not trust them on this vehicle", "the crew does not like it"."""
 
 
 def _reason(t: _Text, a: int) -> bool:
