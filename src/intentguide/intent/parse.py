@@ -1157,7 +1157,8 @@ def _leftover(t: _Text, s0: str) -> None:
 
 
 _RESTATED = re.compile(r"(?![^,;.]*\b(?:care|mind|matter|worry|bother|want|need|like to"
-                       r"|prefer|important)\b)\s*(?:(?:we|i|they|you|the (?:team|crew|operators?))\s+)?(?:really\s+)?"
+                       r"|prefer|important)\b)\s*(?:(?:we|i|they|you|the (?:team|crew"
+                       r"|operators?))\s+)?(?:really\s+)?"
                        r"(?:do_not|never|not|can not|would not|will not)\s+(?:\w+\s+){0,2}?"
                        r"(?!(?:want|like|need|use|allow|permit|include|fly|do|have)\b)[a-z]+\s+"
                        r"(?:them|it|those|these|that|this one|either)\b"
