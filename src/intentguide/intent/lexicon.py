@@ -259,6 +259,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
+    (r"(\bmatters?\b[^.;:]*?\b[a-z]+ (?:do_not|does not|is not|are not))(?=\s*(?:[,;.!]|$))",
+     r"\1 matter"),
     (r"(?<![\w.])(?:only )?[1-4] (?:priorities|priority|metrics|criteria)(?: only)?(?=\s*(?:[:;,.]"
      r"|$))", "priorities"),
     (r"\b([a-z]+)\s+(?:comes?|goes|ranks?|is|should come|must come)?\s*(?:before|over|above"
@@ -339,7 +341,7 @@ below"."""
 
 CUES: dict[str, str] = {   # limit cue -> limit kind
     r"fuel budget|budget|(?:fuel|propellant|deltav|gas)(?: use| usage| consumption| cap"
-    r"| expenditure| spend)?|consumption|expenditure|spend\w*": "dv",
+    r"| expenditure| spend)?|consumption|expenditure|spend\w*|burn(?:s|ing|ed|t)?": "dv",
     r"safety margin|keepout (?:margin|distance|clearance|buffer)|margin|clearance|buffer|cushion"
     r"|(?:beyond|outside|from|over|above"
     r"|clear of|away from|off|past|to|of) (?:the )?(?:(?:edge|boundary|surface|border) of"

@@ -52,7 +52,7 @@ from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
 GOLD_PARTS: tuple[str, ...] = ("heldout5", "heldout4", "heldout3", "heldout2", "heldout",
-                               "dev", "dev2", "dev3", "dev4")
+                               "dev", "dev2", "dev3", "dev4", "dev5")
 """The parts of the gold set, the last one written by another author first (module
 docstring); every part here has been read and tuned on."""
 
