@@ -333,7 +333,7 @@ UPPER_AFTER = r"or less|or fewer|or under|or below|or shorter|at most|at the mos
 LOWER_AFTER = r"or more|or above|or longer|or greater|at least|min(?:imum)?|plus"
 NEGATED_COMPARATOR = re.compile(r"(?:\b(?:do_not|never|not|must not|should not|can not"
                                 r"|will not|may not|need not|nothing|without)\b(?:\s+\w+){0,4}"
-                                r"|\b(?:do_not|never|not) (?:let|allow|permit)\b(?:\s+\w+){0,7})"
+                                r"|\b(?:do_not|never|not) (?:let|allow|permit)\b(?:\s+\w+){0,9})"
                                 r"\s*$")
 """A negation just before a comparator turns it round: "do not spend more than",
 "never drop below", "without spending more than", "do not let the range to the target drop

@@ -1,0 +1,121 @@
+"""The parser of words on the phrasing classes of its fourth round: a speed beside a time
+cue that is also a comparator ("within", "in total") bounds a delta-v; a negation of
+letting or of spending turns the comparator round; a side said twice in other words; "part
+of the sequence" requires a behaviour; "how long it takes" keeps its words beside a
+deadline; a count of priorities is a label; "X before everything except Y"; "never enters
+domain c"; a margin said as "keep-out distance" or "over the keep-out zone"; a clause that
+only says how the operator feels about what was just named; and "X matters, Y does not".
+Each class keeps its refusals (a speed where only a time can be meant, a contradiction)."""
+
+from __future__ import annotations
+
+import pytest
+
+from intentguide.intent import Abstain, parse_text
+from intentguide.intent.resolve import scenario_units
+from intentguide.schemas import default_scenario
+
+PERIOD_S, DT_S = scenario_units(default_scenario())
+F, T, O, S = "fuel", "time", "observation", "safety_margin"
+
+
+def _parse(text: str):
+    return parse_text(text, PERIOD_S, DT_S).intent
+
+
+@pytest.mark.parametrize(("text", "dv"), [
+    ("keep the propellant within 0.03 m/s", 0.03),
+    ("at most 6 cm/s in total and a margin above 10 m", 0.06),
+    ("a total spend within 20 mm/s", 0.02),
+])
+def test_speed_beside_a_weak_time_cue_is_a_delta_v(text, dv):
+    assert _parse(text).limits.max_dv_mps == pytest.approx(dv)
+
+
+@pytest.mark.parametrize("text", ["within 5 m/s", "done within 3 cm/s",
+                                  "the duration should stay within 2 cm/s"])
+def test_speed_where_only_a_time_is_meant_abstains(text):
+    with pytest.raises(Abstain, match="speed where a time"):
+        _parse(text)
+
+
+@pytest.mark.parametrize(("text", "field", "value"), [
+    ("do not let the distance to the target drop below 40 m", "min_range_m", 40.0),
+    ("never allow the clearance beyond the keep-out zone to fall below 7 m", "min_margin_m",
+     7.0),
+    ("inspect it without spending more than 2 cm/s", "max_dv_mps", 0.02),
+])
+def test_negated_letting_or_spending_turns_the_comparator(text, field, value):
+    assert getattr(_parse(text).limits, field) == pytest.approx(value)
+
+
+def test_negated_letting_keeps_the_out_of_scope_upper_range():
+    with pytest.raises(Abstain, match="upper limit on range"):
+        _parse("never let the range to the chief exceed 300 m")
+
+
+@pytest.mark.parametrize(("text", "side"), [
+    ("wrap up on +V-bar, ahead of the target, quickly", "+v"),
+    ("finish behind the chief, on the minus V-bar side", "-v"),
+    ("end trailing the target, on the -V-bar half", "-v"),
+])
+def test_side_said_again(text, side):
+    assert _parse(text).terminal.side == side
+
+
+def test_side_said_again_differently_is_a_contradiction():
+    with pytest.raises(Abstain, match="contradiction"):
+        _parse("finish ahead of the chief, on the minus V-bar side")
+
+
+def test_part_of_the_sequence_requires():
+    got = _parse("a shrink_rn should be part of the plan, fastest first")
+    assert got.required_behaviors == ["shrink_rn"] and got.priority[0] == T
+
+
+def test_how_long_it_takes_beside_a_deadline():
+    got = _parse("cheapest plan, and we don't mind how long it takes within 2 days")
+    assert got.priority == [F, O, S, T] and got.limits.max_tf_s == pytest.approx(172800.0)
+
+
+@pytest.mark.parametrize(("text", "order"), [
+    ("two priorities only: first the clearance, second the delta-v", [S, F]),
+    ("3 priorities: time, then fuel, then observation", [T, F, O]),
+    ("observation comes before everything except safety", [S, O]),
+    ("time ranks above all but fuel", [F, T]),
+])
+def test_counts_of_priorities_and_except(text, order):
+    assert _parse(text).priority == order
+
+
+def test_except_an_unknown_metric_abstains():
+    with pytest.raises(Abstain, match="unknown metric"):
+        _parse("fuel comes before everything except the paint budget")
+
+
+def test_never_enters_a_domain():
+    assert _parse("the plan never enters domain d, fuel first").forbidden_domains == ["d"]
+
+
+@pytest.mark.parametrize("text", ["keep the keep-out distance at least 5 m",
+                                  "the clearance over the keep-out zone at least 5 metres"])
+def test_keepout_distance_is_a_margin(text):
+    got = _parse(text).limits
+    assert got.min_margin_m == pytest.approx(5.0) and got.min_range_m is None
+
+
+@pytest.mark.parametrize("text", ["avoid shrink_rn and expand_rn, we do not trust them here",
+                                  "leave out drift_plus_v, the crew does not trust it"])
+def test_feeling_about_what_was_named_refuses_nothing(text):
+    assert _parse(text).forbidden_behaviors
+
+
+@pytest.mark.parametrize("text", ["use drift_plus_v, we do not want it",
+                                  "fuel first, we do not care about it"])
+def test_negation_that_may_deny_a_slot_still_abstains(text):
+    with pytest.raises(Abstain, match="what it denies"):
+        _parse(text)
+
+
+def test_matters_and_does_not():
+    assert _parse("fuel matters, time does not").priority == [F, O, S, T]
