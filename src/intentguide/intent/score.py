@@ -9,10 +9,11 @@ and numbers to a relative 1e-9. A slot is one set key: the order (when not the d
 each limit, each tie band, the mission, the terminal domain and side, each required or
 forbidden behaviour, each forbidden domain, max_phases.
 
-The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout5`, the
-clean held-out part, written by another author from the intent file's rules alone (never
-seeing the parser, its tests or the other parts) and scored once after the parser's third
-round of tuning ended; `heldout4`,
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout5`,
+written by another author from the intent file's rules alone (never seeing the parser, its
+tests or the other parts), scored once clean after the parser's third round of tuning
+ended, then read and tuned on: its misses were grouped into phrasing classes and each class
+fixed in general, so it is a development part now; `heldout4`,
 written by another author from the intent file's rules alone (never seeing the parser, its
 tests or the other parts), scored once clean after the parser's second round of tuning
 ended, then read and tuned on: its misses were grouped into phrasing classes and each class
@@ -34,7 +35,12 @@ in new words (a rank said in a clause of its own, "start with", "otherwise" as f
 behaviour names said with joining words, the other way round or as an order, labelled
 domain lists, a comparator said after the number, sums and halves of one unit, context
 about the pass, money and plume impingement, telemetry and orbit changes, clipping the
-keep-out zone). A clean held-out part is one no one tuning the parser has read; the next
+keep-out zone); `dev5`, a fifth development part written to cover the classes fixed on
+heldout5 in new words (a speed beside "within" or "in total", a negation of letting or
+spending before a comparator, a side said twice, "part of the sequence", "how long it
+takes" beside a deadline, a count of priorities, "before everything except", "never enters
+domain c", "keep-out distance", a clause of feelings about what was just named) with the
+refusals each class keeps. A clean held-out part is one no one tuning the parser has read; the next
 one is written by another author."""
 
 from __future__ import annotations
