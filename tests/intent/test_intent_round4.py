@@ -4,8 +4,9 @@ letting or of spending turns the comparator round; a side said twice in other wo
 of the sequence" requires a behaviour; "how long it takes" keeps its words beside a
 deadline; a count of priorities is a label; "X before everything except Y"; "never enters
 domain c"; a margin said as "keep-out distance" or "over the keep-out zone"; a clause that
-only says how the operator feels about what was just named; and "X matters, Y does not".
-Each class keeps its refusals (a speed where only a time can be meant, a contradiction)."""
+only says how the operator feels about what was just named; "X matters, Y does not"; "should not touch domain e" as a domain; and two ranks for one
+metric ("both first and last") as a contradiction. Each class keeps its refusals (a speed
+where only a time can be meant, a contradiction, touching the keep-out zone)."""
 
 from __future__ import annotations
 
@@ -119,3 +120,19 @@ def test_negation_that_may_deny_a_slot_still_abstains(text):
 
 def test_matters_and_does_not():
     assert _parse("fuel matters, time does not").priority == [F, O, S, T]
+
+
+@pytest.mark.parametrize("text", ["observation should be both first and last",
+                                  "make fuel both the top priority and the bottom"])
+def test_both_ranks_for_one_metric_is_a_contradiction(text):
+    with pytest.raises(Abstain, match="contradiction"):
+        _parse(text)
+
+
+def test_touching_a_domain_is_a_domain():
+    assert _parse("should not touch domain e; margin first").forbidden_domains == ["e"]
+
+
+def test_touching_the_keepout_zone_still_refuses():
+    with pytest.raises(Abstain, match="keep-out zone"):
+        _parse("touch the keep-out zone if it saves fuel")

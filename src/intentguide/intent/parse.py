@@ -247,6 +247,12 @@ _STAY_OUT = re.compile(
 """What every plan does anyway ("respect the keep-out zone"): taken, nothing to place."""
 
 
+_BOTH_RANKS = re.compile(r"\bboth (?:the )?(first|second|third|fourth|last|top|bottom)"
+                         r"(?: priority)? and (?:the )?(first|second|third|fourth|last|top"
+                         r"|bottom)\b")
+"""Two ranks for one metric: "observation should be both first and last"."""
+
+
 def _refusals(t: _Text) -> None:
     for m in _STAY_OUT.finditer(t.s):
         t.take(*m.span())
@@ -264,7 +270,13 @@ def _refusals(t: _Text) -> None:
             continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
+    both = _BOTH_RANKS.search(t.s)
+    if both is not None and both.group(1) != both.group(2):
+        raise Abstain(f"contradiction: one metric cannot be both {both.group(1)} and "
+                      f"{both.group(2)}")
     for m in KEEPOUT.finditer(t.s):
+        if re.match(r"\s+(?:the\s+)?" + _DOMAIN + r"\b", t.s[m.end():]):
+            continue   # "should not touch domain e": a domain, not the keep-out zone
         neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out)\b"
                         r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()])
         if neg:   # "without entering the keep-out zone": always so
