@@ -4,9 +4,11 @@ letting or of spending turns the comparator round; a side said twice in other wo
 of the sequence" requires a behaviour; "how long it takes" keeps its words beside a
 deadline; a count of priorities is a label; "X before everything except Y"; "never enters
 domain c"; a margin said as "keep-out distance" or "over the keep-out zone"; a clause that
-only says how the operator feels about what was just named; "X matters, Y does not"; "should not touch domain e" as a domain; and two ranks for one
-metric ("both first and last") as a contradiction. Each class keeps its refusals (a speed
-where only a time can be meant, a contradiction, touching the keep-out zone)."""
+only says how the operator feels about what was just named; "X matters, Y does not";
+"should not touch domain e" as a domain; "imaging" as observation; "fuel priority" as a
+label; and two ranks for one metric ("both first and last") as a contradiction. Each class
+keeps its refusals (a speed where only a time can be meant, a contradiction, touching the
+keep-out zone)."""
 
 from __future__ import annotations
 
@@ -136,3 +138,16 @@ def test_touching_a_domain_is_a_domain():
 def test_touching_the_keepout_zone_still_refuses():
     with pytest.raises(Abstain, match="keep-out zone"):
         _parse("touch the keep-out zone if it saves fuel")
+
+
+def test_imaging_is_observation():
+    assert _parse("imaging first, then the duration").priority == [O, T]
+    assert _parse("fuel first, because the imaging team is waiting").priority == [F]
+
+
+@pytest.mark.parametrize(("text", "order"), [
+    ("deadline 10 hours. fuel priority, then observation", [F, O]),
+    ("clearance priority; time second", [S, T]),
+])
+def test_metric_priority_as_a_label_is_first(text, order):
+    assert _parse(text).priority == order

@@ -259,6 +259,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
+    (r"(?:^|(?<=[.;:,] ))(observation|fuel|time|safety|margin|clearance|propellant|deltav)"
+     r" priority(?=\s*(?:[,;.]|$))", r"\1 first"),
     (r"(\bmatters?\b[^.;:]*?\b[a-z]+ (?:do_not|does not|is not|are not))(?=\s*(?:[,;.!]|$))",
      r"\1 matter"),
     (r"(?<![\w.])(?:only )?[1-4] (?:priorities|priority|metrics|criteria)(?: only)?(?=\s*(?:[:;,.]"
@@ -373,7 +375,7 @@ METRIC_WORDS: dict[str, str] = {
     r"|as far away as possible|distance|separation": "safety_margin",
     r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
-    r"|line of sight": "observation",
+    r"|line of sight|imaging|imagery": "observation",
 }
 TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equivalent"
              r"|indistinguishable|interchangeable"
