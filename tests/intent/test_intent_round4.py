@@ -151,3 +151,11 @@ def test_imaging_is_observation():
 ])
 def test_metric_priority_as_a_label_is_first(text, order):
     assert _parse(text).priority == order
+
+
+@pytest.mark.parametrize(("text", "order"), [
+    ("given the thruster issues we'd like the cheapest plan", [F]),
+    ("since the panels are old we want the safest plan", [S]),
+])
+def test_request_after_a_reason_is_a_clause_of_its_own(text, order):
+    assert _parse(text).priority == order

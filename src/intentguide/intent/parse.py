@@ -135,10 +135,13 @@ _SPLIT = re.compile(
     r"[;,:]|(?<!\d)\.|\.(?!\d)|\b(?:then|and|but|with|after that|also|while|whilst|although"
     r"|(?<!even )though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
     r"|(?=\beven (?:if|though)\b)"
+    r"|(?<=[a-z] )(?<!what )(?<!that )(?<!which )(?<!when )(?<!where )(?<!if )(?<!as )(?<!so )"
+    r"(?=(?:we|i)(?: would like|'d like| want| need| prefer)\b)"
     r"|\b(?:over(?! (?:the )?keepout)|than|before|after|plus)\b" + _NOT_NUMBER)
 """Where a clause ends: punctuation (not a decimal point), joining words, "over", "than",
 "before", "after" where no number follows ("fuel over time"; not "over the keep-out zone"),
-and before "even if"."""
+before "even if", and before a request ("we'd like", "we want") not inside another phrase
+("what we want"): "given the thruster issues we'd like the cheapest plan"."""
 
 
 _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this"
