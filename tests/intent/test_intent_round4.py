@@ -159,3 +159,14 @@ def test_metric_priority_as_a_label_is_first(text, order):
 ])
 def test_request_after_a_reason_is_a_clause_of_its_own(text, order):
     assert _parse(text).priority == order
+
+
+@pytest.mark.parametrize(("text", "ties"), [
+    ("fastest, but a plan up to 8 % slower counts the same if it saves fuel", "time_rel"),
+    ("a plan 10 % costlier is as good, then time", "fuel_rel"),
+])
+def test_comparative_after_a_percentage_names_the_band(text, ties):
+    got = _parse(text).ties
+    assert getattr(got, ties) is not None
+    assert sum(v is not None for v in (got.fuel_rel, got.time_rel, got.observation_rel,
+                                       got.safety_margin_rel)) == 1

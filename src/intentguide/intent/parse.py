@@ -320,6 +320,12 @@ def _metrics_in(t: _Text, a: int, b: int, m: re.Match[str]
     return said
 
 
+_COMPARATIVE_OF = {"slower": "time", "longer": "time", "later": "time", "costlier": "fuel",
+                   "pricier": "fuel", "thirstier": "fuel"}
+_COMPARATIVE = re.compile(r"\s*(" + "|".join(_COMPARATIVE_OF) + r")\b")
+"""A comparative right after a percentage names the metric of its band: "5 % slower"."""
+
+
 def _ties(t: _Text, out: _Builder) -> None:
     """A percentage is always a tie band ("fuel within 5 % counts as equal", "a tie band
     of 4 % on delta-v"): of the metric said nearest to it in its clause, or in the clause
@@ -327,6 +333,9 @@ def _ties(t: _Text, out: _Builder) -> None:
     for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
         a, b = t.labelled(m.start())
         said = _metrics_in(t, a, b, m)
+        comp = _COMPARATIVE.match(t.s, m.end())
+        if comp is not None:   # "a plan up to 5 % slower counts the same if it saves fuel"
+            said = [(-1, _COMPARATIVE_OF[comp.group(1)], (comp.start(1), comp.end(1)))]
         before = [c for c in t.clauses if c[1] <= a and re.search(r"[a-z]", t.s[c[0]:c[1]])]
         if not said and before and not re.search(r"[;.]", t.s[before[-1][1]:a]):
             # said of the clause before: "observation first, with a 15 % tie band"
