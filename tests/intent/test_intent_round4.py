@@ -170,3 +170,13 @@ def test_comparative_after_a_percentage_names_the_band(text, ties):
     assert getattr(got, ties) is not None
     assert sum(v is not None for v in (got.fuel_rel, got.time_rel, got.observation_rel,
                                        got.safety_margin_rel)) == 1
+
+
+def test_last_as_a_verb_ranks_nothing():
+    got = _parse("let the transfer last at most 4 orbits and keep the view as good as possible")
+    assert got.priority == [O] and got.limits.max_tf_s == pytest.approx(4 * PERIOD_S)
+
+
+def test_steps_near_the_target_are_observation():
+    got = _parse("at least 9 steps close to the target for imaging, finish within 10 hours")
+    assert got.limits.min_observation_steps == 9 and got.priority == [F, T, O, S]

@@ -259,6 +259,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
+    (r"\b(?:last|lasts)(?=\s+(?:at most|at the most|no more than|no longer than|up to|under"
+     r"|less than|for|about|around|roughly|only|just|\d))", "takes"),
     (r"(?:^|(?<=[.;:,] ))(observation|fuel|time|safety|margin|clearance|propellant|deltav)"
      r" priority(?=\s*(?:[,;.]|$))", r"\1 first"),
     (r"(\bmatters?\b[^.;:]*?\b[a-z]+ (?:do_not|does not|is not|are not))(?=\s*(?:[,;.!]|$))",
@@ -354,7 +356,8 @@ CUES: dict[str, str] = {   # limit cue -> limit kind
     r" (?:target|chief)": "range",
     r"(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*) (?:time|window|period|duration)"
     r"|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
-    r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on": "obs",
+    r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on|imag(?:ing|ery)"
+    r"|(?:near|close to) (?:the )?(?:target|chief)": "obs",
     r"(?:time|duration|time of flight|schedule) (?:budget|limit|allowance)"
     r"|time of flight|(?:flight|transfer|travel|total|mission|elapsed) time|time|duration"
     r"|deadline|done|finish(?:ed)?|complete(?:d)?|takes?|within|no longer than|in|wrap(?:ped)?"

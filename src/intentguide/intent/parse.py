@@ -830,7 +830,8 @@ def _quantities(t: _Text, out: _Builder) -> None:
         _take_same_kind(t, kind, lo, hi)
 
 
-_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|keep|at|limit|limits|cap"
+_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|keep|at|limit|limits"
+        r"|cap|for"
         r"|ceiling|floor|requirement|constraint|bound)\b)*")
 
 
