@@ -180,3 +180,11 @@ def test_last_as_a_verb_ranks_nothing():
 def test_steps_near_the_target_are_observation():
     got = _parse("at least 9 steps close to the target for imaging, finish within 10 hours")
     assert got.limits.min_observation_steps == 9 and got.priority == [F, T, O, S]
+
+
+def test_nothing_before_a_touch_word_is_a_negation():
+    assert _parse("margin first, so that nothing bumps into the chief").priority == [S]
+
+
+def test_the_inspection_as_context_ranks_nothing():
+    assert _parse("for the next inspection of the target, fuel matters most").priority == [F]

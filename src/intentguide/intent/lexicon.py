@@ -259,6 +259,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
+    (r"\b(?:for|during|on) (?:this|that|our|the) (?:next |coming |first |second |third )?"
+     r"(?:inspection|survey|imaging) (?:pass |campaign |mission )?of (?:the )?(?:chief|target"
+     r"|client)\b(?=\s*,)", "anyway"),
     (r"\b(?:last|lasts)(?=\s+(?:at most|at the most|no more than|no longer than|up to|under"
      r"|less than|for|about|around|roughly|only|just|\d))", "takes"),
     (r"(?:^|(?<=[.;:,] ))(observation|fuel|time|safety|margin|clearance|propellant|deltav)"

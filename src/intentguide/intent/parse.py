@@ -280,7 +280,7 @@ def _refusals(t: _Text) -> None:
     for m in KEEPOUT.finditer(t.s):
         if re.match(r"\s+(?:the\s+)?" + _DOMAIN + r"\b", t.s[m.end():]):
             continue   # "should not touch domain e": a domain, not the keep-out zone
-        neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out)\b"
+        neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out|nothing)\b"
                         r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()])
         if neg:   # "without entering the keep-out zone": always so
             end = re.match(r"(?:\s+(?:zone|sphere|region|boundary|volume|ellipsoid|area))?",
