@@ -259,6 +259,20 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
+    (r"\b(?:for|during|on) (?:this|that|our|the) (?:next |coming |first |second |third )?"
+     r"(?:inspection|survey|imaging) (?:pass |campaign |mission )?of (?:the )?(?:chief|target"
+     r"|client)\b(?=\s*,)", "anyway"),
+    (r"\b(?:last|lasts)(?=\s+(?:at most|at the most|no more than|no longer than|up to|under"
+     r"|less than|for|about|around|roughly|only|just|\d))", "takes"),
+    (r"(?:^|(?<=[.;:,] ))(observation|fuel|time|safety|margin|clearance|propellant|deltav)"
+     r" priority(?=\s*(?:[,;.]|$))", r"\1 first"),
+    (r"(\bmatters?\b[^.;:]*?\b[a-z]+ (?:do_not|does not|is not|are not))(?=\s*(?:[,;.!]|$))",
+     r"\1 matter"),
+    (r"(?<![\w.])(?:only )?[1-4] (?:priorities|priority|metrics|criteria)(?: only)?(?=\s*(?:[:;,.]"
+     r"|$))", "priorities"),
+    (r"\b([a-z]+)\s+(?:comes?|goes|ranks?|is|should come|must come)?\s*(?:before|over|above"
+     r"|ahead of) (?:everything|anything|all)(?: else)? (?:except|but|apart from|other than"
+     r"|save(?: for)?) (?:the )?([a-z]+)\b", r"\2 first, \1 second"),
 )
 
 
@@ -324,15 +338,19 @@ LOWER = (r"(?:at least|at the least|no less than|not less than|no fewer than|not
          r"|exceed\w*)") + _SOFT
 UPPER_AFTER = r"or less|or fewer|or under|or below|or shorter|at most|at the most|max(?:imum)?|tops"
 LOWER_AFTER = r"or more|or above|or longer|or greater|at least|min(?:imum)?|plus"
-NEGATED_COMPARATOR = re.compile(r"\b(?:do_not|never|not|must not|should not|can not|will not"
-                                r"|may not|need not|nothing)\b(?:\s+\w+){0,4}\s*$")
+NEGATED_COMPARATOR = re.compile(r"(?:\b(?:do_not|never|not|must not|should not|can not"
+                                r"|will not|may not|need not|nothing|without)\b(?:\s+\w+){0,4}"
+                                r"|\b(?:do_not|never|not) (?:let|allow|permit)\b(?:\s+\w+){0,9})"
+                                r"\s*$")
 """A negation just before a comparator turns it round: "do not spend more than",
-"never drop below"."""
+"never drop below", "without spending more than", "do not let the range to the target drop
+below"."""
 
 CUES: dict[str, str] = {   # limit cue -> limit kind
     r"fuel budget|budget|(?:fuel|propellant|deltav|gas)(?: use| usage| consumption| cap"
-    r"| expenditure| spend)?|consumption|expenditure|spend\w*": "dv",
-    r"safety margin|keepout margin|margin|clearance|buffer|cushion|(?:beyond|outside|from"
+    r"| expenditure| spend)?|consumption|expenditure|spend\w*|burn(?:s|ing|ed|t)?": "dv",
+    r"safety margin|keepout (?:margin|distance|clearance|buffer)|margin|clearance|buffer|cushion"
+    r"|(?:beyond|outside|from|over|above"
     r"|clear of|away from|off|past|to|of) (?:the )?(?:(?:edge|boundary|surface|border) of"
     r" the )?keepout(?: zone| sphere| region| boundary| radius| ellipsoid| volume| limit)?"
     : "margin",
@@ -341,7 +359,8 @@ CUES: dict[str, str] = {   # limit cue -> limit kind
     r" (?:target|chief)": "range",
     r"(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*) (?:time|window|period|duration)"
     r"|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
-    r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on": "obs",
+    r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on|imag(?:ing|ery)"
+    r"|(?:near|close to) (?:the )?(?:target|chief)": "obs",
     r"(?:time|duration|time of flight|schedule) (?:budget|limit|allowance)"
     r"|time of flight|(?:flight|transfer|travel|total|mission|elapsed) time|time|duration"
     r"|deadline|done|finish(?:ed)?|complete(?:d)?|takes?|within|no longer than|in|wrap(?:ped)?"
@@ -362,7 +381,7 @@ METRIC_WORDS: dict[str, str] = {
     r"|as far away as possible|distance|separation": "safety_margin",
     r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
-    r"|line of sight": "observation",
+    r"|line of sight|imaging|imagery": "observation",
 }
 TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equivalent"
              r"|indistinguishable|interchangeable"

@@ -135,9 +135,13 @@ _SPLIT = re.compile(
     r"[;,:]|(?<!\d)\.|\.(?!\d)|\b(?:then|and|but|with|after that|also|while|whilst|although"
     r"|(?<!even )though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
     r"|(?=\beven (?:if|though)\b)"
-    r"|\b(?:over|than|before|after|plus)\b" + _NOT_NUMBER)
+    r"|(?<=[a-z] )(?<!what )(?<!that )(?<!which )(?<!when )(?<!where )(?<!if )(?<!as )(?<!so )"
+    r"(?=(?:we|i)(?: would like|'d like| want| need| prefer)\b)"
+    r"|\b(?:over(?! (?:the )?keepout)|than|before|after|plus)\b" + _NOT_NUMBER)
 """Where a clause ends: punctuation (not a decimal point), joining words, "over", "than",
-"before", "after" where no number follows ("fuel over time"), and before "even if"."""
+"before", "after" where no number follows ("fuel over time"; not "over the keep-out zone"),
+before "even if", and before a request ("we'd like", "we want") not inside another phrase
+("what we want"): "given the thruster issues we'd like the cheapest plan"."""
 
 
 _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this"
@@ -246,6 +250,12 @@ _STAY_OUT = re.compile(
 """What every plan does anyway ("respect the keep-out zone"): taken, nothing to place."""
 
 
+_BOTH_RANKS = re.compile(r"\bboth (?:the )?(first|second|third|fourth|last|top|bottom)"
+                         r"(?: priority)? and (?:the )?(first|second|third|fourth|last|top"
+                         r"|bottom)\b")
+"""Two ranks for one metric: "observation should be both first and last"."""
+
+
 def _refusals(t: _Text) -> None:
     for m in _STAY_OUT.finditer(t.s):
         t.take(*m.span())
@@ -263,8 +273,14 @@ def _refusals(t: _Text) -> None:
             continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
+    both = _BOTH_RANKS.search(t.s)
+    if both is not None and both.group(1) != both.group(2):
+        raise Abstain(f"contradiction: one metric cannot be both {both.group(1)} and "
+                      f"{both.group(2)}")
     for m in KEEPOUT.finditer(t.s):
-        neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out)\b"
+        if re.match(r"\s+(?:the\s+)?" + _DOMAIN + r"\b", t.s[m.end():]):
+            continue   # "should not touch domain e": a domain, not the keep-out zone
+        neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out|nothing)\b"
                         r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()])
         if neg:   # "without entering the keep-out zone": always so
             end = re.match(r"(?:\s+(?:zone|sphere|region|boundary|volume|ellipsoid|area))?",
@@ -304,6 +320,12 @@ def _metrics_in(t: _Text, a: int, b: int, m: re.Match[str]
     return said
 
 
+_COMPARATIVE_OF = {"slower": "time", "longer": "time", "later": "time", "costlier": "fuel",
+                   "pricier": "fuel", "thirstier": "fuel"}
+_COMPARATIVE = re.compile(r"\s*(" + "|".join(_COMPARATIVE_OF) + r")\b")
+"""A comparative right after a percentage names the metric of its band: "5 % slower"."""
+
+
 def _ties(t: _Text, out: _Builder) -> None:
     """A percentage is always a tie band ("fuel within 5 % counts as equal", "a tie band
     of 4 % on delta-v"): of the metric said nearest to it in its clause, or in the clause
@@ -311,6 +333,9 @@ def _ties(t: _Text, out: _Builder) -> None:
     for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
         a, b = t.labelled(m.start())
         said = _metrics_in(t, a, b, m)
+        comp = _COMPARATIVE.match(t.s, m.end())
+        if comp is not None:   # "a plan up to 5 % slower counts the same if it saves fuel"
+            said = [(-1, _COMPARATIVE_OF[comp.group(1)], (comp.start(1), comp.end(1)))]
         before = [c for c in t.clauses if c[1] <= a and re.search(r"[a-z]", t.s[c[0]:c[1]])]
         if not said and before and not re.search(r"[;.]", t.s[before[-1][1]:a]):
             # said of the clause before: "observation first, with a 15 % tie band"
@@ -348,7 +373,7 @@ _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
 _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
-    + r" (?:in|in ?to|to|through|near)|enter|visit|use|touch|go)"
+    + r" (?:in|in ?to|to|through|near)|enter\w*|visit\w*|use|touch\w*|go(?:es)?)"
     r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
@@ -379,7 +404,7 @@ _SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: o
           r"(?:target|chief)| it)?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
           r"|around (?:the )?(?:target|chief))")
 _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
-                       + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?")
+                       + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?(?:\s+(?:side|half))?")
 
 
 _AVOID_SIDE = re.compile(
@@ -433,6 +458,12 @@ def _domains(t: _Text, out: _Builder) -> None:
         if dom is not None:
             _terminal(out, "domain", _domain(dom.group(1)), m.group(0) + dom.group(0))
             end += dom.end()
+        again = _THEN_SIDE.match(t.s[end:])
+        while again is not None and again.group(1) not in ("centre", "the centre"):
+            # the side said again in other words: "on +V-bar, in front of the chief"
+            _terminal(out, "side", _side(again.group(1)), m.group(0) + again.group(0))
+            end += again.end()
+            again = _THEN_SIDE.match(t.s[end:])
         t.take(m.start(), end)
     for m in _END_DOMAIN.finditer(t.s):   # "end in domain b (ahead of the chief)"
         _terminal(out, "domain", _domain(m.group(1) or m.group(2) or m.group(3)), m.group(0))
@@ -450,7 +481,8 @@ def _domains(t: _Text, out: _Builder) -> None:
 
 _IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN
                         + r"\s+([a-z])\b")
-_THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES)
+_THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
+                        + r"(?:\s+(?:side|half))?(?![\w+-])")
 
 
 def _domain(letter: str) -> str:
@@ -488,7 +520,9 @@ _REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
                              r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
-                             r"|should be (?:used|included|in it|flown))\b")
+                             r"|should be (?:used|included|in it|flown)"
+                             r"|(?:must|should|has to|needs to|is to) (?:be )?(?:a )?part of"
+                             r" (?:the|this|our) (?:sequence|plan|trajectory|transfer|route))\b")
 _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden|not allowed"
                               r"|not permitted|banned|prohibited|excluded|off[\s-]limits"
                               r"|off the table|out of the question|not wanted|unwanted"
@@ -719,6 +753,20 @@ def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] 
     return None, None
 
 
+_WEAK_TF = frozenset({"within", "in"})
+"""Time cues that are also comparators: beside a speed they bound a delta-v."""
+
+
+def _bounds_dv(t: _Text, qa: int, qb: int, cue: tuple[int, int]) -> bool:
+    """A speed beside a weak time cue bounds a delta-v when its clause names a delta-v or
+    the cue follows the number ("4 cm/s in total"), and nothing in it names a time."""
+    a, b = t.clause(qa)
+    here = t.s[a:cue[0]] + " " + t.s[cue[1]:b]
+    if any(pat.search(here) for pat, k in _CUE_RES if k == "tf"):
+        return False
+    return cue[0] >= qb or any(pat.search(here) for pat, k in _CUE_RES if k == "dv")
+
+
 _KIND_OF_UNIT = {"speed": "dv", "time": "tf", "orbits": "tf", "steps": "tf",
                  "obs_steps": "obs"}
 _LIMIT_WORDS = {"dv": "a delta-v", "margin": "a margin", "range": "a range",
@@ -743,6 +791,9 @@ def _quantities(t: _Text, out: _Builder) -> None:
         kind = cue[0] if cue else None
         if ukind == "obs_steps" or (kind is None and ukind in _KIND_OF_UNIT):
             kind = _KIND_OF_UNIT[ukind] if ukind else None
+        if (kind == "tf" and ukind == "speed" and cue is not None
+                and t.s[cue[1][0]:cue[1][1]] in _WEAK_TF and _bounds_dv(t, qa, qb, cue[1])):
+            kind = "dv"   # "delta-v within 0.04 m/s", "at most 4 cm/s in total"
         if kind == "tf" and ukind == "speed" and cue is not None:
             raise Abstain(f"{m.group(0)!r} is a speed where a time is meant")
         if kind is None:
@@ -779,7 +830,8 @@ def _quantities(t: _Text, out: _Builder) -> None:
         _take_same_kind(t, kind, lo, hi)
 
 
-_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|keep|at|limit|limits|cap"
+_GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|keep|at|limit|limits"
+        r"|cap|for"
         r"|ceiling|floor|requirement|constraint|bound)\b)*")
 
 
@@ -790,7 +842,7 @@ def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
     pats = r"\b(?:" + "|".join(p for p, k in CUES.items() if k == kind) + r")\b"
     while True:
         m = re.search(pats + _GAP + r"$", t.s[:lo])
-        if m is None or not m.group(0).strip():
+        if m is None or not m.group(0).strip() or _in_metric_phrase(t.s, m.start()):
             break
         t.take(m.start(), lo)
         lo = m.start()
@@ -803,6 +855,13 @@ def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
             return  # the cue starts another phrase: "3 cm/s fuel first"
         t.take(hi, end)
         hi = end
+
+
+def _in_metric_phrase(s: str, pos: int) -> bool:
+    """Whether the cue word at pos ends a longer metric phrase that is not a cue itself:
+    the "takes" of "we do not mind how long it takes within 2 days"."""
+    return re.search(r"\bhow long (?:it|this|that|the \w+) (?:takes?|lasts?)\s*$",
+                     s[:pos] + s[pos:].split(" ", 1)[0]) is not None
 
 
 def _unit_before(t: _Text, qa: int) -> tuple[str, tuple[int, int]] | None:
@@ -1099,6 +1158,8 @@ def _leftover(t: _Text, s0: str) -> None:
             raise Abstain(f"could not place {w!r}: which limit is it?")
         if w in SIDE_WORDS:
             raise Abstain(f"could not place {w!r}: where should the plan end?")
+        if w in NEGATORS and _RESTATED.match(t.s, a, b):
+            continue   # "avoid shrink_rn, we do not trust them": a reason for what came before
         if w in NEGATORS:
             nxt = re.match(r"\s*([a-z_']+)", t.s[m.end():b])
             said = w + (" " + nxt.group(1) if nxt else "")
@@ -1118,6 +1179,18 @@ def _leftover(t: _Text, s0: str) -> None:
             # a bare item of a list: "fuel, radiation, time"
             raise Abstain(f"could not place {words!r}: the metrics are fuel, time, "
                           "observation and safety_margin")
+
+
+_RESTATED = re.compile(r"(?![^,;.]*\b(?:care|mind|matter|worry|bother|want|need|like to"
+                       r"|prefer|important)\b)\s*(?:(?:we|i|they|you|the (?:team|crew"
+                       r"|operators?))\s+)?(?:really\s+)?"
+                       r"(?:do_not|never|not|can not|would not|will not)\s+(?:\w+\s+){0,2}?"
+                       r"(?!(?:want|like|need|use|allow|permit|include|fly|do|have)\b)[a-z]+\s+"
+                       r"(?:them|it|those|these|that|this one|either)\b"
+                       r"(?:\s+(?:on|for|with|in|at|here|now|much|very|at all|anymore|any more"
+                       r"|this|that|the|our|[a-z]+))*\s*$")
+"""A clause that only says how the operator feels about what was just named, with a
+pronoun for it: "we do not trust them on this vehicle", "the crew does not like it"."""
 
 
 def _reason(t: _Text, a: int) -> bool:
