@@ -34,6 +34,9 @@ def test_gold_set_size_and_split():
     assert len(held4) == 289 and sum(i.intent is None for i in held4) == 71
     held5 = load_gold(GOLD / "heldout5.jsonl", PERIOD_S)
     assert len(held5) == 262 and sum(i.intent is None for i in held5) == 64
+    held6 = load_gold(GOLD / "heldout6.jsonl", PERIOD_S)
+    dev5 = load_gold(GOLD / "dev5.jsonl", PERIOD_S)
+    assert len(held6) == 226 and sum(i.intent is None for i in held6) == 56
     assert len(dev) + len(held) >= 300 and len(held2) == 160
     assert sum(i.intent is None for i in dev + held) >= 30
     assert sum(i.intent is None for i in held2) == 45
@@ -41,7 +44,8 @@ def test_gold_set_size_and_split():
     dev4 = load_gold(GOLD / "dev4.jsonl", PERIOD_S)
     assert len(dev4) >= 100 and sum(i.intent is None for i in dev4) >= 20
     texts = [{i.text for i in part}
-             for part in (dev, held, held2, dev2, held3, held4, dev3, dev4, held5)]
+             for part in (dev, held, held2, dev2, held3, held4, dev3, dev4, held5, held6,
+                          dev5)]
     for k, a in enumerate(texts):
         for b in texts[k + 1:]:
             assert not a & b
