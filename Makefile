@@ -20,7 +20,11 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/intentguide plan --scenario default --out $(OUT) --force
 
+# The package's bytecode is compiled first, as pip does for an installed (non-editable)
+# package: the suite starts many CLI processes, and where PYTHONDONTWRITEBYTECODE is set
+# each would otherwise compile every module it imports (about 0.4 s a process).
 test: $(STAMP)
+	@$(BIN)/python -m compileall -q src
 	@$(BIN)/python -m pytest -n 2 --dist loadfile; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 1; fi; exit $$rc
 
 test-slow: $(STAMP)
