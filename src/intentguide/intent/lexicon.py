@@ -165,6 +165,9 @@ _SUM = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?) (orbit|day|hour|h|min|minute|week|
 _LIMITED = (r"(?:fuel|propellant|deltav|time|time of flight|duration|margin|clearance|range"
             r"|observation)")
 """What a limit is on, in "no fuel limit", "delta-v is not limited": no limit to place."""
+_CLOSING = (r"gets?|getting|comes?|coming|go|goes|going|fly|flies|flying|moves?|moving"
+            r"|approach(?:es|ing)?|pass(?:es|ing)?|drifts?|drifting|ventures?|strays?|creeps?")
+"""The verbs of closing in on the target, in any person: "never comes closer than 55 m"."""
 _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"), (r"(\d)-(?=[a-z])", r"\1 "),
     (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1|first and foremost)\b",
@@ -190,11 +193,19 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bmanoeuv(?:re|er)s?\b|\bmaneuv(?:er|re)s?\b", "manoeuvre"),
     (r"\bt_?f\b|\btof\b", "time of flight"), (r"\basap\b", "as soon as possible"),
     (r"\b(max|min|approx)\.(?!\d)", r"\1"), (r"\bsafety_margin\b", "safety"),
+    (r"\s*,?\s*\b(?:(?:whatever|no matter what) (?:it|that|this) (?:costs?|takes)|(?:whatever"
+     r"|regardless of) the cost|cost what it may)(?: (?:us )?(?:in|of) (?:the )?(?:fuel"
+     r"|propellant|deltav|time|flight time|duration|observation|margin|clearance))?\b"
+     r"|(?<!not )\s*,?\s*\bat (?:any|all) costs?\b", ", above all"),
     (r"\bno matter (?:what|how|which|the cost)\b", "anyway"),
-    (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
-     r"|approach|be|pass|drift)\s+(?:any\s+)?(?:closer|nearer)\b", "never closer"),
-    (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:get|come|go|fly|move"
-     r"|approach|pass|drift)\s+(?:to\s+)?within\b", "never closer than"),
+    (r"(?:^|(?<=[.;:] ))(?:look|listen|see|well|okay|ok|right)\s*,\s*", ""),
+    (r"\bpassively[\s-]safe\b", "anyway"),
+    (r"\b([a-z]+(?: margin)?) and ([a-z]+(?: margin)?) (?:first|on top|at the top),? in"
+     r" (?:that|this) order\b", r"\1 first, \2 second"),
+    (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:" + _CLOSING
+     + r"|be|is)\s+(?:any\s+)?(?:closer|nearer)\b", "never closer"),
+    (r"\b(?:no|not|never|do_not|should not|must not)\s+(?:\w+\s+)?(?:" + _CLOSING
+     + r")\s+(?:to\s+)?within\b", "never closer than"),
     (r"\bnearer than\b", "closer than"),
     (r"\b(?:running |run |are |is )?(?:short|low|tight) on\b", "anyway"),
     (r"\b(?:is|are) (?:watching|looking|observing)\b(?!\s+(?:at |on |after )?(?:the )?(?:target"
@@ -206,7 +217,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"from the \1"),
     (r"\bbetween (?:us|the (?:deputy|servicer|chaser|inspector)|(?:the )?(?:deputy|servicer"
      r"|chaser|inspector)) and (?:the )?keepout\b", "from the keepout"),
-    (r"\b(?:look(?:s|ing)? at|think(?:ing)? about|consider(?:ing)?|focus(?:ing)? on)\s+"
+    (r"\b(?:look(?:s|ing)? (?:at|after)|think(?:ing)? about|consider(?:ing)?|focus(?:ing)? on"
+     r"|tak(?:e|es|ing) care of|pay(?:s|ing)? attention to|keep(?:s|ing)? an eye on"
+     r"|watch(?:es|ing)? (?:over|out for))\s+"
      r"(?=(?:the )?(?:fuel|propellant|deltav|time|duration|margins?|clearances?|safety|buffer"
      r"|risk|separation|distance)\b)", ""),
     (r"\b(?:the |our |this |that |an? )?(?:(?:next|upcoming|coming|planned|first|second|third|last"
@@ -298,7 +311,40 @@ def normalise(text: str) -> str:
     s = _SUM.sub(lambda m: f"{_digits(float(m.group(1)) + float(m.group(3)))} {m.group(2)}", s)
     if len(_LIST_MARK.findall(s)) >= 2:   # "priorities: 1. safety 2. fuel 3. time"
         s = _LIST_MARK.sub(" ; ", s)
-    return re.sub(r"\s+", " ", s).strip()
+    s = _relative_ranks(re.sub(r"\s+", " ", s).strip())
+    return s
+
+
+_RANK_WORDS = ((re.compile(r"\b(?:first|top priority|most important|above all|foremost)\b"), 1),
+               (re.compile(r"\b(?:second|next)\b"), 2), (re.compile(r"\bthird\b"), 3),
+               (re.compile(r"\b(?:last|fourth|least important|lowest priority)\b"), 4))
+_RELATIVE = re.compile(r"(?:^|(?<=[,;:.] ))(?:and |then |just |right |directly |immediately )*"
+                       r"(?:(before|above|ahead of|over|in front of)|(after|below|behind|under"
+                       r"|beneath)) (?:it|that|this|them|those)\b\s*,?")
+"""A rank said relative to the one just said, at the start of its clause: "last,
+observation; before it, safety"."""
+
+
+def _relative_ranks(s: str) -> str:
+    """A rank said relative to the rank said just before it ("last, observation; before it,
+    safety; ...", "first time, after that, fuel"), as the rank it means: before a metric
+    word only, and only where a rank is said before it."""
+    pos = 0
+    while (m := _RELATIVE.search(s, pos)) is not None:
+        pos = m.end()
+        if not any(p.match(s, m.end() + len(s[m.end():]) - len(s[m.end():].lstrip()))
+                   for p in _METRIC_START):
+            continue
+        said = [(x.start(), k) for p, k in _RANK_WORDS for x in p.finditer(s, 0, m.start())]
+        if not said:
+            continue
+        k = max(said)[1] + (-1 if m.group(1) else 1)
+        if not 1 <= k <= 4:
+            continue
+        word = ("first", "second", "third", "last")[k - 1]
+        s = s[:m.start()] + word + " " + s[m.end():].lstrip()
+        pos = m.start() + len(word)
+    return s
 
 
 # --- units and comparators ------------------------------------------------------------
@@ -378,11 +424,15 @@ METRIC_WORDS: dict[str, str] = {
     r"safety|safe\w*|margins?|clearances?|buffers?|risk\w*|stand-?off|(?:far|clear|away|distance"
     r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
     r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
+    r"|(?:well |safely |comfortably )?clear of (?:the )?(?:target|chief)"
+    r"|(?:well|safely|comfortably) away from (?:the )?(?:target|chief)"
     r"|as far away as possible|distance|separation": "safety_margin",
     r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
     r"|line of sight|imaging|imagery": "observation",
 }
+_METRIC_START = tuple(re.compile(r"(?:the )?(?:" + p + r")\b") for p in METRIC_WORDS)
+"""A metric word at the start of a phrase (`_relative_ranks`)."""
 TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equivalent"
              r"|indistinguishable|interchangeable"
              r"|good enough|as good|no different|tie band|tolerance|band|slack|leeway|more|extra"
@@ -397,6 +447,8 @@ OUT_OF_SCOPE = re.compile(
     r"|client|it)|sample return"
     r"|(?:push|boost|nudg|shov|mov)\w* (?:the )?(?:target|chief)(?! to (?:see|look|view))"
     r"|(?:higher|lower|graveyard|disposal|parking|different|new|another|final) orbit"
+    r"|moon|lunar|cislunar|translunar|mars|martian|venus|jupiter|asteroids?|interplanetary"
+    r"|lagrange|escape trajector\w*"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
     r" orbit)\b"
     r"|\b(?:downlink\w*|uplink\w*|telemetry|ground stations?|link budget|relay satellites?"
@@ -442,7 +494,8 @@ ORDINALS: tuple[tuple[str, int], ...] = (
     (r"first and foremost|first(?:ly)?|foremost|above all(?: else)?|above everything"
      r"|over everything|before anything else|most important\w*|mostly|primarily|mainly"
      r"|matters? (?:the )?most|care\w* (?:about )?(?:\w+ )?most|most of all|top priority"
-     r"|highest priority|the priority|main (?:priority|concern|goal|objective|aim|thing)"
+     r"|highest priority|the priority|(?:main|top|biggest|greatest|overriding|principal)"
+     r" (?:priority|concern|goal|objective|aim|thing|worry|consideration)"
      r"|primary|number one|key priority|paramount|most\s*$|is what (?:we|i) care about most",
      1),
     (r"second(?:ly|arily)?|secondary|next", 2),

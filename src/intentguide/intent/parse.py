@@ -225,6 +225,8 @@ class _Builder:
         self.max_phases: int | None = None
         self.notes: dict[str, str] = {}
         self.tie_words: set[int] = set()   # where the metric word of a tie band starts
+        self.limit_at: list[tuple[int, str]] = []   # where each limit is said, its metric
+        self.groups: list[tuple[int, set[str]]] = []   # each list of names: its end, how said
 
     def set_limit(self, key: str, value: float | int, note: str) -> None:
         old = self.limits.get(key)
@@ -266,9 +268,12 @@ def _refusals(t: _Text) -> None:
     for oos in OUT_OF_SCOPE.finditer(t.s):
         a = t.clause(oos.start())[0]
         if _reason(t, a) and _MOTIVE.fullmatch(oos.group(0)) or _cause(t, a) \
-                or _CONTEXT.match(t.s[a:oos.start()]):
+                or _CONTEXT.match(t.s[a:oos.start()]) \
+                or _TIMED.fullmatch(oos.group(0)) and _EVENT.match(t.s, oos.end()) \
+                and _WHEN.search(t.s, a, oos.start()):
             # "so that we can take pictures", "because the client lost attitude control",
-            # "the client is losing attitude control": a reason or context, no request
+            # "the client is losing attitude control", "the ground station pass in 9
+            # hours": a reason, context or an event in time, no request
             t.take(*oos.span())
             continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
@@ -278,7 +283,7 @@ def _refusals(t: _Text) -> None:
         raise Abstain(f"contradiction: one metric cannot be both {both.group(1)} and "
                       f"{both.group(2)}")
     for m in KEEPOUT.finditer(t.s):
-        if re.match(r"\s+(?:the\s+)?" + _DOMAIN + r"\b", t.s[m.end():]):
+        if re.match(r"\s+(?:the\s+)?" + _DOMAIN + r"\s+[a-z]\b", t.s[m.end():]):
             continue   # "should not touch domain e": a domain, not the keep-out zone
         neg = re.search(r"\b(?:do_not|never|not|no|without|avoid\w*|stay\w* out|nothing)\b"
                         r"(?:\s+\w+){0,2}\s*$", t.s[:m.start()])
@@ -302,6 +307,15 @@ _CONTEXT = re.compile(r"\s*(?:the|our|this|that) (?:client|target|chief|customer
 """A clause that tells of the target ("the client is losing attitude control"): context."""
 _MOTIVE = re.compile(r"camera\w*|photo\w*|picture\w*|images?|imag(?:ing|ery)|ground stations?")
 """Words out of scope that a clause of reasons may say without asking for them."""
+_TIMED = re.compile(r"ground stations?|downlink\w*|uplink\w*|telemetry")
+_EVENT = re.compile(r"\s+(?:pass|contact|window|slot|visibility|coverage|overflight|session"
+                    r"|opportunity)(?:es|s)?\b")
+"""Said right after a ground station, a downlink or telemetry, an event in time
+("we have the ground station pass in 9 hours"), not a request, where `_WHEN` comes before
+it."""
+_WHEN = re.compile(r"(?:\b(?:before|after|during|until|till|by|ahead of|in time for|at|for"
+                   r"|(?:we|they|there|i) (?:have|has|had|will have|is|are|'s)|there's|we've got"
+                   r"|we've)\s+)(?:(?:the|a|an|our|next|each|every|first|upcoming|coming)\s+)*$")
 
 
 _TIE_CUES = re.compile(r"\b(?:" + TIE_WORDS + r")\b")
@@ -397,7 +411,10 @@ _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:t
                          + _DOMAIN + r"\s+([a-z])\b"
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
                          r"|\b(?:terminal|end|final|arrival|ending) (?:domain|region)\s*(?:[:=]|is"
-                         r"|should be|must be)?\s*([a-z])\b")
+                         r"|should be|must be)?\s*([a-z])\b"
+                         r"|\b" + _END + r"(?:in|at|inside)\s+([a-e])(?=\s*(?:$|[,;.]))")
+"""The domain the plan ends in, also with its letter alone at the end of its clause ("end in
+d,")."""
 _SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: of (?:(?:the )?"
           r"(?:target|chief)|it))?|leading(?: (?:the )?(?:target|chief)| it)?|forward of (?:the )?"
           r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief)| it)?|trailing(?: (?:the )?"
@@ -458,21 +475,19 @@ def _domains(t: _Text, out: _Builder) -> None:
         if dom is not None:
             _terminal(out, "domain", _domain(dom.group(1)), m.group(0) + dom.group(0))
             end += dom.end()
-        again = _THEN_SIDE.match(t.s[end:])
-        while again is not None and again.group(1) not in ("centre", "the centre"):
-            # the side said again in other words: "on +V-bar, in front of the chief"
-            _terminal(out, "side", _side(again.group(1)), m.group(0) + again.group(0))
-            end += again.end()
-            again = _THEN_SIDE.match(t.s[end:])
-        t.take(m.start(), end)
+        t.take(m.start(), _sides_again(t, out, end, m.group(0)))
     for m in _END_DOMAIN.finditer(t.s):   # "end in domain b (ahead of the chief)"
-        _terminal(out, "domain", _domain(m.group(1) or m.group(2) or m.group(3)), m.group(0))
+        _terminal(out, "domain", _domain(m.group(1) or m.group(2) or m.group(3)
+                                         or m.group(4)), m.group(0))
         end = m.end()
         side = _THEN_SIDE.match(t.s[end:])
         if side is not None:
             _terminal(out, "side", _side(side.group(1)), m.group(0) + side.group(0))
-            end += side.end()
+            end = _sides_again(t, out, end + side.end(), m.group(0))
         t.take(m.start(), end)
+    for m in _TOWARD_SIDE.finditer(t.s):   # "fly past the target toward the -V-bar side"
+        _terminal(out, "side", _side(m.group(2)), m.group(0))
+        t.take(*m.span(1))   # the motion may name the mission: "fly past"
     loose = re.search(r"\b" + _DOMAIN + r"\s+([a-z])\b", t.s)
     if loose:
         _domain(loose.group(1))
@@ -481,8 +496,30 @@ def _domains(t: _Text, out: _Builder) -> None:
 
 _IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN
                         + r"\s+([a-z])\b")
-_THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
+_THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:that is|that's|i\.e\.?|ie|namely|which is|meaning"
+                        r"|in other words)\s*,?\s*)?(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
                         + r"(?:\s+(?:side|half))?(?![\w+-])")
+"""The side said again after the end, also in other words: ", ahead of the chief", ",
+that is on the +V-bar"."""
+_TOWARD_SIDE = re.compile(
+    r"\b(?:flyby|fly past|fly by|pass(?:es|ing)? by|go(?:es|ing)? past|sweep\w* past|fly\w*"
+    r"|flies|head\w*|go|goes|going|mov\w*|travel\w*|swing\w*|sweep\w*|cross\w*|exit\w*"
+    r"|pass\w*)\b(?:(?!\b(?:and|then|but|or)\b)[^,;.:]){0,40}?"
+    r"\b((?:toward|towards|over to|out to|across to|round to|around to)\s+(?:the\s+)?"
+    r"(\+vbar|-vbar)(?:\s+(?:side|half))?)(?![\w+-])")
+"""A motion said toward a half of the V-bar, where the plan ends: "fly past the target
+toward the -V-bar side", "flyby toward the +V-bar"."""
+
+
+def _sides_again(t: _Text, out: _Builder, end: int, said: str) -> int:
+    """Where the side said again after `end` ends ("on +V-bar, in front of the chief",
+    "ahead of the target on the +V-bar"), each set as the terminal side."""
+    again = _THEN_SIDE.match(t.s[end:])
+    while again is not None and again.group(1) not in ("centre", "the centre"):
+        _terminal(out, "side", _side(again.group(1)), said + again.group(0))
+        end += again.end()
+        again = _THEN_SIDE.match(t.s[end:])
+    return end
 
 
 def _domain(letter: str) -> str:
@@ -521,13 +558,19 @@ _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|n
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
                              r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
                              r"|should be (?:used|included|in it|flown)"
-                             r"|(?:must|should|has to|needs to|is to) (?:be )?(?:a )?part of"
-                             r" (?:the|this|our) (?:sequence|plan|trajectory|transfer|route))\b")
+                             r"|(?:must|should|has to|needs to|is to|will) (?:be )?(?:a )?part of"
+                             r" (?:the|this|our) (?:sequence|plan|trajectory|transfer|route)"
+                             r"|(?:is|are) (?:(?:always|also|still) )?(?:a )?part of (?:the|this"
+                             r"|our) (?:sequence|plan|trajectory|transfer|route)"
+                             r"|(?:is|are) in (?:the|this|our) (?:sequence|plan))\b")
 _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden|not allowed"
                               r"|not permitted|banned|prohibited|excluded|off[\s-]limits"
                               r"|off the table|out of the question|not wanted|unwanted"
                               r"|(?:must|should|may|can) not be (?:used|included|flown)"
-                              r"|(?:to|should) be avoided)\b")
+                              r"|(?:to|should) be avoided"
+                              r"|(?:is|are|must|should) not (?:be )?(?:a )?part of (?:the|this"
+                              r"|our) (?:sequence|plan|trajectory|transfer|route)"
+                              r"|(?:is|are) not in (?:the|this|our) (?:sequence|plan))\b")
 _ALLOWED_AFTER = re.compile(r"\s*(?:[:=]\s*)?(?:(?:is|are)\s+)?"
                             r"(?:(?:also|still|perfectly|totally|just)\s+)?"
                             r"(?:fine|ok|okay|allowed|permitted|acceptable|optional|alright"
@@ -579,6 +622,10 @@ def _behaviours(t: _Text, out: _Builder) -> None:
             post, after = answer, ("forbidden" if answer.group(1) in ("no", "never", "banned",
                                                                       "forbidden")
                                    else "required")
+        if before == "required" and after == "forbidden" and cue is not None \
+                and cue.group(0) == "with" and re.fullmatch(r"\s*(?:(?:the|a|an)\s+)?",
+                                                            left[cue.end():]):
+            before = None   # "the ducking with X forbidden": the word after the name says it
         allowed = None if post is not None else _ALLOWED_AFTER.match(t.s[final.end():])
         if before is None and after is None and allowed is not None:
             # "X is fine": no slot; taken with its joining words
@@ -611,6 +658,7 @@ def _behaviours(t: _Text, out: _Builder) -> None:
                 raise Abstain(f"contradiction: {final.group(1)!r} is said to be both "
                               f"{before} and {after}")
             which = [before] * cut + [after] * (len(group) - cut)
+        out.groups.append((final.end(), set(which)))
         for m, w in zip(group, which, strict=True):
             lst = out.forbidden if w == "forbidden" else out.required
             other = out.required if w == "forbidden" else out.forbidden
@@ -711,6 +759,8 @@ def _nearest_cue(t: _Text, qa: int, qb: int) -> tuple[str, tuple[int, int]] | No
                     continue
             else:
                 continue
+            if kind == "tf" and _in_metric_phrase(t.s, s0):
+                continue   # "how long it takes" is a metric: its number has its own unit
             if kind == "tf" and m.group(0) == "in" and best is not None:
                 continue  # "in" is the weakest cue
             if best is None or (d, s0 - s1) < (best[0], best[2][0] - best[2][1]):
@@ -769,6 +819,10 @@ def _bounds_dv(t: _Text, qa: int, qb: int, cue: tuple[int, int]) -> bool:
 
 _KIND_OF_UNIT = {"speed": "dv", "time": "tf", "orbits": "tf", "steps": "tf",
                  "obs_steps": "obs"}
+_METRIC_OF_KIND = {"dv": "fuel", "margin": "safety_margin", "range": "safety_margin",
+                   "tf": "time", "obs": "observation"}
+"""The metric a limit bounds: a rank said of a limit ranks it ("at least 25 m of clearance,
+whatever it costs")."""
 _LIMIT_WORDS = {"dv": "a delta-v", "margin": "a margin", "range": "a range",
                 "tf": "a time of flight", "obs": "an observation time"}
 
@@ -825,6 +879,7 @@ def _quantities(t: _Text, out: _Builder) -> None:
         if pre is not None:
             said = " ".join(s0[x[0]:x[1]].strip() for x in sorted(spans))
         _place(out, kind, value, unit, ukind, factor, said)
+        out.limit_at.append((qa, _METRIC_OF_KIND[kind]))
         for x in spans:
             t.take(*x)
         _take_same_kind(t, kind, lo, hi)
@@ -925,22 +980,44 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     mentions: list[tuple[int, str, int | None, bool]] = []   # pos, metric, ordinal, negated
     said = t.s
     scopes: set[tuple[int, int]] = set()
-    orphans = _orphan_ordinals(t, said)
+    orphans = _orphan_ordinals(t, said, [p for p, _m in out.limit_at])
+    used: set[int] = set()
     for pat, metric in _METRIC_RES:
         for m in pat.finditer(t.s):
             _known_modifier(said, m.start(), m.group(0))
             a, b = t.scope(m.start())
+            if _SCARCE.match(said, m.end(), b) and any(k == metric for _p, k in out.limit_at):
+                t.take(*m.span())   # "propellant is tight, so keep it below 2 cm/s"
+                continue
             scopes.add((a, b))
             clause = said[a:b]
             ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), clause)  # "secondary to"
             ordinal = next((k for p, k in _ORDINAL_RES if p.search(ranked)), None)
             if ordinal is None and t.clause(m.start())[0] in orphans:
                 ordinal, span = orphans[t.clause(m.start())[0]]
+                used.add(t.clause(m.start())[0])
                 t.take(*span)
             neg = NEGATION.search(clause) is not None and POSITIVE.search(clause) is None
             t.take(*m.span())
             if not _reason(t, t.clause(m.start())[0]):   # "so that we can still see it"
                 mentions.append((m.start(), metric, ordinal, neg))
+    for start, (k, span) in orphans.items():
+        # a rank said of a clause that names its metric only as a limit: "we want at least
+        # 25 m of clearance, above all"
+        end = t.clause(start)[1]
+        limited = [x for x in out.limit_at if start <= x[0] < end]
+        if start not in used and limited and not any(start <= x[0] < end for x in mentions) \
+                and not _reason(t, start):
+            mentions.append((limited[0][0], limited[0][1], k, False))
+            t.take(*span)
+    seconds = [x[0] for x in mentions if x[2] == 2]
+    if seconds and not any(x[2] == 1 or x[0] < min(seconds) for x in mentions):
+        # "inspect it for at least 12 steps ...; fuel matters next": the first limit said
+        # before the second rank is the first
+        named = {x[1] for x in mentions}
+        first = [x for x in out.limit_at if x[0] < min(seconds) and x[1] not in named]
+        if first:
+            mentions.append((first[0][0], first[0][1], 1, False))
     strong = {x[1] for x in mentions if x[0] not in out.tie_words}
     # the metric of a tie band ranks only where no other word ranks it
     mentions = [x for x in mentions if x[0] not in out.tie_words or strong
@@ -1000,16 +1077,26 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
 
 
 _PLAIN_ORDINALS = tuple(p for p, _k in _ORDINAL_RES)
+_SCARCE = re.compile(r"\s*(?:(?:use|usage|supply|budget|reserves?|margin)\s+)?(?:is|are|'s"
+                     r"|remains?|gets?|getting|running)\s+(?:(?:very|quite|really|a bit|rather"
+                     r"|pretty|extremely|so|too|getting|a little)\s+)?(?:tight|limited|scarce"
+                     r"|short|low|precious|at a premium|constrained|in short supply|running (?:out"
+                     r"|low)|critical|finite)\b")
+"""Said right after a metric word, a want of it ("propellant is tight"): where the text
+bounds that metric, a reason for the limit, no rank."""
 
 
-def _orphan_ordinals(t: _Text, said: str) -> dict[int, tuple[int, tuple[int, int]]]:
+def _orphan_ordinals(t: _Text, said: str, limits: list[int]
+                     ) -> dict[int, tuple[int, tuple[int, int]]]:
     """A rank said in a clause of its own ("and last, time", "observing it is nice to have
     but least important"): {the start of the clause of the metric it ranks: (the rank,
     where it is said)}. It ranks the metric of the next clause of its sentence, or where
-    none follows, of the clause before; only a clause with nothing but filler besides its
-    rank word is such a rank."""
+    none follows, of the clause before; a clause names a metric with a metric word or a
+    limit (said at `limits`); only a clause with nothing but filler besides its rank word is
+    such a rank."""
     def metrics(c: tuple[int, int]) -> bool:
-        return any(p.search(said[c[0]:c[1]]) for p, _m in _METRIC_RES)
+        return any(p.search(said[c[0]:c[1]]) for p, _m in _METRIC_RES) \
+            or any(c[0] <= x < c[1] for x in limits)
 
     def own_rank(c: tuple[int, int]) -> bool:
         ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), said[c[0]:c[1]])
@@ -1018,7 +1105,8 @@ def _orphan_ordinals(t: _Text, said: str) -> dict[int, tuple[int, tuple[int, int
 
     out: dict[int, tuple[int, tuple[int, int]]] = {}
     cl = [c for c in t.clauses if any(w not in FILLER for w in re.findall(
-        r"[a-z_']+", said[c[0]:c[1]])) or any(p.search(said[c[0]:c[1]]) for p, _k in _ORDINAL_RES)]
+        r"[a-z_']+", said[c[0]:c[1]])) or any(p.search(said[c[0]:c[1]]) for p, _k in _ORDINAL_RES)
+        or any(c[0] <= x < c[1] for x in limits)]
     for i, (a, b) in enumerate(cl):
         if metrics((a, b)) or _reason(t, a):
             continue
@@ -1125,7 +1213,7 @@ def _placed(before: str, after: str, a: int, b: int) -> bool:
     return before[a:b] != after[a:b]
 
 
-def _leftover(t: _Text, s0: str) -> None:
+def _leftover(t: _Text, s0: str, out: _Builder) -> None:
     """The words no pass placed: a number, a negation or a side word abstains (outside a
     clause of reasons); any other word is fine, unless its clause placed nothing and asks
     for something ("minimise the thermal load": an unknown metric) or is one or two bare
@@ -1160,6 +1248,8 @@ def _leftover(t: _Text, s0: str) -> None:
             raise Abstain(f"could not place {w!r}: where should the plan end?")
         if w in NEGATORS and _RESTATED.match(t.s, a, b):
             continue   # "avoid shrink_rn, we do not trust them": a reason for what came before
+        if w in NEGATORS and _REFUSED_AGAIN.match(t.s, a, b) and _forbidden_before(out, a):
+            continue   # "forbid X and Y, we never fly them here": the refusal said again
         if w in NEGATORS:
             nxt = re.match(r"\s*([a-z_']+)", t.s[m.end():b])
             said = w + (" " + nxt.group(1) if nxt else "")
@@ -1191,6 +1281,22 @@ _RESTATED = re.compile(r"(?![^,;.]*\b(?:care|mind|matter|worry|bother|want|need|
                        r"|this|that|the|our|[a-z]+))*\s*$")
 """A clause that only says how the operator feels about what was just named, with a
 pronoun for it: "we do not trust them on this vehicle", "the crew does not like it"."""
+
+
+_REFUSED_AGAIN = re.compile(r"\s*(?:(?:we|i|they|you|the (?:team|crew|operators?))\s+)?(?:really"
+                            r"\s+)?(?:do_not|never|not|can not|would not|will not)\s+(?:ever\s+)?"
+                            r"(?:fly|use|do|want|include|perform|have|need|like)\s+(?:them|it"
+                            r"|those|these|that|this one|either(?: of them)?)\b(?:\s+(?:on|for"
+                            r"|with|in|at|here|now|anymore|any more|at all|this|that|the|our"
+                            r"|[a-z]+))*\s*$")
+"""A clause that says again that what was just forbidden is not flown: "we never fly them
+here"."""
+
+
+def _forbidden_before(out: _Builder, a: int) -> bool:
+    """Whether the last list of behaviour names before `a` was forbidden, all of it."""
+    before = [w for end, w in out.groups if end <= a]
+    return bool(before) and before[-1] == {"forbidden"}
 
 
 def _reason(t: _Text, a: int) -> bool:
@@ -1242,7 +1348,7 @@ def parse_text(text: str, period_s: float, dt_s: float) -> Parsed:
     _missions(t, out)
     _quantities(t, out)
     order, prio_lines = _priority(t, out)
-    _leftover(t, s)
+    _leftover(t, s, out)
     data: dict[str, Any] = {
         "schema": INTENT_SCHEMA, "priority": order,
         "limits": dict(out.limits), "ties": {f"{m}_rel": v for m, v in out.ties.items()},
