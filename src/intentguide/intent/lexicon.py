@@ -196,7 +196,7 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\s*,?\s*\b(?:(?:whatever|no matter what) (?:it|that|this) (?:costs?|takes)|(?:whatever"
      r"|regardless of) the cost|cost what it may)(?: (?:us )?(?:in|of) (?:the )?(?:fuel"
      r"|propellant|deltav|time|flight time|duration|observation|margin|clearance))?\b"
-     r"|(?<!not )\s*,?\s*\bat (?:any|all) costs?\b", ", above all"),
+     r"|(?<!not )\s*,?\s*\bat (?:any|all) costs?\b", ", that above all"),
     (r"\bno matter (?:what|how|which|the cost)\b", "anyway"),
     (r"(?:^|(?<=[.;:] ))(?:look|listen|see|well|okay|ok|right)\s*,\s*", ""),
     (r"\bpassively[\s-]safe\b", "anyway"),
@@ -315,25 +315,34 @@ def normalise(text: str) -> str:
     return s
 
 
-_RANK_WORDS = ((re.compile(r"\b(?:first|top priority|most important|above all|foremost)\b"), 1),
+_RANK_WORDS = ((re.compile(r"\b(?:first|top priority|most important|above all|foremost"
+                           r"|at the top|matters? most|most of all)\b"), 1),
                (re.compile(r"\b(?:second|next)\b"), 2), (re.compile(r"\bthird\b"), 3),
-               (re.compile(r"\b(?:last|fourth|least important|lowest priority)\b"), 4))
-_RELATIVE = re.compile(r"(?:^|(?<=[,;:.] ))(?:and |then |just |right |directly |immediately )*"
-                       r"(?:(before|above|ahead of|over|in front of)|(after|below|behind|under"
-                       r"|beneath)) (?:it|that|this|them|those)\b\s*,?")
-"""A rank said relative to the one just said, at the start of its clause: "last,
-observation; before it, safety"."""
+               (re.compile(r"\b(?:last|fourth|least important|lowest priority|at the bottom"
+                           r"|matters? least|least of all)\b"), 4))
+_RELATIVE = re.compile(r"(?:(?<=[,;:.] )|^|(?<=[a-z] ))(?:and |then |just |right |directly "
+                       r"|immediately )*(?:(before|above|ahead of|over|in front of)|(after|below"
+                       r"|behind|under|beneath)) (?:it|that|this|them|those)\b(?!\s+[a-z]+s\b)"
+                       r"(\s*,?)")
+"""A rank said relative to the one just said: "last, observation; before it, safety",
+"observation just above it"."""
 
 
 def _relative_ranks(s: str) -> str:
     """A rank said relative to the rank said just before it ("last, observation; before it,
-    safety; ...", "first time, after that, fuel"), as the rank it means: before a metric
-    word only, and only where a rank is said before it."""
+    safety; ...", "first time, after that, fuel", "fuel at the bottom, observation just
+    above it"), as the rank it means: at the start of a clause before a metric word, or
+    right after a metric word in its clause, and only where a rank is said before it."""
     pos = 0
     while (m := _RELATIVE.search(s, pos)) is not None:
         pos = m.end()
-        if not any(p.match(s, m.end() + len(s[m.end():]) - len(s[m.end():].lstrip()))
-                   for p in _METRIC_START):
+        start = max(s.rfind(c, 0, m.start()) for c in ",;:.") + 1
+        head = s[start:m.start()].strip()
+        rest = s[m.end():].lstrip()
+        if head and (s[start:m.start()].rstrip().endswith((" and", " then"))
+                     or not any(p.search(head) for p in _METRIC_START)):
+            continue   # "finish before it gets dark"
+        if not head and not any(p.match(rest) for p in _METRIC_START):
             continue
         said = [(x.start(), k) for p, k in _RANK_WORDS for x in p.finditer(s, 0, m.start())]
         if not said:
@@ -342,7 +351,7 @@ def _relative_ranks(s: str) -> str:
         if not 1 <= k <= 4:
             continue
         word = ("first", "second", "third", "last")[k - 1]
-        s = s[:m.start()] + word + " " + s[m.end():].lstrip()
+        s = s[:m.start()] + word + (s[m.start(3):] if head else " " + rest)
         pos = m.start() + len(word)
     return s
 
@@ -478,7 +487,8 @@ KEEPOUT = re.compile(
     r"|\bnegative (?:margin|clearance|buffer)|\b(?:margin|clearance|buffer)\w* (?:may |can "
     r"|could |might |is allowed to |to )?(?:be|go|goes|become|becomes|get|gets|turn|turns|dip"
     r"|dips|drop|drops|fall|falls) (?:negative|(?:below|under|to) (?:zero|0)\b)"
-    r"|\b(?:get|come|go|fly|move|approach|close in|pass)\s+(?:to\s+)?(?:within|as close as"
+    r"|\b(?:gets?|comes?|go|goes|fly|flies|moves?|approach(?:es)?|close in|pass(?:es)?)\s+"
+    r"(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?"
     r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:(?:by"
     r"|at|past|in|close)\s+)?(?:(?:at|by)\s+)?(?:just\s+|only\s+)?-?\d+(?:\.\d+)?\s*(?:mm|cm|m|km)\s+(?:from|of|off)\s+(?:the\s+)?"

@@ -270,7 +270,7 @@ def _refusals(t: _Text) -> None:
         if _reason(t, a) and _MOTIVE.fullmatch(oos.group(0)) or _cause(t, a) \
                 or _CONTEXT.match(t.s[a:oos.start()]) \
                 or _TIMED.fullmatch(oos.group(0)) and _EVENT.match(t.s, oos.end()) \
-                and _WHEN.search(t.s, a, oos.start()):
+                and _WHEN.search(t.s, max(0, a - 16), oos.start()):
             # "so that we can take pictures", "because the client lost attitude control",
             # "the client is losing attitude control", "the ground station pass in 9
             # hours": a reason, context or an event in time, no request
@@ -412,7 +412,7 @@ _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:t
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
                          r"|\b(?:terminal|end|final|arrival|ending) (?:domain|region)\s*(?:[:=]|is"
                          r"|should be|must be)?\s*([a-z])\b"
-                         r"|\b" + _END + r"(?:in|at|inside)\s+([a-e])(?=\s*(?:$|[,;.]))")
+                         r"|\b" + _END + r"(?:in|at|inside)\s+([a-z])(?=\s*(?:$|[,;.]))")
 """The domain the plan ends in, also with its letter alone at the end of its clause ("end in
 d,")."""
 _SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: of (?:(?:the )?"
@@ -1010,6 +1010,22 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
                 and not _reason(t, start):
             mentions.append((limited[0][0], limited[0][1], k, False))
             t.take(*span)
+    for a, b in t.clauses:
+        # a rank said after a limit in its clause, the limit naming no metric word: "at
+        # least 10 m of margin first", "finish within 3 hours above all" (not "within the
+        # next 3 hours", "last at least 4 steps"; "first give us 12 m of clearance" is an
+        # order in time)
+        limited = [x for x in out.limit_at if a <= x[0] < b]
+        if not limited or _reason(t, a) or any(a <= x[0] < b for x in mentions):
+            continue
+        ranked = REVERSAL.sub(lambda x: " " * len(x.group(0)), t.s[a:b])
+        hit = next(((k, w) for p, k in _ORDINAL_RES for w in p.finditer(ranked)
+                    if not re.match(r"\s*(?:\d|at |no |not |more |less |longer |under |over "
+                                    r"|up to |for )", ranked[w.end():])
+                    and (a + w.start() > limited[0][0] or w.group(0) == "above all")), None)
+        if hit is not None:
+            mentions.append((limited[0][0], limited[0][1], hit[0], False))
+            t.take(a + hit[1].start(), a + hit[1].end())
     seconds = [x[0] for x in mentions if x[2] == 2]
     if seconds and not any(x[2] == 1 or x[0] < min(seconds) for x in mentions):
         # "inspect it for at least 12 steps ...; fuel matters next": the first limit said
@@ -1091,7 +1107,8 @@ def _orphan_ordinals(t: _Text, said: str, limits: list[int]
     """A rank said in a clause of its own ("and last, time", "observing it is nice to have
     but least important"): {the start of the clause of the metric it ranks: (the rank,
     where it is said)}. It ranks the metric of the next clause of its sentence, or where
-    none follows, of the clause before; a clause names a metric with a metric word or a
+    none follows or it says "that" or "it" ("that is the top priority"), of the clause
+    before; a clause names a metric with a metric word or a
     limit (said at `limits`); only a clause with nothing but filler besides its rank word is
     such a rank."""
     def metrics(c: tuple[int, int]) -> bool:
@@ -1120,7 +1137,10 @@ def _orphan_ordinals(t: _Text, said: str, limits: list[int]
         nxt = cl[i + 1] if i + 1 < len(cl) else None
         prv = cl[i - 1] if i > 0 else None
         target = None
-        if nxt is not None and not re.search(r"[;.]", said[b:nxt[0]]) and metrics(nxt) \
+        back = re.search(r"\b(?:that|this|it|which)\b", rest) is not None
+        if back and prv is not None and metrics(prv) and not own_rank(prv):
+            target = prv   # "keep 20 m of margin; that is the top priority"
+        elif nxt is not None and not re.search(r"[;.]", said[b:nxt[0]]) and metrics(nxt) \
                 and not own_rank(nxt):
             target = nxt
         elif prv is not None and not re.search(r"[;.]", said[prv[1]:a]) and metrics(prv) \
