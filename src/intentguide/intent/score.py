@@ -9,10 +9,11 @@ and numbers to a relative 1e-9. A slot is one set key: the order (when not the d
 each limit, each tie band, the mission, the terminal domain and side, each required or
 forbidden behaviour, each forbidden domain, max_phases.
 
-The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout6`, the
-clean held-out part, written by another author from the intent file's rules alone (never
-seeing the parser, its tests or the other parts) and scored once after the parser's fourth
-round of tuning ended; `heldout5`,
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout6`,
+written by another author from the intent file's rules alone (never seeing the parser, its
+tests or the other parts), scored once clean after the parser's fourth round of tuning
+ended, then read and tuned on: its misses were grouped into phrasing classes and each class
+fixed in general, so it is a development part now; `heldout5`,
 written by another author from the intent file's rules alone (never seeing the parser, its
 tests or the other parts), scored once clean after the parser's third round of tuning
 ended, then read and tuned on: its misses were grouped into phrasing classes and each class
@@ -43,6 +44,11 @@ heldout5 in new words (a speed beside "within" or "in total", a negation of lett
 spending before a comparator, a side said twice, "part of the sequence", "how long it
 takes" beside a deadline, a count of priorities, "before everything except", "never enters
 domain c", "keep-out distance", a clause of feelings about what was just named) with the
+refusals each class keeps; `dev6`, a sixth development part written to cover the classes
+fixed on heldout6 in new words (sides said with a half of the V-bar or again with "that
+is", "part of the plan", "never comes closer than", "with X forbidden", a rank said of a
+limit, "whatever it costs", relative ranks after a metric, "top concern", scarcity beside a
+limit, "clear of the target", "passively safe", "look after", "end in d") with the
 refusals each class keeps. A clean held-out part is one no one tuning the parser has read; the next
 one is written by another author."""
 
@@ -61,7 +67,7 @@ from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
 GOLD_PARTS: tuple[str, ...] = ("heldout6", "heldout5", "heldout4", "heldout3", "heldout2",
-                               "heldout", "dev", "dev2", "dev3", "dev4", "dev5")
+                               "heldout", "dev", "dev2", "dev3", "dev4", "dev5", "dev6")
 """The parts of the gold set, the last one written by another author first (module
 docstring); every part here has been read and tuned on."""
 
