@@ -37,6 +37,9 @@ def test_gold_set_size_and_split():
     held6 = load_gold(GOLD / "heldout6.jsonl", PERIOD_S)
     dev5 = load_gold(GOLD / "dev5.jsonl", PERIOD_S)
     assert len(held6) == 226 and sum(i.intent is None for i in held6) == 56
+    held7 = load_gold(GOLD / "heldout7.jsonl", PERIOD_S)
+    dev6 = load_gold(GOLD / "dev6.jsonl", PERIOD_S)
+    assert len(held7) == 228 and sum(i.intent is None for i in held7) == 54
     assert len(dev) + len(held) >= 300 and len(held2) == 160
     assert sum(i.intent is None for i in dev + held) >= 30
     assert sum(i.intent is None for i in held2) == 45
@@ -45,7 +48,7 @@ def test_gold_set_size_and_split():
     assert len(dev4) >= 100 and sum(i.intent is None for i in dev4) >= 20
     texts = [{i.text for i in part}
              for part in (dev, held, held2, dev2, held3, held4, dev3, dev4, held5, held6,
-                          dev5)]
+                          dev5, held7, dev6)]
     for k, a in enumerate(texts):
         for b in texts[k + 1:]:
             assert not a & b

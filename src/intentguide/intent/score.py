@@ -9,7 +9,11 @@ and numbers to a relative 1e-9. A slot is one set key: the order (when not the d
 each limit, each tie band, the mission, the terminal domain and side, each required or
 forbidden behaviour, each forbidden domain, max_phases.
 
-The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout6`,
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout7`, the
+clean held-out part, written by another author from the intent file's rules alone (never
+seeing the parser, its tests or the other parts; its texts that repeat or nearly repeat a
+text of another part removed) and scored once after the parser's fifth round of tuning
+ended; `heldout6`,
 written by another author from the intent file's rules alone (never seeing the parser, its
 tests or the other parts), scored once clean after the parser's fourth round of tuning
 ended, then read and tuned on: its misses were grouped into phrasing classes and each class
@@ -66,8 +70,9 @@ from typing import Any
 from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
-GOLD_PARTS: tuple[str, ...] = ("heldout6", "heldout5", "heldout4", "heldout3", "heldout2",
-                               "heldout", "dev", "dev2", "dev3", "dev4", "dev5", "dev6")
+GOLD_PARTS: tuple[str, ...] = ("heldout7", "heldout6", "heldout5", "heldout4", "heldout3",
+                               "heldout2", "heldout", "dev", "dev2", "dev3", "dev4", "dev5",
+                               "dev6")
 """The parts of the gold set, the last one written by another author first (module
 docstring); every part here has been read and tuned on."""
 
