@@ -15,9 +15,11 @@ environment) the work runs inline at `submit`, with the same result. A worker th
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from collections.abc import Callable
-from concurrent.futures import Future
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 INLINE_ENV = "INTENTGUIDE_INLINE_FIGURES"
@@ -36,8 +38,6 @@ class Task:
 
     def result(self) -> Any:
         if not self._done:
-            from concurrent.futures.process import BrokenProcessPool
-
             assert self._future is not None
             try:
                 self._value = self._future.result()
@@ -49,8 +49,6 @@ class Task:
 
 def forking() -> bool:
     """Whether `Background` uses a forked worker here."""
-    import multiprocessing
-
     return (os.environ.get(INLINE_ENV, "") != "1"
             and "fork" in multiprocessing.get_all_start_methods())
 
@@ -64,9 +62,6 @@ class Background:
 
     def __enter__(self) -> Background:
         if forking():
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
             self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
         return self
 
@@ -75,8 +70,6 @@ class Background:
         function."""
         future = None
         if self._pool is not None:
-            from concurrent.futures.process import BrokenProcessPool
-
             try:
                 future = self._pool.submit(fn, *args)
             except BrokenProcessPool:  # no worker: the work runs inline

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 from ..errors import InputError
 from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SEARCH, MAX_WORKERS
 from ..safety.draws import MC_DRAWS_PLAN
-from ..schemas import Plan, Scenario, Waypoints
+from ..schemas import Plan, Scenario, Waypoints, json_safe
 
 if TYPE_CHECKING:  # the solver stack is imported when a job runs, not with the front end
     from ..safety.report import SafetyReport
@@ -52,7 +52,7 @@ def check_count(name: str, value: int, lo: int, hi: int, what: str) -> None:
 def with_drift_orbits(scenario: Scenario, drift_orbits: float | None) -> Scenario:
     """The scenario with the passive-safety horizon H [chief orbits] applied (None: the
     scenario's own); InputError `drift_orbits` outside (0, DRIFT_ORBITS_MAX]."""
-    from ..safety.passive import DRIFT_ORBITS_MAX
+    from ..safety.passive import DRIFT_ORBITS_MAX  # lazy: cli.pipeline loads jobs for `--help`
 
     if drift_orbits is None:
         return scenario
@@ -279,7 +279,6 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     truth drift (`scp.verify.plan_truth`); the report runs first, so that the safety figure
     is drawn while the verification runs."""
     from ..pipeline import SCPStageSolver, run_pipeline
-    from ..schemas import json_safe
     from ..scp.burns import with_burn_plan
     from ..scp.certify import trajectory_safety
     from ..scp.solver import operator_settings

@@ -14,7 +14,8 @@ import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from ..schemas import Plan, Scenario, Waypoints
+from ..limits import MAX_MC
+from ..schemas import Plan, Scenario, Waypoints, json_safe
 from .plan import (
     DEFAULT_MC,
     MAX_SEED,
@@ -50,7 +51,7 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
                   verify: bool = False, safety: bool = False, mc: int = DEFAULT_MC,
                   seed: int = 0, min_impulse_mps: float | None = None) -> SolveRequest:
     """The checked request of a solve (InputError naming the field)."""
-    from ..limits import MAX_MC
+    # lazy: cli.pipeline loads jobs (and this module) for `--help`
     from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
     from ..scp.solver import operator_settings
 
@@ -97,7 +98,6 @@ class SolveOutcome(Outcome):
 def solve(request: SolveRequest) -> SolveOutcome:
     """Run a checked solve request (module docstring); non-convergence is a status."""
     from ..metrics.trajectory import measure
-    from ..schemas import json_safe
     from ..scp.api import solve as scp_solve
     from ..scp.burns import with_burn_plan
     from ..scp.certify import trajectory_safety
