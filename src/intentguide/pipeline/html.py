@@ -8,6 +8,7 @@ import html
 
 import numpy as np
 
+from ..plotting import RESULT_STATUSES, dense_rtn, waypoint_rtn
 from ..scp.trajectory import Trajectory
 
 _W, _H, _PAD = 460, 340, 48
@@ -129,8 +130,6 @@ def _panel(title: str, xl: str, yl: str, curve: np.ndarray, nodes: np.ndarray,
 def trajectory_html(traj: Trajectory, summary: list[tuple[str, str]] | None = None
                     ) -> str:
     """The HTML page of a trajectory (module docstring)."""
-    from ..plotting import RESULT_STATUSES, dense_rtn, waypoint_rtn
-
     t_d, p_d = dense_rtn(traj)
     nodes = traj.rtn_m
     t_n = traj.t_s

@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import hashlib
+import platform
 from collections.abc import Mapping, Sequence
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -20,8 +23,6 @@ _HASH_CHUNK = 1 << 20
 
 def package_versions(names: Sequence[str] = PACKAGES) -> dict[str, str | None]:
     """{name: installed version or None} from importlib.metadata."""
-    from importlib import metadata
-
     out: dict[str, str | None] = {}
     for n in names:
         try:
@@ -34,16 +35,12 @@ def package_versions(names: Sequence[str] = PACKAGES) -> dict[str, str | None]:
 def environment() -> dict[str, Any]:
     """The interpreter, the git state of the checkout ("unknown" outside git) and the
     library versions."""
-    import platform
-
     return {"python": platform.python_version(), "git": git_describe(),
             "packages": package_versions()}
 
 
 def file_sha256(path: Path) -> str:
     """sha256 of a file's bytes, hex."""
-    import hashlib
-
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         while chunk := fh.read(_HASH_CHUNK):

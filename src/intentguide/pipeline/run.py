@@ -14,9 +14,16 @@ from ..decision.evaluate import DecisionEngine
 from ..decision.explain import NO_PLAN
 from ..decision.stage import Decision, check_plan_rules, decide, single_decision
 from ..errors import InputError
+from ..intent.limits import with_mission
 from ..intent.model import Intent
+from ..intent.resolve import metric_order
+from ..learning.distribution import out_of_distribution
 from ..metrics.trajectory import MeasuredSolution
+from ..safety.start import check_start_clear
+from ..scenario.admissibility import start_sequences
+from ..scenario.context import chief_elements
 from ..schemas import Plan, Scenario, Waypoints
+from ..scp import verify as scp_verify
 from ..scp.verify import VerifyReport
 from ..vocab import METRICS
 from .overrides import check_plan_override, check_waypoints_override
@@ -53,8 +60,6 @@ class PipelineResult:
 def parse_intent(text: str | None, scenario: Scenario) -> list[str]:
     """Intent from `--intent a,b,c,d`, else the scenario's; InputError `intent` if neither
     or if it is not a permutation of the four metrics (`intent.metric_order`)."""
-    from ..intent.resolve import metric_order
-
     return metric_order(text, scenario)
 
 
@@ -63,10 +68,6 @@ def check_start(scenario: Scenario) -> None:
     domain with an admissible sequence from there (else the real cause: x0 far from every
     domain, or dt_s / the chief period against the N_max cap), and x0 and its one-orbit
     free drift outside the keep-out zone (InputError naming `scenario.x0_roe_m`)."""
-    from ..safety.start import check_start_clear
-    from ..scenario.admissibility import start_sequences
-    from ..scenario.context import chief_elements
-
     start_sequences(scenario)
     check_start_clear(scenario, chief_elements(scenario.chief))
 
@@ -97,9 +98,7 @@ def verify_measured(solution: MeasuredSolution, mc: int = 0, seed: int = 0,
     """Independent verification of a solve (`scp.verify.verify` of its trajectory), its
     fuel metric recomputed from the impulses; `shared`: its truth drifts computed once
     (`scp.verify.plan_truth`), shared with the safety report."""
-    from ..scp.verify import verify
-
-    return verify(solution.trajectory(), mc=mc, seed=seed, shared=shared)
+    return scp_verify.verify(solution.trajectory(), mc=mc, seed=seed, shared=shared)
 
 
 def learned_out_of_distribution(scenario: Scenario, reasoner: Reasoner,
@@ -107,8 +106,6 @@ def learned_out_of_distribution(scenario: Scenario, reasoner: Reasoner,
                                 waypoints_override: Waypoints | None) -> list[Any]:
     """The out-of-range features of the scenario for the neural stages this run uses (an
     overridden stage is not used)."""
-    from ..learning.distribution import out_of_distribution
-
     used = tuple(stage for stage, name, override in (
         ("reasoner", reasoner.name, plan_override),
         ("waypointer", waypointer.name, waypoints_override))
@@ -132,8 +129,6 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
     `--intent-text`; `intent` is then its full order): its mission, rules and limits act in
     the decision (`decision.stage.decide`); an operator's plan must keep its rules and its
     trajectory its measured limits."""
-    from ..intent.limits import with_mission
-
     if wanted is not None:
         scenario = with_mission(scenario, wanted)
 

@@ -18,6 +18,7 @@ run.json by the CLI) is all it takes to reproduce a run.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -29,8 +30,12 @@ from ..errors import InputError
 from ..intent.limits import Admit
 from ..learning.reasoning.reasoner import neural_reasoner
 from ..learning.waypoints.predict import neural_waypointer
-from ..metrics.trajectory import MeasuredSolution
-from ..schemas import Plan, Scenario, Waypoints
+from ..metrics.trajectory import MeasuredSolution, measure
+from ..scenario.admissibility import start_sequences
+from ..scenario.context import ScenarioContext
+from ..scenario.heuristics import heuristic_plan, heuristic_waypoints
+from ..schemas import PLAN_SCHEMA, Plan, Scenario, Waypoints
+from ..scp import api as scp_api
 from ..scp.solver import SCPSettings
 from ..seeds import stream_rng
 from .overrides import check_waypoints_override
@@ -96,8 +101,6 @@ class HeuristicReasoner:
         self.seed = int(seed)
 
     def plan(self, scenario: Scenario, intent: list[str]) -> Plan:
-        from ..scenario.heuristics import heuristic_plan
-
         # The intent is deliberately not echoed: naming its metrics in the reason would
         # count as intent-reasoning agreement in the end-to-end evaluation.
         plan = heuristic_plan(scenario, stage_rng(self.seed, seeds.REASONER_STAGE))
@@ -111,8 +114,6 @@ class HeuristicReasoner:
         generator state), the next ones continue the stream. With an intent's answer
         filter `admit`: k distinct answers it allows, drawn uniformly from them by the
         same seeded stream. `on_first` is not called (every plan is drawn at once)."""
-        from ..scenario.heuristics import heuristic_plan
-
         del on_first
         check_search(k)
         if admit is not None:
@@ -134,10 +135,6 @@ class HeuristicReasoner:
         return Proposals(out)
 
     def _admitted(self, scenario: Scenario, k: int, admit: Admit) -> list[Proposal]:
-        from ..scenario.admissibility import start_sequences
-        from ..scenario.context import ScenarioContext
-        from ..schemas import PLAN_SCHEMA
-
         start, specs = start_sequences(scenario)
         ctx = ScenarioContext.of(scenario)
         allowed = [(s, n) for s in specs
@@ -166,8 +163,6 @@ class HeuristicWaypointer:
         self.seed = int(seed)
 
     def waypoints(self, scenario: Scenario, plan: Plan) -> Waypoints:
-        from ..scenario.heuristics import heuristic_waypoints
-
         return heuristic_waypoints(scenario, plan, stage_rng(self.seed, seeds.WAYPOINTER_STAGE))
 
 
@@ -182,8 +177,6 @@ class SCPStageSolver:
         self.settings = settings
 
     def pinned(self) -> SCPStageSolver:
-        from dataclasses import replace
-
         return SCPStageSolver(replace(self.settings or SCPSettings(), waypoint_regions="none"))
 
     def solve(self, scenario: Scenario, waypoints: Waypoints, plan: Plan | None
@@ -192,10 +185,7 @@ class SCPStageSolver:
         plan converged too, the one of the two that the scenario's intent prefers (strict
         lexicographic, `decision.select`): moving waypoints lowers the fuel the
         optimizer minimises, which may cost a higher-priority metric."""
-        from ..metrics.trajectory import measure
-        from ..scp.api import solve
-
-        sol = solve(scenario, waypoints, plan, self.settings)
+        sol = scp_api.solve(scenario, waypoints, plan, self.settings)
         moved = measure(sol)
         alt = sol.pinned()
         if alt is None or scenario.intent is None:
