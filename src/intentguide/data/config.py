@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from ..astro.constants import DT_S
 from ..metrics import REWARD_LAMBDA
+from ..scenario import sampling as sp
 from ..schemas import DEFAULT_CHIEF, Finite, Mission
 from ..scp.solver import PAPER_SETTINGS, SCPSettings
 
@@ -30,8 +31,6 @@ def fixed_parameters(distribution: str = "paper") -> dict[str, Any]:
     recorded in the manifest, not settable. The broad distribution fixes only RAAN and the
     argument of perigee (each row has its chief and dt: BROAD_FIELDS)."""
     if distribution == "broad":
-        from ..scenario import sampling as sp
-
         return {"distribution": "broad",
                 "chief": {k: DEFAULT_CHIEF[k] for k in ("raan_deg", "argp_deg")},
                 "ranges": {"altitude_km": list(sp.BROAD_ALTITUDE_KM),

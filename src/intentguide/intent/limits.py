@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import InputError
+from ..scenario.admissibility import start_sequences
 from ..scenario.context import ScenarioContext
 from ..scenario.missions import SequenceSpec
 from ..schemas import Scenario
@@ -102,8 +103,6 @@ def allowed_answers(scenario: Scenario, intent: Intent) -> tuple[AnswerFilter, P
     """The intent's answer filter for the scenario (its mission set) and the pruning it
     makes; InputError naming the rule when no admissible answer is left, with the smallest
     value that admits one (max_tf_s, max_tf_steps, max_phases) or what is admissible."""
-    from ..scenario.admissibility import start_sequences
-
     _, specs = start_sequences(scenario)
     ctx = ScenarioContext.of(scenario)
     dt = ctx.dt_s

@@ -8,8 +8,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..errors import InputError
-from ..schemas import Scenario
+from ..scenario.context import ScenarioContext
+from ..schemas import Scenario, read_json
 from ..vocab import METRICS
+from .limits import allowed_answers, with_mission
 from .model import Intent, plain_intent
 from .parse import Parsed, parse_text
 
@@ -33,8 +35,6 @@ def metric_order(value: str | list[str] | None, scenario: Scenario) -> list[str]
 def scenario_units(scenario: Scenario) -> tuple[float, float]:
     """(chief period [s], dt [s]) of a scenario: the units of orbits and of observation
     times in words."""
-    from ..scenario.context import ScenarioContext
-
     return ScenarioContext.of(scenario).period_s, float(scenario.dt_s)
 
 
@@ -68,8 +68,6 @@ def front_end_intent(order: str | None, file: str | None, text: str | None,
     """(metric order, intent file or None, understood-as lines) of the command line's
     three forms, at most one given: a metric order (None: the scenario's; the intent is
     then None and the decision exactly the lexicographic one), an intent file, words."""
-    from ..schemas import read_json
-
     if file is not None:
         wanted = Intent.from_json(read_json(file, "intent_file"))
         check_rules(wanted, scenario)
@@ -85,8 +83,6 @@ def check_rules(wanted: Intent, scenario: Scenario) -> None:
     """InputError now when the intent's rules leave no admissible answer for the scenario
     (`limits.allowed_answers`, what the decision would refuse), before anything is
     printed or solved."""
-    from .limits import allowed_answers, with_mission
-
     if wanted.restricts_plans():
         allowed_answers(with_mission(scenario, wanted), wanted)
 

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..schemas import write_bytes_atomic
+
 if TYPE_CHECKING:
     from .report import SafetyReport
 
@@ -24,8 +26,6 @@ PNG_COMPRESS_LEVEL = 3
 
 def plot_safety(report: SafetyReport, path: str | Path) -> Path:
     """Write the figure of a safety report (`safety.report.SafetyReport`) atomically."""
-    from ..schemas import write_bytes_atomic
-
     p = Path(path)
     return write_bytes_atomic(p, figure_bytes(safety_figure(report),
                                               p.suffix.lstrip(".").lower() or "png"))

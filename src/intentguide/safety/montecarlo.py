@@ -16,7 +16,9 @@ import numpy as np
 from scipy.special import betaincinv  # = scipy.stats.beta.ppf (same Boost routine), light import
 
 from ..astro.elements import KeplerElements
+from ..astro.roe import roe_eci_jacobian
 from ..astro.stm import control_matrix, rtn_map, stm_j2
+from ..astro.truth import min_range_pairs, osculating_pairs
 from .covariance import exe_cov, nav_cov
 from .koz import KeepOutZone
 from .passive import DriftGrid, process_step_cov
@@ -110,9 +112,6 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     Process noise is not drawn: it models unmodelled accelerations, and the truth
     integrates the dynamics themselves. `shared`: the trajectory's osculating starts
     computed once (`plan_truth.PlanTruth`; the same starts)."""
-    from ..astro.roe import roe_eci_jacobian
-    from ..astro.truth import min_range_pairs, osculating_pairs
-
     k = x.shape[0]
     if k == 0 or n == 0:
         return np.zeros((k, n), bool), np.full((k, n), np.inf)

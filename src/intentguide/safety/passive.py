@@ -46,6 +46,7 @@ import numpy as np
 
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
+from ..errors import InputError
 from .covariance import (
     NAV_SHAPE,
     PROCESS_NOISE_RATE_M2PS,
@@ -189,8 +190,6 @@ _dense_arrays = lru_cache(maxsize=_DENSE_CACHE)(_unit_arrays)
 
 def check_model(model: str, field: str = "safety_model") -> str:
     """`model` if it is one of SAFETY_MODELS, else InputError naming `field`."""
-    from ..errors import InputError
-
     if model not in SAFETY_MODELS:
         raise InputError(field, f"unknown safety model {model!r} (expected one of "
                          f"{', '.join(SAFETY_MODELS)})")

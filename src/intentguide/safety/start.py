@@ -24,6 +24,7 @@ import numpy as np
 from ..astro.elements import KeplerElements
 from ..astro.stm import free_drift_rtn, rtn_map, stm_j2
 from ..errors import InputError
+from ..scenario.context import chief_elements
 from ..scenario.domains import DOMAIN_TOL_M, boxes, domain_of, domain_param_to_roe, domain_scale
 from ..schemas import Scenario
 from .koz import KeepOutZone
@@ -181,8 +182,6 @@ def domain_overlaps(chief: KeplerElements, koz: KeepOutZone, scale: float
 
 def scenario_domain_overlaps(scenario: Scenario) -> dict[str, DomainOverlap | None]:
     """`domain_overlaps` of the scenario's chief, keep-out zone and domain scale."""
-    from ..scenario.context import chief_elements
-
     return domain_overlaps(chief_elements(scenario.chief), koz_of(scenario),
                            domain_scale(scenario.r_koz_m))
 

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS
 from ..astro.elements import KeplerElements
+from ..astro.epochs import Epoch
 from ..astro.stm import control_matrix, propagate_linear, rtn_map, stm_j2
 from ..scenario.context import chief_elements
 from ..schemas import Scenario
@@ -263,6 +264,4 @@ def epoch_stamps(sc: Scenario, t_s: np.ndarray) -> list[str] | None:
     """ISO 8601 UTC (Z) of each node when the scenario has an epoch, else None."""
     if sc.epoch_utc is None:
         return None
-    from ..astro.epochs import Epoch
-
     return Epoch.parse(sc.epoch_utc).iso_list(np.asarray(t_s, float), zulu=True)

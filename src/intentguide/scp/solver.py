@@ -57,11 +57,13 @@ import numpy as np
 
 from ..astro.elements import KeplerElements
 from ..astro.stm import stm_j2
+from ..errors import InputError
 from ..safety.koz import KeepOutZone
 from ..safety.passive import (
     DENSE_FACTOR,
     DRIFT_ORBITS_DEFAULT,
     SAFETY_MODEL_DEFAULT,
+    SAFETY_MODELS,
     SAMPLES_PER_ORBIT,
     DriftGrid,
     check_model,
@@ -131,7 +133,6 @@ class SCPSettings:
     def __post_init__(self) -> None:
         check_model(self.safety_model, "scp.safety_model")
         if self.waypoint_regions not in WAYPOINT_REGIONS:
-            from ..errors import InputError
             raise InputError("scp.waypoint_regions", f"expected one of "
                              f"{', '.join(WAYPOINT_REGIONS)}, got {self.waypoint_regions!r}")
 
@@ -141,9 +142,6 @@ def operator_settings(safety_model: str = SAFETY_MODEL_DEFAULT,
                       ) -> SCPSettings:
     """The settings an operator chooses (every front end: `plan`, `solve`, the console),
     InputError naming the field (`safety_model`, `waypoint_regions`) on a bad value."""
-    from ..errors import InputError
-    from ..safety.passive import SAFETY_MODELS
-
     if safety_model not in SAFETY_MODELS:
         raise InputError("safety_model", f"expected one of {', '.join(SAFETY_MODELS)} "
                          f"(got {safety_model!r})")
@@ -338,7 +336,7 @@ class SCPSolver:
             if any(r is not None for r in self.regions) or self.cfg.missed_burn_safe:
                 raise ValueError("waypoint regions and missed-burn rows need the clarabel "
                                  "backend")
-            from .cvxpy_problem import CvxpySubproblem
+            from .cvxpy_problem import CvxpySubproblem  # lazy: cvxpy
             mode = self.cfg.backend.removeprefix("cvxpy-")
             self.sub = CvxpySubproblem(*args, self.cfg.k_worst, safety=True, mode=mode,
                                        solver_opts=self.cfg.clarabel)

@@ -10,7 +10,11 @@ from typing import Any
 
 import numpy as np
 
+from ..plotting import dense_rtn
+from ..safety.figure import figure_bytes
 from ..scenario.domains import boxes
+from ..schemas import write_bytes_atomic
+from ..scp.trajectory import Trajectory
 from .engine import Simulation
 from .settings import SAMPLES_PER_STEP
 
@@ -29,9 +33,6 @@ def range_matrix(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _nominal_range(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
-    from ..plotting import dense_rtn
-    from ..scp.trajectory import Trajectory
-
     f = sim.flown
     t, pos = dense_rtn(Trajectory.of_arrays(f.scenario, f.t_s, f.x_m, f.u_mps, "converged"))
     return t[:-1], np.linalg.norm(pos[:-1], axis=1)
@@ -106,9 +107,6 @@ def simulation_figure(sim: Simulation, summary: dict[str, Any]) -> Any:
 
 def plot_simulation(sim: Simulation, summary: dict[str, Any], path: str | Path) -> Path:
     """Write the figure atomically (PNG unless the suffix says otherwise)."""
-    from ..safety.figure import figure_bytes
-    from ..schemas import write_bytes_atomic
-
     p = Path(path)
     return write_bytes_atomic(p, figure_bytes(simulation_figure(sim, summary),
                                               p.suffix.lstrip(".").lower() or "png", SIM_DPI))
