@@ -74,8 +74,13 @@ from ..decision.evaluate import DecisionEngine
 from ..decision.select import oriented, scored, strict_best
 from ..decision.stage import decide
 from ..errors import InputError
+from ..learning.reasoning import NeuralReasoner
+from ..learning.reasoning.model import reasoner_sha256
+from ..learning.reasoning.style import extract_metrics
+from ..learning.waypoints import NeuralWaypointer, waypointer_sha256
 from ..limits import DEFAULT_SEARCH
-from ..metrics.ranking import converged, wins_metric
+from ..metrics.ranking import TOLERANCES, converged, wins_metric
+from ..pipeline.stages import HeuristicReasoner, HeuristicWaypointer, make_reasoner, make_waypointer
 from ..scenario.admissibility import check_plan, tf_grid
 from ..scenario.sampling import sample_scenario
 from ..schemas import (
@@ -141,21 +146,15 @@ SPEC = TableSpec(
 # --- stages ----------------------------------------------------------------------------
 @lru_cache(maxsize=4)
 def _neural(kind: str, model_dir: str | None) -> Any:
-    from ..pipeline.stages import make_reasoner, make_waypointer
-
     if model_dir is None:
         return (make_reasoner if kind == "reasoner" else make_waypointer)("neural", 0)
     if kind == "reasoner":
-        from ..learning.reasoning import NeuralReasoner
         return NeuralReasoner(model_dir)
-    from ..learning.waypoints import NeuralWaypointer
     return NeuralWaypointer(model_dir)
 
 
 def _stage(kind: str, name: str, seed: int, index: int, model_dirs: dict[str, str | None]
            ) -> Any:
-    from ..pipeline.stages import HeuristicReasoner, HeuristicWaypointer
-
     if name == "neural":
         return _neural(kind, model_dirs.get(kind))
     stage_seed = int(seed) * seeds.E2E_STAGE_SEED_STRIDE + int(index)
@@ -267,8 +266,6 @@ def evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None]) -> d
 def _evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None]
                    ) -> tuple[dict[str, Any], int]:
     """(row, number of solves that raised an unexpected exception)."""
-    from ..learning.reasoning.style import extract_metrics
-
     sc = sample_scenario(seed, index)
     intent = list(sc.intent or [])
     dt = sc.dt_s
@@ -440,8 +437,6 @@ def _table(summary: dict[str, Any], keys: Sequence[str], paper: bool) -> list[st
 
 def markdown(summaries: dict[str, Any], meta: dict[str, Any]) -> str:
     """Both readings as Markdown tables (rows = pipelines, cells = rate % [95 % Wilson])."""
-    from ..metrics.ranking import TOLERANCES
-
     tol = ", ".join(f"{m} {v:g}" for m, v in zip(
         ("fuel [m/s]", "time [s]", "observation", "safety margin [m]"),
         (TOLERANCES[m] for m in ("fuel", "time", "observation", "safety_margin")),
@@ -510,9 +505,6 @@ def _ranges(indices: Sequence[int]) -> str:
 def models_sha256(model_dirs: dict[str, str | None]) -> dict[str, str]:
     """The content hashes of the reasoner and waypointer directories (None: shipped), part
     of a resumable evaluation's config: results of other weights are never resumed."""
-    from ..learning.reasoning.model import reasoner_sha256
-    from ..learning.waypoints import waypointer_sha256
-
     return {"reasoner": reasoner_sha256(model_dirs.get("reasoner")),
             "waypointer": waypointer_sha256(model_dirs.get("waypointer"))}
 

@@ -60,11 +60,24 @@ from ..astro.elements import KeplerElements
 from ..data.case import UNEXPECTED_ERRORS_KEY
 from ..data.reasoning import candidate_rng, sample_candidates
 from ..data.shards import TableSpec, generate_shards, read_sharded
+from ..decision.evaluate import DecisionEngine
+from ..decision.stage import decide
 from ..errors import InputError
 from ..learning.distribution import out_of_distribution
 from ..limits import DEFAULT_SEARCH
 from ..metrics.compute import REWARD_LAMBDA, reward
 from ..metrics.ranking import wins_metric
+from ..pipeline.overrides import check_waypoints_override
+from ..pipeline.run import verify_measured
+from ..pipeline.stages import (
+    HeuristicReasoner,
+    SCPStageSolver,
+    StageEvaluator,
+    make_reasoner,
+    make_waypointer,
+)
+from ..safety.start import check_start_clear
+from ..scenario.context import chief_elements
 from ..scenario.domains import domain_scale
 from ..scenario.heuristics import heuristic_plan, heuristic_waypoints
 from ..scenario.inputs import STEPS_PER_ORBIT
@@ -76,8 +89,9 @@ from ..schemas import (
     write_bytes_atomic,
     write_json_atomic,
 )
+from ..scp.solver import PAPER_SETTINGS
 from ..seeds import stream_rng
-from .e2e import _plan, _rate
+from .e2e import _plan, _rate, models_sha256
 
 SCHEMA = "intentguide.generalisation-eval/1"
 DEFAULT_SEED = 1515
@@ -161,16 +175,11 @@ def shifted_scenario(seed: int, index: int, row: str) -> Scenario:
 # --- stages ----------------------------------------------------------------------------
 @lru_cache(maxsize=2)
 def _neural(kind: str) -> Any:
-    from ..pipeline.stages import make_reasoner, make_waypointer
-
     return (make_reasoner if kind == "reasoner" else make_waypointer)("neural", 0)
 
 
 def _solver() -> Any:
     """The SCP stage on the paper's problem (pinned waypoints, the paper's safety row)."""
-    from ..pipeline.stages import SCPStageSolver
-    from ..scp.solver import PAPER_SETTINGS
-
     return SCPStageSolver(PAPER_SETTINGS)
 
 
@@ -183,9 +192,6 @@ def _failed(status: str) -> dict[str, Any]:
 
 
 def _solve(scenario: Scenario, plan: Plan, wps: Any, verify: bool) -> dict[str, Any]:
-    from ..pipeline.overrides import check_waypoints_override
-    from ..pipeline.run import verify_measured
-
     try:
         if callable(wps):
             wps = wps(scenario, plan)
@@ -208,12 +214,6 @@ def _reward(m: dict[str, Any] | None) -> float | None:
 
 def evaluate_case(seed: int, row: str, case: int, search: int) -> dict[str, Any]:
     """The table row of case `case` of shift `row` (module docstring)."""
-    from ..decision.evaluate import DecisionEngine
-    from ..decision.stage import decide
-    from ..pipeline.stages import HeuristicReasoner, StageEvaluator
-    from ..safety.start import check_start_clear
-    from ..scenario.context import chief_elements
-
     sc = shifted_scenario(seed, case, row)
     intent = list(sc.intent or [])
     out: dict[str, Any] = {"row": row, "case": case, "mission": sc.mission, "intent": intent,
@@ -416,7 +416,6 @@ def evaluate_generalisation(cases: int, seed: int, out: str | Path,
                          f"{', '.join(ROWS)})")
     rows = list(dict.fromkeys(rows))
     out_dir = Path(out)
-    from .e2e import models_sha256
 
     config = {"seed": seed, "rows": rows, "search": search, "shard_cases": shard_cases,
               "model_sha256": models_sha256({})}

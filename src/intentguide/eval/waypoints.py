@@ -35,6 +35,7 @@ from .. import VERSION_STRING, seeds
 from ..data.backends import make_backend
 from ..data.case import UNEXPECTED_ERRORS_KEY, ErrorRateGuard, solve_case
 from ..errors import InputError
+from ..learning.waypoints import load_neural_waypointer, shipped_model_dir
 from ..metrics import REWARD_LAMBDA
 from ..scenario.admissibility import check_plan
 from ..scenario.domains import distance_to_domain, domain_scale
@@ -116,8 +117,6 @@ def run_chunk(seed: int, indices: list[int], model_dirs: dict[str, str]
               ) -> list[dict[str, Any]]:
     """Task function of the backends (top level, picklable): the rows of `indices`; each
     process loads the models once (`learning.waypoints.load_neural_waypointer`)."""
-    from ..learning.waypoints import load_neural_waypointer
-
     wpts = {name: load_neural_waypointer(str(d)) for name, d in model_dirs.items()}
     return [r for i in indices for r in evaluate_case(seed, i, wpts)]
 
@@ -276,14 +275,12 @@ class WaypointsEvalReport:
 
 
 def default_model_dirs() -> dict[str, str]:
-    from ..learning.waypoints import shipped_model_dir
-
     return {m: str(shipped_model_dir(f"waypointer-{m}")) for m in LEARNED}
 
 
 def _model_info(model_dirs: dict[str, str], seed: int) -> dict[str, Any]:
     """Model identities for the report; InputError if a model's dataset seed equals seed."""
-    from ..learning.waypoints.artefacts import load_model
+    from ..learning.waypoints.artefacts import load_model  # lazy: torch
 
     info = {}
     for name, d in model_dirs.items():
