@@ -8,6 +8,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .astro.stm import control_matrix, rtn_map, stm_j2
+from .metrics import metrics_from_trajectory
+from .safety.figure import figure_bytes
+from .schemas import write_bytes_atomic
+
 if TYPE_CHECKING:
     from .scp.trajectory import Trajectory
 
@@ -19,8 +24,6 @@ def dense_rtn(traj: Trajectory, samples_per_step: int = SAMPLES_PER_STEP
               ) -> tuple[np.ndarray, np.ndarray]:
     """(times (N S + 1,), RTN positions (N S + 1, 3)) of the controlled trajectory: free
     drift Phi(t, t_j)(x_j + Gamma(t_j) u_j) between nodes (linear J2 model), then Psi."""
-    from .astro.stm import control_matrix, rtn_map, stm_j2
-
     chief = traj.chief
     t, x, u = traj.t_s, traj.roe_m, traj.dv_rtn_mps
     S = int(samples_per_step)
@@ -36,8 +39,6 @@ def waypoint_rtn(traj: Trajectory) -> tuple[list[int], np.ndarray, list[str]]:
     """(nodes j_k, commanded RTN positions Psi(t_jk) w_k [m] (K, 3), behaviours) of the
     waypoints that fall on the trajectory's grid: where the plan asks the deputy to be,
     whether or not the trajectory got there (D'Amico 2010 map, astro.stm.rtn_map)."""
-    from .astro.stm import rtn_map
-
     wps = traj.waypoints.waypoints if traj.waypoints is not None else []
     t = traj.t_s
     keep = [(j, w) for j, w in zip(traj.waypoint_nodes, wps, strict=True) if j < len(t)]
@@ -54,9 +55,6 @@ TRAJECTORY_DPI = 120
 
 def _save_atomic(fig: Any, path: Path) -> None:
     """Render to memory, then write through the one atomic writer (temp file + rename)."""
-    from .safety.figure import figure_bytes
-    from .schemas import write_bytes_atomic
-
     write_bytes_atomic(path, figure_bytes(fig, path.suffix.lstrip(".").lower() or "png",
                                           TRAJECTORY_DPI))
 
@@ -206,8 +204,6 @@ def _title(traj: Trajectory, status: str, n_steps: int) -> str:
                 "drawn trajectory is not a solution")
     metrics = traj.metrics
     if metrics is None:
-        from .metrics import metrics_from_trajectory
-
         metrics = metrics_from_trajectory(traj)
     return (f"{mission}: {status}, fuel {metrics['fuel_mps']:.4g} m/s, safety margin "
             f"{metrics['safety_margin_m']:.3g} m, N = {n_steps} steps")
@@ -227,8 +223,6 @@ def plot_trajectory(traj: Trajectory, path: str | Path) -> Path:
 
 def trajectory_png(traj: Trajectory) -> bytes:
     """plot_trajectory's PNG, in memory (what `plan` renders in its figure process)."""
-    from .safety.figure import figure_bytes
-
     return figure_bytes(trajectory_figure(traj), "png", TRAJECTORY_DPI)
 
 
@@ -239,8 +233,6 @@ def warm_up() -> bytes:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, Ellipse  # noqa: F401  (the figures' patches)
-
-    from .safety.figure import figure_bytes
 
     fig = Figure(figsize=(1.0, 1.0))
     FigureCanvasAgg(fig)

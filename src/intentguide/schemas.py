@@ -144,7 +144,7 @@ class Scenario(_File):
     @field_validator("epoch_utc")
     @classmethod
     def _epoch_iso(cls, v: str | None) -> str | None:
-        from .astro.epochs import Epoch, EpochError
+        from .astro.epochs import Epoch, EpochError  # lazy: keeps `--help` light (erfa)
 
         if v is not None:
             try:
