@@ -57,6 +57,8 @@ import intentguide.serve.service as service  # the module (tests patch its funct
 
 from .. import VERSION_STRING
 from ..errors import ExportRefused, InputError
+from ..intent.resolve import parse_answer
+from ..sim.request import simulate_request
 
 log = logging.getLogger("intentguide.serve")
 
@@ -165,7 +167,6 @@ def _init_worker(cache_dir: str, preload: bool) -> None:
 def simulate_in_worker(data: Any) -> Any:
     """`/api/simulate` in a worker: the closed loop of `intentguide simulate` on a posted
     trajectory (`sim.request.simulate_request`; imported there, not at server start)."""
-    from ..sim.request import simulate_request
 
     return simulate_request(data)
 
@@ -288,7 +289,6 @@ def create_app(settings: ServeSettings | None = None) -> Starlette:
         return JSONResponse(await run_in_threadpool(service.describe, data))
 
     async def intent(request: Request) -> Response:
-        from ..intent.resolve import parse_answer
 
         data = await body(request)
         sc = service.scenario_of(data) if isinstance(data, dict) and "scenario" in data \

@@ -19,9 +19,31 @@ import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from ..errors import InputError
-from ..jobs.plan import DEFAULT_STAGE, MAX_SEED
-from ..limits import MAX_MC, MAX_SAMPLES_PER_STEP, MAX_SEARCH
+from ..export import burns_csv, ephemeris_of, export_notes, oem_kvn, oem_xml, opm_kvn, relative_csv
+from ..export.ephemeris import DEFAULT_SAMPLES_PER_STEP
+from ..export.opm import DEFAULT_ISP_S, DEFAULT_MASS_KG
+from ..intent.resolve import request_intent
+from ..jobs import plan as run_plan
+from ..jobs import plan_request, solve_request
+from ..jobs import solve as run_solve
+from ..jobs.plan import DEFAULT_MC, DEFAULT_STAGE, MAX_SEED, reasoner_stage, waypointer_stage
+from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SAMPLES_PER_STEP, MAX_SEARCH
+from ..pipeline import REASONERS, WAYPOINTERS, parse_behaviors
+from ..plotting import dense_rtn
+from ..safety.start import scenario_domain_overlaps
+from ..scenario.context import ScenarioContext
+from ..scenario.domains import X0_TOL_M, boxes, distances, domain_of, domain_scale
+from ..scenario.inputs import parse_scenario
+from ..schemas import Plan, Waypoints, default_scenario, dump, json_safe, loads_json, parse_model
+from ..scp import verify as scp_verify
+from ..scp.burns import MIN_IMPULSE_DEFAULT_MPS, burn_plan, check_min_impulse
+from ..scp.certify import trajectory_safety
+from ..scp.trajectory import Trajectory
+from ..scp.verify import plan_truth
+from ..vocab import BEHAVIOR_IDS, METRICS, MISSIONS
 
 if TYPE_CHECKING:  # imported by the functions that run a job, in the workers
     from ..safety.report import SafetyReport
@@ -73,8 +95,6 @@ burn plan's minimum impulse (`scp.burns`)."""
 def min_impulse_of(body: dict[str, Any], default: float | None = None) -> float:
     """The body's `min_impulse_mps` (`scp.burns.check_min_impulse`), else `default` (None:
     the library's default)."""
-    from ..scp.burns import MIN_IMPULSE_DEFAULT_MPS, check_min_impulse
-
     if body.get("min_impulse_mps") is None:
         return MIN_IMPULSE_DEFAULT_MPS if default is None else default
     return check_min_impulse(body["min_impulse_mps"], "min_impulse_mps")
@@ -90,8 +110,6 @@ def parse_strict(data: Any, model: Any, prefix: str) -> Any:
     """A file model from a body field, as the CLI reads a file (`schemas.parse_model`,
     strict: a string or a boolean where a number is expected is an error, not coerced; the
     format's `schema` key is required); InputError naming the field."""
-    from ..schemas import parse_model
-
     return parse_model(data, model, prefix, strict=True)
 
 
@@ -100,9 +118,6 @@ def scenario_of(body: dict[str, Any]) -> Any:
     """The body's `scenario`: an object (intentguide.scenario/1, in any input form a file
     may take: mean or osculating elements, ECI, TLE; an ROE, RTN or ECI deputy) or
     "default". File paths are not accepted: the page reads a file and posts its content."""
-    from ..scenario.inputs import parse_scenario
-    from ..schemas import default_scenario
-
     if "scenario" not in body:
         raise InputError("scenario", "is required (an intentguide.scenario/1 object or "
                          "\"default\")")
@@ -130,7 +145,6 @@ def intent_of(body: dict[str, Any]) -> list[str] | str | None:
 
 # --- describe ------------------------------------------------------------------------
 def stage_names() -> dict[str, list[str]]:
-    from ..pipeline import REASONERS, WAYPOINTERS
 
     return {"reasoners": sorted(REASONERS), "waypointers": sorted(WAYPOINTERS)}
 
@@ -145,12 +159,6 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
     and distance, the behaviours, the admissible sequences of the scenario's mission from
     x0's domain with their duration windows and t_f ranges (Table 3, phase windows), the
     stages and the export formats."""
-    from ..safety.start import scenario_domain_overlaps
-    from ..scenario.context import ScenarioContext
-    from ..scenario.domains import X0_TOL_M, boxes, distances, domain_of, domain_scale
-    from ..schemas import dump
-    from ..vocab import BEHAVIOR_IDS, METRICS, MISSIONS
-
     body = _obj(body, "body")
     _known_keys(body, ("scenario",))
     sc = scenario_of(body) if "scenario" in body else scenario_of({"scenario": "default"})
@@ -190,8 +198,6 @@ def describe(body: dict[str, Any]) -> dict[str, Any]:
 # --- plan, solve, verify ----------------------------------------------------------------
 def warm_up(reasoner: str = DEFAULT_STAGE, waypointer: str = DEFAULT_STAGE) -> None:
     """Load the default stages in this process (the pool's initializer)."""
-    from ..jobs.plan import reasoner_stage, waypointer_stage
-
     reasoner_stage(reasoner, 0)
     waypointer_stage(waypointer, 0)
 
@@ -202,7 +208,6 @@ def _behaviors_of(body: dict[str, Any]) -> list[str] | None:
     if beh is None:
         return None
     if isinstance(beh, str):
-        from ..pipeline import parse_behaviors
 
         beh = parse_behaviors(beh)
     if not isinstance(beh, list) or not beh or not all(isinstance(b, str) for b in beh):
@@ -212,15 +217,11 @@ def _behaviors_of(body: dict[str, Any]) -> list[str] | None:
 
 def default_search() -> int:
     """The CLI's default `plan --search` K (one number for both front ends)."""
-    from ..limits import DEFAULT_SEARCH
-
     return DEFAULT_SEARCH
 
 
 def default_mc() -> int:
     """Monte Carlo draws per burn of a plan's safety report (`jobs.plan.DEFAULT_MC`)."""
-    from ..jobs.plan import DEFAULT_MC
-
     return int(DEFAULT_MC)
 
 
@@ -239,8 +240,6 @@ def drift_fan(report: SafetyReport) -> dict[str, Any]:
     """The drift arcs of a safety report (`safety.report.DriftArcs`: truth if computed,
     else the linear model), thinned to every FAN_STRIDE-th sample, for the page; what the
     report's numbers were computed on, not a separate propagation."""
-    import numpy as np
-
     arcs = report.arcs
     rtn = arcs.rtn_m
     idx = np.unique(np.r_[np.arange(0, rtn.shape[1], FAN_STRIDE), rtn.shape[1] - 1])
@@ -251,8 +250,6 @@ def drift_fan(report: SafetyReport) -> dict[str, Any]:
 
 def safety_answer(report: SafetyReport) -> tuple[dict[str, Any], dict[str, Any]]:
     """(intentguide.safety/1 report as strict JSON, its drift fan) of a safety report."""
-    from ..schemas import json_safe
-
     return json_safe(report.to_json()), drift_fan(report)
 
 
@@ -260,9 +257,6 @@ def safety_of(traj: Trajectory, mc: int, seed: int) -> tuple[dict[str, Any], dic
     """`safety_answer` of a posted trajectory over its scenario's drift horizon
     (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws; the truth drift
     computed once, `scp.verify.plan_truth`, as the plan job and `intentguide verify` do)."""
-    from ..scp.certify import trajectory_safety
-    from ..scp.verify import plan_truth
-
     traj.check_grid()
     return safety_answer(trajectory_safety(traj, mc=mc, seed=seed, shared=plan_truth(traj)))
 
@@ -270,14 +264,11 @@ def safety_of(traj: Trajectory, mc: int, seed: int) -> tuple[dict[str, Any], dic
 def views_of(traj: Trajectory) -> dict[str, Any]:
     """What the page plots beside the trajectory's nodes: the densified RTN positions
     between the nodes (linear model, `plotting.dense_rtn`) and the waypoint nodes."""
-    from ..plotting import dense_rtn
-
     t, p = dense_rtn(traj)
     return {"t_s": t.tolist(), "rtn_m": p.tolist(), "waypoint_nodes": traj.waypoint_nodes}
 
 
 def _dump(model: Any) -> dict[str, Any]:
-    from ..schemas import dump
 
     return dump(model)
 
@@ -306,15 +297,10 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     verification and the safety report (`mc` draws seeded by `seed`). Bad input is an
     InputError before anything is solved; a plan that did not converge carries its status
     and diagnosis and `metrics` null."""
-    from ..jobs import plan as run_plan
-    from ..jobs import plan_request
-    from ..schemas import Plan, Waypoints, json_safe
-
     body = _obj(body, "body")
     _known_keys(body, ("scenario", "intent", "reasoning", "waypointer", "seed", "behaviors",
                        "plan", "waypoints", "search", "verify", "safety", "mc", *SOLVE_KEYS))
     sc = scenario_of(body)
-    from ..intent.resolve import request_intent  # an intent object or {"text": ...}
 
     order, wanted, understood = (request_intent(body["intent"], sc) if isinstance(
         body.get("intent"), dict) else (intent_of(body), None, []))
@@ -356,10 +342,6 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     """The solve job (`jobs.solve`) of a body: the SCP through given waypoints (checked
     against the plan when one is given, else each against the domain it names); with
     `safety` true also the safety report (`mc` draws, `seed`)."""
-    from ..jobs import solve as run_solve
-    from ..jobs import solve_request
-    from ..schemas import Plan, Waypoints
-
     body = _obj(body, "body")
     _known_keys(body, ("scenario", "plan", "waypoints", "verify", "safety", "mc", "seed",
                        *SOLVE_KEYS))
@@ -386,19 +368,14 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
 def verification(traj: Trajectory, mc: int, seed: int) -> dict[str, Any]:
     """The independent verification of a posted trajectory (`scp.verify.verify`), strict
     JSON."""
-    from ..schemas import json_safe
-    from ..scp.verify import plan_truth, verify
-
     traj.check_grid()
     shared = plan_truth(traj)  # one truth drift, as the plan job's
-    return json_safe(verify(traj, mc=mc, seed=seed, shared=shared).to_dict())
+    return json_safe(scp_verify.verify(traj, mc=mc, seed=seed, shared=shared).to_dict())
 
 
 def trajectory_of(body: dict[str, Any]) -> Trajectory:
     """The body's `trajectory`, checked exactly as the CLI checks a trajectory file
     (`scp.trajectory.Trajectory.from_json`: schema, scenario, array shapes)."""
-    from ..scp.trajectory import Trajectory
-
     if "trajectory" not in body:
         raise InputError("trajectory", "is required (an intentguide.trajectory/1 object)")
     return Trajectory.from_json(body["trajectory"])
@@ -437,28 +414,24 @@ def _export_json(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
 
 
 def _export_oem(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
-    from ..export import ephemeris_of, oem_kvn
 
     return oem_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
                    opts["notes"])
 
 
 def _export_oem_xml(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
-    from ..export import ephemeris_of, oem_xml
 
     return oem_xml(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]), part,
                    opts["notes"])
 
 
 def _export_csv(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
-    from ..export import burns_csv, relative_csv
 
     write = relative_csv if part == "states" else burns_csv
     return write(traj, opts["notes"], opts["plan"])
 
 
 def _export_opm(traj: Trajectory, part: str, opts: dict[str, Any]) -> str:
-    from ..export import ephemeris_of, opm_kvn
 
     return opm_kvn(ephemeris_of(traj, opts["samples_per_step"], opts["plan"]),
                    opts["mass_kg"], opts["isp_s"], opts["notes"])
@@ -495,11 +468,6 @@ def export(body: dict[str, Any]) -> tuple[bytes, str, str]:
     OEM and OPM take absolute times from the scenario's epoch_utc (required). A trajectory
     that is not a valid plan raises `export.ExportRefused` unless `allow_unverified`, and
     is then marked in the file (`export.validity`; the JSON format is written as it is)."""
-    from ..export import export_notes
-    from ..export.ephemeris import DEFAULT_SAMPLES_PER_STEP
-    from ..export.opm import DEFAULT_ISP_S, DEFAULT_MASS_KG
-    from ..scp.burns import burn_plan
-
     body = _obj(body, "body")
     _known_keys(body, ("trajectory", "format", "part", "samples_per_step", "mass_kg",
                        "isp_s", "allow_unverified", "min_impulse_mps"))
@@ -526,8 +494,6 @@ def export(body: dict[str, Any]) -> tuple[bytes, str, str]:
 def finite_json(text: bytes) -> Any:
     """Decode a request body as the files are read (`schemas.loads_json`: no repeated key,
     at most MAX_JSON_DEPTH levels); NaN and Infinity are refused (strict JSON)."""
-    from ..schemas import loads_json
-
     def _refuse(name: str) -> float:
         raise InputError("body", f"{name} is not a JSON number (use finite numbers)")
 
