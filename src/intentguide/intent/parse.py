@@ -1030,8 +1030,8 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
     if seconds and not any(x[2] == 1 or x[0] < min(seconds) for x in mentions):
         # "inspect it for at least 12 steps ...; fuel matters next": the first limit said
         # before the second rank is the first
-        named = {x[1] for x in mentions}
-        first = [x for x in out.limit_at if x[0] < min(seconds) and x[1] not in named]
+        ranked_metrics = {x[1] for x in mentions}
+        first = [x for x in out.limit_at if x[0] < min(seconds) and x[1] not in ranked_metrics]
         if first:
             mentions.append((first[0][0], first[0][1], 1, False))
     strong = {x[1] for x in mentions if x[0] not in out.tie_words}
