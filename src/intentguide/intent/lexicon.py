@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import re
 
-from ..vocab import BEHAVIORS
+from ..vocab import BEHAVIORS, METRICS
 
 # --- numbers written as words ---------------------------------------------------------
 _SMALL = {w: i for i, w in enumerate(
@@ -156,7 +156,7 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
      r"0.5 \1"),
     (r"\bhalf[\s-](day|hour|orbit|revolution)\b", r"0.5 \1"),
     (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
-    (r"\ba single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
+    (r"\b(?:a |one )?single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
 )
 _SUM = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?) (orbit|day|hour|h|min|minute|week|s|m|km|cm/s"
                   r"|mm/s|m/s)s? (?:and|plus) (?:another|an additional|a further|an extra"
@@ -169,6 +169,14 @@ _CLOSING = (r"gets?|getting|comes?|coming|go|goes|going|fly|flies|flying|moves?|
             r"|approach(?:es|ing)?|pass(?:es|ing)?|drifts?|drifting|ventures?|strays?|creeps?")
 """The verbs of closing in on the target, in any person: "never comes closer than 55 m"."""
 _REWRITES: tuple[tuple[str, str], ...] = (
+    # abbreviations of console notes: "prio fuel>obs", "term side +V-bar"
+    (r"\bprios\b", "priorities"), (r"\bprio\b", "priority"),
+    (r"\bterm(?=\s+(?:side|domain|region|point|position)\b)", "terminal"),
+    # a clock time is when a note was written ("GNC console 14:02"), no limit; after a
+    # word of a deadline ("by 14:30") it stays, and abstains as a bare time
+    (r"(?<![\w.:])(?<!by )(?<!before )(?<!until )(?<!till )(?<!than )(?<!at )(?<!latest )"
+     r"(?<!deadline )(?<!deadline: )(?:[01]?\d|2[0-3]):[0-5]\d(?::[0-5]\d)?"
+     r"(?:\s*(?:utc|z|gmt|local))?(?![\w:])", "anyway"),
     (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"), (r"(\d)-(?=[a-z])", r"\1 "),
     (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1|first and foremost)\b",
      "first"),
@@ -181,10 +189,11 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bv[\s-]?bar\b", "vbar"), (r"\bkeep[\s-]?out\b|\bkoz\b", "keepout"),
     (r"\bdelta[\s-]?v\b|\bd-?v\b|\bdeltav\b", "deltav"), (r"\bfly[\s-]by\b", "flyby"),
     (r"\bde-?orbit", "deorbit"), (r"\bre-?fuel", "refuel"),
-    (r"\bdoesn't\b|\bdoes not\b|\bdon't\b|\bdo not\b|\bdidn't\b|\bdid not\b", "do_not"),
-    (r"\bisn't\b", "is not"), (r"\baren't\b", "are not"), (r"\bshouldn't\b", "should not"),
-    (r"\bmustn't\b", "must not"), (r"\bcan't\b|\bcannot\b|\bcan not\b", "can not"),
-    (r"\bwon't\b", "will not"), (r"\bwouldn't\b", "would not"),
+    # contractions, also written without the apostrophe: "doesnt", "dont", "cant"
+    (r"\bdoesn'?t\b|\bdoes not\b|\bdon'?t\b|\bdo not\b|\bdidn'?t\b|\bdid not\b", "do_not"),
+    (r"\bisn'?t\b", "is not"), (r"\baren'?t\b", "are not"), (r"\bshouldn'?t\b", "should not"),
+    (r"\bmustn'?t\b", "must not"), (r"\bcan'?t\b|\bcannot\b|\bcan not\b", "can not"),
+    (r"\bwon'?t\b", "will not"), (r"\bwouldn'?t\b", "would not"),
     (r"\bneedn't\b", "need not"),
     (r"\bminimi[sz](?:e|es|ed|ing)\b", "minimise"), (r"\bmaximi[sz](?:e|es|ed|ing)\b",
                                                      "maximise"),
@@ -259,7 +268,10 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|anything else)\b[^,;.]*?\b(?:do_not (?:\w+ )?matter|(?:is|are) (?:\w+ )?irrelevant"
      r"|can wait|(?:is|are) secondary|matters? less|(?:is|are) (?:not|less) important"
      r"|in any order|however)\b", "anyway"),
-    (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"), (r"\bquick question\b", "anyway"),
+    (r"\btime[\s-](?:efficien\w*|saving)\b", "quick"),
+    # a note's header, no wish for speed: "quick question", "Team, quick one: ..."
+    (r"\bquick (?:question|note|word|update|heads[\s-]?up|reminder|query)\b"
+     r"|(?:^|(?<=[,;:.] ))quick one(?=\s*[:,;.])", "anyway"),
     (r"(?<![\w.])\d+ times\b", "anyway"),
     (r"\b(?:no|without(?: an?| any)?)\s+(?:" + _LIMITED + r"\s+)?(?:limit|cap|constraint|budget"
      r"|deadline|bound)s?(?: (?:on|for) (?:the )?" + _LIMITED + r")?\b", "anyway"),
@@ -268,7 +280,7 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(end|terminal|final|finish)(?: side| point| position| location)?\s*[:=]\s*", r"\1 "),
     (r"\b(end|terminal|final|finish) side\b", r"\1"),
     (r"\b(?:at the same time|at any time|at all times|all the time|this time|every time"
-     r"|(?<!percent )(?<!tolerance )(?<!band )(?<!slack )(?<!leeway )on time"
+     r"|(?<!percent )(?<!tolerance )(?<!band )(?<!slack )(?<!leeway )(?<!ties )(?<!tie )on time"
      r"|some time|the whole time|at a time|next time|(?:the )?first time|let's see"
      r"|we'll see|you see|see (?:what|if|whether)|watch out(?: for)?|in my view|in view of"
      r"|in short)\b", "anyway"),
@@ -286,7 +298,82 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b([a-z]+)\s+(?:comes?|goes|ranks?|is|should come|must come)?\s*(?:before|over|above"
      r"|ahead of) (?:everything|anything|all)(?: else)? (?:except|but|apart from|other than"
      r"|save(?: for)?) (?:the )?([a-z]+)\b", r"\2 first, \1 second"),
+    # context that refuses nothing: "no preference which domain", "power and comms are
+    # nominal", "nothing to worry about there", "if not possible the planner will say"
+    (r"\b(?:(?:we have|i have|with) )?no (?:particular |real |strong )?preference(?: (?:as to "
+     r"|about |on )?(?:which|what|where)(?: (?:domain|region|side|half|one))?)?"
+     r"(?=\s*(?:$|[,;.]))", "anyway"),
+    (r"(?:^|(?<=[,;:.] ))(?:[a-z]+ ){0,4}?(?:is|are|looks?|seems?|remains?) (?:all )?(?:nominal"
+     r"|green|healthy)\b|\b(?:is|are|looks?|seems?|remains?) (?:all )?(?:nominal|green"
+     r"|healthy)\b", "anyway"),
+    (r"\b(?:so |and )?nothing (?:to worry about|to report|of note)(?: (?:there|here|on that"
+     r" front))?\b", "anyway"),
+    (r"(?:\b(?:if|where|when) (?:(?:that|this|it)(?: is|'s) )?not (?:possible|feasible|doable)\b"
+     r"|\b(?:if|where|when) (?:that|this|it) can not be done\b)(?:\s*,?\s*(?:(?:the planner"
+     r"|the tool|you|it) (?:will |can |should |may |must )?|just |please )?(?:tell|let|inform"
+     r"|warn|notify|flag|report)\w* (?:us|me)(?: know| so)?)?", "anyway"),
+    # the rest said not to matter after a rank: "safety first; after that we don't mind"
+    (r"\b(?:after|beyond|apart from|other than|besides) (?:that|this|those|it|them),? (?:we|i)"
+     r" (?:really )?do_not (?:\w+ )?(?:mind|care)(?: (?:much|about the rest|about the others"
+     r"|about anything else))?(?=\s*(?:$|[,;.]|but\b))", "anyway"),
+    # a negated reach past a number is an upper limit: "we can't go past 3 orbits"
+    (r"\b(?:can not|must not|should not|do_not|never|will not|may not|not)\s+(?:\w+\s+)?(?:go"
+     r"|run|get|stretch|extend|last|take)\s+(?:past|beyond|over|longer than|more than)\s+"
+     r"(?=\d)", "at most "),
+    # a nearest approach said as a clause: "120 m is the closest we may get to the target"
+    (r"\b(?:is |as )?the (?:closest|nearest) (?:we|it|you|i|the \w+) (?:may |can |should "
+     r"|are allowed to |is allowed to |will |shall |ever )*(?:get|come|go|approach|pass)\b",
+     "closest approach"),
+    # the deadline ranked against a metric: "propellant is secondary to the deadline"
+    (r"\b(secondary to|less important than|matters? less than|more important than|matters? more"
+     r" than|second to|subordinate to|after|below|behind|above|over|ahead of|before|trumps?"
+     r"|outranks?) (?:the |our |a )?deadline\b", r"\1 time"),
+    (r"\b(?:the |our )?deadline(?= (?:is |comes |ranks |matters |should come |must come )?"
+     r"(?:secondary to|less important than|more important than|matters? (?:more|less) than"
+     r"|above|over|ahead of|before|after|below|behind|trumps|outranks|second to|first|second"
+     r"|third|last)\b)", "time"),
+    # a level of the tank is context, no tie band: "the tank is at 12 %"
+    (r"\b(?:the |our )?tanks? (?:is|are|sits?|stands?|'s) (?:only )?(?:at|down to|about)"
+     r" \d+(?:\.\d+)? percent(?: full)?\b|(?<![\w.])\d+(?:\.\d+)? percent (?:of (?:the |our )?)?"
+     r"tanks?(?: left| remaining)?\b", "anyway"),
 )
+_NEITHER = re.compile(r"\bneither (?:the )?([a-z]+(?: margin)?) nor (?:the )?([a-z]+(?: margin)?)"
+                      r" (?:(?:is|are) (?:(?:a |an )?(?:concern|priority|issue|important"
+                      r"|critical|relevant))|(?:matters?|counts?))\b")
+"""Two metrics denied at once: "neither time nor fuel is a concern" -> each denied, in the
+default order (nothing is said of which of the two matters less)."""
+_EVEN_LESS = re.compile(r"([^,;.]*)([,;]\s*)((?:the )?[a-z]+(?: margin)?) (?:even|still|yet)"
+                        r" less(?: so)?(?=\s*(?:$|[,;.]))")
+"""A metric said after a denied one to matter "even less": denied too, and below it."""
+
+
+def _denials(s: str) -> str:
+    """Denials said of two metrics at once ("neither time nor fuel is a concern") or
+    elliptically after one ("delta-v does not matter much, the margin even less"), each as
+    a denial of its own metric: "time do_not matter, fuel do_not matter"."""
+    def neither(m: re.Match[str]) -> str:
+        said = [m.group(1), m.group(2)]
+        known = [next((k for k, (p, _m) in enumerate(_METRIC_ORDER) if p.fullmatch(w)), None)
+                 for w in said]
+        if None not in known and known[0] > known[1]:   # no order said between the two:
+            said.reverse()                                # the default one
+        return f"{said[0]} do_not matter, {said[1]} do_not matter"
+
+    s = _NEITHER.sub(neither, s)
+    return _EVEN_LESS.sub(lambda m: m.group(0) if not NEGATION.search(m.group(1)) else
+                          f"{m.group(1)}{m.group(2)}{m.group(3)} do_not matter either", s)
+
+
+_SIGN_OFF = re.compile(r"(?:^|(?<=[\s.!,;]))(?i:many thanks|thanks(?: again| a lot)?|thank you"
+                       r"|cheers|best(?: regards| wishes)?|kind regards|warm regards|regards"
+                       r"|sincerely|yours(?: sincerely| truly)?|all the best)\s*[,.!]?\s*"
+                       r"(?:[A-Z][\w.'-]*\s*){1,3}$"
+                       r"|(?:^|(?<=\s))(?:--?|\u2013|\u2014)\s+(?![VR][\s_-]?(?:bar|N)\b)"
+                       r"(?:[A-Z][\w.'-]*\s*){1,3}$"
+                       r"|^\s*(?i:hi|hello|hey|dear|good (?:morning|afternoon|evening))\s+"
+                       r"(?:[A-Z][\w.'-]*\s*){1,3}(?=[,!:])")
+"""A mail's greeting or sign-off with a name ("Hi Maria,", "Thanks, Maria", "Best
+regards, K. Okafor", "-- Maria"): no slot."""
 
 
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))[1-4][.)](?=\s+[a-z])")
@@ -295,7 +382,7 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))[1-4][.)](?=\s+[a-z])")
 def normalise(text: str) -> str:
     """The text in the parser's spelling: lower case, one space, ASCII symbols, behaviour
     names as tokens, units abbreviated, numbers as digits (module docstring)."""
-    s = text.lower()
+    s = _SIGN_OFF.sub("", text).lower()
     for pat, rep in _SPACING:
         s = re.sub(pat, rep, s)
     for pat, b in _NAME_TURNS:
@@ -311,7 +398,7 @@ def normalise(text: str) -> str:
     s = _SUM.sub(lambda m: f"{_digits(float(m.group(1)) + float(m.group(3)))} {m.group(2)}", s)
     if len(_LIST_MARK.findall(s)) >= 2:   # "priorities: 1. safety 2. fuel 3. time"
         s = _LIST_MARK.sub(" ; ", s)
-    s = _relative_ranks(re.sub(r"\s+", " ", s).strip())
+    s = _relative_ranks(_denials(re.sub(r"\s+", " ", s).strip()))
     return s
 
 
@@ -440,6 +527,9 @@ METRIC_WORDS: dict[str, str] = {
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
     r"|line of sight|imaging|imagery": "observation",
 }
+_METRIC_ORDER = sorted(((re.compile(r"(?:the )?(?:" + p + r")"), m)
+                        for p, m in METRIC_WORDS.items()), key=lambda x: METRICS.index(x[1]))
+"""The metric words in the default order of their metrics (`_denials`)."""
 _METRIC_START = tuple(re.compile(r"(?:the )?(?:" + p + r")\b") for p in METRIC_WORDS)
 """A metric word at the start of a phrase (`_relative_ranks`)."""
 TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equivalent"
@@ -459,7 +549,11 @@ OUT_OF_SCOPE = re.compile(
     r"|moon|lunar|cislunar|translunar|mars|martian|venus|jupiter|asteroids?|interplanetary"
     r"|lagrange|escape trajector\w*"
     r"|crash\w*|(?:raise|lower|change|alter|modify|boost)\w* (?:the )?(?:target|chief)(?:'s)?"
-    r" orbit)\b"
+    r" orbit"
+    # commands to the thrusters: "fire the +T thruster for three seconds"
+    r"|(?:fir(?:e|es|ing)|puls(?:e|es|ing)|ignit\w*|actuat\w*|open(?:s|ing)?|command\w*)"
+    r" (?:the |a |an |our |both )?(?:[+-]?\w+ )?(?:thrusters?|engines?|jets?|rcs|motors?"
+    r"|valves?))\b"
     r"|\b(?:downlink\w*|uplink\w*|telemetry|ground stations?|link budget|relay satellites?"
     r"|inclination|plane change|(?:change|alter|raise|lower|modify|adjust|shift)\w*"
     r" (?:the |our |my )?(?:own )?orbit(?:al plane)?)\b")
@@ -480,6 +574,10 @@ KEEPOUT = re.compile(
     r"(?:the\s+)?keepout\b"
     r"|\bkeepout\b[^,;.]*\b(?:do_not matter|does not matter|is irrelevant|irrelevant"
     r"|can be ignored|optional|not important)\b"
+    # the zone said to be entered, in the passive: "the keep-out zone can be violated"
+    r"|\bkeepout(?: (?:zone|sphere|region|boundary|volume|ellipsoid|area|constraint))?"
+    r" (?:can|may|could|might|is allowed to|are allowed to|is free to) (?:be )?(?:violat"
+    r"|enter|cross|breach|ignor|penetrat|disregard|relax|shrunk|reduc|infring)\w*"
     r"|\b(?:touch\w*|contact|bump\w*|graz\w*|skim\w*|brush\w*|land(?:ing)? on"
     r"|impact(?:ing)? (?:the |with )?(?:target|chief)|as close as (?:possible|you can|we can"
     r"|it gets)|closest possible|minimise (?:the )?(?:range|distance|separation)"

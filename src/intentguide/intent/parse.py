@@ -14,25 +14,30 @@ consume the words they place:
    or a ground station said in a clause of reasons, and any of them said in a clause of
    causes or of what the target is or has, asks for nothing) and requests to enter
    the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the chief", "fly
-   through the keep-out zone", "clip its edge", "ignore the keep-out zone"; "without
-   entering it" is no request);
+   through the keep-out zone", "clip its edge", "ignore the keep-out zone", "the keep-out
+   zone can be violated"; "without entering it", "it must not be entered" are no request;
+   a word out of scope that is denied, "we're not docking today", asks for nothing);
 2. tie bands: a percentage is the tie band of the metric said nearest to it in its clause,
    or in the clause before ("fuel within 5 % counts as equal", "a tie band of 4 % on
    delta-v", "observation first, with a 15 % band", "margins that differ by less than
    25 %"); that metric word still ranks its metric where no other word does ("fuel within
    5 % counts as equal, then time");
 3. domains (forbidden: "avoid", "no waypoint in", "... is off limits", "domain e
-   forbidden", "forbidden: domain b, domain c"; terminal: "end in", "wrap up in", "the
-   final waypoint should be in"), the V-bar axis and
+   forbidden", "forbidden: domain b, domain c"; by the letter alone: "keep out of d", "do
+   not enter e", with where it lies said after it: "stay out of e, it's behind the chief";
+   terminal: "end in", "wrap up in", "the final waypoint should be in", "terminal: d", "end
+   in c via X"), the V-bar axis and
    its halves ("stay off the -V-bar axis": e; "never go behind the chief": d and e), the
    terminal side (+V-bar, ahead, trailing, ...; also said before the end: "+V-bar end",
-   "on the +V-bar side at the end"), a side and a domain said together ("end ahead, in
-   domain b");
+   "on the +V-bar side at the end", "wrap it up back at the centre"), a side and a domain
+   said together ("end ahead, in domain b", "finish ahead, in c", "finish behind the chief,
+   on the minus V-bar side, in domain e");
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
    (required: include, use, contain, "... is mandatory", "it must be X", "X: yes";
    forbidden: no, without, avoid, leave out, "avoid using", "... is off the table", "X:
    no"; "X is fine" sets nothing; a name said in words as an order at the start of its
-   clause, "expand the RN separation", is required, a bare identifier is not); one cue
+   clause, "expand the RN separation", is required, a bare identifier is not, unless the
+   names are listed in the order flown, "first X, then Y", or after "via"); one cue
    covers a list of names ("avoid X and Y", "no X, Y or Z", "X, then Y"); a required
    choice ("X or Y is required") abstains;
 5. the largest number of phases ("at most 2 phases", "a single phase only", "do not use
@@ -43,8 +48,9 @@ consume the words they place:
    at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
    buffer, range, separation, observation, deadline ...; a label before a colon counts:
    "margin: 11 m") or, without one, to its unit's kind, with its comparator said before or
-   after it ("3 cm/s or less", "1.5 cm/s, not more") and turned round by a negation ("do
-   not spend more than", "never drop below");
+   after it ("3 cm/s or less", "1.5 cm/s, not more", "half a day, tops", "12 m of
+   clearance minimum") and turned round by a negation ("do not spend more than", "never
+   drop below");
    the other cue words of that limit next to it are its own; a number in a clause of
    causes ("because the last pass burned 5 cm/s") sets no limit, one of purpose ("so that
    we stay under 3 cm/s") does;
@@ -57,9 +63,14 @@ consume the words they place:
    last) and the ranks said between two metrics: reversals ("time is less important than
    fuel", "observation is secondary to safety") and forward words ("fuel ahead of time"),
    chained ("safety below time, and time below observation") or elliptic ("fuel ahead of
-   time but behind safety"); opposite ranks ("time > fuel, fuel > time") are a
+   time but behind safety", "we care about fuel more than time but less than safety");
+   the ranks said after a label's colon rank their own metrics ("quick and cheap: time
+   first, fuel second"); "neither time nor fuel is a concern" puts both last in the
+   default order; opposite ranks ("time > fuel, fuel > time") are a
    contradiction. Metric words in a clause of reasons ("so that the ground can still see
    us") rank nothing.
+Greetings and sign-offs with a name, the clock time of a note, a status ("power is
+nominal"), "if not possible ..." and the tank's level set no slot (`lexicon.normalise`).
 Whatever is left refuses nothing unless it is a number, a negation or a side word (outside
 a clause of reasons), or its clause placed nothing and asks for something: a metric the
 parser does not know ("minimise the thermal load", a bare list item: "fuel, radiation,
@@ -248,8 +259,12 @@ def _fmt(v: float) -> str:
 _STAY_OUT = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|remain)\w* (?:out of|outside(?: of)?)|keepout of|respect\w*"
     r"|honou?r\w*|obey\w*)\s+(?:the\s+)?keepout(?:\s+(?:zone|sphere|region|boundary|volume"
-    r"|ellipsoid|area|constraint))?")
-"""What every plan does anyway ("respect the keep-out zone"): taken, nothing to place."""
+    r"|ellipsoid|area|constraint))?"
+    r"|\bkeepout(?:\s+(?:zone|sphere|region|boundary|volume|ellipsoid|area))?\s+(?:must|should"
+    r"|may|can|shall|will|is to|are to)\s+(?:not|never)\s+(?:ever\s+)?be\s+(?:enter|violat"
+    r"|cross|breach|penetrat|infring|touch)\w*")
+"""What every plan does anyway ("respect the keep-out zone", "the keep-out zone must not be
+entered"): taken, nothing to place."""
 
 
 _BOTH_RANKS = re.compile(r"\bboth (?:the )?(first|second|third|fourth|last|top|bottom)"
@@ -267,6 +282,10 @@ def _refusals(t: _Text) -> None:
                       "observation and safety_margin)")
     for oos in OUT_OF_SCOPE.finditer(t.s):
         a = t.clause(oos.start())[0]
+        denied = _DENIED.search(t.s, a, oos.start())
+        if denied is not None:   # "we're not docking today": what is not done, no request
+            t.take(denied.start(), oos.end())
+            continue
         if _reason(t, a) and _MOTIVE.fullmatch(oos.group(0)) or _cause(t, a) \
                 or _CONTEXT.match(t.s[a:oos.start()]) \
                 or _TIMED.fullmatch(oos.group(0)) and _EVENT.match(t.s, oos.end()) \
@@ -302,6 +321,10 @@ def _refusals(t: _Text) -> None:
                       "zone")
 
 
+_DENIED = re.compile(r"\b(?:not|no|never|do_not|will not|would not|can not|must not|should not"
+                     r"|nor)\s+(?:(?:be|need|want|plan|intend|going|to|any|more|further)\s+){0,3}$")
+"""A negation right before a word out of scope: "we're not docking", "no capture this time",
+"we don't want to dock" say what the pass is not."""
 _CONTEXT = re.compile(r"\s*(?:the|our|this|that) (?:client|target|chief|customer|object)(?:'s)?"
                       r"\s+(?:[a-z]+\s+){0,2}?(?:is|are|has|have|had|was|were|seems?|appears?)\b")
 """A clause that tells of the target ("the client is losing attitude control"): context."""
@@ -346,6 +369,8 @@ def _ties(t: _Text, out: _Builder) -> None:
     before ("observation first, with a 15 % band")."""
     for m in list(re.finditer(NUM + r"\s*percent\b", t.s)):
         a, b = t.labelled(m.start())
+        if _cause(t, t.clause(m.start())[0]):
+            continue   # "because the tank is at 12 %": a cause, no tie band
         said = _metrics_in(t, a, b, m)
         comp = _COMPARATIVE.match(t.s, m.end())
         if comp is not None:   # "a plan up to 5 % slower counts the same if it saves fuel"
@@ -371,6 +396,9 @@ def _ties(t: _Text, out: _Builder) -> None:
         out.ties[metric] = band
         out.notes[f"ties.{metric}_rel"] = f"from {t.s[a:b].strip()!r}"
         out.tie_words.add(span[0])
+        for _d, other, osp in said:   # "safety margin": each word of it names the band's metric
+            if other == metric and not t.s[min(osp[1], span[1]):max(osp[0], span[0])].strip():
+                out.tie_words.add(osp[0])
         t.take(*m.span())
         for w in re.finditer(r"\bwithin\b|" + _TIE_CUES.pattern, t.s[a:b]):
             t.take(a + w.start(), a + w.end())
@@ -394,27 +422,45 @@ _AVOID_DOMAIN = re.compile(
     r"|rule out|leave out|banned|barred)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST
     + r"\b|\b(?:forbid\w*|exclud\w*|banned|avoid|no[\s-]go|off[\s-]limits)\s*[:=]\s*(?:the\s+)?"
     + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\b")
+_AVOID_LETTER = re.compile(
+    r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
+    r"|keepout of|(?:never|do_not|not|must not|should not|will not|may not) (?:" + _GO
+    + r" (?:in|in ?to|through)|enter\w*|visit\w*|touch\w*))\s+([a-z])((?:\s*(?:,|and|or|nor"
+    r"|,\s*and|,\s*or)\s*[a-z](?![\w']))*)(?![\w'])(?=\s*(?:$|[,;.:(]|(?:and|but|then|while"
+    r"|please|too|either|at all|entirely|completely|altogether)\b))")
+"""Domains forbidden by their letters alone: "keep out of d", "do not enter e", "avoid c
+and e"."""
+_DESCRIBED = re.compile(r"\s*[,;]?\s*\(?\s*(?:(?:it|which|that)(?:'s| is| lies| sits)|i\.e\.?"
+                        r"|the one)\s+(?:the (?:one|region|domain|half|part) )?"
+                        r"(?:on|along|in|at|behind|ahead|in front|near|around|toward|towards"
+                        r"|below|above|just|right|directly|off|aft|trailing|leading)\b"
+                        r"(?:(?!\b(?:and|but|then|so|while)\b)[^,;.)])*\)?")
+"""Where a forbidden domain lies, said after it: "stay out of e, it's on the V-bar axis
+behind the chief": a description, no slot."""
 _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go"
     r"|alone|untouched)\b")
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
-        r"|wind(?:s|ing)? up|wrap(?:s|ping)? up|(?:final|last|terminal)(?: position| waypoint"
+        r"|wind(?:s|ing)? (?:(?:it|things|everything) )?up|wrap(?:s|ping)? (?:(?:it|things"
+        r"|everything) )?up|(?:final|last|terminal)(?: position| waypoint"
         r"| point| state| location)"
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
         r"|path|run)\s+)?(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
         r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+)?"
-        r"(?:(?:somewhere|exactly|right|directly|safely|up)\s+)?")
+        r"(?:(?:somewhere|anywhere|exactly|right|directly|safely|up|back)\s+){0,2}")
 _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
                          + _DOMAIN + r"\s+([a-z])\b"
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
                          r"|\b(?:terminal|end|final|arrival|ending) (?:domain|region)\s*(?:[:=]|is"
                          r"|should be|must be)?\s*([a-z])\b"
-                         r"|\b" + _END + r"(?:in|at|inside)\s+([a-z])(?=\s*(?:$|[,;.]))")
+                         r"|\b" + _END + r"(?:in|at|inside)\s+([a-z])(?=\s*(?:$|[,;.]|(?:via|using"
+                         r"|through|then|and|please|by way of)\b))"
+                         r"|\b(?:terminal|end|final|finish)\s+([a-z])(?=\s*(?:$|[,;.]))")
 """The domain the plan ends in, also with its letter alone at the end of its clause ("end in
-d,")."""
+d,", "end in c via X") or after a label ("terminal: d")."""
 _SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: of (?:(?:the )?"
           r"(?:target|chief)|it))?|leading(?: (?:the )?(?:target|chief)| it)?|forward of (?:the )?"
           r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief)| it)?|trailing(?: (?:the )?"
@@ -428,9 +474,10 @@ _AVOID_SIDE = re.compile(
     r"\b(?:avoid\w*(?: (?:being|going|flying|passing|drifting))?|(?:stay|keep)\w* out of the"
     r" (?:region|space|area|half) |(?:do_not|never|not|must not|should not|will not)"
     r" (?:ever )?(?:go|fly|move|drift|wander|pass|venture|end up|get|be|spend time))\s+"
-    r"(behind|ahead of|in front of|aft of|trailing|leading) (?:the )?(?:target|chief)"
-    r"(?: at all| ever)?\b")
-"""A half of the V-bar forbidden: behind the chief is domains d and e, ahead b and c."""
+    r"(?:(behind|ahead of|in front of|aft of|trailing|leading) (?:the )?(?:target|chief)"
+    r"|(behind|in front|aft)(?=\s*(?:$|[,;.]|at all|ever)))(?: at all| ever)?\b")
+"""A half of the V-bar forbidden: behind the chief is domains d and e, ahead b and c; the
+chief may go unsaid ("never go behind")."""
 _SIDE_END = re.compile(r"(?<![\w+-])(?:(?:on|at|in)\s+)?(?:the\s+)?(\+vbar|-vbar|ahead|behind"
                        r"|in front|trailing|leading)(?: of)?(?: (?:the )?(?:target|chief))?"
                        r"(?:\s+(?:side|half))?\s+(?:at the end"
@@ -448,19 +495,22 @@ def _domains(t: _Text, out: _Builder) -> None:
             raise Abstain(f"unknown domain {bad[0]!r} (domains are a to e)")
         return got
 
-    for pat in (_AVOID_DOMAIN, _DOMAIN_OFF):
+    for pat in (_AVOID_DOMAIN, _DOMAIN_OFF, _AVOID_LETTER):
         for m in pat.finditer(t.s):
             out.forbidden_domains += [d for d in letters(m) if d not in out.forbidden_domains]
-            t.take(*m.span())
+            said = _DESCRIBED.match(t.s, m.end())
+            t.take(m.start(), m.end() if said is None else said.end())
     for m in re.finditer(r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:off|clear of|away from"
                          r"|out of)|keepout of|away from|off|(?:do_not|never|not) (?:go|fly|move"
                          r"|drift|wander) (?:near|to|onto|on|along))\s+(?:the\s+)?([+-]?)vbar"
-                         r"(?: axis)?(?![\w+-])", t.s):
+                         r"(?: axis)?(?![\w+-])(?:\s+(?:entirely|completely|altogether))?"
+                         r"(?:\s*,?\s*(?:on )?(?:both|either) (?:sides?|halves|half|ends?)"
+                         r"(?: of it)?)?", t.s):   # "avoid the V-bar axis, both sides"
         axis = {"+": ("c",), "-": ("e",)}.get(m.group(1), ("c", "e"))
         out.forbidden_domains += [d for d in axis if d not in out.forbidden_domains]
         t.take(*m.span())
     for m in _AVOID_SIDE.finditer(t.s):   # "do not go behind the chief"
-        half = ("b", "c") if _side(m.group(1)) == "+v" else ("d", "e")
+        half = ("b", "c") if _side(m.group(1) or m.group(2)) == "+v" else ("d", "e")
         out.forbidden_domains += [d for d in half if d not in out.forbidden_domains]
         t.take(*m.span())
     for m in _SIDE_END.finditer(t.s):   # "+V-bar end", "on the +V-bar side at the end"
@@ -473,12 +523,19 @@ def _domains(t: _Text, out: _Builder) -> None:
         end = m.end()
         dom = _IN_DOMAIN.match(t.s[end:])
         if dom is not None:
-            _terminal(out, "domain", _domain(dom.group(1)), m.group(0) + dom.group(0))
+            _terminal(out, "domain", _domain(dom.group(1) or dom.group(2)),
+                      m.group(0) + dom.group(0))
             end += dom.end()
-        t.take(m.start(), _sides_again(t, out, end, m.group(0)))
+        end = _sides_again(t, out, end, m.group(0))
+        dom = _IN_DOMAIN.match(t.s[end:])
+        if dom is not None:   # the domain after the side said twice: "..., on -V-bar, in e"
+            _terminal(out, "domain", _domain(dom.group(1) or dom.group(2)),
+                      m.group(0) + dom.group(0))
+            end += dom.end()
+        t.take(m.start(), end)
     for m in _END_DOMAIN.finditer(t.s):   # "end in domain b (ahead of the chief)"
         _terminal(out, "domain", _domain(m.group(1) or m.group(2) or m.group(3)
-                                         or m.group(4)), m.group(0))
+                                         or m.group(4) or m.group(5)), m.group(0))
         end = m.end()
         side = _THEN_SIDE.match(t.s[end:])
         if side is not None:
@@ -495,7 +552,9 @@ def _domains(t: _Text, out: _Builder) -> None:
 
 
 _IN_DOMAIN = re.compile(r"(?:\s*,?\s+(?:in|at|inside)|\s*,)\s+(?:the\s+)?" + _DOMAIN
-                        + r"\s+([a-z])\b")
+                        + r"\s+([a-z])\b|\s*,?\s+(?:in|inside)\s+([a-z])(?=\s*(?:$|[,;.]))")
+"""The domain said after the side the plan ends on: "end ahead, in domain b", "finish
+ahead, in c"."""
 _THEN_SIDE = re.compile(r"\s*,?\s*(?:(?:that is|that's|i\.e\.?|ie|namely|which is|meaning"
                         r"|in other words)\s*,?\s*)?(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
                         + r"(?:\s+(?:side|half))?(?![\w+-])")
@@ -553,7 +612,8 @@ _FORBID = re.compile(r"\b(?:(?:rather\s+)?not\s+(?:want\s+to\s+)?see|(?:do_not|n
 _REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w*"
                       r"|(?:must|should|has to|have to|needs? to|will|shall) be"
                       r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
-                      r"|do|fly|execut\w*|want|add|(?:behaviour|phases?|sequence)(?=\s*:))\b")
+                      r"|do|fly|execut\w*|want|add|via|by way of|by means of"
+                      r"|(?:behaviour|phases?|sequence)(?=\s*:))\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
                              r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
@@ -586,6 +646,9 @@ _IMPERATIVE = re.compile(r"\s*(?:(?:please|then|and|first|also|just|next|finally
 ("expand the RN separation", "then drift toward -V"): it is required (a bare identifier,
 "expand_rn", is no order)."""
 _VERB_NAMES = ("drift_", "expand_", "shrink_", "approach_", "retreat_")
+_IN_ORDER = re.compile(r"\s*(?:(?:please|just|so|now|and)\s+)*(?:first(?:ly)?|foremost|then|next"
+                       r"|finally|lastly|after that|afterwards)\s*")
+"""Names listed in the order they are flown, with no verb ("first X, then Y"): required."""
 
 
 def _behaviours(t: _Text, out: _Builder) -> None:
@@ -641,6 +704,15 @@ def _behaviours(t: _Text, out: _Builder) -> None:
                 and not any(w in NEGATORS for w in re.findall(r"[a-z_]+", t.s[a:t.clause(
                     final.start())[1]])):
             before = "required"   # said as an order: "expand the RN separation"
+        joins = [t.s[p.end():q.start()] for p, q in zip(group, group[1:], strict=False)]
+        lead_in = t.s[a:first.start()]
+        in_order = _IN_ORDER.fullmatch(lead_in) is not None or not lead_in.strip() and any(
+            re.search(r"\b(?:then|followed by)\b", j) for j in joins)
+        if before is None and after is None and in_order \
+                and not any(w in NEGATORS for w in re.findall(r"[a-z_]+", t.s[a:t.clause(
+                    final.start())[1]])):
+            before = "required"   # listed in the order flown: "first X, then Y"
+            t.take(a, first.start())
         if before is None and after is None:
             raise Abstain(f"could not place behaviour {first.group(1)!r}: required or "
                           "forbidden?")
@@ -773,6 +845,8 @@ _LOWER_BEFORE = re.compile(r"\b(?:" + LOWER + r")\s*(?:(?:of|an?)\s+)?$")
 _AFTER = re.compile(r"\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b")
 _LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$|(?:not|no|never) .*(?:less|fewer|lower"
                           r"|shorter|closer)$")
+_AFTER_COMMA = re.compile(r"\s*,\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b(?=\s*(?:$|[,;.:]))")
+"""A comparator said after its number in a clause of its own: "half a day, tops"."""
 _AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less"
                         r"|longer|fewer|higher|lower|shorter|closer|later|further|farther)"
                         r"(?: than (?:that|this))?)\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
@@ -796,7 +870,7 @@ def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] 
             d = "lower" if d == "upper" else "upper"
             span = (a + neg.start(), span[1])
         return d, span
-    m = _AFTER.match(t.s[qb:]) or _AFTER_NOT.match(t.s[qb:])
+    m = _AFTER.match(t.s[qb:]) or _AFTER_NOT.match(t.s[qb:]) or _AFTER_COMMA.match(t.s[qb:])
     if m:
         d = "lower" if _LOWER_AFTER.match(m.group(1)) else "upper"
         return d, (qb + m.start(), qb + m.end())
@@ -863,6 +937,8 @@ def _quantities(t: _Text, out: _Builder) -> None:
                 raise Abstain(f"{m.group(0)!r} is a {ukind.rstrip('s')} where "
                               f"{_LIMIT_WORDS[kind]} is meant")
         direction, dspan = _direction(t, qa, qb)
+        if direction is None and cue is not None and cue[1][0] >= qb:
+            direction, dspan = _late_direction(t, kind, cue[1][1])
         if direction is None:  # a limit's own sense: a budget, a deadline, a margin
             direction = "upper" if kind in ("dv", "tf") else "lower"
         want = "upper" if kind in ("dv", "tf") else "lower"
@@ -888,6 +964,19 @@ def _quantities(t: _Text, out: _Builder) -> None:
 _GAP = (r"(?:\s|[:=]|\b(?:of|is|are|be|must|should|shall|a|an|the|to|kept|keep|at|limit|limits"
         r"|cap|for"
         r"|ceiling|floor|requirement|constraint|bound)\b)*")
+
+
+def _late_direction(t: _Text, kind: str, pos: int
+                    ) -> tuple[str | None, tuple[int, int] | None]:
+    """A comparator said at the end of the clause after the limit's cue words, the cue
+    after the number: "12 m of keep-out clearance minimum", "3 cm/s of delta-v, max"."""
+    pats = "|".join(p for p, k in CUES.items() if k == kind)
+    m = re.match(_GAP[:-2] + r"|,|\b(?:" + pats + r")\b)*(" + UPPER_AFTER + "|" + LOWER_AFTER
+                 + r")\b(?=\s*(?:$|[,;.:]))", t.s[pos:])
+    if m is None:
+        return None, None
+    return ("lower" if _LOWER_AFTER.match(m.group(1)) else "upper",
+            (pos, pos + m.end(1)))   # with the cue words before it
 
 
 def _take_same_kind(t: _Text, kind: str, lo: int, hi: int) -> None:
@@ -986,6 +1075,10 @@ def _priority(t: _Text, out: _Builder) -> tuple[list[str], list[str]]:
         for m in pat.finditer(t.s):
             _known_modifier(said, m.start(), m.group(0))
             a, b = t.scope(m.start())
+            own = t.labelled(m.start())[1]
+            if b > own and any(p.search(said, own, b) for p, _k in _METRIC_RES):
+                b = own   # a label of metrics, ranked after its colon: "quick and cheap: time
+                # first, fuel second" (the ranks said of metrics there are theirs)
             if _SCARCE.match(said, m.end(), b) and any(k == metric for _p, k in out.limit_at):
                 t.take(*m.span())   # "propellant is tight, so keep it below 2 cm/s"
                 continue
@@ -1172,9 +1265,9 @@ def _known_modifier(s: str, pos: int, word: str) -> None:
 
 _FORWARD = re.compile(r"\b(?:over|before|above|ahead of|in front of|then|followed by|trumps?"
                       r"|beats?|outranks?|more important than|matters? more than|comes? before"
-                      r"|ranks? above|ranked above)\b")
+                      r"|ranks? above|ranked above|more than(?! \d))\b")
 """Said between two metrics, the first one ranks first: "time over fuel", "fuel ahead of
-time"."""
+time", "we care about fuel more than time"."""
 
 
 def _reversed(t: _Text, mentions: list[tuple[int, str, int | None, bool]]
