@@ -176,7 +176,7 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     # word of a deadline ("by 14:30") it stays, and abstains as a bare time
     (r"(?<![\w.:])(?<!by )(?<!before )(?<!until )(?<!till )(?<!than )(?<!at )(?<!latest )"
      r"(?<!deadline )(?<!deadline: )(?:[01]?\d|2[0-3]):[0-5]\d(?::[0-5]\d)?"
-     r"(?:\s*(?:utc|z|gmt|local))?(?![\w:])", "anyway"),
+     r"(?:\s*(?:utc|z|gmt|local))?(?!\w|:\d)", "anyway"),
     (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"), (r"(\d)-(?=[a-z])", r"\1 "),
     (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1|first and foremost)\b",
      "first"),
