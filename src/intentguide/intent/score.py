@@ -9,11 +9,12 @@ and numbers to a relative 1e-9. A slot is one set key: the order (when not the d
 each limit, each tie band, the mission, the terminal domain and side, each required or
 forbidden behaviour, each forbidden domain, max_phases.
 
-The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout7`, the
-clean held-out part, written by another author from the intent file's rules alone (never
-seeing the parser, its tests or the other parts; its texts that repeat or nearly repeat a
-text of another part removed) and scored once after the parser's fifth round of tuning
-ended; `heldout6`,
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout7`,
+written by another author from the intent file's rules alone (never seeing the parser, its
+tests or the other parts; its texts that repeat or nearly repeat a text of another part
+removed), scored once clean after the parser's fifth round of tuning ended, then read and
+tuned on: its misses were grouped into phrasing classes and each class fixed in general,
+so it is a development part now; `heldout6`,
 written by another author from the intent file's rules alone (never seeing the parser, its
 tests or the other parts), scored once clean after the parser's fourth round of tuning
 ended, then read and tuned on: its misses were grouped into phrasing classes and each class
@@ -53,8 +54,16 @@ fixed on heldout6 in new words (sides said with a half of the V-bar or again wit
 is", "part of the plan", "never comes closer than", "with X forbidden", a rank said of a
 limit, "whatever it costs", relative ranks after a metric, "top concern", scarcity beside a
 limit, "clear of the target", "passively safe", "look after", "end in d") with the
-refusals each class keeps. A clean held-out part is one no one tuning the parser has read; the next
-one is written by another author."""
+refusals each class keeps; `dev7`, a seventh development part written to cover the classes
+fixed on heldout7 in new words (greetings and sign-offs with a name, the clock time of a
+note, "prio" and "term side", a comparator after a comma or after the cue words, "can't go
+past", "the closest we may get", domains by their letter alone, "never go behind", names
+listed in the order flown or after "via", ranks said both ways, the deadline ranked, ranks
+after a label's colon, "neither X nor Y", "even less", two tie bands, denied words out of
+scope, status reports, "if not possible", the tank's level) with the refusals each class
+keeps (thruster commands, the keep-out zone said to be crossable). There is no clean
+held-out part now: a clean part is one no one tuning the parser has read, and the next one
+is written by another author."""
 
 from __future__ import annotations
 
@@ -72,7 +81,7 @@ from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
 GOLD_PARTS: tuple[str, ...] = ("heldout7", "heldout6", "heldout5", "heldout4", "heldout3",
                                "heldout2", "heldout", "dev", "dev2", "dev3", "dev4", "dev5",
-                               "dev6")
+                               "dev6", "dev7")
 """The parts of the gold set, the last one written by another author first (module
 docstring); every part here has been read and tuned on."""
 
