@@ -157,3 +157,12 @@ def test_context_refuses_nothing(text, check):
 def test_refusals_kept(text, match):
     with pytest.raises(Abstain, match=match):
         _parse(text)
+
+
+@pytest.mark.parametrize("text", [
+    "arrive before the deadline, 5 h at most, cheapest",
+    "get there ahead of the deadline: at most 5 hours, cheapest",
+])
+def test_a_deadline_said_in_time_ranks_nothing(text):
+    got = _parse(text)
+    assert got.priority == [F] and got.limits.max_tf_s == pytest.approx(18000.0)

@@ -324,14 +324,17 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\b(?:is |as )?the (?:closest|nearest) (?:we|it|you|i|the \w+) (?:may |can |should "
      r"|are allowed to |is allowed to |will |shall |ever )*(?:get|come|go|approach|pass)\b",
      "closest approach"),
-    # the deadline ranked against a metric: "propellant is secondary to the deadline"
+    # "ahead of the deadline" is a time, no side
+    (r"\bahead of (the |our |a )?deadline\b", r"before \1deadline"),
+    # the deadline ranked against a metric: "propellant is secondary to the deadline" (not
+    # "arrive before the deadline": a time, no rank)
     (r"\b(secondary to|less important than|matters? less than|more important than|matters? more"
-     r" than|second to|subordinate to|after|below|behind|above|over|ahead of|before|trumps?"
-     r"|outranks?) (?:the |our |a )?deadline\b", r"\1 time"),
+     r" than|second to|subordinate to|trumps?|outranks?|(?:ranks?|ranked|comes?|goes) (?:above"
+     r"|below|behind|after|before|ahead of|over)) (?:the |our |a )?deadline\b", r"\1 time"),
     (r"\b(?:the |our )?deadline(?= (?:is |comes |ranks |matters |should come |must come )?"
      r"(?:secondary to|less important than|more important than|matters? (?:more|less) than"
-     r"|above|over|ahead of|before|after|below|behind|trumps|outranks|second to|first|second"
-     r"|third|last)\b)", "time"),
+     r"|trumps|outranks|second to|first|second|third|last)\b|(?= (?:comes?|ranks?|goes)"
+     r" (?:above|below|behind|after|before|ahead of|over)\b))", "time"),
     # a level of the tank is context, no tie band: "the tank is at 12 %"
     (r"\b(?:the |our )?tanks? (?:is|are|sits?|stands?|'s) (?:only )?(?:at|down to|about)"
      r" \d+(?:\.\d+)? percent(?: full)?\b|(?<![\w.])\d+(?:\.\d+)? percent (?:of (?:the |our )?)?"
