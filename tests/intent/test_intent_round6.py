@@ -30,6 +30,8 @@ def _parse(text: str):
     ("Hello Jonas, the margin first please. Cheers, Ines", [S]),
     ("Observation first.\n\nKind regards,\nP. Varga", [O]),
     ("Time above all. -- Ruth", [T]),
+    ("quickest plan please, thx, Ole", [T]),
+    ("Morning all, the margin first. BR, Anneke", [S]),
 ])
 def test_greetings_and_sign_offs_with_a_name(text, order):
     assert _parse(text).priority == order
@@ -39,6 +41,14 @@ def test_clock_time_of_a_note_sets_nothing():
     got = _parse("Flight log 22:40 UTC: observation first, dv at most 2 cm/s")
     assert got.priority == [O] and got.limits.max_dv_mps == pytest.approx(0.02)
     assert got.limits.max_tf_s is None
+
+
+@pytest.mark.parametrize("text", [
+    "At 06:10 the window opens; observation first",
+    "T+01:30 - observation first",
+])
+def test_clock_time_of_an_event_sets_nothing(text):
+    assert _parse(text).priority == [O]
 
 
 def test_console_abbreviations():
@@ -58,6 +68,8 @@ def test_contractions_without_apostrophe():
     ("18 m of keep-out margin minimum", "min_margin_m", 18.0),
     ("the chaser must not run past 4 orbits", "max_tf_s", 4 * PERIOD_S),
     ("the nearest the chaser may come to the chief is 70 m", "min_range_m", 70.0),
+    ("9 mm/s, not one bit more", "max_dv_mps", 0.009),
+    ("at most 50 steps, tops", "max_tf_steps", 50),
 ])
 def test_comparators_said_late_and_reaches(text, key, value):
     got = _parse(text)
@@ -68,6 +80,7 @@ def test_comparators_said_late_and_reaches(text, key, value):
     ("steer clear of b and c", ["b", "c"]),
     ("never enter d, cheapest", ["d"]),
     ("keep out of c (it sits ahead of the chief on the V-bar)", ["c"]),
+    ("avoid b and c, they are too close to the chief", ["b", "c"]),
     ("never fly behind, fastest", ["d", "e"]),
     ("keep away from the V-bar axis on both halves", ["c", "e"]),
 ])
@@ -91,6 +104,7 @@ def test_terminal_domains_and_sides(text, domain, side):
     ("first shrink_rn, next station_keeping", ["shrink_rn", "station_keeping"]),
     ("drift_plus_v followed by approach_from_minus_vbar",
      ["drift_plus_v", "approach_from_minus_vbar"]),
+    ("expand_rn first, then station_keeping", ["expand_rn", "station_keeping"]),
     ("finish in b by way of approach_from_plus_vbar", ["approach_from_plus_vbar"]),
 ])
 def test_names_in_order_or_via_are_required(text, required):
@@ -127,6 +141,10 @@ def test_a_tie_band_of_a_two_word_metric_ranks_nothing():
     ("At most one phase; if that's not feasible, tell us. Safety first.",
      lambda g: g.max_phases == 1 and g.priority == [S]),
     ("Margin first; beyond that I don't much care.", lambda g: g.priority == [S]),
+    ("We are not attempting any refuelling; circle the client.",
+     lambda g: g.mission == "circumnavigation"),
+    ("If this is infeasible, let us know. Observation first.", lambda g: g.priority == [O]),
+    ("the tank is just 25 % full, so frugal please", lambda g: g.priority == [F]),
     ("cheap please, the tank is down to 20 %",
      lambda g: g.priority == [F] and not any(g.ties.band(m) for m in (F, T, O, S))),
     ("The keep-out zone must never be entered; quickest.", lambda g: g.priority == [T]),
@@ -147,6 +165,8 @@ def test_context_refuses_nothing(text, check):
     ("stay away from g", "unknown domain"),
     ("final: m", "unknown domain"),
     ("finish by 16:30", "time needs its unit"),
+    ("we end at 10:45, fastest", "could not place '10'"),
+    ("don't forget to dock with it", "out of scope"),
     ("Three hours, minimum.", "out of scope"),
     ("20 m of clearance max", "out of scope"),
     ("Two hours of delta-v, tops", "where a delta-v is meant"),

@@ -172,15 +172,10 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     # abbreviations of console notes: "prio fuel>obs", "term side +V-bar"
     (r"\bprios\b", "priorities"), (r"\bprio\b", "priority"),
     (r"\bterm(?=\s+(?:side|domain|region|point|position)\b)", "terminal"),
-    # a clock time is when a note was written ("GNC console 14:02"), no limit; after a
-    # word of a deadline ("by 14:30") it stays, and abstains as a bare time
-    (r"(?<![\w.:])(?<!by )(?<!before )(?<!until )(?<!till )(?<!than )(?<!at )(?<!latest )"
-     r"(?<!deadline )(?<!deadline: )(?:[01]?\d|2[0-3]):[0-5]\d(?::[0-5]\d)?"
-     r"(?:\s*(?:utc|z|gmt|local))?(?!\w|:\d)", "anyway"),
     (r"\bminus (?=\d)", "-"), (r"\bnegative (?=\d)", "-"), (r"(\d)-(?=[a-z])", r"\1 "),
-    (r"\b(?:1st|#1|no\. ?1|number 1|priority 1|priority number 1|first and foremost)\b",
-     "first"),
-    (r"\b(?:2nd|#2|number 2|priority 2)\b", "second"), (r"\b3rd\b", "third"),
+    (r"(?:\b(?:1st|no\. ?1|number 1|priority 1|priority number 1|first and foremost)"
+     r"|(?<![\w#])#1)\b", "first"),
+    (r"(?:\b(?:2nd|number 2|priority 2)|(?<![\w#])#2)\b", "second"), (r"\b3rd\b", "third"),
     (r"\b4th\b", "fourth"),
     (r"(?<![\w+-])\+\s?v[\s-]?bar\b|\bplus v[\s-]?bar\b|\bpositive v[\s-]?bar\b|\+v\b"
      r"|\b(?:plus|positive) v\b", "+vbar"),
@@ -308,7 +303,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|healthy)\b", "anyway"),
     (r"\b(?:so |and )?nothing (?:to worry about|to report|of note)(?: (?:there|here|on that"
      r" front))?\b", "anyway"),
-    (r"(?:\b(?:if|where|when) (?:(?:that|this|it)(?: is|'s) )?not (?:possible|feasible|doable)\b"
+    (r"(?:\b(?:if|where|when) (?:(?:that|this|it)(?: is|'s) )?(?:not (?:possible|feasible|doable)"
+     r"|impossible|infeasible|unfeasible)\b"
      r"|\b(?:if|where|when) (?:that|this|it) can not be done\b)(?:\s*,?\s*(?:(?:the planner"
      r"|the tool|you|it) (?:will |can |should |may |must )?|just |please )?(?:tell|let|inform"
      r"|warn|notify|flag|report)\w* (?:us|me)(?: know| so)?)?", "anyway"),
@@ -336,9 +332,10 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|trumps|outranks|second to|first|second|third|last)\b|(?= (?:comes?|ranks?|goes)"
      r" (?:above|below|behind|after|before|ahead of|over)\b))", "time"),
     # a level of the tank is context, no tie band: "the tank is at 12 %"
-    (r"\b(?:the |our )?tanks? (?:is|are|sits?|stands?|'s) (?:only )?(?:at|down to|about)"
-     r" \d+(?:\.\d+)? percent(?: full)?\b|(?<![\w.])\d+(?:\.\d+)? percent (?:of (?:the |our )?)?"
-     r"tanks?(?: left| remaining)?\b", "anyway"),
+    (r"\b(?:the |our )?tanks? (?:is|are|sits?|stands?|'s) (?:(?:only|just|at|down to|about"
+     r"|around)\s+)*\d+(?:\.\d+)? percent(?: full| empty)?\b"
+     r"|(?<![\w.])\d+(?:\.\d+)? percent (?:of (?:the |our )?)?tanks?(?: left| remaining)?\b",
+     "anyway"),
 )
 _NEITHER = re.compile(r"\bneither (?:the )?([a-z]+(?: margin)?) nor (?:the )?([a-z]+(?: margin)?)"
                       r" (?:(?:is|are) (?:(?:a |an )?(?:concern|priority|issue|important"
@@ -367,8 +364,9 @@ def _denials(s: str) -> str:
                           f"{m.group(1)}{m.group(2)}{m.group(3)} do_not matter either", s)
 
 
-_SIGN_OFF = re.compile(r"(?:^|(?<=[\s.!,;]))(?i:many thanks|thanks(?: again| a lot)?|thank you"
-                       r"|cheers|best(?: regards| wishes)?|kind regards|warm regards|regards"
+_SIGN_OFF = re.compile(r"(?:^|(?<=[\s.!,;]))(?i:many thanks|thanks(?: again| a lot| in advance"
+                       r"| so much)?|thank you|thx|ty|br|kr|cheers|best(?: regards| wishes)?"
+                       r"|kind regards|warm regards|regards"
                        r"|sincerely|yours(?: sincerely| truly)?|all the best)\s*[,.!]?\s*"
                        r"(?:[A-Z][\w.'-]*\s*){1,3}$"
                        r"|(?:^|(?<=\s))(?:--?|\u2013|\u2014)\s+(?![VR][\s_-]?(?:bar|N)\b)"
@@ -377,6 +375,20 @@ _SIGN_OFF = re.compile(r"(?:^|(?<=[\s.!,;]))(?i:many thanks|thanks(?: again| a l
                        r"(?:[A-Z][\w.'-]*\s*){1,3}(?=[,!:])")
 """A mail's greeting or sign-off with a name ("Hi Maria,", "Thanks, Maria", "Best
 regards, K. Okafor", "-- Maria"): no slot."""
+
+
+_CLOCK = re.compile(r"(?<![\w.:])(?:\bt ?[+-] ?)?(?:[01]?\d|2[0-3]):[0-5]\d(?::[0-5]\d)?"
+                    r"(?:\s*(?:utc|z|gmt|local)\b)?(?!\w|:\d)")
+_DEADLINE_BEFORE = re.compile(r"(?:\b(?:by|before|until|till|than|latest|deadline)|(?<![,;:.(] )"
+                              r"(?<!^)\bat)\s*:?\s*$")
+
+
+def _clock_times(s: str) -> str:
+    """A clock time is when a note was written or an event happens ("GNC console 14:02",
+    "At 09:00 the pass begins", "T+00:45"): no limit. Said as a deadline ("by 14:30",
+    "finish at 16:00") it stays, and abstains as a bare time."""
+    return _CLOCK.sub(lambda m: m.group(0) if _DEADLINE_BEFORE.search(s, 0, m.start())
+                      else "anyway", s)
 
 
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))[1-4][.)](?=\s+[a-z])")
@@ -395,7 +407,7 @@ def normalise(text: str) -> str:
     s = re.sub(r"\bstation[\s_-]?keep\b", "station_keeping", s)
     for pat, rep in _UNIT_REWRITES:
         s = re.sub(pat, rep, s)
-    s = _numbers(s)
+    s = _clock_times(_numbers(s))
     for pat, rep in _PRE_NUMBER + _REWRITES:
         s = re.sub(pat, rep, s)
     s = _SUM.sub(lambda m: f"{_digits(float(m.group(1)) + float(m.group(3)))} {m.group(2)}", s)

@@ -322,7 +322,9 @@ def _refusals(t: _Text) -> None:
 
 
 _DENIED = re.compile(r"\b(?:not|no|never|do_not|will not|would not|can not|must not|should not"
-                     r"|nor)\s+(?:(?:be|need|want|plan|intend|going|to|any|more|further)\s+){0,3}$")
+                     r"|nor)\s+(?:(?:be|need|want|plan|planning|intend|going|to|any|more|further"
+                     r"|doing|do|performing|perform|attempting|attempt|trying|try|the|a|an|some)"
+                     r"\s+){0,3}$")
 """A negation right before a word out of scope: "we're not docking", "no capture this time",
 "we don't want to dock" say what the pass is not."""
 _CONTEXT = re.compile(r"\s*(?:the|our|this|that) (?:client|target|chief|customer|object)(?:'s)?"
@@ -430,10 +432,11 @@ _AVOID_LETTER = re.compile(
     r"|please|too|either|at all|entirely|completely|altogether)\b))")
 """Domains forbidden by their letters alone: "keep out of d", "do not enter e", "avoid c
 and e"."""
-_DESCRIBED = re.compile(r"\s*[,;]?\s*\(?\s*(?:(?:it|which|that)(?:'s| is| lies| sits)|i\.e\.?"
-                        r"|the one)\s+(?:the (?:one|region|domain|half|part) )?"
-                        r"(?:on|along|in|at|behind|ahead|in front|near|around|toward|towards"
-                        r"|below|above|just|right|directly|off|aft|trailing|leading)\b"
+_DESCRIBED = re.compile(r"\s*[,;]?\s*\(?\s*(?:(?:it|they|which|that)(?:'s| is| are| lies?| sits?)"
+                        r"|i\.e\.?|the one)\s+(?:the (?:one|region|domain|half|part) )?"
+                        r"(?:(?:too |very )?close to|next to|on|along|in|at|behind|ahead|in front"
+                        r"|near|around|toward|towards|below|above|just|right|directly|off|aft"
+                        r"|trailing|leading)\b"
                         r"(?:(?!\b(?:and|but|then|so|while)\b)[^,;.)])*\)?")
 """Where a forbidden domain lies, said after it: "stay out of e, it's on the V-bar axis
 behind the chief": a description, no slot."""
@@ -448,7 +451,8 @@ _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|s
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
-        r"|path|run)\s+)?(?:up\s+)?(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
+        r"|path|run)\s+)?(?:(?:it|things|everything)\s+)?(?:up\s+)?"
+        r"(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
         r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+)?"
         r"(?:(?:somewhere|anywhere|exactly|right|directly|safely|up|back)\s+){0,2}")
 _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
@@ -648,7 +652,9 @@ _IMPERATIVE = re.compile(r"\s*(?:(?:please|then|and|first|also|just|next|finally
 _VERB_NAMES = ("drift_", "expand_", "shrink_", "approach_", "retreat_")
 _IN_ORDER = re.compile(r"\s*(?:(?:please|just|so|now|and)\s+)*(?:first(?:ly)?|foremost|then|next"
                        r"|finally|lastly|after that|afterwards)\s*")
-"""Names listed in the order they are flown, with no verb ("first X, then Y"): required."""
+_ORDER_AFTER = re.compile(r"\s*(?:first(?:ly)?|to (?:start|begin)(?: with)?|to foremost)\b")
+"""Names listed in the order they are flown, with no verb ("first X, then Y", "X first,
+then Y"): required."""
 
 
 def _behaviours(t: _Text, out: _Builder) -> None:
@@ -706,13 +712,17 @@ def _behaviours(t: _Text, out: _Builder) -> None:
             before = "required"   # said as an order: "expand the RN separation"
         joins = [t.s[p.end():q.start()] for p, q in zip(group, group[1:], strict=False)]
         lead_in = t.s[a:first.start()]
-        in_order = _IN_ORDER.fullmatch(lead_in) is not None or not lead_in.strip() and any(
-            re.search(r"\b(?:then|followed by)\b", j) for j in joins)
+        said_first = _ORDER_AFTER.match(right)
+        in_order = _IN_ORDER.fullmatch(re.split(r"[,;.:]", left)[-1]) is not None \
+            or not lead_in.strip() and (said_first is not None or any(
+                re.search(r"\b(?:then|followed by)\b", j) for j in joins))
         if before is None and after is None and in_order \
                 and not any(w in NEGATORS for w in re.findall(r"[a-z_]+", t.s[a:t.clause(
                     final.start())[1]])):
             before = "required"   # listed in the order flown: "first X, then Y"
             t.take(a, first.start())
+            if said_first is not None:   # "X first, then Y"
+                t.take(final.end(), final.end() + said_first.end())
         if before is None and after is None:
             raise Abstain(f"could not place behaviour {first.group(1)!r}: required or "
                           "forbidden?")
@@ -786,8 +796,8 @@ def _phases(t: _Text, out: _Builder) -> None:
             t.take(*m.span())
 
 
-_MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief)"
-              r"|circl\w* (?:a?round )?(?:the )?(?:target|chief|it)"
+_MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief|client)"
+              r"|circl\w* (?:a?round )?(?:the )?(?:target|chief|client|it)"
               r"|(?:fly|go|loop|travel|move|swing)(?: all the way)? a?round(?: (?:the )?"
               r"(?:target|chief|it))?"
               r"|orbit a?round|(?:a )?(?:full )?(?:lap|loop|circuit|ring) (?:a?round|of)"
@@ -847,7 +857,8 @@ _LOWER_AFTER = re.compile(r"(?:" + LOWER_AFTER + r")$|(?:not|no|never) .*(?:less
                           r"|shorter|closer)$")
 _AFTER_COMMA = re.compile(r"\s*,\s*(" + UPPER_AFTER + "|" + LOWER_AFTER + r")\b(?=\s*(?:$|[,;.:]))")
 """A comparator said after its number in a clause of its own: "half a day, tops"."""
-_AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:any )?(?:more|less"
+_AFTER_NOT = re.compile(r"\s*,?\s*(?:(?:but|and)\s+)?((?:not|no|never) (?:(?:any|a|one|single|bit"
+                        r"|second|minute|step|cm/s|mm/s|m)\s+){0,3}(?:more|less"
                         r"|longer|fewer|higher|lower|shorter|closer|later|further|farther)"
                         r"(?: than (?:that|this))?)\b(?!\s+than)(?=\s*(?:$|[,;.:]))")
 """A limit said after its number as what it must not pass: "1.5 cm/s, not more"."""
@@ -869,6 +880,9 @@ def _direction(t: _Text, qa: int, qb: int) -> tuple[str | None, tuple[int, int] 
         if neg is not None:
             d = "lower" if d == "upper" else "upper"
             span = (a + neg.start(), span[1])
+        again = _AFTER_COMMA.match(t.s[qb:]) or _AFTER.match(t.s[qb:])
+        if again is not None and ("lower" if _LOWER_AFTER.match(again.group(1)) else "upper") == d:
+            span = (span[0], qb + again.end())   # said twice: "no more than 2 orbits, tops"
         return d, span
     m = _AFTER.match(t.s[qb:]) or _AFTER_NOT.match(t.s[qb:]) or _AFTER_COMMA.match(t.s[qb:])
     if m:
