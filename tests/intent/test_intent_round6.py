@@ -117,6 +117,7 @@ def test_names_in_order_or_via_are_required(text, required):
     ("the deadline outranks the margin", [T, S]),
     ("fast and safe: margin first, time second", [S, T]),
     ("neither observation nor the margin matters much; fastest plan", [T, F, O, S]),
+    ("observation and time don't matter, the margin first", [S, F, T, O]),
     ("time is unimportant, observation even less; keep the margin big", [S, F, T, O]),
 ])
 def test_ranks_said_both_ways_and_denied(text, order):
@@ -172,6 +173,7 @@ def test_context_refuses_nothing(text, check):
     ("Two hours of delta-v, tops", "where a delta-v is meant"),
     ("first shrink_rn or station_keeping", "choice"),
     ("neither time nor fuel matters, fuel first", "contradiction"),
+    ("the margin and fuel are irrelevant; margin first", "contradiction"),
     ("we care about time more than fuel, and fuel more than time", "contradiction"),
 ])
 def test_refusals_kept(text, match):

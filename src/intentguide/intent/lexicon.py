@@ -340,26 +340,35 @@ _REWRITES: tuple[tuple[str, str], ...] = (
 _NEITHER = re.compile(r"\bneither (?:the )?([a-z]+(?: margin)?) nor (?:the )?([a-z]+(?: margin)?)"
                       r" (?:(?:is|are) (?:(?:a |an )?(?:concern|priority|issue|important"
                       r"|critical|relevant))|(?:matters?|counts?))\b")
-"""Two metrics denied at once: "neither time nor fuel is a concern" -> each denied, in the
-default order (nothing is said of which of the two matters less)."""
+_BOTH_DENIED = re.compile(r"\b(?:both )?(?:the )?([a-z]+(?: margin)?) and (?:the )?"
+                          r"([a-z]+(?: margin)?) (?:(?:both )?do_not (?:really )?(?:matter|count)"
+                          r"|(?:are|is) (?:both )?(?:not (?:important|a concern|a priority"
+                          r"|an issue|relevant|critical)|unimportant|irrelevant)"
+                          r"|can (?:both )?be ignored)\b")
+"""Two metrics denied at once: "neither time nor fuel is a concern", "time and fuel don't
+matter" -> each denied, in the default order (nothing is said of which of the two matters
+less)."""
 _EVEN_LESS = re.compile(r"([^,;.]*)([,;]\s*)((?:the )?[a-z]+(?: margin)?) (?:even|still|yet)"
                         r" less(?: so)?(?=\s*(?:$|[,;.]))")
 """A metric said after a denied one to matter "even less": denied too, and below it."""
 
 
 def _denials(s: str) -> str:
-    """Denials said of two metrics at once ("neither time nor fuel is a concern") or
+    """Denials said of two metrics at once ("neither time nor fuel is a concern", "time and
+    fuel don't matter") or
     elliptically after one ("delta-v does not matter much, the margin even less"), each as
     a denial of its own metric: "time do_not matter, fuel do_not matter"."""
     def neither(m: re.Match[str]) -> str:
         said = [m.group(1), m.group(2)]
         known = [next((k for k, (p, _m) in enumerate(_METRIC_ORDER) if p.fullmatch(w)), None)
                  for w in said]
+        if None in known and m.re is _BOTH_DENIED:
+            return m.group(0)   # "power and thermal are not a concern": not two metrics
         if None not in known and known[0] > known[1]:   # no order said between the two:
             said.reverse()                                # the default one
         return f"{said[0]} do_not matter, {said[1]} do_not matter"
 
-    s = _NEITHER.sub(neither, s)
+    s = _BOTH_DENIED.sub(neither, _NEITHER.sub(neither, s))
     return _EVEN_LESS.sub(lambda m: m.group(0) if not NEGATION.search(m.group(1)) else
                           f"{m.group(1)}{m.group(2)}{m.group(3)} do_not matter either", s)
 

@@ -65,8 +65,8 @@ consume the words they place:
    chained ("safety below time, and time below observation") or elliptic ("fuel ahead of
    time but behind safety", "we care about fuel more than time but less than safety");
    the ranks said after a label's colon rank their own metrics ("quick and cheap: time
-   first, fuel second"); "neither time nor fuel is a concern" puts both last in the
-   default order; opposite ranks ("time > fuel, fuel > time") are a
+   first, fuel second"); "neither time nor fuel is a concern", "time and fuel don't
+   matter" put both last in the default order; opposite ranks ("time > fuel, fuel > time") are a
    contradiction. Metric words in a clause of reasons ("so that the ground can still see
    us") rank nothing.
 Greetings and sign-offs with a name, the clock time of a note, a status ("power is
