@@ -355,17 +355,18 @@ _EVEN_LESS = re.compile(r"([^,;.]*)([,;]\s*)((?:the )?[a-z]+(?: margin)?) (?:eve
 
 def _denials(s: str) -> str:
     """Denials said of two metrics at once ("neither time nor fuel is a concern", "time and
-    fuel don't matter") or
-    elliptically after one ("delta-v does not matter much, the margin even less"), each as
-    a denial of its own metric: "time do_not matter, fuel do_not matter"."""
+    fuel don't matter") or elliptically after one ("delta-v does not matter much, the
+    margin even less"), each as a denial of its own metric: "time do_not matter, fuel
+    do_not matter"."""
     def neither(m: re.Match[str]) -> str:
         said = [m.group(1), m.group(2)]
         known = [next((k for k, (p, _m) in enumerate(_METRIC_ORDER) if p.fullmatch(w)), None)
                  for w in said]
         if None in known and m.re is _BOTH_DENIED:
             return m.group(0)   # "power and thermal are not a concern": not two metrics
-        if None not in known and known[0] > known[1]:   # no order said between the two:
-            said.reverse()                                # the default one
+        a, b = known
+        if a is not None and b is not None and a > b:   # no order said between the two:
+            said.reverse()                              # the default one
         return f"{said[0]} do_not matter, {said[1]} do_not matter"
 
     s = _BOTH_DENIED.sub(neither, _NEITHER.sub(neither, s))
