@@ -157,6 +157,16 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\bhalf[\s-](day|hour|orbit|revolution)\b", r"0.5 \1"),
     (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
     (r"\b(?:a |one )?single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
+    # the target in a sensor's reach is the target in view: "the chief within range (of
+    # the camera)", "the client in frame", "the target in the field of view"
+    (r"\b(target|chief|client) (?:with)?in (?:camera |sensor |imager )?(?:range|frame"
+     r"|the (?:field of view|fov|frame)|fov)(?: of (?:the|our) (?:camera|sensor|imager)s?)?",
+     r"\1 in view"),
+    # a part of the steps counted by what is seen: "at least 8 of them with the target in
+    # view", "12 of those in sight of the chief"
+    (r"\b(\d+) of (?:them|those|these|the steps|which)(?= (?:with (?:the )?(?:target|chief"
+     r"|client) (?:in view|in sight|visible)|in view|in sight|observing|watching|looking))",
+     r"\1 steps"),
 )
 _SUM = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?) (orbit|day|hour|h|min|minute|week|s|m|km|cm/s"
                   r"|mm/s|m/s)s? (?:and|plus) (?:another|an additional|a further|an extra"
@@ -193,7 +203,7 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bminimi[sz](?:e|es|ed|ing)\b", "minimise"), (r"\bmaximi[sz](?:e|es|ed|ing)\b",
                                                      "maximise"),
     (r"\bprioriti[sz](?:e|es|ed|ing)\b", "prioritise"), (r"\bbehaviou?rs?\b", "behaviour"),
-    (r"\bcent(?:er|re)(?:d)?\b", "centre"), (r"\bfavou?r\w*\b", "favour"),
+    (r"\bcent(?:er(?:ed)?|red?)\b", "centre"), (r"\bfavou?r\w*\b", "favour"),
     (r"\bmanoeuv(?:re|er)s?\b|\bmaneuv(?:er|re)s?\b", "manoeuvre"),
     (r"\bt_?f\b|\btof\b", "time of flight"), (r"\basap\b", "as soon as possible"),
     (r"\b(max|min|approx)\.(?!\d)", r"\1"), (r"\bsafety_margin\b", "safety"),
@@ -322,6 +332,12 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "closest approach"),
     # "ahead of the deadline" is a time, no side
     (r"\bahead of (the |our |a )?deadline\b", r"before \1deadline"),
+    # a metric above all but one, the one it names: "watching the target is more important
+    # than anything except staying safe" (that one first, the metric second)
+    (r"\b(?:is |are )?(?:more important than|matters? more than|comes? before|ranks? above"
+     r"|outranks?|beats?|trumps?) (?:anything|everything|all|any other \w+|all other \w+)"
+     r"(?: else)? (?:except(?: for)?|but|apart from|other than|besides|save(?: for)?) "
+     r"((?:(?!\b(?:and|then)\b)[^,;.])+)", r"second; \1 first"),
     # the deadline ranked against a metric: "propellant is secondary to the deadline" (not
     # "arrive before the deadline": a time, no rank)
     (r"\b(secondary to|less important than|matters? less than|more important than|matters? more"
@@ -329,8 +345,16 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|below|behind|after|before|ahead of|over)) (?:the |our |a )?deadline\b", r"\1 time"),
     (r"\b(?:the |our )?deadline(?= (?:is |comes |ranks |matters |should come |must come )?"
      r"(?:secondary to|less important than|more important than|matters? (?:more|less) than"
-     r"|trumps|outranks|second to|first|second|third|last)\b|(?= (?:comes?|ranks?|goes)"
+     r"|trumps|outranks|second to|first|second|third|last"
+     # ranked alone: "the deadline matters most", "the deadline is our top priority"
+     r"|matters? (?:the )?(?:most|least)|(?:is |comes )?above all|is (?:the )?(?:most|least)"
+     r" important|is (?:our |the )?(?:top |main |first |lowest )?priority)\b"
+     r"|(?= (?:comes?|ranks?|goes)"
      r" (?:above|below|behind|after|before|ahead of|over)\b))", "time"),
+    # the keep-out zone ranked is the margin: "look at the target first, keep-out second"
+    (r"\bkeepout(?: zone| sphere| region| clearance| distance)?(?= (?:is |comes |ranks "
+     r"|matters |should come |must come )?(?:first|second|third|last|next|most|least)\b)",
+     "margin"),
     # a level of the tank is context, no tie band: "the tank is at 12 %"
     (r"\b(?:the |our )?tanks? (?:is|are|sits?|stands?|'s) (?:(?:only|just|at|down to|about"
      r"|around)\s+)*\d+(?:\.\d+)? percent(?: full| empty)?\b"
@@ -402,12 +426,26 @@ def _clock_times(s: str) -> str:
 
 
 _LIST_MARK = re.compile(r"(?:^|(?<=\s))[1-4][.)](?=\s+[a-z])")
+# enumerations and ticket numbers are labels, no limit: "(1) ... (2) ...", "#4471",
+# "Ops request 12:", "ticket no. 7 -", "item 3)"
+_ITEM_MARK = re.compile(r"(?:^|(?<=[\s:;,]))\(\d{1,2}\)(?=\s*[a-z+-])")
+_TICKET = re.compile(r"(?:\b(?:tickets?|requests?|req|items?|tasks?|cases?|jobs?|work orders?"
+                     r"|change requests?|ref(?:erence)?|issues?|memo|note|log|entry|no|nr|num"
+                     r"|number)\.?\s*)?#\s*\d+(?:[.-]\d+)*\b|\b(?:tickets?|requests?|req|items?"
+                     r"|tasks?|cases?|jobs?|work orders?|ref(?:erence)?|memo|entry|no|nr)\.?\s+"
+                     r"\d+(?:[.-]\d+)*(?=\s*(?:[:)]|-\s|\u2013|\u2014|$))")
 
 
 def normalise(text: str) -> str:
     """The text in the parser's spelling: lower case, one space, ASCII symbols, behaviour
     names as tokens, units abbreviated, numbers as digits (module docstring)."""
     s = _SIGN_OFF.sub("", text).lower()
+    s = _TICKET.sub(" ", s)
+    if len(_ITEM_MARK.findall(s)) >= 2 or re.match(r"\s*\(\d{1,2}\)", s):
+        # "(1) ducking (2) end ahead": a list of items; the words before the first item,
+        # if any, are its label ("shift plan (1) ...")
+        s = _ITEM_MARK.sub(" ; ", _ITEM_MARK.sub(
+            lambda m: " " if re.search(r"(?:^|[:;,.])\s*$", s[:m.start()]) else " : ", s, 1))
     for pat, rep in _SPACING:
         s = re.sub(pat, rep, s)
     for pat, b in _NAME_TURNS:
@@ -520,10 +558,14 @@ CUES: dict[str, str] = {   # limit cue -> limit kind
     r"|(?:beyond|outside|from|over|above"
     r"|clear of|away from|off|past|to|of) (?:the )?(?:(?:edge|boundary|surface|border) of"
     r" the )?keepout(?: zone| sphere| region| boundary| radius| ellipsoid| volume| limit)?"
+    # a distance left over outside the keep-out zone: "with at least 5 m to spare", "3 m of
+    # headroom" (a speed to spare is fuel)
+    r"|(?<=m )(?:to spare|of (?:spare )?(?:headroom|elbow room|room))"
     : "margin",
     r"minimum range|range|distance|separation|stand-?off|closest approach|(?:no|not|never)"
-    r" closer than|closer than|away from|away|from the (?:target|chief)|from it|to the"
-    r" (?:target|chief)": "range",
+    # the article may go unsaid in a note: "stay >= 60 m from target"
+    r" closer than|closer than|away from|away|from (?:the )?(?:target|chief|client)|from it"
+    r"|to (?:the )?(?:target|chief|client)": "range",
     r"(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*) (?:time|window|period|duration)"
     r"|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
     r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on|imag(?:ing|ery)"
@@ -545,8 +587,8 @@ METRIC_WORDS: dict[str, str] = {
     r"safety|safe\w*|margins?|clearances?|buffers?|risk\w*|stand-?off|(?:far|clear|away|distance"
     r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
     r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
-    r"|(?:well |safely |comfortably )?clear of (?:the )?(?:target|chief)"
-    r"|(?:well|safely|comfortably) away from (?:the )?(?:target|chief)"
+    r"|(?:well |safely |comfortably )?clear of (?:(?:the )?(?:target|chief)|it)"
+    r"|(?:well|safely|comfortably) away from (?:(?:the )?(?:target|chief)|it)"
     r"|as far away as possible|distance|separation": "safety_margin",
     r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
@@ -614,7 +656,8 @@ KEEPOUT = re.compile(
     r"(?:to\s+)?(?:within|as close as"
     r"|closer than|to)\s+-?\d+(?:\.\d+)?"
     r"|\b(?:pass\w*|fly\w*|flies|go|goes|come|comes|get|gets|swing\w*|sweep\w*)\s+(?:(?:by"
-    r"|at|past|in|close)\s+)?(?:(?:at|by)\s+)?(?:just\s+|only\s+)?-?\d+(?:\.\d+)?\s*(?:mm|cm|m|km)\s+(?:from|of|off)\s+(?:the\s+)?"
+    r"|at|past|in|close)\s+)?(?:(?:at|by)\s+)?(?:just\s+|only\s+)?-?\d+(?:\.\d+)?\s*"
+    r"(?:mm|cm|m|km)\s+(?:from|of|off)\s+(?:the\s+)?"
     r"(?:target|chief)\b")
 
 # --- the priority ---------------------------------------------------------------------
@@ -644,6 +687,8 @@ NEGATION = re.compile(
     r"|\bnot in a hurry\b|\btake your time\b|\bis no object\b|\bregardless of\b"
     r"|\bcan be ignored\b|\bno concern\b|\bwhatever(?=\s*$|\s*[,;.])|\bfreely\b|\banything goes\b"
     r"|\bas much (?:as (?:needed|necessary|it takes|you like|you want))\b|\bbe damned\b"
+    # what need not be done: "we do not need to look at the target on this leg"
+    r"|\b(?:do_not|not|never) need to\b"
     r"|\bwho cares\b"
     r"|\b(?:is |are )?(?:of )?(?:no|little) (?:importance|concern|consequence|interest)\b"
     r"|\bnot of (?:any |much )?(?:importance|concern|interest)\b"

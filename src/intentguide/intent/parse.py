@@ -9,10 +9,15 @@ toward minus V", "the minus V-bar approach", "keep station"), cut into clauses
 (punctuation, joining words, "over" / "than" / "before" where no number follows), then read
 by a small grammar over the project's vocabulary (`intent.lexicon`) in passes that each
 consume the words they place:
-1. refusals: quantities with no metric (money, plume impingement), requests out of scope
+1. refusals: quantities with no metric (money, plume impingement, light aimed at: "best
+   lighting", the time of something that is not the transfer: "the time the panels spend
+   in sunlight"), requests out of scope
    (docking, capture, deorbit, attitude, downlink, telemetry, orbit changes, ...; a camera
    or a ground station said in a clause of reasons, and any of them said in a clause of
-   causes or of what the target is or has, asks for nothing) and requests to enter
+   causes or of what the target is or has, asks for nothing; nor does a word out of scope
+   said only as the purpose, context or time of an in-scope request: "for the
+   photogrammetry", "our camera needs ...", "we just refuelled", "docking can wait", "the
+   docking port" looked at, "a pass over the ground station in 10 hours") and requests to enter
    the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the chief", "fly
    through the keep-out zone", "clip its edge", "ignore the keep-out zone", "the keep-out
    zone can be violated"; "without entering it", "it must not be entered" are no request;
@@ -25,24 +30,29 @@ consume the words they place:
 3. domains (forbidden: "avoid", "no waypoint in", "... is off limits", "domain e
    forbidden", "forbidden: domain b, domain c"; by the letter alone: "keep out of d", "do
    not enter e", with where it lies said after it: "stay out of e, it's behind the chief";
+   "no waypoints in b or c", "don't put any waypoint in domain a";
    terminal: "end in", "wrap up in", "the final waypoint should be in", "terminal: d", "end
    in c via X"), the V-bar axis and
    its halves ("stay off the -V-bar axis": e; "never go behind the chief": d and e), the
    terminal side (+V-bar, ahead, trailing, ...; also said before the end: "+V-bar end",
    "on the +V-bar side at the end", "wrap it up back at the centre"), a side and a domain
    said together ("end ahead, in domain b", "finish ahead, in c", "finish behind the chief,
-   on the minus V-bar side, in domain e");
+   on the minus V-bar side, in domain e", "behind the chief, on the V-bar axis, in domain
+   e", "wrap up the flyby on the +V-bar side, in domain c", "come out behind it"), "end
+   state: -V-bar side", "centred on the chief", a motion "to -V-bar" that "ends there";
 4. behaviour names (Table 2, with `_`, `-` or spaces) with what is said of them
    (required: include, use, contain, "... is mandatory", "it must be X", "X: yes";
    forbidden: no, without, avoid, leave out, "avoid using", "... is off the table", "X:
    no"; "X is fine" sets nothing; a name said in words as an order at the start of its
    clause, "expand the RN separation", is required, a bare identifier is not, unless the
-   names are listed in the order flown, "first X, then Y", or after "via"); one cue
+   names are listed in the order flown, "first X, then Y", or after "via"; "put X in there
+   somewhere" requires it, "..., nothing else" after the names required says no more); one cue
    covers a list of names ("avoid X and Y", "no X, Y or Z", "X, then Y"); a required
    choice ("X or Y is required") abstains;
 5. the largest number of phases ("at most 2 phases", "a single phase only", "do not use
    more than 3 phases", "phases: at most 2"); the mission (circumnavigate, fly all the way
-   around, lap, flyby, fly past, duck or pass under the chief);
+   around, a fly-around, lap, flyby, fly past, duck or pass under the chief; "the ducking
+   behaviours" name behaviours, no mission);
 6. quantities (a number and its unit: m, km, mm/s, cm/s, m/s, s, min, h, days, weeks,
    orbits, orbital periods, steps; the unit may come before the number: "observation steps
    at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
@@ -64,12 +74,15 @@ consume the words they place:
    fuel", "observation is secondary to safety") and forward words ("fuel ahead of time"),
    chained ("safety below time, and time below observation") or elliptic ("fuel ahead of
    time but behind safety", "we care about fuel more than time but less than safety");
+   "X is more important than anything except Y" ranks Y first and X second; a condition
+   is a clause of its own ("we don't care about fuel as long as we get a good look");
    the ranks said after a label's colon rank their own metrics ("quick and cheap: time
    first, fuel second"); "neither time nor fuel is a concern", "time and fuel don't
    matter" put both last in the default order; opposite ranks ("time > fuel, fuel > time") are a
    contradiction. Metric words in a clause of reasons ("so that the ground can still see
    us") rank nothing.
-Greetings and sign-offs with a name, the clock time of a note, a status ("power is
+Greetings and sign-offs with a name, enumerations and ticket numbers ("(1)", "#4471",
+"Ops request 12:"), the clock time of a note, a status ("power is
 nominal"), "if not possible ..." and the tank's level set no slot (`lexicon.normalise`).
 Whatever is left refuses nothing unless it is a number, a negation or a side word (outside
 a clause of reasons), or its clause placed nothing and asks for something: a metric the
@@ -144,7 +157,9 @@ class Parsed:
 _NOT_NUMBER = r"(?!\s*(?:about |around |roughly |approximately |some |an? )?-?\d)"
 _SPLIT = re.compile(
     r"[;,:]|(?<!\d)\.|\.(?!\d)|\b(?:then|and|but|with|after that|also|while|whilst|although"
-    r"|(?<!even )though|whereas|followed by|rather than|as well as|so that|because|since|yet)\b"
+    r"|(?<!even )though|whereas|followed by|rather than|as well as|so that|because|since|yet"
+    # a condition is a clause of its own: "we don't care about fuel as long as we see it"
+    r"|as long as|so long as|provided(?: that)?|providing(?: that)?|on condition that)\b"
     r"|(?=\beven (?:if|though)\b)"
     r"|(?<=[a-z] )(?<!what )(?<!that )(?<!which )(?<!when )(?<!where )(?<!if )(?<!as )(?<!so )"
     r"(?=(?:we|i)(?: would like|'d like| want| need| prefer)\b)"
@@ -156,7 +171,8 @@ before "even if", and before a request ("we'd like", "we want") not inside anoth
 
 
 _REASON = re.compile(r"(?:^|(?<=[,;.:] )|(?<=[,;.:]))\s*(?=(?:as (?:the|we|it|they|our|this"
-                     r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned|noted|planned|briefed)"
+                     r"|that|there|he|she|you|i|a|agreed|discussed|usual|requested|mentioned"
+                     r"|noted|planned|briefed)"
                      r"|given(?: that)?|in order to|so as to|for the sake of|due to|owing to"
                      r"|to allow|to let|to make sure|to keep|to give|which means|that way"
                      r"|otherwise (?=the|we|it|they|our|this|that|there|you|i|he|she)"
@@ -273,10 +289,30 @@ _BOTH_RANKS = re.compile(r"\bboth (?:the )?(first|second|third|fourth|last|top|b
 """Two ranks for one metric: "observation should be both first and last"."""
 
 
+_OTHER_TIME = re.compile(
+    r"\b(?:maximi[sz]e|minimi[sz]e|more|less|most|least|longest|shortest|increase|reduce)"
+    r" (?:the )?(?:time|duration|hours|fraction of the time|share of the time) (?:that )?(?:the"
+    r"|our|its|their) (?!(?:transfer|trajectory|plan|flight|manoeuvre|motion|target|chief"
+    r"|client)\b)[a-z]+(?: [a-z]+)? (?:spends?|is|are|stays?|points?|remains?|sits?|keeps?"
+    r"|faces?|gets?|runs?)\b(?![^,;.]*\b(?:in view|in sight|visible|see\w*|watch\w*|observ\w*"
+    r"|look\w*|in frame)\b)")
+"""The time of something that is not the transfer ("maximise the time the panels spend in
+sunlight", "the time the antenna points at Earth"): no metric of the intent file (the time
+the target is in view is observation)."""
+_UNKNOWN_AIM = re.compile(
+    r"\b(?:maximi[sz]e|minimi[sz]e|optimi[sz]e|prioriti[sz]e|best|better|good|most|least|more"
+    r"|less|favou?r)\b(?:\s+(?!(?:because|since|as|due|so|but|then)\b)[\w']+){0,5}?\s+"
+    r"(?:lighting|light|illuminat\w*|sunlight|sun angles?|sun|solar|shadows?|eclipses?|glare)\b")
+"""Light on something aimed at ("best lighting for the camera", "maximise the time the
+solar panels spend in sunlight"): no metric of the intent file; the sun said as context
+("because the sun is on that side") is none."""
+
+
 def _refusals(t: _Text) -> None:
     for m in _STAY_OUT.finditer(t.s):
         t.take(*m.span())
-    unknown = UNKNOWN_QUANTITY.search(t.s)
+    unknown = UNKNOWN_QUANTITY.search(t.s) or _UNKNOWN_AIM.search(t.s) \
+        or _OTHER_TIME.search(t.s)
     if unknown:
         raise Abstain(f"unknown metric {unknown.group(0)!r} (the metrics are fuel, time, "
                       "observation and safety_margin)")
@@ -289,7 +325,8 @@ def _refusals(t: _Text) -> None:
         if _reason(t, a) and _MOTIVE.fullmatch(oos.group(0)) or _cause(t, a) \
                 or _CONTEXT.match(t.s[a:oos.start()]) \
                 or _TIMED.fullmatch(oos.group(0)) and _EVENT.match(t.s, oos.end()) \
-                and _WHEN.search(t.s, max(0, a - 16), oos.start()):
+                and _WHEN.search(t.s, max(0, a - 16), oos.start()) \
+                or _only_context(t, a, oos):
             # "so that we can take pictures", "because the client lost attitude control",
             # "the client is losing attitude control", "the ground station pass in 9
             # hours": a reason, context or an event in time, no request
@@ -338,6 +375,62 @@ _EVENT = re.compile(r"\s+(?:pass|contact|window|slot|visibility|coverage|overfli
 """Said right after a ground station, a downlink or telemetry, an event in time
 ("we have the ground station pass in 9 hours"), not a request, where `_WHEN` comes before
 it."""
+_PURPOSE_FOR = re.compile(r"\bfor (?:the |our |a |an |some |good |better |nice )*(?:[a-z0-9]+ )"
+                          r"{0,3}$")
+_OWN_INSTRUMENT = re.compile(r"\b(?:our|the|its|my|their) (?:[a-z]+ )?$")
+_NEEDS = re.compile(r"(?:s)?\s+(?:needs?|requires?|wants?|must|should|has to|have to|works?"
+                    r"|can|could|will|would|is|are)\b")
+_PAST = re.compile(r"\b(?:(?:we|i|they|you|it|he|she)(?:'ve|'d| have| had)?|(?:was|were|been|got"
+                   r"|get|gets|being)|(?:the|our|this|that) (?:client|target|chief|vehicle"
+                   r"|spacecraft|satellite)(?: has| had| was)?)(?: (?:just|already|recently|last"
+                   r"|only|successfully|finally|fully))*\s+$")
+_DEFERRED = re.compile(r"(?:\s+\w+){0,2}?\s+(?:is|are|comes?|will come|can|could|happens?"
+                       r"|will happen|will|would|must|should|stays?|remains?)\b[^,;.]*?"
+                       r"(?:\b(?:next [a-z]+"
+                       r"|later|another|future|tomorrow\w*|wait|postponed|deferred|separate"
+                       r"|not (?:for )?(?:now|today|this (?:pass|time|round|plan)))\b"
+                       r"|(?:'s|s') (?:problem|concern|job|business|headache|task)\b)")
+_PART = re.compile(r"(?:\s+[a-z]+)?\s+(?:ports?|adapters?|rings?|fixtures?|mechanisms?"
+                   r"|interfaces?|hatch(?:es)?|probes?|drogues?|handles?|targets?|plates?"
+                   r"|markers?|bars?|pins?|points?|latches?)\b")
+_OBSERVED = re.compile(r"\b(?:of|at|on|around|near|toward|towards|over|inspect\w*|view\w*"
+                       r"|watch\w*|observ\w*|examin\w*|survey\w*|imag\w*|see|check\w*)"
+                       r" (?:\w+ )?(?:the|its|their|our)\s+$")
+_EVENT_BEFORE = re.compile(r"\b(?:pass|contact|window|slot|overflight|session|opportunity"
+                           r"|link|visibility)"
+                           r"(?:es|s)? (?:over|with|to|from|of|at|through|by) (?:the |our |a )?$")
+
+
+def _only_context(t: _Text, a: int, oos: re.Match[str]) -> bool:
+    """Whether the word out of scope at `oos` is only the reason, purpose or context of an
+    in-scope request, not a request of its own."""
+    before, word = t.s[a:oos.start()], oos.group(0)
+    # the purpose of a request: "twenty observation steps for the photogrammetry"
+    if _MOTIVE.fullmatch(word) and _PURPOSE_FOR.search(before):
+        return True
+    # an instrument's needs: "our camera needs the target in view for 30 steps"
+    if _MOTIVE.fullmatch(word) and _OWN_INSTRUMENT.search(before) \
+            and _NEEDS.match(t.s, oos.end()):
+        return True
+    # what was done already: "we just refuelled", "the client was serviced last year"
+    if word.endswith("ed") and _PAST.search(before):
+        return True
+    # what is left for later: "docking is next quarter's problem", "capture can wait"
+    if _DEFERRED.match(t.s, oos.end()) and not re.search(r"\b(?:then|after|next)\b", before):
+        return True
+    # a part of the target looked at: "imagery of the docking port", "the grapple fixture"
+    if _OBSERVED.search(before) and _PART.match(t.s, oos.end()):
+        return True
+    # an event in time said before the station: "a pass over the ground station in 10 h",
+    # taken with its word ("a contact with the ground station" touches no target)
+    ev = _EVENT_BEFORE.search(t.s, max(0, a - 16), oos.start())
+    if _TIMED.fullmatch(word) and ev is not None \
+            and _WHEN.search(t.s, max(0, ev.start() - 24), ev.start()):
+        t.take(ev.start(), oos.start())
+        return True
+    return False
+
+
 _WHEN = re.compile(r"(?:\b(?:before|after|during|until|till|by|ahead of|in time for|at|for"
                    r"|(?:we|they|there|i) (?:have|has|had|will have|is|are|'s)|there's|we've got"
                    r"|we've)\s+)(?:(?:the|a|an|our|next|each|every|first|upcoming|coming)\s+)*$")
@@ -404,6 +497,11 @@ def _ties(t: _Text, out: _Builder) -> None:
         t.take(*m.span())
         for w in re.finditer(r"\bwithin\b|" + _TIE_CUES.pattern, t.s[a:b]):
             t.take(a + w.start(), a + w.end())
+        # the comparator of the band ranks nothing: "fuel differing by less than 1 % is a
+        # tie, then the shortest" ("less than" is no reversal)
+        for w in re.finditer(r"\b(?:less than|fewer than|under|below|at most|up to|no more"
+                             r" than|not more than|by)(?=\s+$)", t.s[a:m.start()]):
+            t.take(a + w.start(), a + w.end())
 
 
 _DOMAIN = r"(?:domains?|regions?)"
@@ -414,11 +512,17 @@ _DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|a
 _DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
                 + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
 _GO = r"(?:go|fly|move|travel|pass|venture|wander)"
+# a domain forbidden as the place of no waypoint: "no waypoints in b or c", "don't put any
+# waypoint in domain a", "never place a node inside d", "without a single stop in e"
+_NO_POINT = (r"(?:no|not (?:a|any|one)|without (?:a|any)?|(?:do_not|never|must not|should not)"
+             r" (?:put|place|plan|have|want|use|add|schedule|allow) (?:a|any|one)?)\s*(?:single )?"
+             r"(?:way ?points?|nodes?|stops?|points?|burns?)(?: at all| whatsoever)?"
+             r" (?:anywhere )?")
 _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
     + r" (?:in|in ?to|to|through|near)|enter\w*|visit\w*|use|touch\w*|go(?:es)?)"
-    r"|no waypoints? (?:anywhere )?(?:in|inside|near)"
+    r"|" + _NO_POINT + r"(?:in|inside|within|near)"
     r"|nothing in|(?:spend\w* )?no time in|not (?:in|through)|no|not|forbid\w*|exclud\w*"
     r"|without|ban|skip|bypass"
     r"|rule out|leave out|banned|barred)\s+(?:the\s+)?" + _DOMAIN + r"\s*[:=]?\s*" + _DOMAIN_LIST
@@ -427,7 +531,8 @@ _AVOID_DOMAIN = re.compile(
 _AVOID_LETTER = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not|may not) (?:" + _GO
-    + r" (?:in|in ?to|through)|enter\w*|visit\w*|touch\w*))\s+([a-z])((?:\s*(?:,|and|or|nor"
+    + r" (?:in|in ?to|through)|enter\w*|visit\w*|touch\w*)|" + _NO_POINT
+    + r"(?:in|inside|within|near))\s+([a-z])((?:\s*(?:,|and|or|nor"
     r"|,\s*and|,\s*or)\s*[a-z](?![\w']))*)(?![\w'])(?=\s*(?:$|[,;.:(]|(?:and|but|then|while"
     r"|please|too|either|at all|entirely|completely|altogether)\b))")
 """Domains forbidden by their letters alone: "keep out of d", "do not enter e", "avoid c
@@ -444,14 +549,20 @@ _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go"
     r"|alone|untouched)\b")
+_MISSION_NOUNS = r"flyby|circumnavigation|fly-around|ducking|inspection|pass"
+"""The mission a plan's end may be said of ("wrap up the flyby on +V-bar"): its name is kept
+for `_missions` when the end is taken (`_take_end`)."""
 _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|settl\w*"
         r"|wind(?:s|ing)? (?:(?:it|things|everything) )?up|wrap(?:s|ping)? (?:(?:it|things"
         r"|everything) )?up|(?:final|last|terminal)(?: position| waypoint"
         r"| point| state| location)"
         r"|final"
-        r"|end ?point|end state|come to rest|park\w*|remain at the end)\s+"
+        r"|end ?point|end state|come to rest|park\w*|remain at the end"
+        # the place the plan comes out at is where it ends: "come out behind it on -V-bar"
+        r"|c[ao]me(?:s)? out|emerg\w*)(?:\s*[:=]\s*|\s+)"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
-        r"|path|run)\s+)?(?:(?:it|things|everything)\s+)?(?:up\s+)?"
+        r"|path|run|" + _MISSION_NOUNS + r")(?: (?:pass|manoeuvre|mission|run))?\s+)?"
+        r"(?:(?:it|things|everything)\s+)?(?:up\s+)?"
         r"(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
         r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+)?"
         r"(?:(?:somewhere|anywhere|exactly|right|directly|safely|up|back)\s+){0,2}")
@@ -468,10 +579,11 @@ d,", "end in c via X") or after a label ("terminal: d")."""
 _SIDES = (r"(\+vbar|ahead(?: of (?:(?:the )?(?:target|chief)|it))?|in front(?: of (?:(?:the )?"
           r"(?:target|chief)|it))?|leading(?: (?:the )?(?:target|chief)| it)?|forward of (?:the )?"
           r"(?:target|chief)|-vbar|behind(?: (?:the )?(?:target|chief)| it)?|trailing(?: (?:the )?"
-          r"(?:target|chief)| it)?|aft of (?:the )?(?:target|chief)|(?:the )?centre"
+          r"(?:target|chief)| it)?|aft of (?:the )?(?:target|chief)"
+          r"|(?:the )?centre(?: (?:on|at|of) (?:the )?(?:target|chief|client|it))?"
           r"|around (?:the )?(?:target|chief))")
 _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDES
-                       + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?(?:\s+(?:side|half))?")
+                       + r"(?:\s+(?:on|at)\s+(?:the\s+)?(\+vbar|-vbar))?(?:\s+(?:side|half|axis))?")
 
 
 _AVOID_SIDE = re.compile(
@@ -506,11 +618,19 @@ def _domains(t: _Text, out: _Builder) -> None:
             t.take(m.start(), m.end() if said is None else said.end())
     for m in re.finditer(r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:off|clear of|away from"
                          r"|out of)|keepout of|away from|off|(?:do_not|never|not) (?:go|fly|move"
-                         r"|drift|wander) (?:near|to|onto|on|along))\s+(?:the\s+)?([+-]?)vbar"
+                         r"|drift|wander) (?:near|to|onto|on|along)"
+                         r"|" + _NO_POINT + r"(?:on|along|near|in))"
+                         r"\s+(?:the\s+)?([+-]?)vbar"
                          r"(?: axis)?(?![\w+-])(?:\s+(?:entirely|completely|altogether))?"
                          r"(?:\s*,?\s*(?:on )?(?:both|either) (?:sides?|halves|half|ends?)"
-                         r"(?: of it)?)?", t.s):   # "avoid the V-bar axis, both sides"
+                         r"(?: of it)?)?"
+                         # its domains said again: "stay off the V-bar axis (domains c and e)"
+                         r"(?:\s*[,(]\s*(?:i\.e\.?,?\s*|that is,?\s*|namely\s*)?(?:the\s+)?"
+                         r"domains? ([ce])(?:\s*(?:,|and|or)\s*([ce]))?\s*\)?)?", t.s):
+        # "avoid the V-bar axis, both sides", "no waypoints on the V-bar"
         axis = {"+": ("c",), "-": ("e",)}.get(m.group(1), ("c", "e"))
+        if m.group(2) is not None:
+            axis = tuple(d for d in (m.group(2), m.group(3)) if d)
         out.forbidden_domains += [d for d in axis if d not in out.forbidden_domains]
         t.take(*m.span())
     for m in _AVOID_SIDE.finditer(t.s):   # "do not go behind the chief"
@@ -536,7 +656,7 @@ def _domains(t: _Text, out: _Builder) -> None:
             _terminal(out, "domain", _domain(dom.group(1) or dom.group(2)),
                       m.group(0) + dom.group(0))
             end += dom.end()
-        t.take(m.start(), end)
+        _take_end(t, m.start(), end)
     for m in _END_DOMAIN.finditer(t.s):   # "end in domain b (ahead of the chief)"
         _terminal(out, "domain", _domain(m.group(1) or m.group(2) or m.group(3)
                                          or m.group(4) or m.group(5)), m.group(0))
@@ -545,7 +665,10 @@ def _domains(t: _Text, out: _Builder) -> None:
         if side is not None:
             _terminal(out, "side", _side(side.group(1)), m.group(0) + side.group(0))
             end = _sides_again(t, out, end + side.end(), m.group(0))
-        t.take(m.start(), end)
+        _take_end(t, m.start(), end)
+    for m in _TO_SIDE_THERE.finditer(t.s):   # "goes from +V-bar to -V-bar and ends there"
+        _terminal(out, "side", _side(m.group(1)), m.group(0))
+        t.take(*m.span())
     for m in _TOWARD_SIDE.finditer(t.s):   # "fly past the target toward the -V-bar side"
         _terminal(out, "side", _side(m.group(2)), m.group(0))
         t.take(*m.span(1))   # the motion may name the mission: "fly past"
@@ -574,6 +697,15 @@ _TOWARD_SIDE = re.compile(
 toward the -V-bar side", "flyby toward the +V-bar"."""
 
 
+_TO_SIDE_THERE = re.compile(
+    r"(?:\bfrom (?:the )?" + _SIDES.replace("(", "(?:", 1) + r"(?:\s+(?:side|half))?\s+)?"
+    r"\b(?:to|toward|towards|over to|round to|around to)\s+(?:the\s+)?" + _SIDES
+    + r"(?:\s+(?:side|half))?\s*,?\s*(?:and\s+|then\s+|before\s+)?(?:end\w*|finish\w*|stop\w*"
+    r"|settl\w*|stay\w*|remain\w*|wrap\w* up|park\w*)(?:\s+up)?\s+(?:there|at it|on it)\b")
+"""The side a motion goes to, where the plan ends: "goes from +V-bar to -V-bar and ends
+there", "moves toward the -V-bar side, finishing there"."""
+
+
 def _sides_again(t: _Text, out: _Builder, end: int, said: str) -> int:
     """Where the side said again after `end` ends ("on +V-bar, in front of the chief",
     "ahead of the target on the +V-bar"), each set as the terminal side."""
@@ -582,7 +714,21 @@ def _sides_again(t: _Text, out: _Builder, end: int, said: str) -> int:
         _terminal(out, "side", _side(again.group(1)), said + again.group(0))
         end += again.end()
         again = _THEN_SIDE.match(t.s[end:])
-    return end
+    axis = _ON_AXIS.match(t.s[end:])   # "behind the chief, on the V-bar axis, in domain e"
+    return end + axis.end() if axis is not None else end
+
+
+_ON_AXIS = re.compile(r"\s*,?\s*(?:on|along|at)\s+(?:the\s+)?vbar(?:\s+(?:axis|line))?(?![\w+-])")
+"""The unsigned V-bar axis said after the side the plan ends on: where that side lies."""
+
+
+def _take_end(t: _Text, a: int, b: int) -> None:
+    """Take the end said in `a:b` but the mission it names: "wrap up the flyby on +V-bar"."""
+    kept = [(a + m.start(), m.group(0)) for m in re.finditer(
+        r"\b(?:flyby|circumnavigation|fly-around|ducking)\b", t.s[a:b])]
+    t.take(a, b)
+    for pos, word in kept:
+        t.s = t.s[:pos] + word + t.s[pos + len(word):]
 
 
 def _domain(letter: str) -> str:
@@ -617,6 +763,8 @@ _REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w
                       r"|(?:must|should|has to|have to|needs? to|will|shall) be"
                       r"|contain\w*|featur\w*|involv\w*|incorporat\w*|have|has|perform\w*"
                       r"|do|fly|execut\w*|want|add|via|by way of|by means of"
+                      # a name put into the sequence: "put an X in there somewhere"
+                      r"|put|insert\w*|slot|squeeze|fit|sneak|work|throw|schedul\w*"
                       r"|(?:behaviour|phases?|sequence)(?=\s*:))\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
@@ -798,7 +946,8 @@ def _phases(t: _Text, out: _Builder) -> None:
 
 _MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief|client)"
               r"|circl\w* (?:a?round )?(?:the )?(?:target|chief|client|it)"
-              r"|(?:fly|go|loop|travel|move|swing)(?: all the way)? a?round(?: (?:the )?"
+              # "fly around it", also as one word: "a fly-around", "a go-around"
+              r"|(?:fly|go|loop|travel|move|swing)(?: all the way)?[\s-]a?round(?: (?:the )?"
               r"(?:target|chief|it))?"
               r"|orbit a?round|(?:a )?(?:full )?(?:lap|loop|circuit|ring) (?:a?round|of)"
               r"(?: (?:the )?(?:target|chief|it))?|encircl\w*",
@@ -811,9 +960,16 @@ _MISSIONS = ((r"circumnav\w*|orbit (?:the )?(?:target|chief|client)"
               r"|chief)", "ducking"))
 
 
+_KIND_OF_NAMES = re.compile(r"\s+(?:behaviou?rs?|variants|ones|names|options|kinds|types)\b")
+"""A mission's word that names a kind of behaviour names ("the ducking behaviours", "both
+ducking variants"), no mission."""
+
+
 def _missions(t: _Text, out: _Builder) -> None:
     for pat, name in _MISSIONS:
         for m in re.finditer(r"\b(?:" + pat + r")\b", t.s):
+            if _KIND_OF_NAMES.match(t.s, m.end()):
+                continue   # "forbid both ducking behaviours": the names, not the mission
             if out.mission is not None and out.mission != name:
                 raise Abstain(f"contradiction: two missions ({out.mission} and {name})")
             out.mission = name
@@ -1377,6 +1533,8 @@ def _leftover(t: _Text, s0: str, out: _Builder) -> None:
             continue   # "avoid shrink_rn, we do not trust them": a reason for what came before
         if w in NEGATORS and _REFUSED_AGAIN.match(t.s, a, b) and _forbidden_before(out, a):
             continue   # "forbid X and Y, we never fly them here": the refusal said again
+        if w in NEGATORS and _NOTHING_ELSE.fullmatch(t.s, a, b) and _required_before(out, a):
+            continue   # "use X and then Y, nothing else": the names required, said again
         if w in NEGATORS:
             nxt = re.match(r"\s*([a-z_']+)", t.s[m.end():b])
             said = w + (" " + nxt.group(1) if nxt else "")
@@ -1418,6 +1576,18 @@ _REFUSED_AGAIN = re.compile(r"\s*(?:(?:we|i|they|you|the (?:team|crew|operators?
                             r"|[a-z]+))*\s*$")
 """A clause that says again that what was just forbidden is not flown: "we never fly them
 here"."""
+
+
+_NOTHING_ELSE = re.compile(r"\s*(?:(?:and|but|with|so)\s+)?(?:nothing|none|no|not any)\s+(?:else"
+                           r"|others?|more|other (?:behaviou?rs?|phases?|names?|manoeuvres?)"
+                           r"|besides)(?:\s+(?:at all|please|whatsoever|besides))?\s*")
+"""Said after the names required: that they are all ("nothing else", "no others")."""
+
+
+def _required_before(out: _Builder, a: int) -> bool:
+    """Whether the last list of behaviour names before `a` was required, all of it."""
+    before = [w for end, w in out.groups if end <= a]
+    return bool(before) and before[-1] == {"required"}
 
 
 def _forbidden_before(out: _Builder, a: int) -> bool:
