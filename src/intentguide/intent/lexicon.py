@@ -164,9 +164,12 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
      r"\1 in view"),
     # a part of the steps counted by what is seen: "at least 8 of them with the target in
     # view", "12 of those in sight of the chief"
-    (r"\b(\d+) of (?:them|those|these|the steps|which)(?= (?:with (?:the )?(?:target|chief"
-     r"|client) (?:in view|in sight|visible)|in view|in sight|observing|watching|looking))",
+    (r"\b(\d+) of (?:them|those|these|the steps|which) (?:with (?:the )?(?:target|chief"
+     r"|client) )?(?:in view|in sight|visible)\b", r"\1 steps in view"),
+    (r"\b(\d+) of (?:them|those|these|the steps|which)(?= (?:observing|watching|looking))",
      r"\1 steps"),
+    # a distance to clear the target by is a lower bound: "stay clear of the chief by 30 m"
+    (r"\b(clear of (?:the )?(?:target|chief|client)) by (?=\d)", r"\1 at least "),
 )
 _SUM = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?) (orbit|day|hour|h|min|minute|week|s|m|km|cm/s"
                   r"|mm/s|m/s)s? (?:and|plus) (?:another|an additional|a further|an extra"
@@ -332,6 +335,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "closest approach"),
     # "ahead of the deadline" is a time, no side
     (r"\bahead of (the |our |a )?deadline\b", r"before \1deadline"),
+    # a metric second to one only: "the view is second only to safety"
+    (r"\b(?:is |are |comes? |ranks? )?second only to ((?:(?!\b(?:and|then)\b)[^,;.])+)",
+     r"second; \1 first"),
     # a metric above all but one, the one it names: "watching the target is more important
     # than anything except staying safe" (that one first, the metric second)
     (r"\b(?:is |are )?(?:more important than|matters? more than|comes? before|ranks? above"
@@ -565,7 +571,7 @@ CUES: dict[str, str] = {   # limit cue -> limit kind
     r"minimum range|range|distance|separation|stand-?off|closest approach|(?:no|not|never)"
     # the article may go unsaid in a note: "stay >= 60 m from target"
     r" closer than|closer than|away from|away|from (?:the )?(?:target|chief|client)|from it"
-    r"|to (?:the )?(?:target|chief|client)": "range",
+    r"|to (?:the )?(?:target|chief|client)|clear of (?:the )?(?:target|chief|client)": "range",
     r"(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*) (?:time|window|period|duration)"
     r"|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
     r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on|imag(?:ing|ery)"

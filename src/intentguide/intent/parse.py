@@ -381,14 +381,16 @@ _OWN_INSTRUMENT = re.compile(r"\b(?:our|the|its|my|their) (?:[a-z]+ )?$")
 _NEEDS = re.compile(r"(?:s)?\s+(?:needs?|requires?|wants?|must|should|has to|have to|works?"
                     r"|can|could|will|would|is|are)\b")
 _PAST = re.compile(r"\b(?:(?:we|i|they|you|it|he|she)(?:'ve|'d| have| had)?|(?:was|were|been|got"
-                   r"|get|gets|being)|(?:the|our|this|that) (?:client|target|chief|vehicle"
-                   r"|spacecraft|satellite)(?: has| had| was)?)(?: (?:just|already|recently|last"
+                   r"|get|gets|being)|(?:the|our|this|that|their) [a-z]+(?: has| had| was)?)"
+                   r"(?: (?:just|already|recently|last"
                    r"|only|successfully|finally|fully))*\s+$")
 _DEFERRED = re.compile(r"(?:\s+\w+){0,2}?\s+(?:is|are|comes?|will come|can|could|happens?"
                        r"|will happen|will|would|must|should|stays?|remains?)\b[^,;.]*?"
                        r"(?:\b(?:next [a-z]+"
                        r"|later|another|future|tomorrow\w*|wait|postponed|deferred|separate"
-                       r"|not (?:for )?(?:now|today|this (?:pass|time|round|plan)))\b"
+                       r"|not (?:for )?(?:now|today|this (?:pass|time|round|plan))"
+                       # left to others: "attitude control will be handled by the other team"
+                       r"|(?:handled|done|covered|taken care of|dealt with) by)\b"
                        r"|(?:'s|s') (?:problem|concern|job|business|headache|task)\b)")
 _PART = re.compile(r"(?:\s+[a-z]+)?\s+(?:ports?|adapters?|rings?|fixtures?|mechanisms?"
                    r"|interfaces?|hatch(?:es)?|probes?|drogues?|handles?|targets?|plates?"
@@ -825,7 +827,10 @@ def _behaviours(t: _Text, out: _Builder) -> None:
         before: str | None = None
         if forbid is not None and (require is None or forbid.end() >= require.start()
                                    or re.fullmatch(r"\s*(?:\w+\s+)?(?:to\s+)?",
-                                                   left[forbid.end():require.start()])):
+                                                   left[forbid.end():require.start()])
+                                   # a label forbidden: "ban both ducking behaviours: X, Y"
+                                   or require.group(0) in ("behaviour", "phase", "phases",
+                                                           "sequence")):
             # "no X", "with no X"; "avoid using X", "do not want to include X"
             before, cue = "forbidden", forbid
         elif require is not None:
