@@ -10,10 +10,11 @@ each limit, each tie band, the mission, the terminal domain and side, each requi
 forbidden behaviour, each forbidden domain, max_phases.
 
 The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout8`,
-the clean held-out part, written by another author from the intent file's rules alone
-(never seeing the parser, its tests or the other parts; its texts that repeat or nearly
-repeat a text of another part removed) and scored once after the parser's sixth round of
-tuning ended; `heldout7`,
+written by another author from the intent file's rules alone (never seeing the parser, its
+tests or the other parts; its texts that repeat or nearly repeat a text of another part
+removed), scored once clean after the parser's sixth round of tuning ended, then read and
+tuned on: its misses were grouped into phrasing classes and each class fixed in general,
+so it is a development part now; `heldout7`,
 written by another author from the intent file's rules alone (never seeing the parser, its
 tests or the other parts; its texts that repeat or nearly repeat a text of another part
 removed), scored once clean after the parser's fifth round of tuning ended, then read and
@@ -65,8 +66,18 @@ past", "the closest we may get", domains by their letter alone, "never go behind
 listed in the order flown or after "via", ranks said both ways, the deadline ranked, ranks
 after a label's colon, "neither X nor Y", "even less", two tie bands, denied words out of
 scope, status reports, "if not possible", the tank's level) with the refusals each class
-keeps (thruster commands, the keep-out zone said to be crossable). A clean held-out part
-is one no one tuning the parser has read; the next one is written by another author."""
+keeps (thruster commands, the keep-out zone said to be crossable); `dev8`, an eighth
+development part written to cover the classes fixed on heldout8 in new words (words out of
+scope said only as the purpose, context, past or later of a request, a part of the target
+looked at, an event before the ground station; enumerations and ticket numbers; a side and
+a domain with the V-bar axis between, "come out", "end state:", "centred on", "to -V-bar
+and stops there"; no waypoint in a domain; the target in a sensor's reach, "N of them";
+"from chief", "to spare"; "anything except", "second only to", the deadline and the
+keep-out zone ranked, a condition, "do not need to", a tie band's comparator; "in there
+somewhere", "no others", a fly-around, "both ducking variants") with the refusals each
+class keeps (the requests out of scope themselves, light aimed at and the time of
+something else as unknown metrics). A clean held-out part is one no one tuning the parser
+has read; there is none now: the next one is written by another author."""
 
 from __future__ import annotations
 
@@ -84,7 +95,7 @@ from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
 GOLD_PARTS: tuple[str, ...] = ("heldout8", "heldout7", "heldout6", "heldout5", "heldout4",
                                "heldout3", "heldout2", "heldout", "dev", "dev2", "dev3", "dev4",
-                               "dev5", "dev6", "dev7")
+                               "dev5", "dev6", "dev7", "dev8")
 """The parts of the gold set, the last one written by another author first (module
 docstring); every part here has been read and tuned on."""
 

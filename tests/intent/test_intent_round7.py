@@ -1,0 +1,229 @@
+"""The parser of words on the phrasing classes of its seventh round: a word out of scope
+said only as the purpose, context, past, what is left for later, a part of the target
+looked at or the time of an event; enumerations and ticket numbers as labels; a side and a
+domain with the V-bar axis between, "come out", "end state:", "centred on", a motion "to
+-V-bar" that "ends there"; no waypoint in a domain; the target in a sensor's reach and "N of
+them"; "from target", "to spare", "clear of the chief by"; "anything except", "second only
+to", the deadline or the keep-out zone ranked alone, a condition as a clause of its own,
+"do not need to", a tie band's comparator; "put X in there", "nothing else", a fly-around,
+"the ducking behaviours"; light aimed at and the time of something else as unknown
+metrics. Each class keeps its refusals (the out-of-scope requests themselves,
+contradictions, unknown metrics and domains, bare times, wrong unit kinds, entering the
+keep-out zone)."""
+
+from __future__ import annotations
+
+import pytest
+
+from intentguide.intent import Abstain, parse_text
+from intentguide.intent.resolve import scenario_units
+from intentguide.schemas import default_scenario
+
+PERIOD_S, DT_S = scenario_units(default_scenario())
+F, T, O, S = "fuel", "time", "observation", "safety_margin"
+
+
+def _parse(text: str):
+    return parse_text(text, PERIOD_S, DT_S).intent
+
+
+def _abstains(text: str, why: str) -> None:
+    with pytest.raises(Abstain, match=why):
+        _parse(text)
+
+
+# --- words out of scope only as purpose, context, past, later, a part, an event -------
+@pytest.mark.parametrize(("text", "order"), [
+    ("Hold the client in view for at least 11 steps, for the survey photographs.", None),
+    ("We topped up the tanks last week, so fuel is not a concern; observation first.",
+     [O, T, S, F]),
+    ("Their robots already serviced the probe; the margin first.", [S]),
+    ("Capture is a job for the next mission; cheapest first.", [F]),
+    ("Deorbiting it will be someone else's problem; time first.", [T]),
+    ("Detumbling can wait. Safety first.", [S]),
+    ("Watch the grapple fixture closely, observation first.", [O]),
+])
+def test_words_out_of_scope_as_context_refuse_nothing(text, order):
+    got = _parse(text)
+    if order is not None:
+        assert got.priority == order
+    else:
+        assert got.limits.min_observation_steps == 11
+
+
+def test_a_sensor_needs_and_an_event_before_the_station():
+    got = _parse("The camera needs the chief in the frame for at least 14 steps; fuel second.")
+    assert got.limits.min_observation_steps == 14 and got.priority == [O, F]
+    got = _parse("We have a link with the ground station in 4 hours, so the plan must be "
+                 "done before then; fuel first.")
+    assert got.priority == [F] and got.limits.max_tf_s == pytest.approx(14400)
+
+
+@pytest.mark.parametrize("text", [
+    "Capture the chief after the flyby.",
+    "Grapple it, fuel first.",
+    "Take photographs of the client.",
+    "Berthing is next.",
+    "We docked last time; dock again today.",
+    "Point the camera at the chief, for the survey.",
+    "Contact the ground station after the pass.",
+])
+def test_requests_out_of_scope_still_abstain(text):
+    _abstains(text, "out of scope")
+
+
+# --- labels ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("text", "order"), [
+    ("Ticket #5512: the margin first", [S]),
+    ("Change request 42: time first", [T]),
+    ("Plan for Monday (1) fuel first (2) end ahead of the target", [F]),
+    ("Item 2) observation above all", [O]),
+])
+def test_enumerations_and_ticket_numbers_are_labels(text, order):
+    assert _parse(text).priority == order
+
+
+def test_a_label_keeps_the_limits_and_refusals_after_it():
+    got = _parse("Ops note #7: at most 6 orbits, fuel first")
+    assert got.limits.max_tf_s == pytest.approx(6 * PERIOD_S)
+    _abstains("Ticket #61: be done by 13:20", "time")
+    _abstains("Req 9: margin at most 4 hours", "time where a margin")
+
+
+# --- terminal: side and domain, come out, end state, centred, "ends there" ----------
+@pytest.mark.parametrize(("text", "side", "domain"), [
+    ("Park ahead of the target, on the V-bar axis, in domain c.", "+v", "c"),
+    ("Wrap up the circumnavigation on the -V-bar side, in region e.", "-v", "e"),
+    ("Emerge behind the chief on the -V-bar axis in domain d.", "-v", "d"),
+    ("Final position: -V-bar side.", "-v", None),
+    ("Terminal point = ahead of the client", "+v", None),
+    ("finish centred on the target", "center", None),
+    ("It travels from behind the chief to in front of it and stops there.", "+v", None),
+    ("Swing round to the +V-bar side, then settle there.", "+v", None),
+])
+def test_the_end_in_more_words(text, side, domain):
+    got = _parse(text)
+    assert got.terminal.side == side and got.terminal.domain == domain
+
+
+def test_the_end_keeps_its_mission():
+    got = _parse("Conclude the flyby ahead of the chief, in domain b.")
+    assert got.mission == "flyby" and got.terminal.domain == "b"
+
+
+@pytest.mark.parametrize(("text", "why"), [
+    ("End ahead of the target, on the V-bar axis, in domain e.", "contradiction"),
+    ("Finish behind it, in domain z.", "unknown domain"),
+])
+def test_the_end_keeps_its_refusals(text, why):
+    _abstains(text, why)
+
+
+# --- forbidden domains: no waypoint in -------------------------------------------------
+@pytest.mark.parametrize(("text", "domains"), [
+    ("no waypoints in c or d", ["c", "d"]),
+    ("Never place a node inside domain b.", ["b"]),
+    ("We want no stops in region a, please.", ["a"]),
+    ("Without any waypoint in e, at most 3 cm/s.", ["e"]),
+    ("Steer clear of the V-bar axis (domains c and e).", ["c", "e"]),
+    ("No waypoints on the V-bar; time first.", ["c", "e"]),
+])
+def test_no_waypoint_in_a_domain(text, domains):
+    assert _parse(text).forbidden_domains == domains
+
+
+def test_no_waypoint_keeps_its_refusals():
+    _abstains("no waypoints in domain x", "unknown domain")
+    _abstains("no waypoint in d, and end in domain d", "contradiction")
+
+
+# --- observation, range and margin ----------------------------------------------------
+@pytest.mark.parametrize(("text", "steps"), [
+    ("Keep the target within range of our sensor for at least 13 steps.", 13),
+    ("The client in the field of view for 21 steps or more.", 21),
+    ("At most 70 steps, at least 15 of them with the chief in sight.", 15),
+])
+def test_the_target_in_view_in_more_words(text, steps):
+    assert _parse(text).limits.min_observation_steps == steps
+
+
+@pytest.mark.parametrize(("text", "key", "value"), [
+    ("stay >= 75 m from client", "min_range_m", 75.0),
+    ("keep clear of the target by 45 m at least", "min_range_m", 45.0),
+    ("Respect the keep-out zone with 6 m to spare.", "min_margin_m", 6.0),
+    ("Avoid the keep-out zone with 4 m of headroom.", "min_margin_m", 4.0),
+])
+def test_range_and_margin_in_more_words(text, key, value):
+    assert getattr(_parse(text).limits, key) == pytest.approx(value)
+
+
+@pytest.mark.parametrize(("text", "why"), [
+    ("Keep the chief in frame for at least 30 m.", "where an observation"),
+    ("Cross the keep-out zone with 2 m to spare.", "keep-out zone"),
+    ("stay >= 3 hours from target", "where a range"),
+])
+def test_range_margin_and_view_keep_their_refusals(text, why):
+    _abstains(text, why)
+
+
+def test_a_speed_to_spare_is_fuel():
+    assert _parse("delta-v: 4 cm/s to spare").limits.max_dv_mps == pytest.approx(0.04)
+
+
+# --- ranks ----------------------------------------------------------------------------
+@pytest.mark.parametrize(("text", "order"), [
+    ("Inspecting the client outranks everything except safety.", [S, O]),
+    ("Cheapness matters more than anything but the view.", [O, F]),
+    ("Fuel is second only to the margin.", [S, F]),
+    ("The deadline matters the most; after it, the margin.", [T, S]),
+    ("Keep-out zone first, then the view.", [S, O]),
+    ("Time first; after that, staying well clear of it.", [T, S]),
+    ("We do not mind the delta-v as long as we see the client well.", [O, T, S, F]),
+    ("We do not need to watch the target; quickly and safely, in that order.", [T, S, F, O]),
+    ("Least time, where durations under 4 percent apart count as equal, then fuel.",
+     [T, F]),
+])
+def test_ranks_in_more_words(text, order):
+    assert _parse(text).priority == order
+
+
+@pytest.mark.parametrize(("text", "why"), [
+    ("Time matters more than anything except time.", "contradiction"),
+    ("Fuel is more important than anything except the radiation dose.", "unknown metric"),
+    ("Observation is second only to observation.", "contradiction"),
+])
+def test_ranks_keep_their_refusals(text, why):
+    _abstains(text, why)
+
+
+# --- behaviours and missions ----------------------------------------------------------
+def test_behaviours_put_in_and_nothing_else():
+    assert _parse("Throw a station_keeping in there somewhere.").required_behaviors == [
+        "station_keeping"]
+    got = _parse("Fly shrink_rn then expand_rn, nothing else.")
+    assert got.required_behaviors == ["shrink_rn", "expand_rn"]
+    _abstains("Put expand_rn in there somewhere; expand_rn is forbidden.", "contradiction")
+
+
+def test_a_fly_around_and_the_ducking_behaviours():
+    assert _parse("A fly-around of the client, please.").mission == "circumnavigation"
+    got = _parse("Ban both ducking behaviours: ducking_plus_v and ducking_minus_v.")
+    assert got.mission is None
+    assert got.forbidden_behaviors == ["ducking_plus_v", "ducking_minus_v"]
+
+
+# --- unknown metrics: light aimed at, the time of something else ---------------------
+@pytest.mark.parametrize("text", [
+    "Maximise the time the star tracker spends in shadow.",
+    "Minimise the time the radiator faces the sun.",
+    "Best illumination of the client, then fuel.",
+    "Optimise the lighting on the chief.",
+])
+def test_light_and_other_times_are_unknown_metrics(text):
+    _abstains(text, "unknown metric")
+
+
+def test_the_sun_as_context_and_the_time_in_view_stay():
+    got = _parse("Stay out of d, because the sun is in that direction; fuel first.")
+    assert got.forbidden_domains == ["d"] and got.priority == [F]
+    assert _parse("minimise the time the transfer takes").priority == [T]
