@@ -60,6 +60,26 @@ def test_a_sensor_needs_and_an_event_before_the_station():
 
 
 @pytest.mark.parametrize("text", [
+    "We would like the client serviced, fuel first.",
+    "Get the chief captured on this pass.",
+    "Docking should happen next orbit.",
+    "Berthing comes later in the plan.",
+    "Our camera must point at the chief.",
+])
+def test_asked_for_or_in_this_plan_is_no_context(text):
+    _abstains(text, "out of scope")
+
+
+@pytest.mark.parametrize("text", [
+    "They repaired it last spring.",
+    "Capture can wait.",
+    "For the mosaic photographs.",
+])
+def test_context_alone_places_nothing(text):
+    _abstains(text, "could not place")
+
+
+@pytest.mark.parametrize("text", [
     "Capture the chief after the flyby.",
     "Grapple it, fuel first.",
     "Take photographs of the client.",

@@ -17,7 +17,9 @@ consume the words they place:
    causes or of what the target is or has, asks for nothing; nor does a word out of scope
    said only as the purpose, context or time of an in-scope request: "for the
    photogrammetry", "our camera needs ...", "we just refuelled", "docking can wait", "the
-   docking port" looked at, "a pass over the ground station in 10 hours") and requests to enter
+   docking port" looked at, "a pass over the ground station in 10 hours"; not what is asked
+   to be done: "we want the client serviced", "docking should happen next orbit"; said
+   alone, such context places nothing) and requests to enter
    the keep-out zone (a negative margin, "get within 5 m", "pass 2 m from the chief", "fly
    through the keep-out zone", "clip its edge", "ignore the keep-out zone", "the keep-out
    zone can be violated"; "without entering it", "it must not be entered" are no request;
@@ -193,6 +195,8 @@ class _Text:
     reasons: set[int] = field(default_factory=set)   # clause starts after "because", ...
     items: set[int] = field(default_factory=set)   # clause starts of a list: after "," ...
     raw: str = ""   # the text as written, in lower case
+    context: list[tuple[int, int]] = field(default_factory=list)   # words out of scope taken
+    # as a reason or context: they place nothing ("we just refuelled." alone abstains)
 
     @classmethod
     def of(cls, s: str) -> _Text:
@@ -331,6 +335,7 @@ def _refusals(t: _Text) -> None:
             # "the client is losing attitude control", "the ground station pass in 9
             # hours": a reason, context or an event in time, no request
             t.take(*oos.span())
+            t.context.append(oos.span())
             continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
@@ -378,16 +383,22 @@ it."""
 _PURPOSE_FOR = re.compile(r"\bfor (?:the |our |a |an |some |good |better |nice )*(?:[a-z0-9]+ )"
                           r"{0,3}$")
 _OWN_INSTRUMENT = re.compile(r"\b(?:our|the|its|my|their) (?:[a-z]+ )?$")
-_NEEDS = re.compile(r"(?:s)?\s+(?:needs?|requires?|wants?|must|should|has to|have to|works?"
-                    r"|can|could|will|would|is|are)\b")
-_PAST = re.compile(r"\b(?:(?:we|i|they|you|it|he|she)(?:'ve|'d| have| had)?|(?:was|were|been|got"
-                   r"|get|gets|being)|(?:the|our|this|that|their) [a-z]+(?: has| had| was)?)"
+_NEEDS = re.compile(r"(?:s)?\s+(?:needs?|requires?|wants?|must have|has to have)\b[^,;.]*?"
+                    r"(?:\bin view\b|\bin sight\b|\d)")
+"""What an instrument needs, said as a view or a number: "our camera needs the target in
+view for 30 steps" (not "our camera must point at the client")."""
+_ASKED = re.compile(r"\b(?:want\w*|need\w*|like|get\w*|have|has|make|please|must|should|let"
+                    r"|keep|leave|order\w*|request\w*|ask\w*|plan\w*|would|'d)\b")
+_PAST = re.compile(r"\b(?:(?:we|i|they|you|it|he|she)(?:'ve|'d| have| had)?|(?:was|were|been"
+                   r"|being)|(?:the|our|this|that|their) [a-z]+(?: has| had| was)?)"
                    r"(?: (?:just|already|recently|last"
                    r"|only|successfully|finally|fully))*\s+$")
 _DEFERRED = re.compile(r"(?:\s+\w+){0,2}?\s+(?:is|are|comes?|will come|can|could|happens?"
                        r"|will happen|will|would|must|should|stays?|remains?)\b[^,;.]*?"
-                       r"(?:\b(?:next [a-z]+"
-                       r"|later|another|future|tomorrow\w*|wait|postponed|deferred|separate"
+                       r"(?:\b(?:(?:next|another|a later|later|a future|future|a separate"
+                       r"|separate|a different|different) (?:quarter|month|year|week|campaign"
+                       r"|mission|flight|round|visit|day|time|date|team|group|plan|task|job"
+                       r"|story)|tomorrow\w*|wait|postponed|deferred"
                        r"|not (?:for )?(?:now|today|this (?:pass|time|round|plan))"
                        # left to others: "attitude control will be handled by the other team"
                        r"|(?:handled|done|covered|taken care of|dealt with) by)\b"
@@ -414,8 +425,10 @@ def _only_context(t: _Text, a: int, oos: re.Match[str]) -> bool:
     if _MOTIVE.fullmatch(word) and _OWN_INSTRUMENT.search(before) \
             and _NEEDS.match(t.s, oos.end()):
         return True
-    # what was done already: "we just refuelled", "the client was serviced last year"
-    if word.endswith("ed") and _PAST.search(before):
+    # what was done already: "we just refuelled", "the client was serviced last year" (not
+    # what is asked to be done: "we want the client serviced", "get the target captured")
+    past = _PAST.search(before) if word.endswith("ed") else None
+    if past is not None and not _ASKED.search(before, 0, past.start()):
         return True
     # what is left for later: "docking is next quarter's problem", "capture can wait"
     if _DEFERRED.match(t.s, oos.end()) and not re.search(r"\b(?:then|after|next)\b", before):
@@ -429,6 +442,7 @@ def _only_context(t: _Text, a: int, oos: re.Match[str]) -> bool:
     if _TIMED.fullmatch(word) and ev is not None \
             and _WHEN.search(t.s, max(0, ev.start() - 24), ev.start()):
         t.take(ev.start(), oos.start())
+        t.context.append((ev.start(), oos.start()))
         return True
     return False
 
@@ -1509,7 +1523,10 @@ def _leftover(t: _Text, s0: str, out: _Builder) -> None:
     hedges, reasons ("because the panels are fragile", "so that we can take pictures")
     and words about the mission's context set no slot and refuse nothing; a text that
     places nothing at all abstains."""
-    if not _placed(s0, t.s, 0, len(s0)):
+    bare = s0
+    for a, b in t.context:   # words out of scope said as context place nothing
+        bare = bare[:a] + " " * (b - a) + bare[b:]
+    if not _placed(bare, t.s, 0, len(s0)):
         if REQUEST.match(s0):
             raise Abstain(f"out of scope: {s0.strip()[:40]!r} (intentguide plans passively "
                           "safe motion around the target; this asks for something else)")
