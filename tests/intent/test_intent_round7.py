@@ -247,3 +247,34 @@ def test_the_sun_as_context_and_the_time_in_view_stay():
     got = _parse("Stay out of d, because the sun is in that direction; fuel first.")
     assert got.forbidden_domains == ["d"] and got.priority == [F]
     assert _parse("minimise the time the transfer takes").priority == [T]
+
+
+# --- more of the same families: an instrument's state, an event of imaging, step labels,
+# a cap after the number, "the region behind", "X and Y are out" ----------------------
+@pytest.mark.parametrize(("text", "order"), [
+    ("The client's camera has failed, so observation does not matter.", [F, T, S, O]),
+    ("After the imaging campaign ends, the fastest plan please.", [T]),
+    ("Our photographers want the chief in view; observation first.", [O]),
+])
+def test_an_instrument_or_an_imaging_event_as_context(text, order):
+    assert _parse(text).priority == order
+
+
+def test_an_instrument_given_an_order_stays_out_of_scope():
+    _abstains("The camera is to be slewed toward the chief.", "out of scope")
+
+
+def test_numbered_steps_and_points_are_labels():
+    got = _parse("Step 1: circumnavigation. Step 2: finish behind the chief.")
+    assert got.mission == "circumnavigation" and got.terminal.side == "-v"
+    assert _parse("Point 2: time first").priority == [T]
+    assert _parse("at least 12 steps in view").limits.min_observation_steps == 12
+
+
+def test_a_cap_the_region_behind_and_names_that_are_out():
+    assert _parse("fuel budget 2 cm/s, firm ceiling").limits.max_dv_mps == pytest.approx(0.02)
+    assert _parse("Avoid the area ahead of the chief completely.").forbidden_domains == [
+        "b", "c"]
+    got = _parse("expand_rn and shrink_rn are out; fuel first")
+    assert got.forbidden_behaviors == ["expand_rn", "shrink_rn"]
+    assert _parse("shrink_rn is out of the question").forbidden_behaviors == ["shrink_rn"]

@@ -435,6 +435,10 @@ _LIST_MARK = re.compile(r"(?:^|(?<=\s))[1-4][.)](?=\s+[a-z])")
 # enumerations and ticket numbers are labels, no limit: "(1) ... (2) ...", "#4471",
 # "Ops request 12:", "ticket no. 7 -", "item 3)"
 _ITEM_MARK = re.compile(r"(?:^|(?<=[\s:;,]))\(\d{1,2}\)(?=\s*[a-z+-])")
+# a numbered step of a list at the start of a sentence: "Step 1: flyby. Step 2: end ahead."
+# (a label, not a count of steps)
+_STEP_MARK = re.compile(r"(?:^|(?<=[.;!?]\s)|(?<=[.;!?]))\s*(?:step|point|part|section)\s+"
+                        r"\d{1,2}\s*[:.)](?=\s)")
 _TICKET = re.compile(r"(?:\b(?:tickets?|requests?|req|items?|tasks?|cases?|jobs?|work orders?"
                      r"|change requests?|ref(?:erence)?|issues?|memo|note|log|entry|no|nr|num"
                      r"|number)\.?\s*)?#\s*\d+(?:[.-]\d+)*\b|\b(?:tickets?|requests?|req|items?"
@@ -447,6 +451,7 @@ def normalise(text: str) -> str:
     names as tokens, units abbreviated, numbers as digits (module docstring)."""
     s = _SIGN_OFF.sub("", text).lower()
     s = _TICKET.sub(" ", s)
+    s = _STEP_MARK.sub(" ; ", s)
     if len(_ITEM_MARK.findall(s)) >= 2 or re.match(r"\s*\(\d{1,2}\)", s):
         # "(1) ducking (2) end ahead": a list of items; the words before the first item,
         # if any, are its label ("shift plan (1) ...")
@@ -547,7 +552,10 @@ LOWER = (r"(?:at least|at the least|no less than|not less than|no fewer than|not
          r"|(?:no|not|never) closer than|greater than|larger than|bigger than|longer than"
          r"|farther than|further than|in excess of|no smaller than|not below|not under"
          r"|exceed\w*)") + _SOFT
-UPPER_AFTER = r"or less|or fewer|or under|or below|or shorter|at most|at the most|max(?:imum)?|tops"
+UPPER_AFTER = (r"or less|or fewer|or under|or below|or shorter|at most|at the most|max(?:imum)?"
+               r"|tops"
+               # a cap said after the number: "3 cm/s, hard cap"
+               r"|(?:a |as a |the )?(?:hard |firm |strict )?(?:cap|ceiling)")
 LOWER_AFTER = r"or more|or above|or longer|or greater|at least|min(?:imum)?|plus"
 NEGATED_COMPARATOR = re.compile(r"(?:\b(?:do_not|never|not|must not|should not|can not"
                                 r"|will not|may not|need not|nothing|without)\b(?:\s+\w+){0,4}"
@@ -613,7 +621,8 @@ TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equiv
 # --- what is refused ------------------------------------------------------------------
 OUT_OF_SCOPE = re.compile(
     r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
-    r"|camera|photo\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*|tether\w*|tow|towing"
+    r"|camera|photo(?!graphers?\b)\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*"
+    r"|tether\w*|tow|towing"
     r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|mate|mating"
     r"|servic\w*|retriev\w*|salvag\w*|refurbish\w*|boarding|board (?:the )?(?:target|chief"
     r"|client|it)|sample return"

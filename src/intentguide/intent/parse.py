@@ -16,7 +16,8 @@ consume the words they place:
    or a ground station said in a clause of reasons, and any of them said in a clause of
    causes or of what the target is or has, asks for nothing; nor does a word out of scope
    said only as the purpose, context or time of an in-scope request: "for the
-   photogrammetry", "our camera needs ...", "we just refuelled", "docking can wait", "the
+   photogrammetry", "our camera needs ...", "the chief's camera is broken", "after the photo
+   session", "we just refuelled", "docking can wait", "the
    docking port" looked at, "a pass over the ground station in 10 hours"; not what is asked
    to be done: "we want the client serviced", "docking should happen next orbit"; said
    alone, such context places nothing) and requests to enter
@@ -83,8 +84,8 @@ consume the words they place:
    matter" put both last in the default order; opposite ranks ("time > fuel, fuel > time") are a
    contradiction. Metric words in a clause of reasons ("so that the ground can still see
    us") rank nothing.
-Greetings and sign-offs with a name, enumerations and ticket numbers ("(1)", "#4471",
-"Ops request 12:"), the clock time of a note, a status ("power is
+Greetings and sign-offs with a name, enumerations, numbered steps and ticket numbers ("(1)",
+"Step 2:", "#4471", "Ops request 12:"), the clock time of a note, a status ("power is
 nominal"), "if not possible ..." and the tank's level set no slot (`lexicon.normalise`).
 Whatever is left refuses nothing unless it is a number, a negation or a side word (outside
 a clause of reasons), or its clause placed nothing and asks for something: a metric the
@@ -328,7 +329,8 @@ def _refusals(t: _Text) -> None:
             continue
         if _reason(t, a) and _MOTIVE.fullmatch(oos.group(0)) or _cause(t, a) \
                 or _CONTEXT.match(t.s[a:oos.start()]) \
-                or _TIMED.fullmatch(oos.group(0)) and _EVENT.match(t.s, oos.end()) \
+                or (_TIMED.fullmatch(oos.group(0)) or _MOTIVE.fullmatch(oos.group(0))) \
+                and _EVENT.match(t.s, oos.end()) \
                 and _WHEN.search(t.s, max(0, a - 16), oos.start()) \
                 or _only_context(t, a, oos):
             # "so that we can take pictures", "because the client lost attitude control",
@@ -376,19 +378,22 @@ _MOTIVE = re.compile(r"camera\w*|photo\w*|picture\w*|images?|imag(?:ing|ery)|gro
 """Words out of scope that a clause of reasons may say without asking for them."""
 _TIMED = re.compile(r"ground stations?|downlink\w*|uplink\w*|telemetry")
 _EVENT = re.compile(r"\s+(?:pass|contact|window|slot|visibility|coverage|overflight|session"
-                    r"|opportunity)(?:es|s)?\b")
+                    r"|opportunity|campaign)(?:es|s)?\b")
 """Said right after a ground station, a downlink or telemetry, an event in time
 ("we have the ground station pass in 9 hours"), not a request, where `_WHEN` comes before
 it."""
 _PURPOSE_FOR = re.compile(r"\bfor (?:the |our |a |an |some |good |better |nice )*(?:[a-z0-9]+ )"
                           r"{0,3}$")
-_OWN_INSTRUMENT = re.compile(r"\b(?:our|the|its|my|their) (?:[a-z]+ )?$")
+_OWN_INSTRUMENT = re.compile(r"\b(?:our|the|its|my|their) (?:[a-z']+ )?$")
 _NEEDS = re.compile(r"(?:s)?\s+(?:needs?|requires?|wants?|must have|has to have)\b[^,;.]*?"
                     r"(?:\bin view\b|\bin sight\b|\d)")
 """What an instrument needs, said as a view or a number: "our camera needs the target in
 view for 30 steps" (not "our camera must point at the client")."""
 _ASKED = re.compile(r"\b(?:want\w*|need\w*|like|get\w*|have|has|make|please|must|should|let"
                     r"|keep|leave|order\w*|request\w*|ask\w*|plan\w*|would|'d)\b")
+_STATE = re.compile(r"(?:s)?\s+(?:is|are|was|were|has|have|had|seems?|remains?)\b"
+                    r"(?! (?:to|going to|supposed to|pointed|aimed|slewed|turned)\b)")
+"""The state of an instrument said after it (not an order: "the camera is to be pointed")."""
 _PAST = re.compile(r"\b(?:(?:we|i|they|you|it|he|she)(?:'ve|'d| have| had)?|(?:was|were|been"
                    r"|being)|(?:the|our|this|that|their) [a-z]+(?: has| had| was)?)"
                    r"(?: (?:just|already|recently|last"
@@ -420,6 +425,10 @@ def _only_context(t: _Text, a: int, oos: re.Match[str]) -> bool:
     before, word = t.s[a:oos.start()], oos.group(0)
     # the purpose of a request: "twenty observation steps for the photogrammetry"
     if _MOTIVE.fullmatch(word) and _PURPOSE_FOR.search(before):
+        return True
+    # an instrument's state: "the chief's camera is broken", "the camera is what we use"
+    if _MOTIVE.fullmatch(word) and _OWN_INSTRUMENT.search(before) \
+            and _STATE.match(t.s, oos.end()):
         return True
     # an instrument's needs: "our camera needs the target in view for 30 steps"
     if _MOTIVE.fullmatch(word) and _OWN_INSTRUMENT.search(before) \
@@ -603,11 +612,14 @@ _END_SIDE = re.compile(r"\b" + _END + r"(?:(?:on|at|in)\s+)?(?:the\s+)?" + _SIDE
 
 
 _AVOID_SIDE = re.compile(
-    r"\b(?:avoid\w*(?: (?:being|going|flying|passing|drifting))?|(?:stay|keep)\w* out of the"
+    # "avoid the region behind the target entirely": the region said with the verb
+    r"\b(?:avoid\w*(?: (?:being|going|flying|passing|drifting|the (?:region|space|area|half"
+    r"|side|zone)))?|(?:stay|keep)\w* out of the"
     r" (?:region|space|area|half) |(?:do_not|never|not|must not|should not|will not)"
     r" (?:ever )?(?:go|fly|move|drift|wander|pass|venture|end up|get|be|spend time))\s+"
     r"(?:(behind|ahead of|in front of|aft of|trailing|leading) (?:the )?(?:target|chief)"
-    r"|(behind|in front|aft)(?=\s*(?:$|[,;.]|at all|ever)))(?: at all| ever)?\b")
+    r"|(behind|in front|aft)(?=\s*(?:$|[,;.]|at all|ever)))"
+    r"(?: at all| ever| entirely| completely| altogether)?\b")
 """A half of the V-bar forbidden: behind the chief is domains d and e, ahead b and c; the
 chief may go unsaid ("never go behind")."""
 _SIDE_END = re.compile(r"(?<![\w+-])(?:(?:on|at|in)\s+)?(?:the\s+)?(\+vbar|-vbar|ahead|behind"
@@ -792,6 +804,8 @@ _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|n
                              r"|our) (?:sequence|plan|trajectory|transfer|route)"
                              r"|(?:is|are) in (?:the|this|our) (?:sequence|plan))\b")
 _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden|not allowed"
+                              # "X and Y are out" (not "out of ..."): forbidden
+                              r"|(?<=is )out(?! of)|(?<=are )out(?! of)"
                               r"|not permitted|banned|prohibited|excluded|off[\s-]limits"
                               r"|off the table|out of the question|not wanted|unwanted"
                               r"|(?:must|should|may|can) not be (?:used|included|flown)"
