@@ -278,3 +278,24 @@ def test_a_cap_the_region_behind_and_names_that_are_out():
     got = _parse("expand_rn and shrink_rn are out; fuel first")
     assert got.forbidden_behaviors == ["expand_rn", "shrink_rn"]
     assert _parse("shrink_rn is out of the question").forbidden_behaviors == ["shrink_rn"]
+
+
+# --- a berth given, eyes on the target, what nothing beats, an exception in more words --
+@pytest.mark.parametrize(("text", "key", "value"), [
+    ("Give the keep-out zone a generous berth of at least 9 m.", "min_margin_m", 9.0),
+    ("give the client an 80 m berth", "min_range_m", 80.0),
+])
+def test_a_berth_given_is_a_margin_or_a_range(text, key, value):
+    assert getattr(_parse(text).limits, key) == pytest.approx(value)
+
+
+def test_a_wide_berth_ranks_the_margin_and_berthing_stays_out_of_scope():
+    assert _parse("Give the client a wide berth; then time.").priority == [S, T]
+    _abstains("Berth the chaser with the client.", "out of scope")
+
+
+def test_eyes_on_the_target_what_nothing_beats_and_a_long_exception():
+    assert _parse("Keep eyes on the chief for 12 steps.").limits.min_observation_steps == 12
+    assert _parse("Nothing beats a short flight; fuel second.").priority == [T, F]
+    assert _parse("The view over everything except the keep-out margin.").priority == [S, O]
+    _abstains("Nothing beats the radiation dose.", "unknown metric")

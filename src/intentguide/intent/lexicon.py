@@ -305,7 +305,8 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|$))", "priorities"),
     (r"\b([a-z]+)\s+(?:comes?|goes|ranks?|is|should come|must come)?\s*(?:before|over|above"
      r"|ahead of) (?:everything|anything|all)(?: else)? (?:except|but|apart from|other than"
-     r"|save(?: for)?) (?:the )?([a-z]+)\b", r"\2 first, \1 second"),
+     # the one excepted in as many words as it takes: "except the keep-out margin"
+     r"|save(?: for)?) (?:the )?((?:(?!\b(?:and|then|but)\b)[^,;.])+)", r"\2 first, \1 second"),
     # context that refuses nothing: "no preference which domain", "power and comms are
     # nominal", "nothing to worry about there", "if not possible the planner will say"
     (r"\b(?:(?:we have|i have|with) )?no (?:particular |real |strong )?preference(?: (?:as to "
@@ -335,13 +336,29 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "closest approach"),
     # "ahead of the deadline" is a time, no side
     (r"\bahead of (the |our |a )?deadline\b", r"before \1deadline"),
+    # a berth given is a margin or a range (no berthing): "give the keep-out zone a wide
+    # berth of at least 15 m", "give the chief a 60 m berth"
+    (r"\bgive (?:the )?keepout(?: zone| sphere)? an? (?:wide |wider |good |generous )?berth"
+     r"(?: of)?(?=\s+(?:at least |no less than |a minimum of )?\d)", "a margin of"),
+    (r"\bgive (?:the )?(?:target|chief|client|it) an? (?:wide |wider |good |generous )?berth"
+     r"(?: of)?(?=\s+(?:at least |no less than |a minimum of )?\d)", "a range of"),
+    (r"\bgive (?:the )?keepout(?: zone| sphere)? an? (\d+(?:\.\d+)? ?(?:m|km)) berth\b",
+     r"a margin of \1"),
+    (r"\bgive (?:the )?(?:target|chief|client|it) an? (\d+(?:\.\d+)? ?(?:m|km)) berth\b",
+     r"a range of \1"),
+    (r"\bgive ((?:the )?(?:target|chief|client|keepout(?: zone| sphere)?)|it) an? (?:wide "
+     r"|wider |good |generous )berth\b", r"stay well clear of \1"),
+    # what nothing beats is first: "nothing beats a big margin"
+    (r"\bnothing (?:beats|trumps|outranks|matters more than|is more important than|comes"
+     r" before|ranks above) ((?:(?!\b(?:and|then|but)\b)[^,;.])+)", r"\1 first"),
     # a metric second to one only: "the view is second only to safety"
     (r"\b(?:is |are |comes? |ranks? )?second only to ((?:(?!\b(?:and|then)\b)[^,;.])+)",
      r"second; \1 first"),
     # a metric above all but one, the one it names: "watching the target is more important
     # than anything except staying safe" (that one first, the metric second)
     (r"\b(?:is |are )?(?:more important than|matters? more than|comes? before|ranks? above"
-     r"|outranks?|beats?|trumps?) (?:anything|everything|all|any other \w+|all other \w+)"
+     r"|outranks?|beats?|trumps?|over|above|before|ahead of) (?:anything|everything|all"
+     r"|any other \w+|all other \w+)"
      r"(?: else)? (?:except(?: for)?|but|apart from|other than|besides|save(?: for)?) "
      r"((?:(?!\b(?:and|then)\b)[^,;.])+)", r"second; \1 first"),
     # the deadline ranked against a metric: "propellant is secondary to the deadline" (not
@@ -583,7 +600,7 @@ CUES: dict[str, str] = {   # limit cue -> limit kind
     r"(?:observ\w*|inspect\w*|view\w*|watch\w*|monitor\w*) (?:time|window|period|duration)"
     r"|observ\w*|inspect\w*|look(?:ing)? at|view\w*"
     r"|in view|in sight|watch\w*|monitor\w*|see|seeing|sees|keep an eye on|imag(?:ing|ery)"
-    r"|(?:near|close to) (?:the )?(?:target|chief)": "obs",
+    r"|(?:near|close to) (?:the )?(?:target|chief)|eyes on": "obs",
     r"(?:time|duration|time of flight|schedule) (?:budget|limit|allowance)"
     r"|time of flight|(?:flight|transfer|travel|total|mission|elapsed) time|time|duration"
     r"|deadline|done|finish(?:ed)?|complete(?:d)?|takes?|within|no longer than|in|wrap(?:ped)?"
@@ -601,12 +618,12 @@ METRIC_WORDS: dict[str, str] = {
     r"safety|safe\w*|margins?|clearances?|buffers?|risk\w*|stand-?off|(?:far|clear|away|distance"
     r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
     r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
-    r"|(?:well |safely |comfortably )?clear of (?:(?:the )?(?:target|chief)|it)"
-    r"|(?:well|safely|comfortably) away from (?:(?:the )?(?:target|chief)|it)"
+    r"|(?:well |safely |comfortably )?clear of (?:(?:the )?(?:target|chief|client)|it)"
+    r"|(?:well|safely|comfortably) away from (?:(?:the )?(?:target|chief|client)|it)"
     r"|as far away as possible|distance|separation": "safety_margin",
     r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
     r"|sees|seeing|monitor\w*|survey\w*|in sight|visib\w*|eyes? on|field of view|fov"
-    r"|line of sight|imaging|imagery": "observation",
+    r"|line of sight|imaging|imagery|eyes on": "observation",
 }
 _METRIC_ORDER = sorted(((re.compile(r"(?:the )?(?:" + p + r")"), m)
                         for p, m in METRIC_WORDS.items()), key=lambda x: METRICS.index(x[1]))
@@ -620,7 +637,7 @@ TIE_WORDS = (r"equal|a tie|ties?|tied|even|differ\w*|do_not count|the same|equiv
 
 # --- what is refused ------------------------------------------------------------------
 OUT_OF_SCOPE = re.compile(
-    r"\b(dock\w*|berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
+    r"\b(dock\w*|(?<!wide )berth\w*|captur\w*|grappl\w*|grab\w*|deorbit\w*|refuel\w*|rendezvous"
     r"|camera|photo(?!graphers?\b)\w*|picture\w*|geo|collide|ram|reboost\w*|harpoon\w*"
     r"|tether\w*|tow|towing"
     r"|detumbl\w*|de-?spin\w*|attitude|slew\w*|repair\w*|latch\w*|attach\w*|mate|mating"

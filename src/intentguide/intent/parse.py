@@ -77,7 +77,8 @@ consume the words they place:
    fuel", "observation is secondary to safety") and forward words ("fuel ahead of time"),
    chained ("safety below time, and time below observation") or elliptic ("fuel ahead of
    time but behind safety", "we care about fuel more than time but less than safety");
-   "X is more important than anything except Y" ranks Y first and X second; a condition
+   "X is more important than anything except Y" ranks Y first and X second, "nothing
+   beats X" X first; a condition
    is a clause of its own ("we don't care about fuel as long as we get a good look");
    the ranks said after a label's colon rank their own metrics ("quick and cheap: time
    first, fuel second"); "neither time nor fuel is a concern", "time and fuel don't
