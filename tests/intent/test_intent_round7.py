@@ -299,3 +299,18 @@ def test_eyes_on_the_target_what_nothing_beats_and_a_long_exception():
     assert _parse("Nothing beats a short flight; fuel second.").priority == [T, F]
     assert _parse("The view over everything except the keep-out margin.").priority == [S, O]
     _abstains("Nothing beats the radiation dose.", "unknown metric")
+
+
+# --- the time the target is seen is observation, the time of something else unknown ---
+@pytest.mark.parametrize("text", [
+    "Maximise the time the client is in view.",
+    "We want more time spent close to the chief.",
+    "The time we spend watching the target matters most.",
+])
+def test_the_time_the_target_is_seen_is_observation(text):
+    assert _parse(text).priority == [O]
+
+
+def test_the_time_of_flight_and_of_something_else_stay_apart():
+    assert _parse("Minimise the time the transfer takes, then fuel.").priority == [T, F]
+    _abstains("Maximise the time the battery stays charged.", "unknown metric")

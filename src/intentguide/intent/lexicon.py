@@ -336,6 +336,14 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      "closest approach"),
     # "ahead of the deadline" is a time, no side
     (r"\bahead of (the |our |a )?deadline\b", r"before \1deadline"),
+    # the time the target is seen is observation, no time of flight: "maximise the time the
+    # chief is in view", "more time spent near the target", "the time we spend watching it"
+    (r"\b(?:the )?(?:time|duration|share of the time|fraction of the time) (?:that )?"
+     r"(?:we (?:spend|are|stay) |spent |the (?:target|chief|client) (?:is|stays|spends|remains) |it"
+     r" (?:is|stays) )(?:in view|in sight|visible|in frame|near (?:the )?(?:target|chief|client)"
+     r"|close to (?:the )?(?:target|chief|client)|looking at (?:it|the (?:target|chief|client))"
+     r"|watching (?:it|the (?:target|chief|client))|observing (?:it|the (?:target|chief|client)))",
+     "the time in view"),
     # a berth given is a margin or a range (no berthing): "give the keep-out zone a wide
     # berth of at least 15 m", "give the chief a 60 m berth"
     (r"\bgive (?:the )?keepout(?: zone| sphere)? an? (?:wide |wider |good |generous )?berth"
