@@ -314,3 +314,34 @@ def test_the_time_the_target_is_seen_is_observation(text):
 def test_the_time_of_flight_and_of_something_else_stay_apart():
     assert _parse("Minimise the time the transfer takes, then fuel.").priority == [T, F]
     _abstains("Maximise the time the battery stays charged.", "unknown metric")
+
+
+# --- the end and forbidden domains in more words; a denied mission -------------------
+@pytest.mark.parametrize(("text", "side", "domain"), [
+    ("The final waypoint lies in domain d.", None, "d"),
+    ("Arrival position: region b, ahead of the client.", "+v", "b"),
+    ("Loop around the client and return to domain a.", None, "a"),
+    ("fuel first (finish in e)", None, "e"),
+])
+def test_the_end_said_with_a_place_noun_or_a_return(text, side, domain):
+    got = _parse(text)
+    assert got.terminal.side == side and got.terminal.domain == domain
+
+
+@pytest.mark.parametrize(("text", "domains"), [
+    ("Stay out of regions d and e (the ones behind the client).", ["d", "e"]),
+    ("avoid domain b (ahead of the chief)", ["b"]),
+    ("Never cut through domain a.", ["a"]),
+    ("No waypoints behind the chief, please.", ["d", "e"]),
+    ("End in domain a; exclude c.", ["c"]),
+])
+def test_forbidden_domains_in_more_words(text, domains):
+    assert _parse(text).forbidden_domains == domains
+
+
+def test_a_denied_mission_sets_none():
+    got = _parse("Not a circumnavigation; a flyby ending ahead.")
+    assert got.mission == "flyby" and got.terminal.side == "+v"
+    assert _parse("Avoid ducking under the chief; time first.").mission is None
+    _abstains("Forbid a circumnavigation.", "could not place")
+    _abstains("exclude domain g", "unknown domain")

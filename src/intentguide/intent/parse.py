@@ -55,7 +55,7 @@ consume the words they place:
 5. the largest number of phases ("at most 2 phases", "a single phase only", "do not use
    more than 3 phases", "phases: at most 2"); the mission (circumnavigate, fly all the way
    around, a fly-around, lap, flyby, fly past, duck or pass under the chief; "the ducking
-   behaviours" name behaviours, no mission);
+   behaviours" name behaviours, no mission; a denied one, "forbid a flyby", sets none);
 6. quantities (a number and its unit: m, km, mm/s, cm/s, m/s, s, min, h, days, weeks,
    orbits, orbital periods, steps; the unit may come before the number: "observation steps
    at least 4"), each bound to the limit its nearest cue word names (fuel, budget, margin,
@@ -531,13 +531,13 @@ def _ties(t: _Text, out: _Builder) -> None:
 
 
 _DOMAIN = r"(?:domains?|regions?)"
-_DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:]|(?:and|or|nor|then|but|with|is|are|at|please|off"
+_DOMAIN_END = (r"(?![\w'])(?=\s*(?:$|[,;.:(]|(?:and|or|nor|then|but|with|is|are|at|please|off"
                r"|forbidden|banned|excluded|prohibited|not|must|should|can|may|to|out|during|while"
                r"|throughout|for|in|on|when|along|as|if|entirely|completely|altogether"
                r"|anywhere|too|either|both|always|from|of|alone|untouched)\b))")
 _DOMAIN_LIST = (r"([a-z])((?:\s*(?:,|and|or|nor|,\s*and|,\s*or)\s*(?:(?:the\s+)?" + _DOMAIN
                 + r"\s+)?[a-z]" + _DOMAIN_END + r")*)")
-_GO = r"(?:go|fly|move|travel|pass|venture|wander)"
+_GO = r"(?:go|fly|move|travel|pass|venture|wander|route|cut|swing|drift|head|stray)"
 # a domain forbidden as the place of no waypoint: "no waypoints in b or c", "don't put any
 # waypoint in domain a", "never place a node inside d", "without a single stop in e"
 _NO_POINT = (r"(?:no|not (?:a|any|one)|without (?:a|any)?|(?:do_not|never|must not|should not)"
@@ -558,19 +558,25 @@ _AVOID_LETTER = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not|may not) (?:" + _GO
     + r" (?:in|in ?to|through)|enter\w*|visit\w*|touch\w*)|" + _NO_POINT
-    + r"(?:in|inside|within|near))\s+([a-z])((?:\s*(?:,|and|or|nor"
+    + r"(?:in|inside|within|near)"
+    # forbidden by a verb of refusal: "forbid b", "exclude c and d"
+    r"|forbid\w*|exclud\w*|ban|rule out)\s+([a-z])((?:\s*(?:,|and|or|nor"
     r"|,\s*and|,\s*or)\s*[a-z](?![\w']))*)(?![\w'])(?=\s*(?:$|[,;.:(]|(?:and|but|then|while"
     r"|please|too|either|at all|entirely|completely|altogether)\b))")
 """Domains forbidden by their letters alone: "keep out of d", "do not enter e", "avoid c
 and e"."""
 _DESCRIBED = re.compile(r"\s*[,;]?\s*\(?\s*(?:(?:it|they|which|that)(?:'s| is| are| lies?| sits?)"
-                        r"|i\.e\.?|the one)\s+(?:the (?:one|region|domain|half|part) )?"
+                        r"|i\.e\.?|the ones?)\s+(?:the (?:one|region|domain|half|part) )?"
                         r"(?:(?:too |very )?close to|next to|on|along|in|at|behind|ahead|in front"
                         r"|near|around|toward|towards|below|above|just|right|directly|off|aft"
                         r"|trailing|leading)\b"
                         r"(?:(?!\b(?:and|but|then|so|while)\b)[^,;.)])*\)?")
 """Where a forbidden domain lies, said after it: "stay out of e, it's on the V-bar axis
 behind the chief": a description, no slot."""
+_DESCRIBED_PAREN = re.compile(r"\s*\(\s*(?:(?:too |very )?close to|next to|on|along|behind|ahead"
+                              r"|in front|near|around|toward|towards|below|above|aft|trailing"
+                              r"|leading)\b[^()]*\)")
+"""Where a forbidden domain lies, said in parentheses alone: "avoid e (behind the chief)"."""
 _DOMAIN_OFF = re.compile(
     r"\b(?:the\s+)?" + _DOMAIN + r"\s+" + _DOMAIN_LIST + r"\s+(?:(?:is|are)\s+)?(?:off[\s-]limits"
     r"|forbidden|not allowed|banned|excluded|prohibited|to be avoided|out of bounds|no[\s-]go"
@@ -585,19 +591,25 @@ _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|s
         r"|final"
         r"|end ?point|end state|come to rest|park\w*|remain at the end"
         # the place the plan comes out at is where it ends: "come out behind it on -V-bar"
-        r"|c[ao]me(?:s)? out|emerg\w*)(?:\s*[:=]\s*|\s+)"
+        r"|c[ao]me(?:s)? out|emerg\w*"
+        # where the plan returns to is where it ends: "come back to domain a"
+        r"|(?:return\w*|c[ao]me(?:s)? back|go(?:es)? back|head\w* back) to)"
+        # a noun of the place: "arrival point: region e"
+        r"(?:\s+(?:point|position|waypoint|location|spot))?(?:\s*[:=]\s*|\s+)"
         r"(?:(?:the|this|our|its) (?:transfer|trajectory|plan|manoeuvre|motion|approach|mission"
         r"|path|run|" + _MISSION_NOUNS + r")(?: (?:pass|manoeuvre|mission|run))?\s+)?"
         r"(?:(?:it|things|everything)\s+)?(?:up\s+)?"
         r"(?:(?:should|must|has to|needs to|is to|will|shall|to|is)\s+)?"
-        r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+)?"
+        r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+"
+        # "the last waypoint goes in domain c"
+        r"|goe?s?\s+|lies\s+|sits\s+|falls\s+|lands\s+)?"
         r"(?:(?:somewhere|anywhere|exactly|right|directly|safely|up|back)\s+){0,2}")
 _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
                          + _DOMAIN + r"\s+([a-z])\b"
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
                          r"|\b(?:terminal|end|final|arrival|ending) (?:domain|region)\s*(?:[:=]|is"
                          r"|should be|must be)?\s*([a-z])\b"
-                         r"|\b" + _END + r"(?:in|at|inside)\s+([a-z])(?=\s*(?:$|[,;.]|(?:via|using"
+                         r"|\b" + _END + r"(?:in|at|inside)\s+([a-z])(?=\s*(?:$|[,;.)]|(?:via|using"
                          r"|through|then|and|please|by way of)\b))"
                          r"|\b(?:terminal|end|final|finish)\s+([a-z])(?=\s*(?:$|[,;.]))")
 """The domain the plan ends in, also with its letter alone at the end of its clause ("end in
@@ -617,7 +629,9 @@ _AVOID_SIDE = re.compile(
     r"\b(?:avoid\w*(?: (?:being|going|flying|passing|drifting|the (?:region|space|area|half"
     r"|side|zone)))?|(?:stay|keep)\w* out of the"
     r" (?:region|space|area|half) |(?:do_not|never|not|must not|should not|will not)"
-    r" (?:ever )?(?:go|fly|move|drift|wander|pass|venture|end up|get|be|spend time))\s+"
+    r" (?:ever )?(?:go|fly|move|drift|wander|pass|venture|end up|get|be|spend time)"
+    # no waypoint there: "nothing in front of the target"
+    r"|nothing|no (?:way ?points?|nodes?|stops?)(?: at all)?)\s+"
     r"(?:(behind|ahead of|in front of|aft of|trailing|leading) (?:the )?(?:target|chief)"
     r"|(behind|in front|aft)(?=\s*(?:$|[,;.]|at all|ever)))"
     r"(?: at all| ever| entirely| completely| altogether)?\b")
@@ -643,7 +657,7 @@ def _domains(t: _Text, out: _Builder) -> None:
     for pat in (_AVOID_DOMAIN, _DOMAIN_OFF, _AVOID_LETTER):
         for m in pat.finditer(t.s):
             out.forbidden_domains += [d for d in letters(m) if d not in out.forbidden_domains]
-            said = _DESCRIBED.match(t.s, m.end())
+            said = _DESCRIBED.match(t.s, m.end()) or _DESCRIBED_PAREN.match(t.s, m.end())
             t.take(m.start(), m.end() if said is None else said.end())
     for m in re.finditer(r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:off|clear of|away from"
                          r"|out of)|keepout of|away from|off|(?:do_not|never|not) (?:go|fly|move"
@@ -999,11 +1013,27 @@ _KIND_OF_NAMES = re.compile(r"\s+(?:behaviou?rs?|variants|ones|names|options|kin
 ducking variants"), no mission."""
 
 
+_MISSION_DENIED = re.compile(r"\b(?:forbid\w*|avoid\w*|exclud\w*|ban|rule out|no|not|never"
+                             r"|without|skip|instead of)\s+(?:(?:a|an|the|any)\s+)?$")
+
+
 def _missions(t: _Text, out: _Builder) -> None:
     for pat, name in _MISSIONS:
         for m in re.finditer(r"\b(?:" + pat + r")\b", t.s):
+            if t.s[m.start():m.end()] != m.group(0):
+                continue   # taken with a denied mission just before: "avoid ducking under it"
             if _KIND_OF_NAMES.match(t.s, m.end()):
                 continue   # "forbid both ducking behaviours": the names, not the mission
+            denied = _MISSION_DENIED.search(t.s, t.clause(m.start())[0], m.start())
+            if denied is not None:
+                # "forbid a flyby", "no circumnavigation": not the mission to fly (the
+                # intent file names only that one); the words place nothing
+                rest = re.match(r"(?:\s+(?:under(?:neath)?|beneath|below|a?round|past|by)\s+"
+                                r"(?:the\s+)?(?:target|chief|client|it)\b)?", t.s[m.end():])
+                end = m.end() + (rest.end() if rest else 0)
+                t.context.append((denied.start(), end))
+                t.take(denied.start(), end)
+                continue
             if out.mission is not None and out.mission != name:
                 raise Abstain(f"contradiction: two missions ({out.mission} and {name})")
             out.mission = name
