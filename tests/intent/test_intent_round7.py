@@ -345,3 +345,28 @@ def test_a_denied_mission_sets_none():
     assert _parse("Avoid ducking under the chief; time first.").mission is None
     _abstains("Forbid a circumnavigation.", "could not place")
     _abstains("exclude domain g", "unknown domain")
+
+
+# --- mail and chat forms: a slow pace, "close behind", a summary label, "stay clear",
+# someone kept out of a domain, a verb of asking before a metric ----------------------
+@pytest.mark.parametrize(("text", "order"), [
+    ("Fly nice and slow, and cheap.", [F, O, S, T]),
+    ("Observation first, with fuel close behind.", [O, F]),
+    ("TL;DR: safe, then fast.", [S, T]),
+    ("The array is fragile, so keep well clear.", [S]),
+    ("The science lead requests time first.", [T]),
+    ("Cheapest plan; we have no firm deadline.", [F]),
+])
+def test_mail_and_chat_forms(text, order):
+    assert _parse(text).priority == order
+
+
+def test_someone_kept_out_of_a_domain():
+    assert _parse("Ops want the chaser out of domain b.").forbidden_domains == ["b"]
+    _abstains("Keep us out of domain k.", "unknown domain")
+    _abstains("The science lead requests the radiation dose first.", "unknown metric")
+
+
+def test_the_end_said_close_or_well_to_a_side():
+    assert _parse("Finish close behind the client.").terminal.side == "-v"
+    assert _parse("End well ahead of the chief, fuel first.").terminal.side == "+v"

@@ -281,7 +281,9 @@ _REWRITES: tuple[tuple[str, str], ...] = (
     (r"\bquick (?:question|note|word|update|heads[\s-]?up|reminder|query)\b"
      r"|(?:^|(?<=[,;:.] ))quick one(?=\s*[:,;.])", "anyway"),
     (r"(?<![\w.])\d+ times\b", "anyway"),
-    (r"\b(?:no|without(?: an?| any)?)\s+(?:" + _LIMITED + r"\s+)?(?:limit|cap|constraint|budget"
+    # also with a word of firmness: "we have no hard deadline"
+    (r"\b(?:no|without(?: an?| any)?)\s+(?:(?:hard|firm|real|strict|particular|fixed)\s+)?"
+     r"(?:" + _LIMITED + r"\s+)?(?:limit|cap|constraint|budget"
      r"|deadline|bound)s?(?: (?:on|for) (?:the )?" + _LIMITED + r")?\b", "anyway"),
     (r"\b" + _LIMITED + r" (?:is|are) (?:not limited|unlimited|unconstrained|not constrained)\b",
      "anyway"),
@@ -344,6 +346,12 @@ _REWRITES: tuple[tuple[str, str], ...] = (
      r"|close to (?:the )?(?:target|chief|client)|looking at (?:it|the (?:target|chief|client))"
      r"|watching (?:it|the (?:target|chief|client))|observing (?:it|the (?:target|chief|client)))",
      "the time in view"),
+    # a slow pace is time that does not matter, like "no rush": "go slow"
+    (r"\b(?:go|fly|move|travel|take it)(?: nice and)? slow(?:ly)?\b", "time do_not matter"),
+    # a rank close behind the one before: "fuel first, but time is close behind"
+    (r"\b(?:a )?close (?:behind|second)\b(?!\s+(?:the|it|them|us|our|him|her)\b)", "second"),
+    # a summary label: "TL;DR: fast, then cheap"
+    (r"\btl ?; ?dr\b\s*:?", " "),
     # a berth given is a margin or a range (no berthing): "give the keep-out zone a wide
     # berth of at least 15 m", "give the chief a 60 m berth"
     (r"\bgive (?:the )?keepout(?: zone| sphere)? an? (?:wide |wider |good |generous )?berth"
@@ -627,6 +635,8 @@ METRIC_WORDS: dict[str, str] = {
     r"|separation) (?:from|of|to) the keepout(?: zone| sphere| region)?"
     r"|(?:as )?far (?:away )?(?:as possible )?from (?:the )?(?:target|chief)"
     r"|(?:well |safely |comfortably )?clear of (?:(?:the )?(?:target|chief|client)|it)"
+    # clear without an object: "so stay well clear"
+    r"|(?:stay|keep)\w* (?:well |safely |comfortably )?clear(?! of)"
     r"|(?:well|safely|comfortably) away from (?:(?:the )?(?:target|chief|client)|it)"
     r"|as far away as possible|distance|separation": "safety_margin",
     r"observation|observ\w*|obs|inspect\w*|look|looks|looking|view\w*|in view|watch\w*|see"
@@ -820,6 +830,7 @@ respect spend spending use using burn burning waste wasting time before beats be
 trip journey transit completion execution onboard collision sensor overall
 saves costs cost uses needs takes spends burns wastes gets has had lose loses losing
 trump outranks outrank versus vs against rather below behind without plus instead
+requests request requested asks wants want prefers prefer demands demand expects expect
 """.split())
 REQUEST = re.compile(
     r"^\s*(?:(?:please|and|then|also|but|just|now|finally|so|kindly|ok|okay|oh|next|after that)"

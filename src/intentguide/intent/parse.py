@@ -546,6 +546,8 @@ _NO_POINT = (r"(?:no|not (?:a|any|one)|without (?:a|any)?|(?:do_not|never|must n
              r" (?:anywhere )?")
 _AVOID_DOMAIN = re.compile(
     r"\b(?:avoid\w*|(?:stay|keep|steer)(?:ing)? (?:out of|clear of|away from|outside(?: of)?)"
+    # someone kept out: "the thermal team wants us out of domain e"
+    r"|(?:us|it|the chaser|the plan) out of"
     r"|keepout of|(?:never|do_not|not|must not|should not|will not) (?:" + _GO
     + r" (?:in|in ?to|to|through|near)|enter\w*|visit\w*|use|touch\w*|go(?:es)?)"
     r"|" + _NO_POINT + r"(?:in|inside|within|near)"
@@ -603,7 +605,8 @@ _END = (r"(?:end\w*|finish\w*|terminat\w*|terminal|arriv\w*|conclud\w*|stop\w*|s
         r"(?:be\s+|lie\s+|sit\s+|be located\s+|be placed\s+"
         # "the last waypoint goes in domain c"
         r"|goe?s?\s+|lies\s+|sits\s+|falls\s+|lands\s+)?"
-        r"(?:(?:somewhere|anywhere|exactly|right|directly|safely|up|back)\s+){0,2}")
+        r"(?:(?:somewhere|anywhere|exactly|right|directly|safely|up|back|close|just|slightly"
+        r"|well)\s+){0,2}")
 _END_DOMAIN = re.compile(r"\b" + _END + r"(?:(?:in|at|on|inside|within)\s+)?(?:the\s+)?"
                          + _DOMAIN + r"\s+([a-z])\b"
                          r"|\b(?:in\s+)?(?:the\s+)?" + _DOMAIN + r"\s+([a-z])\s+at the end\b"
