@@ -370,3 +370,23 @@ def test_someone_kept_out_of_a_domain():
 def test_the_end_said_close_or_well_to_a_side():
     assert _parse("Finish close behind the client.").terminal.side == "-v"
     assert _parse("End well ahead of the chief, fuel first.").terminal.side == "+v"
+
+
+# --- units: one of a unit as a word, a comparator before the unit, foreign units abstain
+def test_one_of_a_unit_and_a_comparator_before_the_unit():
+    got = _parse("Hold the delta-v below a centimetre per second.")
+    assert got.limits.max_dv_mps == pytest.approx(0.01)
+    got = _parse("We want 18 or more steps of observation.")
+    assert got.limits.min_observation_steps == 18
+    assert _parse("Stay 2 or more km from the client.").limits.min_range_m == pytest.approx(2000)
+
+
+@pytest.mark.parametrize("text", [
+    "Spend no more than 3 kg of propellant.",
+    "Keep a margin of at least 10 feet.",
+    "Stay 2 miles from the chief.",
+    "Use at most 4 litres of fuel.",
+    "Keep the closing speed under 1 knot.",
+])
+def test_a_number_in_a_foreign_unit_abstains(text):
+    _abstains(text, "unit the intent file does not use")

@@ -157,6 +157,12 @@ _PRE_NUMBER: tuple[tuple[str, str], ...] = (
     (r"\bhalf[\s-](day|hour|orbit|revolution)\b", r"0.5 \1"),
     (r"\ban? (?:single |full )?(day|hour|orbit|week|minute|revolution)\b", r"1 \1"),
     (r"\b(?:a |one )?single (phase|leg|manoeuvre|maneuver|behaviour)\b", r"1 \1"),
+    # one of a unit said as a word: "below a centimetre per second", "within a kilometre"
+    (r"\b(?:a|one) (mm/s|cm/s|m/s|km/s|km|cm|mm)(?![\w/])", r"1 \1"),
+    # a comparator between the number and its unit: "25 or more steps of observation"
+    (r"\b(\d+(?:\.\d+)?) (or (?:more|fewer|less|longer|shorter|greater)) (observation steps?"
+     r"|steps?|orbits?|hours?|minutes?|days?|h|min|s|m|km|mm/s|cm/s|m/s)(?![\w/])",
+     r"\1 \3 \2"),
     # the target in a sensor's reach is the target in view: "the chief within range (of
     # the camera)", "the client in frame", "the target in the field of view"
     (r"\b(target|chief|client) (?:with)?in (?:camera |sensor |imager )?(?:range|frame"

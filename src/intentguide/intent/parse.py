@@ -97,8 +97,8 @@ words about the mission's context set no slot. It abstains (`Abstain`, one line)
 of guessing: nothing placed at all, an unknown metric (also a metric noun with an unknown
 modifier: "communication time", "thermal margin"), an out-of-scope request (also a
 question: "how much fuel is left?"), a contradiction, a bare time, a unit of the wrong
-kind, a request to enter the keep-out zone. A bare delta-v or distance takes the file's
-unit (m/s, m) and `understood` says so.
+kind or one the file does not use ("2 kg", "4 feet"), a request to enter the keep-out zone.
+A bare delta-v or distance takes the file's unit (m/s, m) and `understood` says so.
 """
 
 from __future__ import annotations
@@ -314,6 +314,14 @@ solar panels spend in sunlight"): no metric of the intent file; the sun said as 
 ("because the sun is on that side") is none."""
 
 
+_FOREIGN_UNIT = re.compile(
+    NUM + r"\s*(?:kg|kilo(?:gram)?s?|grams?|lbs?|pounds?|tonnes?|tons?|litres?|liters?|gallons?"
+    r"|feet|foot|ft|inch(?:es)?|yards?|yd|miles?|mi|nautical miles?|nmi|furlongs?|knots?|kts"
+    r"|mph|kph|km/h|ft/s|fps|newtons?|joules?|watts?|kw|degrees?|deg)(?![\w/])")
+"""A number in a unit the intent file has no limit in (mass, volume, imperial lengths and
+speeds, force, energy, power, angle): it abstains rather than taking the number bare."""
+
+
 def _refusals(t: _Text) -> None:
     for m in _STAY_OUT.finditer(t.s):
         t.take(*m.span())
@@ -342,6 +350,10 @@ def _refusals(t: _Text) -> None:
             continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
+    foreign = _FOREIGN_UNIT.search(t.s)
+    if foreign is not None:   # "at most 2 kg of fuel", "a margin of 4 feet": no bare number
+        raise Abstain(f"{foreign.group(0)!r} is in a unit the intent file does not use (m, km, "
+                      "mm/s, cm/s, m/s, s, min, h, days, orbits, steps)")
     both = _BOTH_RANKS.search(t.s)
     if both is not None and both.group(1) != both.group(2):
         raise Abstain(f"contradiction: one metric cannot be both {both.group(1)} and "
