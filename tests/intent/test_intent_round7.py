@@ -390,3 +390,26 @@ def test_one_of_a_unit_and_a_comparator_before_the_unit():
 ])
 def test_a_number_in_a_foreign_unit_abstains(text):
     _abstains(text, "unit the intent file does not use")
+
+
+# --- behaviours: where in the sequence, a wish, left out, "don't bother with" ---------
+@pytest.mark.parametrize(("text", "required", "forbidden"), [
+    ("Start with a shrink_rn, end with station_keeping.", ["shrink_rn", "station_keeping"],
+     []),
+    ("The plan should open with drift_minus_v.", ["drift_minus_v"], []),
+    ("We want expand_rn as the final phase.", ["expand_rn"], []),
+    ("ducking_minus_v in the middle would be nice.", ["ducking_minus_v"], []),
+    ("Only drift_plus_v and station_keeping.", ["drift_plus_v", "station_keeping"], []),
+    ("Everything but expand_rn is fine.", [], ["expand_rn"]),
+    ("Leave shrink_rn out of the plan.", [], ["shrink_rn"]),
+    ("drift_minus_v is not welcome.", [], ["drift_minus_v"]),
+    ("Never bother with ducking_plus_v.", [], ["ducking_plus_v"]),
+])
+def test_behaviours_in_more_words(text, required, forbidden):
+    got = _parse(text)
+    assert got.required_behaviors == required and got.forbidden_behaviors == forbidden
+
+
+def test_behaviours_keep_their_refusals():
+    _abstains("Begin with expand_rn; expand_rn is not welcome.", "contradiction")
+    _abstains("End with drift_plus_v or drift_minus_v.", "choice")

@@ -812,6 +812,11 @@ def _terminal(out: _Builder, key: str, value: str, said: str) -> None:
 
 
 _FORBID = re.compile(r"\b(?:(?:rather\s+)?not\s+(?:want\s+to\s+)?see|(?:do_not|never)\s+want\s+to"
+                     # "don't bother with X", "any behaviour except X", "everything but X"
+                     r"\s+see|(?:do_not|never) bother with"
+                     r"|(?:any|every)(?: behaviou?r| name| phase)? (?:except|but|other than)"
+                     r"|(?:anything|everything|all) (?:except|but)"
+                     r"|(?:do_not|never)\s+want\s+to"
                      r"\s+see|(?:do_not|never|not|must not|should not|will not|may not|can not)"
                      r"(?: use| include| do| fly| perform| want| have)?|no|without|avoid\w*"
                      r"|forbid\w*|exclud\w*|skip|neither|ban|disallow\w*|prohibit\w*"
@@ -823,8 +828,17 @@ _REQUIRE = re.compile(r"\b(?:includ\w*|with|use|using|must use|require\w*|need\w
                       r"|do|fly|execut\w*|want|add|via|by way of|by means of"
                       # a name put into the sequence: "put an X in there somewhere"
                       r"|put|insert\w*|slot|squeeze|fit|sneak|work|throw|schedul\w*"
+                      # where in the sequence: "begin with X", "finish with Y", "only X"
+                      r"|(?:begin\w*|start\w*|open\w*|finish\w*|end\w*|clos\w*|conclud\w*"
+                      r"|wrap\w* up) with|let's see|only"
                       r"|(?:behaviour|phases?|sequence)(?=\s*:))\b")
 _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|needed|a must"
+                             # its place in the sequence or a wish: "X as the last phase",
+                             # "X in the middle", "X would be nice"
+                             r"|as the (?:first|last|final|opening|closing|second|middle)"
+                             r" (?:phase|leg|step|behaviou?r|manoeuvre|segment)"
+                             r"|in the middle|at the (?:start|end|beginning)"
+                             r"|would be (?:nice|good|great|welcome)|(?:is|are) welcome"
                              r"|mandatory|compulsory|necessary|essential|wanted|must be (?:used"
                              r"|included|in it|flown)|has to be (?:used|included|in it|flown)"
                              r"|should be (?:used|included|in it|flown)"
@@ -834,6 +848,9 @@ _REQUIRED_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:required|n
                              r"|our) (?:sequence|plan|trajectory|transfer|route)"
                              r"|(?:is|are) in (?:the|this|our) (?:sequence|plan))\b")
 _FORBIDDEN_AFTER = re.compile(r"\s*(?:phases?\s+)?(?:(?:is|are)\s+)?(?:forbidden|not allowed"
+                              # "leave X out of it", "keep X out of the plan", "not welcome"
+                              r"|out of (?:it|this|the (?:plan|sequence|mix|picture|trajectory"
+                              r"|transfer))|not welcome|unwelcome"
                               # "X and Y are out" (not "out of ..."): forbidden
                               r"|(?<=is )out(?! of)|(?<=are )out(?! of)"
                               r"|not permitted|banned|prohibited|excluded|off[\s-]limits"
@@ -858,8 +875,9 @@ _IMPERATIVE = re.compile(r"\s*(?:(?:please|then|and|first|also|just|next|finally
 ("expand the RN separation", "then drift toward -V"): it is required (a bare identifier,
 "expand_rn", is no order)."""
 _VERB_NAMES = ("drift_", "expand_", "shrink_", "approach_", "retreat_")
-_IN_ORDER = re.compile(r"\s*(?:(?:please|just|so|now|and)\s+)*(?:first(?:ly)?|foremost|then|next"
-                       r"|finally|lastly|after that|afterwards)\s*")
+_IN_ORDER = re.compile(r"\s*(?:(?:the (?:sequence|plan)|it|we) (?:should|must|will|can|shall)\s+)?"
+                       r"(?:(?:please|just|so|now|and)\s+)*(?:first(?:ly)?|foremost|then|next"
+                       r"|finally|lastly|after that|afterwards)\s*(?:(?:an?|the)\s+)?")
 _ORDER_AFTER = re.compile(r"\s*(?:first(?:ly)?|to (?:start|begin)(?: with)?|to foremost)\b")
 """Names listed in the order they are flown, with no verb ("first X, then Y", "X first,
 then Y"): required."""
@@ -879,6 +897,12 @@ def _behaviours(t: _Text, out: _Builder) -> None:
         first, final = group[0], group[-1]
         a, _b = t.labelled(first.start())   # "forbidden behaviours: X, Y"
         lead = max(0, a - 8)  # the clause's separator too: "with", "but"
+        if a >= 5 and t.s[a - 5:a] == " with" or re.search(
+                r"\b(?:anything|everything|all|any|every)(?: behaviou?r| name| phase)? but$",
+                t.s[:a]):
+            # the words before "with" or "but" are the cue's: "finish with X", "don't bother
+            # with X", "everything but X"
+            lead = t.clause(max(0, a - 6))[0]
         left = t.s[lead:first.start()]
         forbid, require = _last(_FORBID, left), _last(_REQUIRE, left)
         cue: re.Match[str] | None = None
