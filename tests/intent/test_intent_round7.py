@@ -413,3 +413,11 @@ def test_behaviours_in_more_words(text, required, forbidden):
 def test_behaviours_keep_their_refusals():
     _abstains("Begin with expand_rn; expand_rn is not welcome.", "contradiction")
     _abstains("End with drift_plus_v or drift_minus_v.", "choice")
+
+
+# --- a clause of reasons: a foreign unit or the V-bar said there sets nothing --------
+def test_a_clause_of_reasons_with_a_foreign_unit_or_the_v_bar_sets_nothing():
+    got = _parse("Time first, because the array is tilted 20 degrees off the V-bar.")
+    assert got.priority == [T] and got.forbidden_domains == []
+    assert _parse("Due to glare, keep off the V-bar.").forbidden_domains == ["c", "e"]
+    _abstains("The tank holds 35 kg; at most 35 kg please.", "unit the intent file")

@@ -350,8 +350,10 @@ def _refusals(t: _Text) -> None:
             continue
         raise Abstain(f"out of scope: {oos.group(0)!r} (intentguide plans passively safe "
                       "motion around the target, outside its keep-out zone)")
-    foreign = _FOREIGN_UNIT.search(t.s)
+    foreign = next((m for m in _FOREIGN_UNIT.finditer(t.s)
+                    if not _reason(t, t.clause(m.start())[0])), None)
     if foreign is not None:   # "at most 2 kg of fuel", "a margin of 4 feet": no bare number
+        # (said in a clause of reasons it sets nothing: "because the sun is 30 degrees off")
         raise Abstain(f"{foreign.group(0)!r} is in a unit the intent file does not use (m, km, "
                       "mm/s, cm/s, m/s, s, min, h, days, orbits, steps)")
     both = _BOTH_RANKS.search(t.s)
@@ -686,6 +688,8 @@ def _domains(t: _Text, out: _Builder) -> None:
                          r"(?:\s*[,(]\s*(?:i\.e\.?,?\s*|that is,?\s*|namely\s*)?(?:the\s+)?"
                          r"domains? ([ce])(?:\s*(?:,|and|or)\s*([ce]))?\s*\)?)?", t.s):
         # "avoid the V-bar axis, both sides", "no waypoints on the V-bar"
+        if _reason(t, t.clause(m.start())[0]):
+            continue   # where something lies, in a clause of reasons: "the sun is off the V-bar"
         axis = {"+": ("c",), "-": ("e",)}.get(m.group(1), ("c", "e"))
         if m.group(2) is not None:
             axis = tuple(d for d in (m.group(2), m.group(3)) if d)
