@@ -690,9 +690,9 @@ def _domains(t: _Text, out: _Builder) -> None:
         # "avoid the V-bar axis, both sides", "no waypoints on the V-bar"
         if _reason(t, t.clause(m.start())[0]):
             continue   # where something lies, in a clause of reasons: "the sun is off the V-bar"
-        axis = {"+": ("c",), "-": ("e",)}.get(m.group(1), ("c", "e"))
-        if m.group(2) is not None:
-            axis = tuple(d for d in (m.group(2), m.group(3)) if d)
+        axis: list[str] = list({"+": "c", "-": "e"}.get(m.group(1), "ce"))
+        if m.group(2) is not None:   # its domains said again: "(domains c and e)"
+            axis = [d for d in (m.group(2), m.group(3)) if d]
         out.forbidden_domains += [d for d in axis if d not in out.forbidden_domains]
         t.take(*m.span())
     for m in _AVOID_SIDE.finditer(t.s):   # "do not go behind the chief"
