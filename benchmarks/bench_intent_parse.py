@@ -1,8 +1,9 @@
 """The intent parser on its gold set (docs/RESULTS.md, "Intent parser"): exact-file
 match, slot precision / recall / F1, abstention precision / recall and the parse time per
-text, on each part of the gold set (`intent.score.GOLD_PARTS`: heldout8 to heldout2, by
-other authors, each scored once clean and read and tuned on since, so no part is clean now;
-heldout, the first held-out part; dev to dev8, the development parts), with the default
+text, on each part of the gold set (`intent.score.GOLD_PARTS`: heldout9, the clean held-out part by
+another author, scored once; heldout8 to heldout2, by other authors, each scored once clean
+and read and tuned on since; heldout, the first held-out part; dev to dev8, the
+development parts), with the default
 scenario's chief period and dt (the units of orbits and of observation times).
 
     python -m benchmarks.bench_intent_parse --record

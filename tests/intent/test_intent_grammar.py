@@ -160,9 +160,9 @@ def test_gold_orbits_and_seconds_not_both(tmp_path):
 
 
 def test_gold_parts():
-    assert GOLD_PARTS == ("heldout8", "heldout7", "heldout6", "heldout5", "heldout4",
-                          "heldout3", "heldout2", "heldout", "dev", "dev2", "dev3", "dev4",
-                          "dev5", "dev6", "dev7", "dev8")
+    assert GOLD_PARTS == ("heldout9", "heldout8", "heldout7", "heldout6", "heldout5",
+                          "heldout4", "heldout3", "heldout2", "heldout", "dev", "dev2",
+                          "dev3", "dev4", "dev5", "dev6", "dev7", "dev8")
 
 
 @pytest.mark.parametrize(("text", "forbidden", "required"), [

@@ -51,10 +51,12 @@ def test_gold_set_size_and_split():
     assert len(held8) == 220 and sum(i.intent is None for i in held8) == 53
     assert 60 <= len(dev7) <= 80 and sum(i.intent is None for i in dev7) >= 20
     dev8 = load_gold(GOLD / "dev8.jsonl", PERIOD_S)
+    held9 = load_gold(GOLD / "heldout9.jsonl", PERIOD_S)
+    assert len(held9) == 240 and sum(i.intent is None for i in held9) == 61
     assert 60 <= len(dev8) <= 80 and sum(i.intent is None for i in dev8) >= 20
     texts = [{i.text for i in part}
              for part in (dev, held, held2, dev2, held3, held4, dev3, dev4, held5, held6,
-                          dev5, held7, dev6, dev7, held8, dev8)]
+                          dev5, held7, dev6, dev7, held8, dev8, held9)]
     for k, a in enumerate(texts):
         for b in texts[k + 1:]:
             assert not a & b

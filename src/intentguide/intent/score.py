@@ -9,7 +9,11 @@ and numbers to a relative 1e-9. A slot is one set key: the order (when not the d
 each limit, each tie band, the mission, the terminal domain and side, each required or
 forbidden behaviour, each forbidden domain, max_phases.
 
-The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout8`,
+The parts (`GOLD_PARTS`, files `tests/fixtures/intent_gold/<part>.jsonl`): `heldout9`,
+the clean held-out part, written by another author from the intent file's rules alone
+(never seeing the parser, its tests or the other parts; its texts that repeat or nearly
+repeat a text of another part removed) and scored once after the parser's seventh round of
+tuning ended; `heldout8`,
 written by another author from the intent file's rules alone (never seeing the parser, its
 tests or the other parts; its texts that repeat or nearly repeat a text of another part
 removed), scored once clean after the parser's sixth round of tuning ended, then read and
@@ -93,9 +97,9 @@ from typing import Any
 from ..errors import InputError
 from .model import DEFAULT_ORDER, INTENT_SCHEMA, Intent
 
-GOLD_PARTS: tuple[str, ...] = ("heldout8", "heldout7", "heldout6", "heldout5", "heldout4",
-                               "heldout3", "heldout2", "heldout", "dev", "dev2", "dev3", "dev4",
-                               "dev5", "dev6", "dev7", "dev8")
+GOLD_PARTS: tuple[str, ...] = ("heldout9", "heldout8", "heldout7", "heldout6", "heldout5",
+                               "heldout4", "heldout3", "heldout2", "heldout", "dev", "dev2",
+                               "dev3", "dev4", "dev5", "dev6", "dev7", "dev8")
 """The parts of the gold set, the last one written by another author first (module
 docstring); every part here has been read and tuned on."""
 
