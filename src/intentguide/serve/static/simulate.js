@@ -56,8 +56,9 @@
       {x: [e.t_h[0], e.t_h[e.t_h.length - 1]], y: [r.r_koz_m, r.r_koz_m], mode: "lines",
        name: "keep-out", line: {color: "#c62828"}},
     ], {title: {text: `closed loop: true range of ${r.simulation.runs} runs`, font: {size: 13}},
-        xaxis: {title: "time [h]"}, yaxis: {title: "range [m]", rangemode: "tozero"},
-        margin: {t: 40, r: 10}});
+        xaxis: {title: {text: "time [h]"}}, yaxis: {title: {text: "range [m]"}, rangemode: "tozero"},
+        margin: {t: 40, r: 10}},
+       {displaylogo: false, responsive: true, displayModeBar: false});
   }
 
   async function runSimulation() {
