@@ -8,18 +8,11 @@ item, an unplaced number, negation or side word)."""
 from __future__ import annotations
 
 import pytest
+from intent_words import F, O, S, T
+from intent_words import parse as _parse
 
-from intentguide.intent import Abstain, parse_text
+from intentguide.intent import Abstain
 from intentguide.intent.lexicon import normalise
-from intentguide.intent.resolve import scenario_units
-from intentguide.schemas import default_scenario
-
-PERIOD_S, DT_S = scenario_units(default_scenario())
-F, T, O, S = "fuel", "time", "observation", "safety_margin"
-
-
-def _parse(text: str):
-    return parse_text(text, PERIOD_S, DT_S).intent
 
 
 @pytest.mark.parametrize(("text", "order"), [

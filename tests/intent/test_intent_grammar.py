@@ -7,19 +7,14 @@ from __future__ import annotations
 import json
 
 import pytest
+from intent_words import PERIOD_S
+from intent_words import parse as _parse
 
 from intentguide.errors import InputError
-from intentguide.intent import Abstain, parse_text
-from intentguide.intent.resolve import scenario_units
+from intentguide.intent import Abstain
 from intentguide.intent.score import GOLD_PARTS, load_gold, slots
-from intentguide.schemas import default_scenario
 
-PERIOD_S, DT_S = scenario_units(default_scenario())
 PLUS, MINUS = "ducking_plus_v", "ducking_minus_v"
-
-
-def _parse(text: str):
-    return parse_text(text, PERIOD_S, DT_S).intent
 
 
 @pytest.mark.parametrize(("text", "forbidden", "required"), [

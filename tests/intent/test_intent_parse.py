@@ -8,18 +8,13 @@ import json
 from pathlib import Path
 
 import pytest
+from intent_words import PERIOD_S
+from intent_words import parse as _parse
 
-from intentguide.intent import Abstain, parse_text
-from intentguide.intent.resolve import scenario_units
+from intentguide.intent import Abstain
 from intentguide.intent.score import load_gold, score, slots
-from intentguide.schemas import default_scenario
 
 GOLD = Path(__file__).resolve().parents[1] / "fixtures" / "intent_gold"
-PERIOD_S, DT_S = scenario_units(default_scenario())
-
-
-def _parse(text: str):
-    return parse_text(text, PERIOD_S, DT_S).intent
 
 
 def test_gold_set_size_and_split():

@@ -14,22 +14,9 @@ keep-out zone)."""
 from __future__ import annotations
 
 import pytest
-
-from intentguide.intent import Abstain, parse_text
-from intentguide.intent.resolve import scenario_units
-from intentguide.schemas import default_scenario
-
-PERIOD_S, DT_S = scenario_units(default_scenario())
-F, T, O, S = "fuel", "time", "observation", "safety_margin"
-
-
-def _parse(text: str):
-    return parse_text(text, PERIOD_S, DT_S).intent
-
-
-def _abstains(text: str, why: str) -> None:
-    with pytest.raises(Abstain, match=why):
-        _parse(text)
+from intent_words import PERIOD_S, F, O, S, T
+from intent_words import abstains as _abstains
+from intent_words import parse as _parse
 
 
 # --- words out of scope only as purpose, context, past, later, a part, an event -------
