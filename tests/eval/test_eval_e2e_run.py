@@ -147,3 +147,30 @@ def test_a_retrained_model_in_the_same_directory_is_not_resumed(run, monkeypatch
     monkeypatch.setattr(e2e, "models_sha256", lambda dirs: retrained)
     with pytest.raises(InputError, match="different config"):
         evaluate_e2e(CASES, seed=8, out=out, shard_size=1, partial=True)
+
+
+def test_region_waypoints_are_a_different_run_of_the_same_rows(run):
+    """--waypoint-regions learned: the paper's safety row with the waypoints free to move
+    inside their domain boxes; recorded in the config, so it never resumes a pinned run,
+    and a bad value is refused naming the field."""
+    from intentguide.eval.e2e import evaluate_case, settings_for
+
+    out, _, d = run
+    s = settings_for("learned")
+    assert (s.safety_model, s.waypoint_regions) == ("paper", "learned")
+    assert settings_for("none").waypoint_regions == "none"
+    with pytest.raises(InputError, match="waypoint_regions"):
+        settings_for("all")
+    with pytest.raises(InputError, match="different config"):
+        evaluate_e2e(CASES, seed=8, out=out, shard_size=1, partial=True,
+                     waypoint_regions="learned")
+    row = evaluate_case(8, 0, {}, regions="learned")
+    # the same inputs and pool; the exhaustive row solved with moved waypoints uses no
+    # more fuel for the same candidate than pinned where both converge
+    assert row["pool_b_seq"] == d["pool_b_seq"][0]
+    for r in ("exhaustive/neural", "neural+search/neural"):
+        assert _col(r, "status") in row
+    pinned = dict(zip(map(tuple, d["pool_b_seq"][0]), d["pool_fuel_mps"][0], strict=True))
+    moved = dict(zip(map(tuple, row["pool_b_seq"]), row["pool_fuel_mps"], strict=True))
+    both = [k for k in pinned if pinned[k] is not None and moved[k] is not None]
+    assert both and all(moved[k] <= pinned[k] * (1 + 1e-6) for k in both)

@@ -4,16 +4,21 @@ quadratic row and the separating planes)."""
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
 
 from intentguide.astro.elements import KeplerElements
 from intentguide.astro.stm import control_matrix, rtn_map, stm_j2
 from intentguide.safety.covariance import (
+    DRIFT_RISK,
     EXE_FIXED_MPS,
     MIN_IMPULSE_MPS,
     PROCESS_NOISE_RATE_M2PS,
+    Q_DRIFT,
     exe_cov,
+    exe_parts,
     exe_quad,
     nav_cov,
+    q_for,
 )
 from intentguide.safety.koz import KeepOutZone
 from intentguide.safety.passive import (
@@ -192,11 +197,21 @@ def test_keep_out_zone():
 
 # --- the separating-plane model -------------------------------------------------------
 
+Q_ELLIPSOID = float(np.sqrt(chi2.ppf(1.0 - 1.35e-3, 6)))
+
+
+def test_the_drift_bound_is_the_six_dimensional_ellipsoid():
+    assert Q_DRIFT == pytest.approx(Q_ELLIPSOID, rel=1e-12)
+    assert DRIFT_RISK == 1.35e-3
+    assert q_for("paper") == 3.0 and q_for("separation") == Q_DRIFT
+
+
 def _plane_reference(x, u, j, tau, axes=(30.0, 30.0, 30.0), beta=1.25):
     """c of every candidate plane at node j, drift offset tau, from the covariance
     definitions: Sigma_j0 = nav + Gamma Sigma_exe(u, burn only) Gamma^T, propagated, plus
     the process noise integral (trapezoid); p' = W^1/2 Psi y; c_n = 1 - n.p' + 3 sqrt(n^T
-    W^1/2 Psi Sigma Psi^T W^1/2 n)."""
+    W^1/2 Psi Sigma Psi^T W^1/2 n) with q the radius of the 6-D 1 - 1.35e-3 confidence
+    ellipsoid, from scipy's chi-square quantile."""
     rho = np.linalg.norm(rtn_map(CHIEF, T[j])[:3] @ x[j])
     G = control_matrix(CHIEF, T[j])
     uj = u[j] if j < N else np.zeros(3)
@@ -214,7 +229,7 @@ def _plane_reference(x, u, j, tau, axes=(30.0, 30.0, 30.0), beta=1.25):
     for tilt in PLANE_TILTS:
         m = p * np.array([1.0, tilt, 1.0])
         n = m / np.linalg.norm(m)
-        out.append(1.0 - n @ p + 3.0 * np.sqrt(n @ Sp @ n))
+        out.append(1.0 - n @ p + Q_ELLIPSOID * np.sqrt(n @ Sp @ n))
     return np.array(out)
 
 
@@ -230,11 +245,12 @@ def test_plane_rows_match_their_definition(state, axes):
 
 
 def test_planes_never_stricter_than_the_paper_row(state):
-    """The sphere's normal is a candidate, 2 d c_n <= c_quad (d = |p'|), and the execution
-    term is smaller: wherever the paper's row holds, the separation row holds."""
+    """At the same q: the sphere's normal is a candidate, 2 d c_n <= c_quad (d = |p'|),
+    and the execution term is smaller: wherever the paper's row holds, the separation row
+    holds (the separation model's q, the drift bound, is the larger)."""
     x, u = state
     x = x * np.linspace(0.2, 3.0, N + 1)[:, None]
-    evq = DriftGrid.build(CHIEF, T, 30.0, 1.25, model="paper").evaluate(x, u)
+    evq = DriftGrid.build(CHIEF, T, 30.0, 1.25, q=Q_DRIFT, model="paper").evaluate(x, u)
     cq = evq["c"]
     cs = DriftGrid.build(CHIEF, T, 30.0, 1.25, model="separation").evaluate(x, u)["c"]
     assert np.any(cq <= 0.0) and np.any(cq > 0.0)
@@ -256,6 +272,18 @@ def test_plane_row_is_a_conservative_chance_constraint():
     draws = rng.multivariate_normal(p, Sp, size=400_000)
     inside = np.mean(np.sum(draws * draws, axis=1) < 1.0)
     assert inside <= 1.35e-3
+
+
+@pytest.mark.parametrize("burn_only", [False, True])
+def test_execution_covariance_is_isotropic_plus_rank_one(burn_only):
+    """exe_parts: Sigma_exe(u) = alpha I + gamma u u^T (what the plane rows use), below,
+    at and above the minimum impulse and at u = 0."""
+    u = np.array([[0.0, 0.0, 0.0], [3e-5, -2e-5, 1e-5], [1e-4, 0.0, 0.0],
+                  [4e-3, 1e-2, -2e-3]])
+    alpha, gamma = exe_parts(u, burn_only)
+    want = exe_cov(u, burn_only)
+    got = alpha[:, None, None] * np.eye(3) + gamma[:, None, None] * u[:, :, None] * u[:, None]
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-24)
 
 
 def test_no_execution_error_without_a_burn():

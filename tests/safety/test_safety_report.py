@@ -77,13 +77,15 @@ def test_report_content_and_words(report):
     kinds = {r["kind"] for r in report.entries}
     assert kinds == {"after_burn", "final", "missed_burn"}
     assert report.n_burns == sum(r["kind"] == "after_burn" for r in report.entries)
-    assert report.design_risk_per_sample == pytest.approx(1.35e-3, rel=1e-2)
+    assert report.design_risk_per_drift == 1.35e-3
+    assert report.q_sigma == pytest.approx(4.6625, abs=1e-4)
+    assert report.design_risk_per_sample == pytest.approx(1.56e-6, rel=1e-2)
     mc = report.monte_carlo
     assert mc is not None and mc["draws_per_burn"] == 300 and mc["seed"] == 7
     assert report.guarantee.startswith(
-        "no keep-out violation for 1 orbit of free drift after any burn, at 3 sigma of the "
-        "stated navigation and execution errors, per sample (separating-plane model); Monte "
-        "Carlo estimate in the nonlinear J2 truth p = ")
+        "no keep-out violation for 1 orbit of free drift after any burn, with probability at "
+        "least 99.865 % for each drift under the stated navigation and execution errors "
+        "(separating-plane model); Monte Carlo estimate in the nonlinear J2 truth p = ")
     json.dumps(doc, allow_nan=False)
     # the file's fields in their order, the arcs not among them
     assert list(doc)[:3] == ["schema", "keep_out", "drift_orbits"]
@@ -94,9 +96,9 @@ def test_report_content_and_words(report):
 
 def test_guarantee_sentence():
     assert guarantee_sentence(3.0) == (
-        "no keep-out violation for 3 orbits of free drift after any burn, at 3 sigma of the "
-        "stated navigation and execution errors, per sample (separating-plane model); Monte "
-        "Carlo not run")
+        "no keep-out violation for 3 orbits of free drift after any burn, with probability at "
+        "least 99.865 % for each drift under the stated navigation and execution errors "
+        "(separating-plane model); Monte Carlo not run")
     s = guarantee_sentence(1.0, 0.002, (0.001, 0.004), 2000)
     assert s.endswith("Monte Carlo estimate in the nonlinear J2 truth p = 2.00e-03 (95 % "
                       "interval [1.00e-03, 4.00e-03], 2000 draws per burn)")

@@ -9,6 +9,7 @@ import pytest
 
 from intentguide.astro.elements import KeplerElements
 from intentguide.astro.stm import control_matrix
+from intentguide.safety.covariance import Q_DRIFT
 from intentguide.safety.koz import KeepOutZone
 from intentguide.safety.montecarlo import drift_hits, truth_drift_hits
 from intentguide.safety.passive import constraint_values, dense_values
@@ -104,3 +105,80 @@ def test_converged_three_orbit_plan_has_no_truth_entries(draws):
 def _chief(sc):
     from intentguide.scenario.context import chief_elements
     return chief_elements(sc)
+
+
+# A 16-orbit flyby plan's burn (seed 27182, scenario 24 of the horizon benchmark): node 12,
+# the chief at that epoch, the pre-impulse state and the burn; beta 1.5, 40 m sphere.
+DAY_CHIEF = KeplerElements(6738140.0, 0.0005581, 0.9012880257298718, 5.25413918020373,
+                           0.45692719817211547, 4.6297154895007475)
+DAY_T = 10800.0
+DAY_X = np.array([-0.2412292284406875, 242.4050967675401, -2.3183379290905703,
+                  -6.963615309733286, -4.267910939493839, -7.937143809378247])
+DAY_U = np.array([0.0023079442182753836, 0.010801833734679219, 0.02023035171896701])
+
+
+def _active_at(q):
+    """The burn's post-impulse state with da and the e/i vectors scaled until the
+    separation row is active (max c = 0 over the day) at this q: (x, max c)."""
+    koz = KeepOutZone.sphere(40.0)
+    g = control_matrix(DAY_CHIEF, np.array([DAY_T]))[0]
+    z = DAY_X + g @ DAY_U
+
+    def cmax(s):
+        x = z * np.array([s, 1.0, s, s, s, s]) - g @ DAY_U
+        c = constraint_values(DAY_CHIEF, np.array([DAY_T, DAY_T + 900.0]), np.vstack([x, x]),
+                              DAY_U[None], koz, 1.5, 16.0, 50, q=q)[0][0]
+        return float(c.max()), x
+
+    lo, hi = 1.6, 2.1
+    assert cmax(lo)[0] > 0.0 >= cmax(hi)[0]
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cmax(mid)[0] > 0.0 else (lo, mid)
+    return cmax(hi)[1], cmax(hi)[0]
+
+
+def test_per_sample_rows_bound_no_drift_the_ellipsoid_rows_do():
+    """At 3 sigma per sample (the paper's q) a row can be active at a day while the whole
+    drift enters at about the design risk: a Monte Carlo of 2000 draws would see entries.
+    At Q_DRIFT (the 6-D confidence ellipsoid: the whole drift's risk <= 1.35e-3) the
+    active row's drift never enters in 6000 linear and 2000 truth draws."""
+    koz = KeepOutZone.sphere(40.0)
+    tau = np.linspace(0.0, 16.0 * DAY_CHIEF.period_s, 1601)
+    t, one = np.array([DAY_T]), np.ones(1, bool)
+    x3, c3 = _active_at(3.0)
+    assert -2e-3 <= c3 <= 0.0
+    hits3 = drift_hits(DAY_CHIEF, t, x3[None], DAY_U[None], one, koz, 1.5, tau, 6000,
+                       np.random.default_rng(3), burn_only=True)
+    assert hits3.sum() >= 3                        # about 1e-3 of the drifts enter
+    xq, cq = _active_at(Q_DRIFT)
+    assert -2e-3 <= cq <= 0.0
+    hits = drift_hits(DAY_CHIEF, t, xq[None], DAY_U[None], one, koz, 1.5, tau, 6000,
+                      np.random.default_rng(3), burn_only=True)
+    assert hits.sum() == 0
+    th, d = truth_drift_hits(DAY_CHIEF, t, xq[None], DAY_U[None], one, koz, 1.5, tau, DRAWS,
+                             np.random.default_rng(4), burn_only=True)
+    assert th.sum() == 0 and d.min() < 1.2           # it does come close
+
+
+@pytest.mark.parametrize("ei_m", [5.0, -5.0])
+def test_no_v_bar_state_reached_by_a_burn_is_safe_for_a_day(ei_m):
+    """Why no ducking plan is passively safe for a day (docs/CONCEPTS.md, "What a day
+    needs"): the farthest state of domain c (250 m along +V-bar, |de| = |di| = 5 m, the
+    box's limits at scale 1) reached by any burn at or above the minimum impulse violates
+    the separation row over 16 orbits, while it holds over 3; and the mean da, which the
+    waypoint pins to 0, does not change along a free drift, so the last burn before a
+    V-bar waypoint always leaves the deputy there."""
+    from intentguide.astro.stm import stm_j2
+    from intentguide.safety.covariance import MIN_IMPULSE_MPS
+
+    z = np.array([0.0, 250.0, 0.0, ei_m, 0.0, ei_m])
+    for mag in (MIN_IMPULSE_MPS, 1e-3, 1e-2):
+        for axis in range(3):
+            u = np.zeros(3)
+            u[axis] = mag
+            x = _after_burn(z, u)
+            assert _values(x, u, 16.0, "separation").max() > 0.0
+            assert _values(x, u, 3.0, "separation").max() <= 0.0
+    phi = stm_j2(CHIEF, 0.0, np.array([900.0, 16.0 * CHIEF.period_s]))
+    np.testing.assert_allclose(phi[:, 0, :], np.tile(np.eye(6)[0], (2, 1)), atol=1e-12)

@@ -41,10 +41,8 @@ MIB_MPS = 1e-4         # an operator's minimum impulse bit: the execution model'
 
 @pytest.fixture(scope="module")
 def traj() -> Trajectory:
-    """A converged heuristic solve of the default scenario, with an epoch (seed 3: 61
-    non-zero impulses, 49 of them below 1e-4 m/s; removing those alone breaks the chance
-    constraint on the verification's fine grid, the retargeting that follows the solve's
-    states keeps it)."""
+    """A converged heuristic solve of the default scenario, with an epoch (seed 3: about
+    50 of its impulses lie below 1e-4 m/s)."""
     sc = default_scenario().model_copy(update={"epoch_utc": EPOCH})
     rng = np.random.default_rng(3)
     plan = heuristic_plan(sc, rng)
@@ -84,10 +82,30 @@ def test_small_impulses_removed_states_propagated_waypoints_kept(traj):
         "dynamics residual [m]", "waypoint residual [m]", "passive safety"}
 
 
-def test_removal_alone_would_fail_here(traj):
+@pytest.fixture(scope="module")
+def fragile() -> Trajectory:
+    """A converged heuristic solve of a sampled circumnavigation (scenario 27 of seed 3,
+    plan seed 27) whose 50 impulses below 1e-4 m/s cannot simply be removed."""
+    from intentguide.scenario.sampling import sample_scenario
+    from intentguide.schemas import Scenario
+
+    sc = Scenario.model_validate(sample_scenario(3, 27)).model_copy(
+        update={"epoch_utc": EPOCH})
+    rng = np.random.default_rng(27)
+    plan = heuristic_plan(sc, rng)
+    sol = measure(solve(sc, heuristic_waypoints(sc, plan, rng), plan))
+    assert sol.status == "converged"
+    return sol.trajectory()
+
+
+def test_removal_alone_would_fail_here(fragile):
     """Why the retargeting follows the solve's states: zeroing the small impulses and
-    meeting the waypoints by the smallest correction leaves c > 0 on the fine grid."""
+    meeting the waypoints by the smallest correction leaves c > 0 on the fine grid, the
+    retargeting keeps it."""
     from intentguide.scp import burns
+
+    assert burns.burn_plan(fragile, MIB_MPS).passed
+    traj = fragile
 
     calls = []
     real = burns._retargets

@@ -28,6 +28,9 @@ def evaluate_e2e_cmd(
     force: bool = typer.Option(False, "--force", help="Discard an existing evaluation."),
     partial: bool = typer.Option(False, "--partial", help="Run nothing: tabulate the "
                                  "finished shards of an unfinished run of this config."),
+    waypoint_regions: str = typer.Option(
+        "none", "--waypoint-regions", help="none (the paper's: waypoints pinned) | learned "
+        "(every row's waypoints may move inside their domain boxes; the same safety row)"),
 ) -> None:
     """Feasibility, SCP success, intent-reasoning match and win rates (strict and
     tolerance readings) of the paper's four pipelines, the K-proposal searches, the
@@ -41,7 +44,7 @@ def evaluate_e2e_cmd(
     res = evaluate_e2e(cases, seed, out, workers=workers, backend=backend,
                        model_dirs={"reasoner": reasoner_dir, "waypointer": waypointer_dir},
                        shard_size=shard_size, force=force, progress=progress,
-                       partial=partial)
+                       partial=partial, waypoint_regions=waypoint_regions)
     console.print(markdown(res["rows"], res["meta"]))
     console.print(f"wrote {out}/e2e_eval.md, e2e_eval.json, per_case.parquet, e2e_wins.png "
                   f"in {time.perf_counter() - t0:.0f} s")

@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -91,6 +92,7 @@ from ..schemas import (
     write_bytes_atomic,
     write_json_atomic,
 )
+from ..scp.solver import PAPER_SETTINGS, SCPSettings
 from ..seeds import stream_rng
 
 SCHEMA = "intentguide.e2e-eval/2"
@@ -170,8 +172,9 @@ class _CaseCache:
     for one scenario and waypointer: each (b_seq, N) is solved once, whatever the intent
     or the row that asks (a waypointer that cannot serve the plan is a failed solve)."""
 
-    def __init__(self, waypointer: Any, dt_s: float) -> None:
-        self.waypointer, self.dt_s = waypointer, dt_s
+    def __init__(self, waypointer: Any, dt_s: float, settings: SCPSettings | None = None
+                 ) -> None:
+        self.waypointer, self.dt_s, self.settings = waypointer, dt_s, settings
         self.solved: dict[Key, dict[str, Any]] = {}
         self.outcomes: dict[Key, CaseResult] = {}
 
@@ -181,7 +184,7 @@ class _CaseCache:
     def __call__(self, scenario: Scenario, plan: Plan) -> CaseResult:
         k = self.key(plan)
         if k not in self.solved:
-            res = solve_case(scenario, plan, self.waypointer.waypoints)
+            res = solve_case(scenario, plan, self.waypointer.waypoints, self.settings)
             self.outcomes[k] = res
             self.solved[k] = {"status": res.status, "metrics": json_safe(res.metrics),
                               "solver": {"diagnosis": res.diagnosis,
@@ -258,21 +261,32 @@ def _plan(b_seq: Sequence[str], n: int, dt: float, reason: str) -> Plan:
                                 "b_seq": list(b_seq), "source": "heuristic"})
 
 
-def evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None]) -> dict[str, Any]:
+def settings_for(regions: str) -> SCPSettings:
+    """The SCP settings of an evaluation: the paper's problem, with the waypoint stages'
+    waypoints pinned ("none", the paper's) or free to move inside their domain boxes
+    ("learned"; the same safety row, so only the waypoints differ)."""
+    if regions not in ("none", "learned"):
+        raise InputError("waypoint_regions", f"{regions!r} is not one of none, learned")
+    return replace(PAPER_SETTINGS, waypoint_regions=regions)
+
+
+def evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None],
+                  regions: str = "none") -> dict[str, Any]:
     """The row of test input `index` (module docstring)."""
-    return _evaluate_case(seed, index, model_dirs)[0]
+    return _evaluate_case(seed, index, model_dirs, regions)[0]
 
 
-def _evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None]
-                   ) -> tuple[dict[str, Any], int]:
+def _evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None],
+                   regions: str = "none") -> tuple[dict[str, Any], int]:
     """(row, number of solves that raised an unexpected exception)."""
+    settings = settings_for(regions)
     sc = sample_scenario(seed, index)
     intent = list(sc.intent or [])
     dt = sc.dt_s
     pool: list[Key] = [(tuple(spec.b_seq), n) for spec, n in
                        sample_candidates(sc, candidate_rng(seed, index))]
     row: dict[str, Any] = {"index": index, "mission": sc.mission, "intent": intent}
-    caches = {w: _CaseCache(_stage("waypointer", w, seed, index, model_dirs), dt)
+    caches = {w: _CaseCache(_stage("waypointer", w, seed, index, model_dirs), dt, settings)
               for w in WAYPOINTERS}
     neural = caches["neural"]
 
@@ -336,11 +350,11 @@ def _evaluate_case(seed: int, index: int, model_dirs: dict[str, str | None]
     return row, unexpected
 
 
-def run_cases(seed: int, indices: list[int], model_dirs: dict[str, str | None]
-              ) -> list[dict[str, Any]]:
+def run_cases(seed: int, indices: list[int], model_dirs: dict[str, str | None],
+              regions: str = "none") -> list[dict[str, Any]]:
     rows = []
     for i in indices:
-        row, unexpected = _evaluate_case(seed, i, model_dirs)
+        row, unexpected = _evaluate_case(seed, i, model_dirs, regions)
         rows.append({**row, UNEXPECTED_ERRORS_KEY: unexpected})
     return rows
 
@@ -512,18 +526,23 @@ def models_sha256(model_dirs: dict[str, str | None]) -> dict[str, str]:
 def evaluate_e2e(cases: int, seed: int, out: str | Path, workers: int = 1,
                  backend: str = "local", model_dirs: dict[str, str | None] | None = None,
                  shard_size: int = 25, force: bool = False, progress: Any = None,
-                 partial: bool = False) -> dict[str, Any]:
+                 partial: bool = False, waypoint_regions: str = "none") -> dict[str, Any]:
     """Run (resumably) and aggregate; returns the summary dict (also written to out/).
     partial: run nothing, aggregate the finished shards of an unfinished run of the same
-    config (the tables say how many of the `cases` inputs they cover)."""
+    config (the tables say how many of the `cases` inputs they cover). waypoint_regions
+    "learned": every solve lets the waypoint stages' waypoints move inside their domain
+    boxes (`settings_for`; recorded in the config, absent for the paper's "none")."""
     if cases < 1:
         raise InputError("cases", "must be at least 1")
+    settings_for(waypoint_regions)
     dirs = dict(model_dirs or {})
     out_dir = Path(out)
     config = {"cases": cases, "seed": seed, "shard_size": shard_size,
               "search_k": SEARCH_K, "grid_tf_values": GRID_TF_VALUES,
               "model_dirs": {k: dirs.get(k) for k in ("reasoner", "waypointer")},
               "model_sha256": models_sha256(dirs)}
+    if waypoint_regions != "none":
+        config["waypoint_regions"] = waypoint_regions
     if partial:
         table, manifest = read_sharded(out_dir / "cases", SPEC, "out_dir",
                                        require_complete=False)
@@ -533,7 +552,8 @@ def evaluate_e2e(cases: int, seed: int, out: str | Path, workers: int = 1,
     else:
         rep = generate_shards(out_dir / "cases", schema_name=SCHEMA, config_json=config,
                               count=cases, shard_size=shard_size, spec=SPEC,
-                              task_fn=run_cases, task_args=lambda idx: (seed, idx, dirs),
+                              task_fn=run_cases,
+                              task_args=lambda idx: (seed, idx, dirs, waypoint_regions),
                               summarize=lambda t: {"cases": t.num_rows}, backend=backend,
                               workers=workers, force=force, progress=progress)
         if not rep.complete:
@@ -543,7 +563,8 @@ def evaluate_e2e(cases: int, seed: int, out: str | Path, workers: int = 1,
     meta = {"cases": table.num_rows, "cases_asked": cases, "partial": partial,
             "indices": _ranges(table.column("index").to_pylist()), "seed": seed,
             "version": VERSION_STRING, "search_k": SEARCH_K, "grid_tf_values": GRID_TF_VALUES,
-            "content_hash": manifest.get("content_hash"), "model_dirs": config["model_dirs"]}
+            "content_hash": manifest.get("content_hash"), "model_dirs": config["model_dirs"],
+            "waypoint_regions": waypoint_regions}
     buf = pa.BufferOutputStream()
     pq.write_table(table, buf, compression="zstd")
     write_bytes_atomic(out_dir / "per_case.parquet", buf.getvalue().to_pybytes())

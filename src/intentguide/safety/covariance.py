@@ -35,9 +35,27 @@ EXE_FIXED_MPS = 0.3e-3  # Gates fixed error per axis [m/s]
 PROCESS_NOISE_M2 = 1e-6  # former per-sample process noise, times identity [m^2]
 PROCESS_NOISE_REF_S = 110.0  # the sample spacing it was added at (5505 s / 50) [s]
 PROCESS_NOISE_RATE_M2PS = PROCESS_NOISE_M2 / PROCESS_NOISE_REF_S  # Qc = rate * I [m^2/s]
-Q_SIGMA = 3.0  # q(Delta): 3-sigma, Delta = 1.35e-3 (one-sided normal)
+Q_SIGMA = 3.0  # the paper's q(Delta) per drift sample: 3 sigma, Delta = 1.35e-3 one-sided
+# The separation model bounds the risk of the whole drift, not of each sample: if the
+# 6-D confidence ellipsoid {dx : dx^T Sigma_0^-1 dx <= q^2} of the start error maps outside
+# the zone at every drift time, P(the drift ever enters) <= P(chi2_6 > q^2) = DRIFT_RISK
+# (passive.py, module docstring). Q_DRIFT = sqrt(chi2_6^-1(1 - DRIFT_RISK)) (tests).
+DRIFT_RISK = 1.35e-3
+Q_DRIFT = 4.66251535687251
 # MIN_IMPULSE_MPS (astro.constants): below it the fixed execution term ramps to 0
 # (burn_only models)
+
+
+def q_for(model: str) -> float:
+    """The chance constraint's q of a safety model: Q_SIGMA per sample for "paper",
+    Q_DRIFT (the drift-level bound) for "separation"."""
+    return Q_SIGMA if model == "paper" else Q_DRIFT
+
+
+def design_risk_per_drift(model: str) -> float | None:
+    """The bound on P(a drift enters the zone at any time) that the model guarantees
+    (None for "paper": its 3-sigma rows bound each sample only)."""
+    return None if model == "paper" else DRIFT_RISK
 
 
 def nav_std_coeffs(beta: float) -> np.ndarray:
@@ -72,6 +90,15 @@ def exe_cov(u_mps: np.ndarray, burn_only: bool = False) -> np.ndarray:
     c2 = EXE_FIXED_MPS**2 * fixed_weight(n2, burn_only)[0]
     # sm^2 uhat uhat^T + sd^2 (I - uhat uhat^T), expanded without dividing by |u|
     return (c2 * eye + EXE_MAG_PROP**2 * uu + EXE_DIR_PROP**2 * (n2 * eye - uu))
+
+
+def exe_parts(u_mps: np.ndarray, burn_only: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(alpha, gamma) (...,) with exe_cov(u) = alpha I + gamma u u^T: alpha = c^2 phi +
+    kd^2 |u|^2, gamma = km^2 - kd^2 (the covariance's isotropic and rank-one parts)."""
+    u = np.asarray(u_mps, float)
+    n2 = np.sum(u * u, axis=-1)
+    alpha = EXE_FIXED_MPS**2 * fixed_weight(n2, burn_only)[0] + EXE_DIR_PROP**2 * n2
+    return alpha, np.full_like(n2, EXE_MAG_PROP**2 - EXE_DIR_PROP**2)
 
 
 def exe_quad(u: np.ndarray, v: np.ndarray, burn_only: bool = False

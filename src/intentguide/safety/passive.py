@@ -30,17 +30,26 @@ Two safety models (`SAFETY_MODELS`; docs/CONCEPTS.md, "Passive safety"):
   which is exact (no linearisation of the zone) for a fixed n; n is a function of the mean
   state only, so choosing it per sample keeps the bound. The model takes the best of
   PLANE_TILTS candidates, n proportional to (p'_R, t p'_T, p'_N) for t in PLANE_TILTS: t = 1
-  is the sphere's normal (never worse than the paper's quadratic row: c_quad >= 2 d c_n with
-  d = |p'|), t = 0 the radial-normal plane of an E/I-vector separation (D'Amico &
-  Montenbruck 2006), which along-track error cannot close. The execution error enters only
-  where a burn is made (covariance.exe_quad, burn_only).
+  is the sphere's normal (never worse than the paper's quadratic row at the same q: c_quad
+  >= 2 d c_n with d = |p'|), t = 0 the radial-normal plane of an E/I-vector separation
+  (D'Amico & Montenbruck 2006), which along-track error cannot close. The execution error
+  enters only where a burn is made (covariance.exe_quad, burn_only).
+  Its q bounds the whole drift, not each sample: the start error dx ~ N(0, Sigma_j0) lies
+  in the ellipsoid E = {dx^T Sigma_j0^-1 dx <= q^2} with probability 1 - DRIFT_RISK for q
+  = Q_DRIFT (chi-square, 6 degrees of freedom), and the least of n . A dx over E is -q
+  sqrt(n^T A Sigma_j0 A^T n); so where every sample's row holds, no dx in E ever crosses
+  any sample's plane, and P(the drift enters at any sample) <= DRIFT_RISK = 1.35e-3
+  (covariance.py). With q = 3 per sample, as the paper's, an active row lets about that
+  many drifts in per sample, several times it over a long drift (tests/safety). The
+  process noise, a process rather than a start error, is added to the variance at the
+  same q.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -50,10 +59,10 @@ from ..errors import InputError
 from .covariance import (
     NAV_SHAPE,
     PROCESS_NOISE_RATE_M2PS,
-    Q_SIGMA,
-    exe_cov,
+    exe_parts,
     exe_quad,
     nav_std_coeffs,
+    q_for,
 )
 from .koz import KeepOutZone
 
@@ -142,24 +151,44 @@ def _plane_extras(A: np.ndarray, gam: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return (A * NAV_SHAPE**2) @ np.swapaxes(A, -1, -2), A @ gam[:, None]
 
 
-def _plane_c(p: np.ndarray, N1: np.ndarray, K: np.ndarray, G: np.ndarray, nav: np.ndarray,
-             E: np.ndarray, q: float) -> np.ndarray:
+_ENTRIES = ((0, 0), (2, 2), (0, 2), (0, 1), (1, 2), (1, 1))  # the entries of Sigma_p' used
+
+
+def _plane_entries(N1: np.ndarray, K: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """(3, 6, J, I) contiguous: the _ENTRIES of N1, G and K K^T (what `_plane_c` reads)."""
+    out = np.empty((3, len(_ENTRIES), *N1.shape[:-2]))
+    for e, (a, b) in enumerate(_ENTRIES):
+        out[0, e] = N1[..., a, b]
+        out[1, e] = G[..., a, b]
+        out[2, e] = np.einsum("...k,...k->...", K[..., a, :], K[..., b, :])
+    return out
+
+
+def _plane_c(p: np.ndarray, ent: np.ndarray, K: np.ndarray, nav: np.ndarray,
+             u: np.ndarray, on: np.ndarray, q: float) -> np.ndarray:
     """The separating-plane row's value (J, I) (the best of PLANE_TILTS) from the
     unit-sphere positions p (J, I, 3) and their covariance Sigma_p' = nav_j N1 + K E_j K^T
-    + G (nav (J,) = rho_j^2 beta^2, E (J, 3, 3) the execution covariance of node j): for
-    m = D p, D = diag(1, t, 1), n = m / |m|, n . p = (p_R^2 + t p_T^2 + p_N^2) / |m| and
-    n^T Sigma n = m^T Sigma m / |m|^2, written out per tilt (no per-plane arrays; equal to
-    `_plane_values` to rounding)."""
-    burn = np.flatnonzero(np.any(E != 0.0, axis=(1, 2)))            # nodes with a burn
-    S = nav[:, None, None, None] * N1 + G
+    + G (nav (J,) = rho_j^2 beta^2, E_j = on_j Sigma_exe(u_j) the execution covariance of
+    node j, burn only, written alpha_j I + gamma_j u_j u_j^T: K E K^T = alpha K K^T + gamma
+    (K u)(K u)^T; ent = `_plane_entries(N1, K, G)`): for m = D p, D = diag(1, t, 1), n =
+    m / |m|, n . p = (p_R^2 + t p_T^2 + p_N^2) / |m| and n^T Sigma n = m^T Sigma m / |m|^2,
+    written out per tilt on the six entries of Sigma that enter (no per-plane arrays;
+    equal to `_plane_values` to rounding)."""
+    alpha, gamma = exe_parts(u, burn_only=True)
+    alpha, gamma = alpha * on, gamma * on
+    burn = np.flatnonzero(alpha > 0.0)                                 # nodes with a burn
+    S = nav[None, :, None] * ent[0] + ent[1]                           # (6, J, I)
     if burn.size:
-        Kb = K[burn]
-        S[burn] += Kb @ E[burn, None] @ np.swapaxes(Kb, -1, -2)
+        ku = np.einsum("biak,bk->bia", K[burn], u[burn])               # K u (B, I, 3)
+        S[:, burn] += alpha[burn, None] * ent[2][:, burn]
+        g = gamma[burn, None]
+        for e, (i, k) in enumerate(_ENTRIES):
+            S[e, burn] += g * ku[..., i] * ku[..., k]
     a, b, c = p[..., 0], p[..., 1], p[..., 2]
     ac, bb = a * a + c * c, b * b
-    p1 = a * a * S[..., 0, 0] + c * c * S[..., 2, 2] + 2.0 * a * c * S[..., 0, 2]
-    p2 = 2.0 * b * (a * S[..., 0, 1] + c * S[..., 1, 2])
-    p3 = bb * S[..., 1, 1]
+    p1 = a * a * S[0] + c * c * S[1] + 2.0 * a * c * S[2]
+    p2 = 2.0 * b * (a * S[3] + c * S[4])
+    p3 = bb * S[5]
     best = np.full(a.shape, np.inf)
     for t in PLANE_TILTS:
         m2 = np.maximum(ac + t * t * bb, 1e-300)
@@ -282,7 +311,7 @@ class DriftGrid:
     @classmethod
     def build(cls, chief: KeplerElements, t_nodes_s: np.ndarray, koz: KeepOutZone | float,
               beta: float, drift_orbits: float = DRIFT_ORBITS_DEFAULT,
-              samples_per_orbit: int = SAMPLES_PER_ORBIT, q: float = Q_SIGMA,
+              samples_per_orbit: int = SAMPLES_PER_ORBIT, q: float | None = None,
               dense: bool = False, model: str = SAFETY_MODEL_DEFAULT) -> DriftGrid:
         """Grid for node epochs t_nodes_s (must be j*dt, j = 0..N) and a keep-out zone
         (a KeepOutZone, or a sphere radius in metres).
@@ -293,6 +322,7 @@ class DriftGrid:
         kept in a smaller cache (long dense checks use `constraint_values`, in blocks)."""
         zone = koz if isinstance(koz, KeepOutZone) else KeepOutZone.sphere(float(koz))
         check_model(model)
+        q = q_for(model) if q is None else q
         t = np.asarray(t_nodes_s, float)
         dt = float(t[1] - t[0]) if t.size > 1 else 900.0
         if not np.allclose(t, np.arange(t.size) * dt):
@@ -342,6 +372,12 @@ class DriftGrid:
                          np.concatenate([self.M2, M2], axis=1), self.s2, self.exe_mask,
                          self.koz, self.q, self.drift_orbits, self.model, N1, K, self.beta2)
 
+    @cached_property
+    def entries(self) -> np.ndarray:
+        """`_plane_entries` of the separating planes (computed once per grid)."""
+        assert self.N1 is not None and self.K is not None
+        return _plane_entries(self.N1, self.K, self.M2)
+
     @property
     def r_koz_m(self) -> float:
         """The keep-out scale: the sphere's radius (an ellipsoid's smallest semi-axis)."""
@@ -373,11 +409,12 @@ class DriftGrid:
             M2 = np.take_along_axis(M2, select[..., None, None], axis=1)
         if self.model == "paper":
             return self._evaluate_quadratic(x0, uu, pos, rho2, M1, M2, grad)
-        p = (M1 @ x0[:, None, :, None])[..., 0]                    # (J, I', 3) unit sphere
+        # (J, I', 3) unit-sphere positions: one (I' 3, 6) x (6,) product per node
+        p = (M1.reshape(J, -1, 6) @ x0[:, :, None]).reshape(*M1.shape[:3])
         if not grad and select is None and self.N1 is not None and self.K is not None:
-            E = exe_cov(uu, burn_only=True) * self.exe_mask[:, None, None]
-            c = _plane_c(p, self.N1, self.K, M2, rho2 * self.beta2, E, self.q)
-            return {"c": c, "f": np.sum(p * p, axis=-1), "x0": x0, "rho2": rho2}
+            c = _plane_c(p, self.entries, self.K, rho2 * self.beta2, uu, self.exe_mask,
+                         self.q)
+            return {"c": c, "f": np.einsum("jia,jia->ji", p, p), "x0": x0, "rho2": rho2}
         pv = _plane_values(p, M1, M2, rho2, self.s2, self.gamma, uu, self.exe_mask, self.q,
                            grad)
         out = {"c": pv["c"], "f": np.sum(p * p, axis=-1), "sigma": pv["sigma"], "x0": x0,
@@ -449,7 +486,7 @@ def constraint_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarra
                       u: np.ndarray, koz: KeepOutZone, beta: float,
                       drift_orbits: float = DRIFT_ORBITS_DEFAULT,
                       samples_per_orbit: int = SAMPLES_PER_ORBIT * DENSE_FACTOR,
-                      q: float = Q_SIGMA, model: str = SAFETY_MODEL_DEFAULT
+                      q: float | None = None, model: str = SAFETY_MODEL_DEFAULT
                       ) -> tuple[np.ndarray, np.ndarray]:
     """(c, f) on the drift grid of DriftGrid.build with the same arguments, (J, I) each,
     computed in blocks of drift samples without storing per-sample matrices (memory
@@ -464,7 +501,7 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
                  u: np.ndarray, koz: KeepOutZone, beta: float,
                  drift_orbits: float = DRIFT_ORBITS_DEFAULT,
                  samples_per_orbit: int = SAMPLES_PER_ORBIT * DENSE_FACTOR,
-                 q: float = Q_SIGMA, model: str = SAFETY_MODEL_DEFAULT,
+                 q: float | None = None, model: str = SAFETY_MODEL_DEFAULT,
                  factor: int = DENSE_FACTOR, missed: bool = False
                  ) -> tuple[np.ndarray, np.ndarray]:
     """(c, f) (J, I) on the dense grid of `constraint_values`, evaluated where c can be
@@ -526,9 +563,11 @@ class _NodeData:
 
     def __init__(self, chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
                  u: np.ndarray, koz: KeepOutZone, beta: float, drift_orbits: float,
-                 samples_per_orbit: int, q: float, model: str, exe: bool = True) -> None:
+                 samples_per_orbit: int, q: float | None, model: str, exe: bool = True
+                 ) -> None:
         check_model(model)
-        self.chief, self.koz, self.q, self.model = chief, koz, q, model
+        self.chief, self.koz, self.model = chief, koz, model
+        self.q = q_for(model) if q is None else q
         self.t = np.asarray(t_nodes_s, float)
         self.J = J = self.t.size
         self.n = drift_samples(drift_orbits, samples_per_orbit)
@@ -570,8 +609,8 @@ class _NodeData:
         G = psi @ Q @ np.swapaxes(psi, -1, -2)
         p = (psi @ y[..., None])[..., 0]
         N1, K = _plane_extras(A, self.gam)
-        E = exe_cov(self.uu, burn_only=True) * self.exe_on[:, None, None]
-        c = _plane_c(p, N1, K, G, self.rho2 * self.s2[1] / NAV_SHAPE[1] ** 2, E, self.q)
+        c = _plane_c(p, _plane_entries(N1, K, G), K, self.rho2 * self.s2[1] / NAV_SHAPE[1] ** 2,
+                     self.uu, self.exe_on, self.q)
         return c, np.sum(p * p, axis=-1)
 
 

@@ -14,7 +14,8 @@ the burn is missed (from x_j), over the horizon of H chief orbits,
   off: the violation probability per burn (after it, and if it is missed) and for the
   whole trajectory (a draw violates if any burn's drift after it does; the burns' errors
   are drawn independently), each with its Clopper-Pearson interval, beside the design
-  risk (Delta = 1.35e-3 per drift sample, one-sided 3 sigma).
+  risk (the separation model: Delta = 1.35e-3 for each whole drift, the 6-D confidence
+  ellipsoid; the paper's: 1.35e-3 per drift sample, one-sided 3 sigma).
 A burn is an impulse of at least the minimum impulse (`min_impulse_mps`, the operator's
 setting of `scp.burns`, default astro.constants.MIN_IMPULSE_DEFAULT_MPS), in either model:
 the burns the report analyses are the burns that are executed and exported. What is
@@ -34,7 +35,7 @@ from scipy.special import ndtr  # norm.sf(q) = ndtr(-q); scipy.stats costs ~1 s 
 from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from .covariance import Q_SIGMA
+from .covariance import Q_SIGMA, design_risk_per_drift, q_for
 from .koz import KeepOutZone
 from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
 from .passive import (
@@ -53,10 +54,13 @@ TRUTH_SAMPLES_PER_ORBIT = 240  # truth / linear comparison epochs per orbit of d
 # linear J2 model's error grows along-track with the drift; measured on the test cases).
 LINEAR_VS_TRUTH_M_PER_ORBIT = 1.0
 
-GUARANTEE = ("no keep-out violation for {h} of free drift after any burn{missed}, at 3 "
-             "sigma of the stated navigation and execution errors, per sample ({model} "
-             "model)")
-MODEL_WORDS = {"separation": "separating-plane", "paper": "the paper's quadratic"}
+GUARANTEE = {
+    "separation": ("no keep-out violation for {h} of free drift after any burn{missed}, "
+                   "with probability at least 99.865 % for each drift under the stated "
+                   "navigation and execution errors (separating-plane model)"),
+    "paper": ("no keep-out violation for {h} of free drift after any burn{missed}, at 3 "
+              "sigma of the stated navigation and execution errors, per sample (the paper's "
+              "quadratic model)")}
 
 
 @dataclass(frozen=True)
@@ -97,6 +101,7 @@ class SafetyReport:
     beta: float
     q_sigma: float
     design_risk_per_sample: float
+    design_risk_per_drift: float | None
     safety_model: str
     dense_grid_samples: int
     max_c_dense: float
@@ -141,8 +146,8 @@ def guarantee_sentence(drift_orbits: float, p_mc: float | None = None,
                        model: str = "separation", missed: bool = False,
                        mc_truth: bool = True) -> str:
     """The exact guarantee of a converged plan, for README, docs and the CLI summary."""
-    s = GUARANTEE.format(h=_orbits(drift_orbits), model=MODEL_WORDS[model],
-                         missed=" and if any burn is missed" if missed else "")
+    s = GUARANTEE[model].format(h=_orbits(drift_orbits),
+                                missed=" and if any burn is missed" if missed else "")
     if p_mc is None:
         return s + "; Monte Carlo not run"
     tail = (f" (95 % interval [{ci[0]:.2e}, {ci[1]:.2e}], {n_mc} draws per burn)"
@@ -196,12 +201,12 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
     t = np.asarray(t_s, float)
     J = t.size
     c_dense, _ = dense_values(chief, t, x, u, koz, beta, drift_orbits,
-                              samples_per_orbit * DENSE_FACTOR, Q_SIGMA, model)
+                              samples_per_orbit * DENSE_FACTOR, model=model)
     c_node = c_dense.max(axis=1)
     c_missed = None
     if missed_burn_safe:
         cm, _ = dense_values(chief, t, x, u, koz, beta, drift_orbits,
-                             samples_per_orbit * DENSE_FACTOR, Q_SIGMA, model, missed=True)
+                             samples_per_orbit * DENSE_FACTOR, model=model, missed=True)
         c_missed = cm.max(axis=1)
     dvn = np.linalg.norm(u, axis=1)
     burn_min = float(min_impulse_mps)
@@ -294,7 +299,8 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
     missed_ok = c_missed is not None and float(c_missed.max()) <= 0.0
     return SafetyReport(
         keep_out=koz.to_dict(), drift_orbits=float(drift_orbits), drift_horizon_s=float(T),
-        beta=float(beta), q_sigma=float(Q_SIGMA), design_risk_per_sample=design_risk(Q_SIGMA),
+        beta=float(beta), q_sigma=q_for(model), design_risk_per_sample=design_risk(q_for(model)),
+        design_risk_per_drift=design_risk_per_drift(model),
         safety_model=model, dense_grid_samples=int(c_dense.shape[1]),
         max_c_dense=float(c_node.max()), chance_constraint_holds=holds, n_burns=int(nb),
         burn_min_mps=burn_min, missed_burn_safe=bool(missed_burn_safe),

@@ -37,7 +37,7 @@ from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from ..astro.truth import propagate_relative
 from ..errors import InputError
-from ..safety.covariance import Q_SIGMA
+from ..safety.covariance import design_risk_per_drift
 from ..safety.montecarlo import monte_carlo
 from ..safety.passive import (
     DENSE_FACTOR,
@@ -192,7 +192,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                             f"{fuel:.6f} m/s"))
     # 2. chance constraint on a finer drift grid
     c_fine, f_fine = dense_values(chief, t_s, x, u, koz, sc.beta, H,
-                                  SAMPLES_PER_ORBIT * FINE_FACTOR, Q_SIGMA, model)
+                                  SAMPLES_PER_ORBIT * FINE_FACTOR, model=model)
     cmax = float(c_fine.max())
     jw, iw = np.unravel_index(int(np.argmax(c_fine)), c_fine.shape)
     n_fine = c_fine.shape[1]
@@ -205,7 +205,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                         f" s; min deterministic {dist}; {koz.describe()}"))
     if missed:  # the plan was solved to be safe with any burn missed: that row as well
         c_m, _ = dense_values(chief, t_s, x, u, koz, sc.beta, H, SAMPLES_PER_ORBIT * FINE_FACTOR,
-                              Q_SIGMA, model, missed=True)
+                              model=model, missed=True)
         cm = float(c_m.max())
         checks.append(Check(f"passive safety with any burn missed, {n_fine}-sample drift "
                             f"grid over {H:g} orbit(s) (max c, {model} model)",
@@ -248,7 +248,10 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
     if mc > 0:
         grid = DriftGrid.build(chief, t_s, koz, sc.beta, H, model=model)
         p = monte_carlo(grid, chief, x, u, sc.beta, mc, seed)
-        delta = float(ndtr(-grid.q))  # normal survival function sf(q) = Phi(-q)
+        # the model's bound per drift (separation), else the paper's per-sample risk
+        # Phi(-q) (normal survival function) against a per-drift frequency (as the paper)
+        per_drift = design_risk_per_drift(model)
+        delta = float(ndtr(-grid.q)) if per_drift is None else per_drift
         limit = delta + MC_CONFIDENCE_SIGMA * np.sqrt(delta * (1 - delta) / mc)
         checks.append(Check("Monte Carlo: max per-node drift violation probability",
                             bool(p.max() <= limit), float(p.max()), float(limit),

@@ -582,7 +582,7 @@ function renderSafety() {
         + (s.chance_constraint_holds ? "≤ 0 ✓" : "> 0 ✗"),
     `worst after a burn: node ${w.node}, min range ${fmt(w.min_range_m)} m, d = ${fmt(w.min_distance_ratio)} (${s.truth ? "J2 truth" : "linear"})`,
     wm ? `burn missed (reported, not guaranteed): node ${wm.node}, min range ${fmt(wm.min_range_m)} m, d = ${fmt(wm.min_distance_ratio)}` : "no burn to miss",
-    mc ? `Monte Carlo: ${mc.draws_per_burn} draws per burn (seed ${mc.seed}): p = ${fmt(mc.p_trajectory)}, 95 % CI ${fmt(mc.ci_trajectory[0])}–${fmt(mc.ci_trajectory[1])}; design risk ${fmt(s.design_risk_per_sample)} per sample`
+    mc ? `Monte Carlo: ${mc.draws_per_burn} draws per burn (seed ${mc.seed}): p = ${fmt(mc.p_trajectory)}, 95 % CI ${fmt(mc.ci_trajectory[0])}–${fmt(mc.ci_trajectory[1])}; design risk ${s.design_risk_per_drift != null ? `${fmt(s.design_risk_per_drift)} per drift` : `${fmt(s.design_risk_per_sample)} per sample`}`
       : "Monte Carlo not run",
   ];
   for (const t of lines) {
