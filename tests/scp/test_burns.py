@@ -43,8 +43,12 @@ MIB_MPS = 1e-4         # an operator's minimum impulse bit: the execution model'
 def traj() -> Trajectory:
     """A converged heuristic solve of the default scenario, with an epoch (seed 3: about
     50 of its impulses lie below 1e-4 m/s)."""
-    sc = default_scenario().model_copy(update={"epoch_utc": EPOCH})
-    rng = np.random.default_rng(3)
+    return _heuristic_solve(default_scenario(), 3)
+
+
+def _heuristic_solve(sc, seed: int) -> Trajectory:
+    sc = sc.model_copy(update={"epoch_utc": EPOCH})
+    rng = np.random.default_rng(seed)
     plan = heuristic_plan(sc, rng)
     sol = measure(solve(sc, heuristic_waypoints(sc, plan, rng), plan))
     assert sol.status == "converged"
@@ -89,13 +93,7 @@ def fragile() -> Trajectory:
     from intentguide.scenario.sampling import sample_scenario
     from intentguide.schemas import Scenario
 
-    sc = Scenario.model_validate(sample_scenario(3, 27)).model_copy(
-        update={"epoch_utc": EPOCH})
-    rng = np.random.default_rng(27)
-    plan = heuristic_plan(sc, rng)
-    sol = measure(solve(sc, heuristic_waypoints(sc, plan, rng), plan))
-    assert sol.status == "converged"
-    return sol.trajectory()
+    return _heuristic_solve(Scenario.model_validate(sample_scenario(3, 27)), 27)
 
 
 def test_removal_alone_would_fail_here(fragile):

@@ -534,7 +534,7 @@ def evaluate_e2e(cases: int, seed: int, out: str | Path, workers: int = 1,
     boxes (`settings_for`; recorded in the config, absent for the paper's "none")."""
     if cases < 1:
         raise InputError("cases", "must be at least 1")
-    settings_for(waypoint_regions)
+    regions = settings_for(waypoint_regions).waypoint_regions
     dirs = dict(model_dirs or {})
     out_dir = Path(out)
     config = {"cases": cases, "seed": seed, "shard_size": shard_size,
@@ -552,8 +552,7 @@ def evaluate_e2e(cases: int, seed: int, out: str | Path, workers: int = 1,
     else:
         rep = generate_shards(out_dir / "cases", schema_name=SCHEMA, config_json=config,
                               count=cases, shard_size=shard_size, spec=SPEC,
-                              task_fn=run_cases,
-                              task_args=lambda idx: (seed, idx, dirs, waypoint_regions),
+                              task_fn=run_cases, task_args=lambda idx: (seed, idx, dirs, regions),
                               summarize=lambda t: {"cases": t.num_rows}, backend=backend,
                               workers=workers, force=force, progress=progress)
         if not rep.complete:
