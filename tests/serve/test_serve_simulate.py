@@ -29,6 +29,7 @@ def test_simulate_answers_the_librarys_summary(client, planned):
     assert all(lo <= mid <= hi for lo, mid, hi in zip(env["p0"], env["p50"], env["p100"],
                                                       strict=True))
     assert data["r_koz_m"] == traj["scenario"]["r_koz_m"]
+    assert data["koz_semi_axes_rtn_m"] == [traj["scenario"]["r_koz_m"]] * 3
     assert data["worst_run_seed"] == str(data["simulation"]["worst_run"]["seed"])
 
 

@@ -41,3 +41,24 @@ def test_any_worker_count_and_backend_give_the_same_runs(flown):
     dask = simulate(flown, cfg, 6, seed=3, workers=2, backend="dask")
     assert _rows(one) == _rows(two) == _rows(dask)
     assert sum(r.resolves for r in one.records) > 0
+
+
+def test_the_envelope_draws_an_ellipsoids_two_range_bounds(flown):
+    """A range below an ellipsoid's smallest semi-axis is inside the zone, one above its
+    largest outside: the figure draws both lines (a sphere, one)."""
+    from dataclasses import replace
+
+    from intentguide.safety.koz import KeepOutZone
+    from intentguide.sim.figure import simulation_figure
+    from intentguide.sim.summary import describe, runs_table, summary
+
+    sim = simulate(flown, SimSettings(replan="none"), 2, 5)
+    doc = summary(runs_table(sim), describe(sim))
+
+    def red_lines(s):
+        ax = simulation_figure(s, doc).axes[0]
+        return sorted(ln.get_ydata()[0] for ln in ax.get_lines() if ln.get_color() == "tab:red")
+
+    assert red_lines(sim) == [flown.koz.scale_m]
+    ell = replace(sim, flown=replace(sim.flown, koz=KeepOutZone((25.0, 45.0, 25.0))))
+    assert red_lines(ell) == [25.0, 45.0]

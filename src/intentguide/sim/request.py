@@ -58,7 +58,8 @@ def simulate_request(data: Any) -> dict[str, Any]:
     "thrust_scale_sigma", "nav_bias_sigma", "safe_mode", "error_scale"} -> {"simulation":
     simulation.json's summary, "envelope": the true range over time (t_h and the
     percentiles ENVELOPE_PERCENTILES over runs), "nominal": the plan's linear range,
-    "r_koz_m", "worst_run_seed": the worst run's seed as a decimal string}.
+    "r_koz_m" (an ellipsoid's smallest semi-axis), "koz_semi_axes_rtn_m", "worst_run_seed":
+    the worst run's seed as a decimal string}.
     InputError naming the key on bad input."""
     if not isinstance(data, dict):
         raise InputError("body", "expected a JSON object")
@@ -89,6 +90,7 @@ def simulate_request(data: Any) -> dict[str, Any]:
                             zip(ENVELOPE_PERCENTILES, pct, strict=True)}},
             "nominal": {"t_h": (tn / 3600.0).tolist(), "range_m": rn.tolist()},
             "r_koz_m": float(flown.koz.scale_m),
+            "koz_semi_axes_rtn_m": [float(a) for a in flown.koz.semi_axes_rtn_m],
             # a run seed is a 64-bit integer, which a JavaScript number rounds: the worst
             # run's seed as text, for `simulate --replay-seed`
             "worst_run_seed": str(doc["worst_run"]["seed"])}
