@@ -319,8 +319,11 @@ def _check_simulation(drv, api) -> None:
     plot = drv.execute_script(
         "const d = document.getElementById('plot-sim').data;"
         "return d.map(t => ({name: t.name || '', n: t.y.length, y0: t.y[0]}))")
-    koz = next(t for t in plot if t["name"] == "keep-out")
-    assert koz["y0"] == ref["r_koz_m"]
+    # the zone's range bounds: one line for a sphere; for this ellipsoid its smallest and
+    # largest semi-axis (a range below the one is inside, above the other outside)
+    koz = [t["y0"] for t in plot if t["name"].startswith("keep-out")]
+    axes = ref["koz_semi_axes_rtn_m"]
+    assert koz == sorted({min(axes), max(axes)}) and koz[0] == ref["r_koz_m"]
     median = next(t for t in plot if t["name"] == "median")
     assert median["n"] == len(ref["envelope"]["p50"]) > 10
     _shot(drv, "05b-closed-loop")
