@@ -176,3 +176,22 @@ def test_html_view_marks_commanded_waypoints(runs, which):
     marks = re.findall(r'<polygon class="wp" points="[^"]*"><title>(.*?) \(commanded\)', page)
     assert marks == labels * 4  # R-T, N-T, R-N and range panels
     assert 'class="node wp"' not in page
+
+
+def test_an_ellipsoid_zone_is_drawn_as_the_ellipsoid(runs, figure):
+    """With `koz_semi_axes_rtn_m` the zone in force is the ellipsoid: its section in each
+    projection, and on the range panel its smallest and largest semi-axis (not r_koz)."""
+    from dataclasses import replace
+
+    from matplotlib.patches import Ellipse
+
+    traj = runs["converged"]
+    ell = replace(traj, scenario=traj.scenario.model_copy(
+        update={"koz_semi_axes_rtn_m": [25.0, 45.0, 25.0]}))
+    axs = figure(ell).axes
+    for ax, (ix, iy) in zip(axs[:3], ((1, 0), (1, 2), (2, 0)), strict=True):
+        (patch,) = [p for p in ax.patches if isinstance(p, Ellipse)]
+        semi = (25.0, 45.0, 25.0)
+        assert (patch.width, patch.height) == (2 * semi[ix], 2 * semi[iy])
+    lines = [ln.get_ydata()[0] for ln in axs[3].get_lines() if ln.get_color() == "tab:red"]
+    assert sorted(lines) == [25.0, 45.0]

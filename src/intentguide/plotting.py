@@ -11,6 +11,7 @@ import numpy as np
 from .astro.stm import control_matrix, rtn_map, stm_j2
 from .metrics import metrics_from_trajectory
 from .safety.figure import figure_bytes
+from .safety.start import koz_of
 from .schemas import write_bytes_atomic
 
 if TYPE_CHECKING:
@@ -103,9 +104,11 @@ def _arrow(ax: Any, p: np.ndarray, i: int, ix: int, iy: int, colour: Any) -> Non
 def trajectory_figure(traj: Trajectory) -> Any:
     """The matplotlib Figure of plot_trajectory (a pyplot-free Figure: nothing to close)."""
     from matplotlib.figure import Figure  # no pyplot: no global figure state, faster import
-    from matplotlib.patches import Circle
+    from matplotlib.patches import Circle, Ellipse
 
     r_koz = float(traj.scenario.r_koz_m)
+    koz = koz_of(traj.scenario)  # the zone in force: the sphere, or the ellipsoid replacing it
+    semi = np.asarray(koz.semi_axes_rtn_m, float)
     S = SAMPLES_PER_STEP
     t_d, p_d = dense_rtn(traj, S)
     nodes = traj.rtn_m
@@ -126,8 +129,12 @@ def trajectory_figure(traj: Trajectory) -> Any:
     FigureCanvasAgg(fig)  # drawable (fig.canvas.draw()) without pyplot
     axs = fig.subplots(2, 2)
     for ax, (title, ix, iy) in zip(axs.flat[:3], _PANELS, strict=True):
-        ax.add_patch(Circle((0.0, 0.0), r_koz, color="tab:red", alpha=0.2,
-                            label=f"keep-out sphere, r = {r_koz:g} m"))
+        if koz.is_sphere:
+            ax.add_patch(Circle((0.0, 0.0), r_koz, color="tab:red", alpha=0.2,
+                                label=f"keep-out sphere, r = {r_koz:g} m"))
+        else:  # the ellipsoid's section in this plane (x: axis ix, y: axis iy)
+            ax.add_patch(Ellipse((0.0, 0.0), 2.0 * semi[ix], 2.0 * semi[iy], color="tab:red",
+                                 alpha=0.2, label=koz.describe()))
         for k, (j0, j1, b) in enumerate(segments):
             seg = p_d[j0 * S:j1 * S + 1]
             colour = (_FREE_COLOUR if b is None
@@ -179,7 +186,13 @@ def trajectory_figure(traj: Trajectory) -> Any:
         ax.plot(t_n[wp_nodes] / hours, np.linalg.norm(wp_pos, axis=1), "*",
                 color="gold", ms=12, mec="k", mew=0.5, ls="none",
                 label="waypoints (commanded)")
-    ax.axhline(r_koz, color="tab:red", ls="--", label="r_koz")
+    if koz.is_sphere:
+        ax.axhline(r_koz, color="tab:red", ls="--", label="r_koz")
+    else:  # a range below the smallest semi-axis is inside, above the largest outside
+        ax.axhline(semi.min(), color="tab:red", ls="--",
+                   label=f"keep-out, smallest semi-axis {semi.min():g} m")
+        ax.axhline(semi.max(), color="tab:red", ls=":",
+                   label=f"keep-out, largest semi-axis {semi.max():g} m")
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel("time [h]")
     ax.set_ylabel("range [m]")
@@ -212,10 +225,11 @@ def _title(traj: Trajectory, status: str, n_steps: int) -> str:
 def plot_trajectory(traj: Trajectory, path: str | Path) -> Path:
     """2x2 figure of a trajectory: R-T, N-T, R-N projections at equal axis scales
     (densified between nodes, each segment coloured by its behaviour with arrows in the
-    direction of motion; keep-out sphere; start and end; waypoints at their commanded
-    positions Psi(w), labelled; impulses above IMPULSE_VISIBLE_MPS sized by |dv|; truth_rtn_m
-    when present) and the range over time with r_koz. The title marks a run that did not
-    converge. Written atomically to `path`; returns the path."""
+    direction of motion; the keep-out zone in force, sphere or ellipsoid; start and end;
+    waypoints at their commanded positions Psi(w), labelled; impulses above
+    IMPULSE_VISIBLE_MPS sized by |dv|; truth_rtn_m when present) and the range over time
+    with the zone's range bounds. The title marks a run that did not converge. Written
+    atomically to `path`; returns the path."""
     path = Path(path)
     _save_atomic(trajectory_figure(traj), path)
     return path

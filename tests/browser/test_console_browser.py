@@ -522,6 +522,13 @@ def test_console_session(server, browser):
         assert drv.execute_script(f"return document.getElementById('{pid}').layout.showlegend")
     names = drv.execute_script("return document.getElementById('plot-rt').data.map(t => t.name)")
     assert any(n.startswith("keep-out") for n in names) and "waypoints" in names
+    # the range plot's zone: the ellipsoid in force (smallest and largest semi-axis), not
+    # the scenario's sphere r_koz_m
+    koz = drv.execute_script(
+        "return document.getElementById('plot-range').data"
+        ".filter(t => (t.name || '').startsWith('keep-out')).map(t => t.y[0])")
+    axes = _state(drv, "safety")["keep_out"]["semi_axes_rtn_m"]
+    assert koz == sorted({min(axes), max(axes)})
     clipped = drv.execute_script(
         "return [...document.querySelectorAll('#wp-table input')]"
         ".filter(e => e.scrollWidth > e.clientWidth).map(e => e.id)")

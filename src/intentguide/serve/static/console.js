@@ -738,6 +738,18 @@ function kozLabel(ax) {
     : `keep-out ellipsoid R/T/N ${ax.map(fmt).join("/")} m`;
 }
 
+// The keep-out zone against range over time x = [t0, t1]: a sphere is one line; for an
+// ellipsoid a range below its smallest semi-axis is inside and one above its largest is
+// outside: both lines (the range plot and the closed-loop envelope).
+function kozRangeLines(ax, x) {
+  const lo = Math.min(...ax), hi = Math.max(...ax);
+  const line = (y, name, dash) => ({x, y: [y, y], mode: "lines", name,
+                                    line: {color: "#c62828", dash}});
+  return lo === hi ? [line(lo, "keep-out", "solid")]
+    : [line(lo, `keep-out, smallest semi-axis ${fmt(lo)} m`, "solid"),
+       line(hi, `keep-out, largest semi-axis ${fmt(hi)} m`, "dot")];
+}
+
 function kozSurface(ax) {
   const n = 24, xs = [], ys = [], zs = [];
   for (let i = 0; i <= n; i++) {
@@ -782,7 +794,6 @@ function kozOutline(ax, ix, iy) {
 
 function renderPlots() {
   const t = state.trajectory, v = state.views;
-  const r = t.scenario.r_koz_m;
   const ax = kozAxes();
   const nodes = t.rtn_m, dense = v.rtn_m;
   const wpn = v.waypoint_nodes.filter((j) => j < nodes.length);
@@ -824,9 +835,8 @@ function renderPlots() {
     {x: th, y: dense.map(range), mode: "lines", name: "range", line: {color: "#2458c6"}},
     {x: wpn.map((j) => tn[j]), y: wpts.map(range), mode: "markers", name: "waypoints",
      marker: {color: "#d9822b", size: 9, symbol: "diamond"}},
-    {x: [th[0], th[th.length - 1]], y: [r, r], mode: "lines", name: "r_koz",
-     line: {color: "#d33", dash: "dash"}},
-  ], {title: {text: `range over time, r_koz = ${fmt(r)} m (min margin ${fmt(t.metrics ? t.metrics.safety_margin_m : null)} m)`,
+    ...kozRangeLines(ax, [th[0], th[th.length - 1]]),
+  ], {title: {text: `range over time, ${kozLabel(ax)} (min margin ${fmt(t.metrics ? t.metrics.safety_margin_m : null)} m)`,
               font: {size: 12}},
       margin: {l: 50, r: 10, t: 30, b: 80}, showlegend: true, legend: LEGEND,
       xaxis: {title: {text: "time [h]"}}, yaxis: {title: {text: "range [m]"}, rangemode: "tozero"}}, cfg);

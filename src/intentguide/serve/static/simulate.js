@@ -1,7 +1,7 @@
 // The closed-loop panel: POST /api/simulate with the current (converged) trajectory; the
 // summary (keep-out entries, target domain, delta-v, re-solves, worst run) and the true
 // range envelope over time against the keep-out radius. Uses console.js's state, api(),
-// fmt() and showError().
+// fmt(), kozRangeLines() and showError().
 "use strict";
 
 (function () {
@@ -42,18 +42,6 @@
     el("sim-summary").appendChild(table);
   }
 
-  // The keep-out zone against range: a sphere is one line; for an ellipsoid a range below
-  // its smallest semi-axis is inside and one above its largest is outside: both lines.
-  function kozLines(r, x) {
-    const ax = r.koz_semi_axes_rtn_m || [r.r_koz_m, r.r_koz_m, r.r_koz_m];
-    const lo = Math.min(...ax), hi = Math.max(...ax);
-    const line = (y, name, dash) => ({x, y: [y, y], mode: "lines", name,
-                                      line: {color: "#c62828", dash}});
-    return lo === hi ? [line(lo, "keep-out", "solid")]
-      : [line(lo, `keep-out, smallest semi-axis ${fmt(lo)} m`, "solid"),
-         line(hi, `keep-out, largest semi-axis ${fmt(hi)} m`, "dot")];
-  }
-
   function renderEnvelope(r) {
     const e = r.envelope;
     const band = (lo, hi, name, alpha) => [
@@ -65,7 +53,7 @@
       {x: e.t_h, y: e.p50, mode: "lines", name: "median", line: {color: "#2458c6"}},
       {x: r.nominal.t_h, y: r.nominal.range_m, mode: "lines", name: "nominal (linear)",
        line: {color: "black", dash: "dash", width: 1}},
-      ...kozLines(r, [e.t_h[0], e.t_h[e.t_h.length - 1]]),
+      ...kozRangeLines(r.koz_semi_axes_rtn_m, [e.t_h[0], e.t_h[e.t_h.length - 1]]),
     ], {title: {text: `closed loop: true range of ${r.simulation.runs} runs`, font: {size: 13}},
         xaxis: {title: {text: "time [h]"}}, yaxis: {title: {text: "range [m]"}, rangemode: "tozero"},
         margin: {t: 40, r: 10}},
