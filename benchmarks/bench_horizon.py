@@ -195,8 +195,16 @@ def _pipeline_job(args) -> dict[str, Any]:
     wall = time.perf_counter() - t0
     ok = res.status == "converged" and res.verification is not None and \
         res.verification.passed
+    why = ""
+    if not ok and res.status != "converged":
+        diag = res.trajectory.result.diagnosis
+        why = res.status + (f": {diag}" if diag else "")
+    elif not ok:
+        bad = [c.name for c in (res.verification.checks if res.verification else [])
+               if not c.passed]
+        why = "not verified: " + ("; ".join(bad) or "verification not run")
     return {"i": i, "h": h, "mission": sc.mission, "ok": bool(ok), "status": res.status,
-            "wall": wall, "sol": res.trajectory.solution if ok else None}
+            "wall": wall, "sol": res.trajectory.solution if ok else None, "why": why}
 
 
 def part_pipeline(a) -> str:
@@ -205,6 +213,7 @@ def part_pipeline(a) -> str:
     t0 = time.perf_counter()
     mc_rows = []
     detail: list[str] = []
+    failed: list[str] = []  # the failures of the missions that can be safe that long
     for h in horizons:
         jobs = [(a.seed, i, h, True) for i in range(a.cases)]
         with ProcessPoolExecutor(a.workers) as ex:
@@ -219,6 +228,8 @@ def part_pipeline(a) -> str:
         lines.append(f"| {h:g} | {ok}/{len(rows)} = {100 * ok / len(rows):.1f} % "
                      f"({lo:.0f}-{hi:.0f}) | {parts} | {_pct(walls, 50):.1f} / "
                      f"{_pct(walls, 90):.1f} |")
+        failed.extend(f"scenario {r['i']} ({r['mission']}, {h:g} orbits): {r['why'][:160]}"
+                      for r in rows if not r["ok"] and r["mission"] != "ducking")
         sols = [r for r in rows if r["sol"] is not None][:a.mc_plans]
         for j, r in enumerate(sols):
             k, n = truth_mc(r["sol"], a.draws, 5000 + j, missed=True)
@@ -248,7 +259,9 @@ def part_pipeline(a) -> str:
         f"Nonlinear-truth Monte Carlo of converged plans ({a.draws} draws per burn, after "
         "each burn and with each burn missed, 3-D range at 100 epochs per orbit):", "",
         "| horizon [orbits] | plans | keep-out entries / draws |", "|---|---|---|", *mc_lines,
-        *(["", "Plans with entries: " + "; ".join(detail) + "."] if detail else [])])
+        *(["", "Plans with entries: " + "; ".join(detail) + "."] if detail else []),
+        *(["", "Failures other than ducking (no ducking plan can be passively safe for a "
+           "day: docs/CONCEPTS.md): " + "; ".join(failed) + "."] if failed else [])])
 
 
 def main() -> None:
