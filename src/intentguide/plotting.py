@@ -15,6 +15,7 @@ from .safety.start import koz_of
 from .schemas import write_bytes_atomic
 
 if TYPE_CHECKING:
+    from .safety.koz import KeepOutZone
     from .scp.trajectory import Trajectory
 
 SAMPLES_PER_STEP = 10
@@ -101,6 +102,18 @@ def _arrow(ax: Any, p: np.ndarray, i: int, ix: int, iy: int, colour: Any) -> Non
                             "mutation_scale": 14, "shrinkA": 0, "shrinkB": 0})
 
 
+def koz_range_lines(ax: Any, koz: KeepOutZone, sphere_label: str, **style: Any) -> None:
+    """The keep-out zone on a range-over-time panel: a sphere's radius (labelled
+    `sphere_label`); an ellipsoid's smallest semi-axis (a range below it is inside) and
+    largest, dotted (a range above it is outside). `style`: the first line's."""
+    lo, hi = min(koz.semi_axes_rtn_m), max(koz.semi_axes_rtn_m)
+    if lo == hi:
+        ax.axhline(lo, color="tab:red", label=sphere_label, **style)
+        return
+    ax.axhline(lo, color="tab:red", label=f"keep-out, smallest semi-axis {lo:g} m", **style)
+    ax.axhline(hi, color="tab:red", ls=":", label=f"keep-out, largest semi-axis {hi:g} m")
+
+
 def trajectory_figure(traj: Trajectory) -> Any:
     """The matplotlib Figure of plot_trajectory (a pyplot-free Figure: nothing to close)."""
     from matplotlib.figure import Figure  # no pyplot: no global figure state, faster import
@@ -108,7 +121,6 @@ def trajectory_figure(traj: Trajectory) -> Any:
 
     r_koz = float(traj.scenario.r_koz_m)
     koz = koz_of(traj.scenario)  # the zone in force: the sphere, or the ellipsoid replacing it
-    semi = np.asarray(koz.semi_axes_rtn_m, float)
     S = SAMPLES_PER_STEP
     t_d, p_d = dense_rtn(traj, S)
     nodes = traj.rtn_m
@@ -133,6 +145,7 @@ def trajectory_figure(traj: Trajectory) -> Any:
             ax.add_patch(Circle((0.0, 0.0), r_koz, color="tab:red", alpha=0.2,
                                 label=f"keep-out sphere, r = {r_koz:g} m"))
         else:  # the ellipsoid's section in this plane (x: axis ix, y: axis iy)
+            semi = koz.semi_axes_rtn_m
             ax.add_patch(Ellipse((0.0, 0.0), 2.0 * semi[ix], 2.0 * semi[iy], color="tab:red",
                                  alpha=0.2, label=koz.describe()))
         for k, (j0, j1, b) in enumerate(segments):
@@ -186,13 +199,7 @@ def trajectory_figure(traj: Trajectory) -> Any:
         ax.plot(t_n[wp_nodes] / hours, np.linalg.norm(wp_pos, axis=1), "*",
                 color="gold", ms=12, mec="k", mew=0.5, ls="none",
                 label="waypoints (commanded)")
-    if koz.is_sphere:
-        ax.axhline(r_koz, color="tab:red", ls="--", label="r_koz")
-    else:  # a range below the smallest semi-axis is inside, above the largest outside
-        ax.axhline(semi.min(), color="tab:red", ls="--",
-                   label=f"keep-out, smallest semi-axis {semi.min():g} m")
-        ax.axhline(semi.max(), color="tab:red", ls=":",
-                   label=f"keep-out, largest semi-axis {semi.max():g} m")
+    koz_range_lines(ax, koz, "r_koz", ls="--")
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel("time [h]")
     ax.set_ylabel("range [m]")

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..plotting import dense_rtn
+from ..plotting import dense_rtn, koz_range_lines
 from ..safety.figure import figure_bytes
 from ..scenario.domains import boxes
 from ..schemas import write_bytes_atomic
@@ -59,12 +59,7 @@ def simulation_figure(sim: Simulation, summary: dict[str, Any]) -> Any:
     tn, rn = _nominal_range(sim)
     ax[0].plot(tn / 3600.0, rn, color="black", lw=0.8, ls="--", label="nominal (linear)")
     koz = sim.flown.koz
-    k_lo, k_hi = min(koz.semi_axes_rtn_m), max(koz.semi_axes_rtn_m)
-    ax[0].axhline(k_lo, color="tab:red", lw=1.2, label=koz.describe()
-                  + ("" if k_lo == k_hi else f": smallest semi-axis {k_lo:g} m"))
-    if k_hi > k_lo:  # a range above the largest semi-axis is outside, below the smallest inside
-        ax[0].axhline(k_hi, color="tab:red", lw=1.0, ls=":",
-                      label=f"largest semi-axis {k_hi:g} m")
+    koz_range_lines(ax[0], koz, koz.describe(), lw=1.2)
     ax[0].set_xlabel("time [h]")
     ax[0].set_ylabel("true range [m]")
     ax[0].set_ylim(bottom=0.0)
