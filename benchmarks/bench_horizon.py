@@ -77,13 +77,13 @@ def truth_mc(sol, draws: int, seed: int, missed: bool) -> tuple[int, int]:
     rng = np.random.default_rng(seed)
     burn_only = sol.result.safety_model != "paper"
     hit, _ = truth_drift_hits(chief, t[sel], x[sel], us, sel < J - 1, koz_of(sc), sc.beta,
-                              tau, draws, rng, burn_only)
+                              tau, draws, rng, burn_only, method="nonlinear")
     n = hit.size
     k = int(hit.sum())
     if missed and burns.size:
         hm, _ = truth_drift_hits(chief, t[burns], x[burns], np.zeros((burns.size, 3)),
                                  np.zeros(burns.size, bool), koz_of(sc), sc.beta, tau, draws,
-                                 rng, burn_only)
+                                 rng, burn_only, method="nonlinear")
         n += hm.size
         k += int(hm.sum())
     return k, n

@@ -2,6 +2,8 @@
 differences, covariance models against their definitions; both safety models (the paper's
 quadratic row and the separating planes)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.stats import chi2
@@ -326,6 +328,33 @@ def test_windowed_dense_values_find_the_full_grids_peak(model, orbits):
                                    rtol=0, atol=1e-12)
         np.testing.assert_allclose(interpolated_peak(win)[reach],
                                    interpolated_peak(full)[reach], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["paper", "separation"])
+@pytest.mark.parametrize("orbits", [1.0, 4.0])
+def test_dense_values_take_the_optimizer_grids_samples(model, orbits):
+    """The optimizer grid's values (DriftGrid.evaluate, 50 samples per orbit) are the
+    dense grid's every 10th sample: given as coarse_cf (what the SCP's dense pass does)
+    they give the dense values computed from scratch, to rounding, after a burn and with
+    every burn missed; coarse_matches says when the samples coincide."""
+    from intentguide.safety.passive import coarse_matches, dense_values
+    assert coarse_matches(orbits, 50, 10) and coarse_matches(16.0, 50, 10)
+    assert not coarse_matches(0.33, 50, 10)       # 165 dense samples, 17 coarse ones
+    rng = np.random.default_rng(6)
+    koz = KeepOutZone.sphere(20.0)
+    x = rng.normal(size=(N + 1, 6)) * np.array([2.0, 40.0, 20.0, 20.0, 20.0, 20.0])
+    u = rng.normal(size=(N, 3)) * 0.003
+    grid = DriftGrid.build(CHIEF, T, koz, 1.0, orbits, 50, model=model)
+    missed_grid = dataclasses.replace(grid, exe_mask=np.zeros_like(grid.exe_mask))
+    for missed, g, uu in ((False, grid, u), (True, missed_grid, np.zeros_like(u))):
+        ev = g.evaluate(x, uu)
+        ref = dense_values(CHIEF, T, x, u, koz, 1.0, orbits, 500, model=model, missed=missed)
+        got = dense_values(CHIEF, T, x, u, koz, 1.0, orbits, 500, model=model, missed=missed,
+                           coarse_cf=(ev["c"], ev["f"]))
+        for a, b in zip(got, ref, strict=True):
+            assert np.array_equal(np.isfinite(a), np.isfinite(b))
+            np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], rtol=1e-9,
+                                       atol=1e-9)
 
 
 WINDOW_RISE = 0.05

@@ -45,7 +45,8 @@ def test_a_day_after_a_burn_on_an_ei_orbit(v):
     assert _values(x, u, 16.0, "separation").max() <= 0.0
     tau = np.linspace(0.0, 16.0 * CHIEF.period_s, 16 * 100 + 1)
     hits, d = truth_drift_hits(CHIEF, np.zeros(1), x[None], u[None], np.ones(1, bool), KOZ,
-                               1.0, tau, DRAWS, np.random.default_rng(7), burn_only=True)
+                               1.0, tau, DRAWS, np.random.default_rng(7), burn_only=True,
+                               method="nonlinear")
     assert hits.sum() == 0
     assert d.min() > 1.0 and d.min() < v / 30.0          # the drift does come close
 
@@ -60,7 +61,8 @@ def test_truth_and_linear_monte_carlo_agree_where_it_is_unsafe():
     assert _values(x, u, 8.0, "separation").max() > 0.0
     tau = np.linspace(0.0, 8.0 * CHIEF.period_s, 8 * 100 + 1)
     hit_t, _ = truth_drift_hits(CHIEF, np.zeros(1), x[None], u[None], np.ones(1, bool), KOZ,
-                                1.0, tau, 1000, np.random.default_rng(3), burn_only=True)
+                                1.0, tau, 1000, np.random.default_rng(3), burn_only=True,
+                                method="nonlinear")
     hit_l = drift_hits(CHIEF, np.zeros(1), x[None], u[None], np.ones(1, bool), KOZ, 1.0, tau,
                        1000, np.random.default_rng(3), burn_only=True)
     pt, pl = hit_t.mean(), hit_l.mean()
@@ -95,10 +97,11 @@ def test_converged_three_orbit_plan_has_no_truth_entries(draws):
     tau = np.linspace(0.0, 3.0 * _chief(sc).period_s, 301)
     rng = np.random.default_rng(0)
     post, _ = truth_drift_hits(_chief(sc), t[burns], x[burns], u[burns],
-                               np.ones(burns.size, bool), KOZ, sc.beta, tau, draws, rng, True)
+                               np.ones(burns.size, bool), KOZ, sc.beta, tau, draws, rng, True,
+                               method="nonlinear")
     miss, _ = truth_drift_hits(_chief(sc), t[burns], x[burns], np.zeros((burns.size, 3)),
                                np.zeros(burns.size, bool), KOZ, sc.beta, tau, draws, rng,
-                               True)
+                               True, method="nonlinear")
     assert post.sum() == 0 and miss.sum() == 0
 
 
@@ -157,8 +160,30 @@ def test_per_sample_rows_bound_no_drift_the_ellipsoid_rows_do():
                       np.random.default_rng(3), burn_only=True)
     assert hits.sum() == 0
     th, d = truth_drift_hits(DAY_CHIEF, t, xq[None], DAY_U[None], one, koz, 1.5, tau, DRAWS,
-                             np.random.default_rng(4), burn_only=True)
+                             np.random.default_rng(4), burn_only=True, method="nonlinear")
     assert th.sum() == 0 and d.min() < 1.2           # it does come close
+
+
+def test_tangent_draws_match_integrated_draws_over_a_day():
+    """The report's truth Monte Carlo ("tangent": the nominal drift integrated, each draw
+    on the truth's tangent map about it) against every draw integrated ("nonlinear"), on
+    the same draws over 16 orbits: the active flyby burn above (its drifts come within
+    1.25 of the zone's radius) and a V-bar hold whose drifts do enter. The distance ratio
+    agrees within 1e-4 (4 mm at 40 m), and the same draws enter."""
+    koz = KeepOutZone.sphere(40.0)
+    tau = np.linspace(0.0, 16.0 * DAY_CHIEF.period_s, 1601)
+    t, one = np.array([DAY_T, DAY_T]), np.ones(2, bool)
+    xq, _ = _active_at(Q_DRIFT)
+    g = control_matrix(DAY_CHIEF, np.array([DAY_T]))[0]
+    hold = np.array([0.0, 110.0, 0.0, 2.0, 0.0, 2.0]) - g @ DAY_U
+    xs, us = np.vstack([xq, hold]), np.vstack([DAY_U, DAY_U])
+    out = {m: truth_drift_hits(DAY_CHIEF, t, xs, us, one, koz, 1.5, tau, 300,
+                               np.random.default_rng(11), burn_only=True, method=m)
+           for m in ("tangent", "nonlinear")}
+    (ht, dt), (hn, dn) = out["tangent"], out["nonlinear"]
+    assert dn[0].min() < 1.25 and hn[1].sum() > 10   # close, and entering
+    np.testing.assert_allclose(dt, dn, rtol=0, atol=1e-4)
+    assert np.array_equal(ht, hn)
 
 
 @pytest.mark.parametrize("ei_m", [5.0, -5.0])

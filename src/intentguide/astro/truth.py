@@ -682,7 +682,7 @@ def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
     itself (no cancellation of two 6.7e6 m positions). Memory O((m + chunk) x 6 x 12) and
     O(k) for the result."""
     c, d, own, t = _pair_inputs(chief_eci, deputy_eci, owner, t_eval)
-    m, k = c.shape[0], d.shape[0]
+    k = d.shape[0]
     ax = np.asarray(semi_axes_m, float)
     if ax.ndim == 0:
         ax = np.full(3, float(ax))
@@ -697,9 +697,7 @@ def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
                ) -> None:
         """Samples t[j0:j0 + q]: chief positions / velocities (q, 3, m), deputy differences
         (q, 3, kc)."""
-        basis = _rtn_rows(pc, vc)[..., own[lo:hi]]                  # (q, 3, 3, kc)
-        rho = (basis[:, :, 0] * dp[:, None, 0] + basis[:, :, 1] * dp[:, None, 1]
-               + basis[:, :, 2] * dp[:, None, 2])                    # (q, 3, kc)
+        rho = _rtn_of(pc, vc, dp, own[lo:hi])                        # (q, 3, kc)
         sc = rho * inv_ax[:, lo:hi]
         s2 = sc[:, 0] * sc[:, 0] + sc[:, 1] * sc[:, 1] + sc[:, 2] * sc[:, 2]   # (q, kc)
         jq = np.argmin(s2, axis=0)                                   # first if tied
@@ -710,6 +708,24 @@ def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
         best[lo + idx] = s2_min[idx]
         best_t[lo + idx] = t[j0 + jq[idx]]
         best_rho[lo + idx] = rho[jq[idx], :, idx]
+
+    _pairs_run(c, d, own, t, _pair_steps(c, float(t[-1]), steps_per_orbit), chunk,
+               _rtn_sink(c, d, own, update))
+    return PairMinimum(np.sqrt(best), best_t, best_rho)
+
+
+def _rtn_of(pc: np.ndarray, vc: np.ndarray, dp: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """RTN relative positions (q, 3, kc) from chief positions / velocities (q, 3, m) and
+    deputy differences (q, 3, kc) owned by chiefs own (kc,)."""
+    basis = _rtn_rows(pc, vc)[..., own]                              # (q, 3, 3, kc)
+    return (basis[:, :, 0] * dp[:, None, 0] + basis[:, :, 1] * dp[:, None, 1]
+            + basis[:, :, 2] * dp[:, None, 2])
+
+
+def _rtn_sink(c: np.ndarray, d: np.ndarray, own: np.ndarray, update):
+    """A `_pairs_run` sink that calls update(lo, hi, j0, chief positions, chief velocities,
+    deputy differences) ((q, 3, m), (q, 3, m), (q, 3, kc)) at the samples of each step."""
+    m = c.shape[0]
 
     def sink(lo: int, hi: int, j0: int, j1: int, step: tuple | None,
              thetas: np.ndarray | None) -> None:
@@ -725,5 +741,23 @@ def min_range_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.nda
         update(lo, hi, j0, chiefs.position(thetas), chiefs.velocity(thetas),
                deps.position(thetas))
 
-    _pairs_run(c, d, own, t, _pair_steps(c, float(t[-1]), steps_per_orbit), chunk, sink)
-    return PairMinimum(np.sqrt(best), best_t, best_rho)
+    return sink
+
+
+def rtn_pairs(chief_eci: np.ndarray, deputy_eci: np.ndarray, owner: np.ndarray,
+              t_eval: np.ndarray, steps_per_orbit: int = PAIRS_STEPS_PER_ORBIT,
+              chunk: int = PAIRS_CHUNK) -> np.ndarray:
+    """RTN relative positions (T, k, 3) [m] of every deputy from its chief at t_eval, from
+    the integration of `propagate_pairs` (same arguments and accuracy) and computed from
+    the integrated difference itself, as `min_range_pairs` (no cancellation of two 6.7e6 m
+    positions: differences of nearby deputies keep their digits)."""
+    c, d, own, t = _pair_inputs(chief_eci, deputy_eci, owner, t_eval)
+    out = np.empty((t.size, 3, d.shape[0]))
+
+    def update(lo: int, hi: int, j0: int, pc: np.ndarray, vc: np.ndarray, dp: np.ndarray
+               ) -> None:
+        out[j0:j0 + dp.shape[0], :, lo:hi] = _rtn_of(pc, vc, dp, own[lo:hi])
+
+    _pairs_run(c, d, own, t, _pair_steps(c, float(t[-1]), steps_per_orbit), chunk,
+               _rtn_sink(c, d, own, update))
+    return np.swapaxes(out, 1, 2)

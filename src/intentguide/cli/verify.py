@@ -12,6 +12,7 @@ import typer
 from ..errors import InputError
 from ..limits import MAX_MC
 from ..safety.draws import MC_DRAWS_VERIFY
+from ..safety.montecarlo import MC_METHOD_DEFAULT, check_mc_method
 from .common import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
@@ -33,6 +34,10 @@ def verify_cmd(
     mc: int = typer.Option(MC_DRAWS_VERIFY, "--mc", help="Monte Carlo draws per burn of the "
                            f"navigation and execution errors (0 = none, at most {MAX_MC})"),
     seed: int = typer.Option(0, "--seed", help="seed of the Monte Carlo draws"),
+    mc_method: str = typer.Option(MC_METHOD_DEFAULT, "--mc-method", help="how the truth "
+                                  "Monte Carlo propagates its draws: tangent (the nominal "
+                                  "drift integrated, each draw on the truth's tangent map "
+                                  "about it) | nonlinear (every draw integrated)"),
     out: Path | None = typer.Option(None, "--out", help="folder to write the safety report "
                                     "into (safety.json, safety.png)"),
     as_json: bool = typer.Option(False, "--json", help="print the report as JSON"),
@@ -43,6 +48,7 @@ def verify_cmd(
     check_size("--mc", mc, MAX_MC, "draws per burn", zero_ok=True)
     if seed < 0:
         raise InputError("--seed", f"must be a non-negative integer (got {seed})")
+    check_mc_method(mc_method, "--mc-method")
     if out is not None:
         check_out_dir(out)
     traj = read_trajectory(trajectory)
@@ -52,7 +58,7 @@ def verify_cmd(
     traj.check_grid()  # before the truth drifts are computed on its nodes
     shared = plan_truth(traj)  # one truth drift for both reports
     report = verify(traj, mc=mc, seed=seed, shared=shared)
-    safety = trajectory_safety(traj, mc=mc, seed=seed, shared=shared)
+    safety = trajectory_safety(traj, mc=mc, seed=seed, shared=shared, mc_method=mc_method)
     written = write_safety(safety, out) if out is not None else []
     if as_json:
         print(json.dumps({**report.to_dict(), "safety": safety.to_json()}, indent=1))

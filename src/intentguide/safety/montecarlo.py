@@ -18,7 +18,8 @@ from scipy.special import betaincinv  # = scipy.stats.beta.ppf (same Boost routi
 from ..astro.elements import KeplerElements
 from ..astro.roe import roe_eci_jacobian
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from ..astro.truth import min_range_pairs, osculating_pairs
+from ..astro.truth import min_range_pairs, osculating_pairs, rtn_pairs
+from ..errors import InputError
 from .covariance import exe_cov, nav_cov
 from .koz import KeepOutZone
 from .passive import DriftGrid, process_step_cov
@@ -28,6 +29,18 @@ if TYPE_CHECKING:
 
 CONFIDENCE = 0.95          # two-sided level of the reported intervals
 CHOLESKY_JITTER_M2 = 1e-12  # added to covariances before Cholesky (rank-deficient at rho=0)
+MC_METHODS = ("tangent", "nonlinear")  # truth_drift_hits: how the draws are propagated
+MC_METHOD_DEFAULT = "tangent"
+TANGENT_STEP_SIGMA = 0.1   # tangent map's central-difference step, in start-error sigmas
+_TANGENT_BLOCK = 2_000_000  # (sample x draw) entries per block of the tangent distances
+
+
+def check_mc_method(method: str, field: str = "mc_method") -> str:
+    """`method` if it is one of MC_METHODS, else InputError naming `field`."""
+    if method not in MC_METHODS:
+        raise InputError(field, f"unknown Monte Carlo method {method!r} (expected one of "
+                         f"{', '.join(MC_METHODS)})")
+    return method
 
 
 def clopper_pearson(k: np.ndarray | int, n: int, level: float = CONFIDENCE
@@ -98,20 +111,32 @@ def start_covariance(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
 def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
                      with_exe: np.ndarray, koz: KeepOutZone, beta: float, tau_s: np.ndarray,
                      n: int, rng: np.random.Generator, burn_only: bool = False,
-                     shared: PlanTruth | None = None) -> tuple[np.ndarray, np.ndarray]:
+                     shared: PlanTruth | None = None, method: str = MC_METHOD_DEFAULT
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """The Monte Carlo of `drift_hits` in the nonlinear J2 truth: (hits (k, n), smallest
     keep-out distance ratio (k, n)) of n draws of the drift after each start (the states
-    x_k + Gamma u_k at epochs t_s, the errors of `start_covariance`), every draw
-    integrated over tau_s with `astro.truth.min_range_pairs` (3-D range to the zone at
-    every epoch of tau_s, tau_0 = 0 included).
+    x_k + Gamma u_k at epochs t_s, the errors of `start_covariance`), the 3-D range to
+    the zone at every epoch of tau_s (tau_0 = 0 included).
 
     Each start's chief and nominal deputy are mapped mean -> osculating as in the report's
-    truth arcs (`astro.truth.mean_to_osculating`); a draw's error dx (metres of qnsROE,
-    drawn from Sigma_k0) is added to the nominal deputy's osculating ECI state through the
-    Jacobian of the qnsROE -> ECI map at the start (`astro.roe.roe_eci_jacobian`).
+    truth arcs (`astro.truth.mean_to_osculating`); a draw's error dx = L z (metres of
+    qnsROE, L the Cholesky factor of Sigma_k0, z standard normal) is added to the nominal
+    deputy's osculating ECI state through the Jacobian of the qnsROE -> ECI map at the
+    start (`astro.roe.roe_eci_jacobian`). method (MC_METHODS):
+    - "nonlinear": every draw integrated (`astro.truth.min_range_pairs`);
+    - "tangent": the nominal drift integrated in the same truth, and each draw's RTN
+      position taken on the truth's own tangent map about it, rho(t; z) = rho_0(t) +
+      D(t) z, D's six columns the central differences of integrated drifts started at
+      +-TANGENT_STEP_SIGMA L e_i (`astro.truth.rtn_pairs`): 13 integrations per start
+      instead of n. Its error against "nonlinear" on the same draws is second order in
+      the start error (metres against the chief's 6.7e6 m radius): below 1e-4 in the
+      distance ratio over 16 orbits on the validation cases (tests/safety,
+      docs/VALIDATION.md).
     Process noise is not drawn: it models unmodelled accelerations, and the truth
     integrates the dynamics themselves. `shared`: the trajectory's osculating starts
-    computed once (`plan_truth.PlanTruth`; the same starts)."""
+    computed once (`plan_truth.PlanTruth`; the same starts). The draws z are the same for
+    both methods (the same rng)."""
+    check_mc_method(method)
     k = x.shape[0]
     if k == 0 or n == 0:
         return np.zeros((k, n), bool), np.full((k, n), np.inf)
@@ -119,13 +144,43 @@ def truth_drift_hits(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: n
     starts = x + np.einsum("jab,jb->ja", gam, u)
     S0 = start_covariance(chief, t_s, x, u, with_exe, beta, burn_only)
     L = np.linalg.cholesky(S0 + CHOLESKY_JITTER_M2 * np.eye(6))
-    dx = np.einsum("jab,jmb->jma", L, rng.standard_normal((k, n, 6)))  # (k, n, 6)
+    z = rng.standard_normal((k, n, 6))
     c_eci, d_eci = (osculating_pairs(chief, t_s, starts) if shared is None
                     else shared.osculating(chief, t_s, starts))
     jac = roe_eci_jacobian(chief.at(t_s), starts)
+    tau = np.asarray(tau_s, float)
+    axes = np.asarray(koz.semi_axes_rtn_m, float)
+    if method == "tangent":
+        d = _tangent_distances(c_eci, d_eci, jac @ L, z, tau, axes)
+        return d < 1.0, d
+    dx = np.einsum("jab,jmb->jma", L, z)                               # (k, n, 6)
     draws = d_eci[:, None, :] + np.einsum("kab,kmb->kma", jac, dx)
     owner = np.repeat(np.arange(k), n)
-    res = min_range_pairs(c_eci, draws.reshape(k * n, 6), owner, np.asarray(tau_s, float),
-                          np.asarray(koz.semi_axes_rtn_m, float))
+    res = min_range_pairs(c_eci, draws.reshape(k * n, 6), owner, tau, axes)
     d = res.distance.reshape(k, n)
     return d < 1.0, d
+
+
+def _tangent_distances(c_eci: np.ndarray, d_eci: np.ndarray, jl: np.ndarray, z: np.ndarray,
+                       tau: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """Smallest keep-out distance ratio (k, n) of the drifts rho_0 + D z (truth_drift_hits,
+    "tangent"): jl (k, 6, 6) = d(deputy ECI)/dz at the start, z (k, n, 6)."""
+    k, n = z.shape[:2]
+    h = TANGENT_STEP_SIGMA
+    steps = np.concatenate([np.zeros((1, 6)), h * np.eye(6), -h * np.eye(6)])  # (13, 6)
+    deps = d_eci[:, None, :] + np.einsum("kab,sb->ksa", jl, steps)     # (k, 13, 6)
+    rho = rtn_pairs(c_eci, deps.reshape(-1, 6), np.repeat(np.arange(k), steps.shape[0]),
+                    tau).reshape(tau.size, k, steps.shape[0], 3)
+    rho0 = rho[:, :, 0]                                                # (T, k, 3)
+    D = (rho[:, :, 1:7] - rho[:, :, 7:]) / (2.0 * h)                   # (T, k, 6, 3)
+    r0 = rho0 / axes
+    Ds = D / axes
+    out = np.empty((k, n))
+    block = max(1, _TANGENT_BLOCK // max(tau.size, 1))
+    for j in range(k):
+        Dj = np.ascontiguousarray(Ds[:, j].transpose(0, 2, 1)).reshape(-1, 6)  # (T 3, 6)
+        for a in range(0, n, block):
+            s = (Dj @ z[j, a:a + block].T).reshape(tau.size, 3, -1)
+            s += r0[:, j, :, None]
+            out[j, a:a + block] = np.sqrt(np.min(np.sum(s * s, axis=1), axis=0))
+    return out

@@ -502,7 +502,8 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
                  drift_orbits: float = DRIFT_ORBITS_DEFAULT,
                  samples_per_orbit: int = SAMPLES_PER_ORBIT * DENSE_FACTOR,
                  q: float | None = None, model: str = SAFETY_MODEL_DEFAULT,
-                 factor: int = DENSE_FACTOR, missed: bool = False
+                 factor: int = DENSE_FACTOR, missed: bool = False,
+                 coarse_cf: tuple[np.ndarray, np.ndarray] | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
     """(c, f) (J, I) on the dense grid of `constraint_values`, evaluated where c can be
     largest: every `factor`-th sample (the optimizer's grid), then, around each local
@@ -518,7 +519,10 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
     changes; a maximum there is still bracketed by the coarse samples around it.) At one
     orbit this evaluates about a fifth of the dense samples, at a day a few per cent; the
     tests compare it with the full grid. missed: the rows of the drift from the
-    pre-impulse states x_j (every burn missed: u = 0, no execution error)."""
+    pre-impulse states x_j (every burn missed: u = 0, no execution error). coarse_cf: (c, f)
+    (J, n / factor + 1) at the coarse samples when the caller has them (the optimizer's
+    DriftGrid.evaluate at the same states, horizon and model, whose samples are these
+    when n = factor n_grid: `coarse_matches`); they are not recomputed."""
     if missed:
         u = np.zeros_like(u)
     ev = _NodeData(chief, t_nodes_s, x, u, koz, beta, drift_orbits, samples_per_orbit, q,
@@ -527,7 +531,10 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
     coarse = np.arange(0, n + 1, factor)
     if coarse[-1] != n:
         coarse = np.append(coarse, n)
-    cc, fc = ev.blocks(np.broadcast_to(coarse, (J, coarse.size)))
+    if coarse_cf is not None and coarse_cf[0].shape == (J, coarse.size):
+        cc, fc = coarse_cf
+    else:
+        cc, fc = ev.blocks(np.broadcast_to(coarse, (J, coarse.size)))
     pad = np.pad(cc, ((0, 0), (1, 1)), constant_values=-np.inf)
     left, mid, right = pad[:, :-2], pad[:, 1:-1], pad[:, 2:]
     is_max = (mid >= left) & (mid >= right)
@@ -555,6 +562,14 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
     np.put_along_axis(c, idx, cv, axis=1)
     np.put_along_axis(f, idx, fv, axis=1)
     return c, f
+
+
+def coarse_matches(drift_orbits: float, samples_per_orbit: int, factor: int) -> bool:
+    """Whether the optimizer's drift samples (samples_per_orbit per orbit) are every
+    factor-th sample of the dense grid (samples_per_orbit * factor per orbit): the
+    `coarse` values `dense_values` may take from DriftGrid.evaluate."""
+    return (drift_samples(drift_orbits, samples_per_orbit * factor)
+            == factor * drift_samples(drift_orbits, samples_per_orbit))
 
 
 class _NodeData:

@@ -37,7 +37,14 @@ from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from .covariance import Q_SIGMA, design_risk_per_drift, q_for
 from .koz import KeepOutZone
-from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
+from .montecarlo import (
+    CONFIDENCE,
+    MC_METHOD_DEFAULT,
+    check_mc_method,
+    clopper_pearson,
+    drift_hits,
+    truth_drift_hits,
+)
 from .passive import (
     DENSE_FACTOR,
     SAFETY_MODEL_DEFAULT,
@@ -61,7 +68,6 @@ GUARANTEE = {
     "paper": ("no keep-out violation for {h} of free drift after any burn{missed}, at 3 "
               "sigma of the stated navigation and execution errors, per sample (the paper's "
               "quadratic model)")}
-
 
 @dataclass(frozen=True)
 class DriftArcs:
@@ -191,12 +197,14 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
                   status: str = "converged", model: str = SAFETY_MODEL_DEFAULT,
                   missed_burn_safe: bool = False,
                   min_impulse_mps: float = MIN_IMPULSE_DEFAULT_MPS,
-                  shared: PlanTruth | None = None
+                  shared: PlanTruth | None = None, mc_method: str = MC_METHOD_DEFAULT
                   ) -> SafetyReport:
     """The report (module docstring), with the drift arcs it was computed on. `status` is the
     solver's: only a converged plan carries the guarantee; `model` the safety model it was
     solved under (passive.SAFETY_MODELS); `shared`: the trajectory's truth starts and
-    drifts computed once (`plan_truth.PlanTruth`; the same results)."""
+    drifts computed once (`plan_truth.PlanTruth`; the same results); mc_method: how the
+    truth Monte Carlo propagates its draws (`montecarlo.MC_METHODS`)."""
+    check_mc_method(mc_method)
     t0 = time.perf_counter()
     t = np.asarray(t_s, float)
     J = t.size
@@ -244,16 +252,17 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
         tau_mc = np.arange(n_mc + 1) * (T / n_mc)
         burn_only = model != "paper"
 
-        def hits(ts: np.ndarray, xs: np.ndarray, us: np.ndarray, exe: np.ndarray
-                 ) -> np.ndarray:
-            if truth:
-                return truth_drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng,
-                                        burn_only, shared)[0]
-            return drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng, burn_only)
-
-        hit_post = hits(t[sel], x[sel], u_sel, sel < J - 1)             # (B + 1, n)
-        hit_miss = hits(t[burns], x[burns], np.zeros((burns.size, 3)),
-                        np.zeros(burns.size, bool))
+        # the drifts after each burn and the final node (B + 1), then each burn missed (B)
+        ts = np.concatenate([t[sel], t[burns]])
+        xs = np.concatenate([x[sel], x[burns]])
+        us = np.concatenate([u_sel, np.zeros((burns.size, 3))])
+        exe = np.concatenate([sel < J - 1, np.zeros(burns.size, bool)])
+        if truth:    # one integration for all starts (the draws are drawn in this order)
+            hit = truth_drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng,
+                                   burn_only, shared, mc_method)[0]
+        else:
+            hit = drift_hits(chief, ts, xs, us, exe, koz, beta, tau_mc, mc, rng, burn_only)
+        hit_post, hit_miss = hit[:sel.size], hit[sel.size:]
         k_post = hit_post.sum(axis=1)
         k_miss = hit_miss.sum(axis=1)
         mc_post = (k_post, *clopper_pearson(k_post, mc))
@@ -314,6 +323,7 @@ def safety_report(chief: KeplerElements, t_s: np.ndarray, x: np.ndarray, u: np.n
         monte_carlo=None if mc <= 0 else {
             "draws_per_burn": int(mc), "seed": int(seed), "confidence": CONFIDENCE,
             "model": "nonlinear J2 truth" if truth else "linear",
+            "method": mc_method if truth else "linear",
             "drift_samples": int(tau_mc.size) if mc > 0 else 0,
             "interval": "clopper-pearson",
             "p_trajectory": p_any, "ci_trajectory": list(ci_any) if ci_any else None},

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 from ..errors import InputError
 from ..safety.draws import MC_DRAWS_PLAN, MC_DRAWS_VERIFY
 from ..safety.figure import plot_safety
+from ..safety.montecarlo import MC_METHOD_DEFAULT
 from ..safety.passive import DRIFT_ORBITS_MAX
 from ..safety.report import SafetyReport, safety_report
 from ..safety.start import koz_of
@@ -28,7 +29,8 @@ __all__ = ["MC_DRAWS_PLAN", "MC_DRAWS_VERIFY", "koz_of", "trajectory_safety", "w
 def trajectory_safety(traj: Trajectory, mc: int = MC_DRAWS_VERIFY, seed: int = 0,
                       truth: bool = True, drift_orbits: float | None = None,
                       min_impulse_mps: float | None = None,
-                      shared: PlanTruth | None = None) -> SafetyReport:
+                      shared: PlanTruth | None = None,
+                      mc_method: str = MC_METHOD_DEFAULT) -> SafetyReport:
     """Safety report of a trajectory, over the scenario's horizon unless drift_orbits is
     given, its burns those of at least min_impulse_mps (None: the trajectory's recorded
     setting, `Trajectory.min_impulse_mps`); `shared`: the truth drifts it shares with the
@@ -50,7 +52,7 @@ def trajectory_safety(traj: Trajectory, mc: int = MC_DRAWS_VERIFY, seed: int = 0
     report = safety_report(chief_elements(sc.chief), ts, x, u, koz_of(sc), sc.beta, h, mc=mc,
                            seed=seed, truth=truth, status=traj.status, model=model,
                            missed_burn_safe=missed, min_impulse_mps=burns.min_impulse_mps,
-                           shared=shared)
+                           shared=shared, mc_method=mc_method)
     return report.with_burn_plan(burns.to_json(epoch_stamps(sc, ts)))
 
 

@@ -67,6 +67,7 @@ from ..safety.passive import (
     SAMPLES_PER_ORBIT,
     DriftGrid,
     check_model,
+    coarse_matches,
     dense_values,
     interpolated_peak,
 )
@@ -578,10 +579,18 @@ class SCPSolver:
         p = self.prob
         spo = self.cfg.samples_per_orbit * self.cfg.dense_factor
 
+        reuse = coarse_matches(p.drift_orbits, self.cfg.samples_per_orbit,
+                               self.cfg.dense_factor)
+
         def values(missed: bool) -> np.ndarray:
+            coarse = None
+            if reuse:   # the optimizer grid's samples are the dense grid's coarse ones
+                grid = self._opt.missed if missed else self._opt.grid
+                ev = grid.evaluate(x, np.zeros_like(u) if missed else u)
+                coarse = (ev["c"], ev["f"])
             return dense_values(p.chief, p.t_s, x, u, p.koz, p.beta, p.drift_orbits, spo,
                                 model=self.cfg.safety_model, factor=self.cfg.dense_factor,
-                                missed=missed)[0]
+                                missed=missed, coarse_cf=coarse)[0]
 
         c = values(False)
         peak = float(interpolated_peak(c).max())

@@ -33,6 +33,7 @@ from ..jobs.plan import DEFAULT_MC, DEFAULT_STAGE, MAX_SEED, reasoner_stage, way
 from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SAMPLES_PER_STEP, MAX_SEARCH
 from ..pipeline import REASONERS, WAYPOINTERS, parse_behaviors
 from ..plotting import dense_rtn
+from ..safety.montecarlo import MC_METHOD_DEFAULT, MC_METHODS
 from ..safety.start import scenario_domain_overlaps
 from ..scenario.context import ScenarioContext
 from ..scenario.domains import X0_TOL_M, boxes, distances, domain_of, domain_scale
@@ -253,12 +254,15 @@ def safety_answer(report: SafetyReport) -> tuple[dict[str, Any], dict[str, Any]]
     return json_safe(report.to_json()), drift_fan(report)
 
 
-def safety_of(traj: Trajectory, mc: int, seed: int) -> tuple[dict[str, Any], dict[str, Any]]:
+def safety_of(traj: Trajectory, mc: int, seed: int, mc_method: str = MC_METHOD_DEFAULT
+              ) -> tuple[dict[str, Any], dict[str, Any]]:
     """`safety_answer` of a posted trajectory over its scenario's drift horizon
-    (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws; the truth drift
-    computed once, `scp.verify.plan_truth`, as the plan job and `intentguide verify` do)."""
+    (`scp.certify.trajectory_safety`, seeded Monte Carlo of mc draws propagated by
+    mc_method; the truth drift computed once, `scp.verify.plan_truth`, as the plan job and
+    `intentguide verify` do)."""
     traj.check_grid()
-    return safety_answer(trajectory_safety(traj, mc=mc, seed=seed, shared=plan_truth(traj)))
+    return safety_answer(trajectory_safety(traj, mc=mc, seed=seed, shared=plan_truth(traj),
+                                           mc_method=mc_method))
 
 
 def views_of(traj: Trajectory) -> dict[str, Any]:
@@ -396,15 +400,17 @@ def verify(body: dict[str, Any]) -> dict[str, Any]:
 
 def safety(body: dict[str, Any]) -> dict[str, Any]:
     """The safety report of a posted trajectory (the CLI's safety.json:
-    `scp.certify.trajectory_safety`, `mc` draws per burn seeded by `seed`) and its fan."""
+    `scp.certify.trajectory_safety`, `mc` draws per burn seeded by `seed`, propagated by
+    `mc_method`, the CLI's `verify --mc-method`) and its fan."""
     t0 = time.perf_counter()
     body = _obj(body, "body")
-    _known_keys(body, ("trajectory", "mc", "seed"))
+    _known_keys(body, ("trajectory", "mc", "seed", "mc_method"))
     mc = _int(body, "mc", default_mc(), 0, MAX_MC)
     seed = _int(body, "seed", 0, 0, MAX_SEED)
+    method = _choice(body, "mc_method", MC_METHOD_DEFAULT, MC_METHODS)
     traj = trajectory_of(body)
-    report, fan = safety_of(traj, mc, seed)
-    return {"safety": report, "drift_fan": fan, "mc": mc, "seed": seed,
+    report, fan = safety_of(traj, mc, seed, method)
+    return {"safety": report, "drift_fan": fan, "mc": mc, "seed": seed, "mc_method": method,
             "wall_s": time.perf_counter() - t0}
 
 
