@@ -285,6 +285,7 @@ def test_unwritable_folder(cli, out_dir, assert_bad_input, monkeypatch):
     (["plan", "--scenario", "default", "--mc", "-1"], "--mc"),
     (["plan", "--scenario", "default", "--drift-orbits", "two"], "Invalid value"),
     (["verify", "TRAJ", "--mc", "-5"], "--mc"),
+    (["verify", "TRAJ", "--mc-method", "exact"], "--mc-method"),
     # resource limits (intentguide.limits, the API's too): exit 2 before any work
     (["plan", "--scenario", "default", "--mc", "100000000"], "--mc"),
     (["verify", "TRAJ", "--mc", "100000000"], "--mc"),

@@ -273,6 +273,15 @@ def test_plan_keep_out_ellipsoid_and_drift_horizon(client, fast, scenario_dict):
     again["safety"].pop("timing_s")
     assert again["safety"] == rep
     assert again["drift_fan"] == data["views"]["drift_fan"]
+    assert again["mc_method"] == rep["monte_carlo"]["method"] == "tangent"
+    # every draw integrated: the same draws, the same entries, the method recorded
+    s = client.post("/api/safety", json={"trajectory": data["trajectory"], "mc": 50,
+                                         "seed": 4, "mc_method": "nonlinear"})
+    assert s.status_code == 200, s.text
+    full = s.json()["safety"]
+    assert full["monte_carlo"]["method"] == "nonlinear"
+    assert [e["monte_carlo"] for e in full["entries"]] == [e["monte_carlo"]
+                                                           for e in rep["entries"]]
 
 
 def test_safety_bad_input(bad, planned):
@@ -280,6 +289,7 @@ def test_safety_bad_input(bad, planned):
     bad("/api/safety", {}, "trajectory")
     bad("/api/safety", {"trajectory": traj, "mc": -1}, "mc")
     bad("/api/safety", {"trajectory": traj, "mc": 10**6}, "mc")
+    bad("/api/safety", {"trajectory": traj, "mc_method": "exact"}, "mc_method")
     bad("/api/safety", {"trajectory": traj, "drift_orbits": 2}, "drift_orbits")
     broken = json.loads(json.dumps(traj))
     broken["scenario"]["drift_orbits"] = 33.0

@@ -38,8 +38,8 @@ _TANGENT_BLOCK = 2_000_000  # (sample x draw) entries per block of the tangent d
 def check_mc_method(method: str, field: str = "mc_method") -> str:
     """`method` if it is one of MC_METHODS, else InputError naming `field`."""
     if method not in MC_METHODS:
-        raise InputError(field, f"unknown Monte Carlo method {method!r} (expected one of "
-                         f"{', '.join(MC_METHODS)})")
+        raise InputError(field, f"expected a Monte Carlo method, one of "
+                         f"{', '.join(MC_METHODS)}, got {method!r}")
     return method
 
 
