@@ -404,16 +404,20 @@ class DriftGrid:
         pos = np.einsum("jab,jb->ja", self.psi_pos, x)
         rho2 = np.sum(pos * pos, axis=-1)                          # (J,)
         M1, M2 = self.M1, self.M2
-        if select is not None:
-            M1 = np.take_along_axis(M1, select[..., None, None], axis=1)
-            M2 = np.take_along_axis(M2, select[..., None, None], axis=1)
+        rows = np.arange(J)[:, None]
+        if select is not None:   # (J, K) samples: index the node and sample axes only
+            M1 = M1[rows, select]
+            if self.model == "paper" or grad:
+                M2 = M2[rows, select]
         if self.model == "paper":
             return self._evaluate_quadratic(x0, uu, pos, rho2, M1, M2, grad)
         # (J, I', 3) unit-sphere positions: one (I' 3, 6) x (6,) product per node
         p = (M1.reshape(J, -1, 6) @ x0[:, :, None]).reshape(*M1.shape[:3])
-        if not grad and select is None and self.N1 is not None and self.K is not None:
-            c = _plane_c(p, self.entries, self.K, rho2 * self.beta2, uu, self.exe_mask,
-                         self.q)
+        if not grad and self.N1 is not None and self.K is not None:
+            ent, K = self.entries, self.K
+            if select is not None:   # the selected samples' entries and K only
+                ent, K = ent[:, :, rows, select], K[rows, select]
+            c = _plane_c(p, ent, K, rho2 * self.beta2, uu, self.exe_mask, self.q)
             return {"c": c, "f": np.einsum("jia,jia->ji", p, p), "x0": x0, "rho2": rho2}
         pv = _plane_values(p, M1, M2, rho2, self.s2, self.gamma, uu, self.exe_mask, self.q,
                            grad)

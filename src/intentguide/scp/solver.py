@@ -19,7 +19,14 @@ The loop, one named step each (SCPSolver methods):
    if ratio >= rho0, or (the prediction is small and the merit does not rise by more
    than tol_abs_mps); a rejected step backtracks along z + a (z* - z) for a in
    line_search (linear dynamics and waypoints hold on the whole segment), accepted at
-   the first a with actual >= rho1 a pred.
+   the first a with actual >= rho1 a pred. Screening (long horizons, `SCREEN_MIN_SAMPLES`
+   samples per node or more): a trial's merit is first bounded from below on the samples
+   of the current iterate's SCREEN_MAXIMA largest local maxima of c per node (the maxima
+   move little within a trust region; `_merit_bound`); both tests
+   are monotone in the merit, so a trial that fails at the bound fails at the value and
+   is rejected without the full grid; one that passes gets the full merit. The iterates
+   are those of the full merit; a rejected step's recorded actual decrease and ratio are
+   then the bound's (upper bounds of the true ones).
 4. `_update_trust`: ratio < rho1: r = max(min(r, step) * trust_shrink, trust_min_m);
    ratio > rho2: r = min(max(r, step) * trust_growth, trust_max_m).
 5. `_stopping`: when stationary, i.e. pred <= tol_rel |J| + tol_abs_mps, or r <=
@@ -279,6 +286,10 @@ class LoopState:
     iteration: int = 0
 
 
+SCREEN_MIN_SAMPLES = 200  # drift samples per node from which trial merits are screened
+SCREEN_MAXIMA = 8         # local maxima of c per node watched by the screening bound
+
+
 @dataclass
 class Step:
     """Outcome of one subproblem solve, after the ratio test and the line search."""
@@ -320,6 +331,8 @@ class SCPSolver:
         self.warm: Any
         self.regions = list(prob.wp_regions or [None] * len(prob.wp_nodes))
         self._memo: list[tuple[DriftGrid, tuple[bytes, bytes], np.ndarray]] = []
+        self._watch_key: tuple[int, bytes, bytes] | None = None  # `_watched`'s last answer
+        self._watch_sel = np.zeros((0, 0), dtype=np.intp)
         self._opt = Phase("optimizer", self.grid, 0.0)  # one object: its grids memoise
         self.active: list[WaypointRegion | None] = [None] * len(self.regions)  # this phase's
         self.sub_region: Any = None
@@ -443,6 +456,49 @@ class SCPSolver:
         v = self.violation(x, u, phase)
         return fuel(u) + w * float(v.sum()), float(v.max())
 
+    def _merit_bound(self, x: np.ndarray, u: np.ndarray, w: float, phase: Phase,
+                     ref: tuple[np.ndarray, np.ndarray]) -> float | None:
+        """A lower bound of merit(x, u)[0] from the watched samples of the reference
+        iterate ref (module docstring, step 3), or None where the grid is too short to
+        screen (the full merit is as cheap)."""
+        grids = [(phase.grid, u)]
+        if self.cfg.missed_burn_safe:
+            grids.append((phase.missed, np.zeros_like(u)))
+        if phase.grid.M1.shape[1] < SCREEN_MIN_SAMPLES:
+            return None
+        c = np.full(x.shape[0], -np.inf)
+        for grid, uu in grids:
+            uref = ref[1] if uu is u else np.zeros_like(ref[1])
+            sel = self._watched(grid, ref[0], uref)
+            c = np.maximum(c, grid.evaluate(x, uu, select=sel)["c"].max(axis=1))
+        return fuel(u) + w * float(np.maximum(c + phase.margin, 0.0).sum())
+
+    def _watched(self, grid: DriftGrid, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Per node (J, SCREEN_MAXIMA) the samples of the largest local maxima of c at
+        (x, u) (the full grid, memoised; a node with fewer repeats its largest)."""
+        key = (id(grid), x.tobytes(), u.tobytes())
+        if self._watch_key == key:
+            return self._watch_sel
+        c = self._values(grid, x, u)
+        pad = np.pad(c, ((0, 0), (1, 1)), constant_values=-np.inf)
+        peak = np.where((c >= pad[:, :-2]) & (c >= pad[:, 2:]), c, -np.inf)
+        m = min(SCREEN_MAXIMA, c.shape[1])
+        sel = np.argpartition(-peak, m - 1, axis=1)[:, :m]
+        self._watch_key, self._watch_sel = key, sel
+        return sel
+
+    def _trial_merit(self, x: np.ndarray, u: np.ndarray, st: LoopState, phase: Phase,
+                     passes) -> tuple[float, float, bool]:
+        """(merit, max violation, exact) of a trial point for a test `passes(merit)` that
+        is monotone (a lower merit passes whenever a higher one does): the screening
+        bound when it already fails the test (exact False, max violation inf), else the
+        full merit."""
+        lo = self._merit_bound(x, u, st.weight, phase, (st.x, st.u))
+        if lo is not None and not passes(lo):
+            return lo, float("inf"), False
+        Jn, vn = self.merit(x, u, st.weight, phase)
+        return Jn, vn, True
+
     def _optimizer_phase(self) -> Phase:
         return self._opt
 
@@ -487,15 +543,22 @@ class SCPSolver:
         cfg = self.cfg
         t0 = time.perf_counter()
         model = fuel(sol.u) + st.weight * float(np.sum(sol.nu))
-        Jn, vn = self.merit(sol.x, sol.u, st.weight, phase)
         pred = st.merit - model
-        act = st.merit - Jn
         small = pred <= cfg.tol_rel * abs(st.merit) + cfg.tol_abs_mps
-        if pred > 0:
-            ratio = act / pred
-        else:
-            ratio = 1.0 if abs(act) <= cfg.ratio_exact_tol else -1.0
-        accepted = (ratio >= cfg.rho0) or (small and act >= -cfg.tol_abs_mps)
+
+        def ratio_of(act: float) -> float:
+            if pred > 0:
+                return act / pred
+            return 1.0 if abs(act) <= cfg.ratio_exact_tol else -1.0
+
+        def accepts(merit: float) -> bool:   # monotone in the merit (screening, step 3)
+            act = st.merit - merit
+            return (ratio_of(act) >= cfg.rho0) or (small and act >= -cfg.tol_abs_mps)
+
+        Jn, vn, _ = self._trial_merit(sol.x, sol.u, st, phase, accepts)
+        act = st.merit - Jn
+        ratio = ratio_of(act)
+        accepted = accepts(Jn)
         step_m = float(np.max(np.abs(sol.x - st.x)))
         out = Step(sol.x, sol.u, Jn, vn, pred, act, ratio, accepted, small, step_m)
         if not accepted and not small:
@@ -503,8 +566,12 @@ class SCPSolver:
             # waypoints, and the convex model predicts at least a * pred there.
             for a in cfg.line_search:
                 xa, ua = st.x + a * (sol.x - st.x), st.u + a * (sol.u - st.u)
-                Ja, va = self.merit(xa, ua, st.weight, phase)
-                if (st.merit - Ja) >= cfg.rho1 * a * pred:
+
+                def enough(merit: float, a: float = a) -> bool:
+                    return (st.merit - merit) >= cfg.rho1 * a * pred
+
+                Ja, va, _ = self._trial_merit(xa, ua, st, phase, enough)
+                if enough(Ja):
                     out = Step(xa, ua, Ja, va, pred, act, (st.merit - Ja) / (a * pred), True,
                                small, a * step_m)
                     break
@@ -645,6 +712,7 @@ class SCPSolver:
             if sub is not None:
                 sub.set_x0(x0)
         self._memo = []
+        self._watch_key = None
 
     def _first_iterate(self, reference: tuple[np.ndarray, np.ndarray] | None
                        ) -> ConicSolution:
