@@ -12,7 +12,11 @@ machine only numbers measured back to back compare. Both trees' trajectory.json 
 are compared (the same plan must come out).
 
     OMP_NUM_THREADS=1 .venv/bin/python -m benchmarks.bench_plan_wall [--rev main]
-        [--runs 5] [--search 8] [--record]
+        [--runs 5] [--search 8] [--drift-orbits H] [--also-one-orbit] [--record]
+
+--drift-orbits H plans with that passive-safety horizon (section plan_wall_day);
+--also-one-orbit adds this tree at the scenario's own horizon, interleaved, for the ratio
+of the two.
 """
 
 from __future__ import annotations
@@ -43,26 +47,29 @@ def _git(*args: str, cwd: Path = ROOT) -> str:
                           text=True).stdout.strip()
 
 
-def run_plan(src: Path, out: Path, search: int) -> tuple[float, int]:
-    """(wall seconds, exit code) of one `plan --scenario default` with src on PYTHONPATH."""
+def run_plan(src: Path, out: Path, search: int, extra: tuple[str, ...] = ()
+             ) -> tuple[float, int]:
+    """(wall seconds, exit code) of one `plan --scenario default` with src on PYTHONPATH
+    (extra: further plan arguments)."""
     env = {**os.environ, "PYTHONPATH": str(src), "OMP_NUM_THREADS":
            os.environ.get("OMP_NUM_THREADS", "1")}
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-c", ENTRY, "plan", "--scenario", "default",
-                        "--out", str(out), "--force", "--search", str(search)],
+                        "--out", str(out), "--force", "--search", str(search), *extra],
                        env=env, capture_output=True, cwd=src.parent)
     return time.perf_counter() - t0, p.returncode
 
 
-def measure(trees: dict[str, Path], runs: int, search: int, work: Path) -> dict[str, list[float]]:
+def measure(trees: dict[str, tuple[Path, tuple[str, ...]]], runs: int, search: int,
+            work: Path) -> dict[str, list[float]]:
     times: dict[str, list[float]] = {name: [] for name in trees}
-    for name, src in trees.items():          # warm-up (file caches), not timed
-        _, rc = run_plan(src, work / name, search)
+    for name, (src, extra) in trees.items():   # warm-up (file caches), not timed
+        _, rc = run_plan(src, work / name, search, extra)
         if rc not in (0, 3):
             raise SystemExit(f"{name}: plan exited {rc}")
     for _ in range(runs):
-        for name, src in trees.items():
-            wall, rc = run_plan(src, work / name, search)
+        for name, (src, extra) in trees.items():
+            wall, rc = run_plan(src, work / name, search, extra)
             if rc not in (0, 3):
                 raise SystemExit(f"{name}: plan exited {rc}")
             times[name].append(wall)
@@ -79,9 +86,13 @@ def main() -> None:
                     "the main branch's HEAD)")
     ap.add_argument("--runs", type=int, default=5, help="timed runs per tree (median)")
     ap.add_argument("--search", type=int, default=8, help="plan --search K")
+    ap.add_argument("--drift-orbits", type=float, default=None, help="plan --drift-orbits H")
+    ap.add_argument("--also-one-orbit", action="store_true", help="also this tree at the "
+                    "scenario's own horizon (with --drift-orbits)")
     ap.add_argument("--record", action="store_true", help="write the section to "
                     "docs/BENCHMARKS.md")
     args = ap.parse_args()
+    extra = () if args.drift_orbits is None else ("--drift-orbits", f"{args.drift_orbits:g}")
     rev = _git("rev-parse", "--short", args.rev)
     here = _git("rev-parse", "--short", "HEAD")
     dirty = bool(_git("status", "--porcelain", "--untracked-files=no"))
@@ -91,7 +102,10 @@ def main() -> None:
         _git("worktree", "add", "--detach", str(wt), rev)
         try:
             load_before = _load()
-            trees = {"this tree": ROOT / "src", f"{args.rev} ({rev})": wt / "src"}
+            trees = {"this tree": (ROOT / "src", extra),
+                     f"{args.rev} ({rev})": (wt / "src", extra)}
+            if args.also_one_orbit and extra:
+                trees["this tree, the scenario's horizon"] = (ROOT / "src", ())
             times = measure(trees, args.runs, args.search, tmp_p)
             load_after = _load()
             same = metrics(tmp_p / "this tree") == metrics(tmp_p / f"{args.rev} ({rev})")
@@ -101,11 +115,17 @@ def main() -> None:
     rows = [f"| {name} | {med[name]:.2f} | {min(v):.2f}-{max(v):.2f} | "
             + ", ".join(f"{x:.2f}" for x in v) + " |" for name, v in times.items()]
     names = list(times)
+    horizon = "" if not extra else f" {' '.join(extra)}"
+    cmd = COMMAND if not extra else COMMAND.replace(
+        "--record", f"--drift-orbits {args.drift_orbits:g}"
+        + (" --also-one-orbit" if args.also_one_orbit else "") + " --record")
+    ratio = ([f"- This tree at{horizon} / at the scenario's horizon: "
+              f"{med[names[0]] / med[names[2]]:.2f}x."] if len(names) > 2 else [])
     body = "\n".join([
-        "## `intentguide plan --scenario default` wall time, this tree and a revision "
-        "(`benchmarks/bench_plan_wall.py`)",
+        f"## `intentguide plan --scenario default{horizon}` wall time, this tree and a "
+        "revision (`benchmarks/bench_plan_wall.py`)",
         "",
-        f"- Command: `{COMMAND}` (revision `{args.rev}` = {rev}; this tree {here}"
+        f"- Command: `{cmd}` (revision `{args.rev}` = {rev}; this tree {here}"
         f"{' with uncommitted changes' if dirty else ''})",
         f"- Date: {today()}; machine: {machine()}. **Shared machine** (other jobs ran "
         f"beside it): load average {load_before} before, {load_after} after; only the two "
@@ -122,10 +142,11 @@ def main() -> None:
         "",
         f"- Speed-up of this tree: {med[names[1]] / med[names[0]]:.2f}x; the same "
         f"trajectory.json metrics from both: {'yes' if same else 'NO'}.",
+        *ratio,
     ])
     print(body)
     if args.record:
-        record("plan_wall", body)
+        record("plan_wall" if not extra else "plan_wall_day", body)
 
 
 if __name__ == "__main__":

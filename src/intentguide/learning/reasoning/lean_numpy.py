@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .lean_output import LeanOutput, Qwen2Dims
+from .lean_output import LeanOutput, Qwen2Dims, extend_cache
 
 _DTYPES = {"F32": np.float32, "BF16": np.uint16, "F16": np.float16}
 
@@ -60,6 +60,11 @@ def read_safetensors(path: str | Path) -> dict[str, np.ndarray]:
 def _rms_norm(x: np.ndarray, w: np.ndarray, eps: float) -> np.ndarray:
     """Qwen2RMSNorm: x / sqrt(mean(x^2) + eps) * w (modeling_qwen2)."""
     return w * (x / np.sqrt(np.mean(x * x, axis=-1, keepdims=True) + eps))
+
+
+def _cat_tokens(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a then b along the token axis of (batch, heads, tokens, dim) arrays."""
+    return np.concatenate((a, b), axis=2)
 
 
 def _rotate_half(x: np.ndarray) -> np.ndarray:
@@ -135,7 +140,7 @@ class NumpyQwen2:
             raise ValueError("tree attention needs a cached prefix, B = 1, no cache")
         if shared and use_cache:
             raise ValueError("a shared-prefix batch returns no cache (use_cache=False)")
-        new_past = []
+        new_past: list[tuple[Any, Any]] = []
         scale = np.float32(d ** -0.5)
         for i in range(self.n_layers):
             pre = f"model.layers.{i}."
@@ -169,11 +174,8 @@ class NumpyQwen2:
                     o = (np.einsum("bhrtp,hpd->bhrtd", w_p, pv[0])
                          + np.einsum("bhrts,bhsd->bhrtd", w_t, v))
             else:
-                if past_key_values is not None:
-                    pk, pv = past_key_values[i]
-                    k, v = np.concatenate((pk, k), axis=2), np.concatenate((pv, v), axis=2)
-                if use_cache:
-                    new_past.append((k, v))
+                k, v = extend_cache(past_key_values, i, k, v, _cat_tokens,
+                                    new_past if use_cache else None)
                 s = np.einsum("bhrtd,bhsd->bhrts", qg, k) * scale
                 mask = np.tril(np.ones((T, past_len + T), bool), k=past_len)
                 (w,) = _softmax_parts(np.where(mask, s, -np.inf))

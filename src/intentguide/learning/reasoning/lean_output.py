@@ -1,11 +1,27 @@
 """What the two lean runtimes (`lean_numpy`, `lean_torch`) share: the output of one forward
 pass (the logits and the key/value cache, shaped as transformers' CausalLMOutputWithPast
-fields) and the dimensions read from a Qwen2 config.json, with the features they refuse."""
+fields), the dimensions read from a Qwen2 config.json, with the features they refuse, and
+the key/value cache step of a layer."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
+
+
+def extend_cache(past: Sequence[tuple[Any, Any]] | None, layer: int, k: Any, v: Any,
+                 cat: Callable[[Any, Any], Any], new_past: list[tuple[Any, Any]] | None
+                 ) -> tuple[Any, Any]:
+    """Layer `layer`'s keys and values (batch, heads, tokens, dim) with the cached
+    prefix's joined before them (`cat` joins along the token axis, numpy's or torch's),
+    and appended to new_past when a cache is being built (None: no cache)."""
+    if past is not None:
+        pk, pv = past[layer]
+        k, v = cat(pk, k), cat(pv, v)
+    if new_past is not None:
+        new_past.append((k, v))
+    return k, v
 
 
 @dataclass

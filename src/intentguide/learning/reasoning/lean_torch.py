@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .lean_output import LeanOutput, Qwen2Dims
+from .lean_output import LeanOutput, Qwen2Dims, extend_cache
 
 
 def _rms_norm(x: Any, w: Any, eps: float) -> Any:
@@ -82,7 +82,7 @@ class LeanQwen2(_module_base()):  # type: ignore[misc]
         emb = torch.cat((freqs, freqs), dim=-1)
         cos, sin = emb.cos()[None, None], emb.sin()[None, None]
         x = F.embedding(input_ids, self._p("model.embed_tokens.weight"))
-        new_past = []
+        new_past: list[tuple[Any, Any]] = []
         rep = self.n_heads // self.n_kv
         for i in range(self.n_layers):
             pre = f"model.layers.{i}."
@@ -106,11 +106,9 @@ class LeanQwen2(_module_base()):  # type: ignore[misc]
             elif shared:  # one cached prefix for the whole batch: never copied B times
                 a = self._shared_prefix_attention(q, k, v, *past_key_values[i])
             else:
-                if past_key_values is not None:
-                    pk, pv = past_key_values[i]
-                    k, v = torch.cat((pk, k), dim=2), torch.cat((pv, v), dim=2)
-                if use_cache:
-                    new_past.append((k, v))
+                k, v = extend_cache(past_key_values, i, k, v,
+                                    lambda a, b: torch.cat((a, b), dim=2),
+                                    new_past if use_cache else None)
                 kk = k.repeat_interleave(rep, dim=1)
                 vv = v.repeat_interleave(rep, dim=1)
                 # causal over the new tokens, full over the cached prefix
