@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from functools import cmp_to_key
 from typing import Any
 
-from ..intent.limits import Miss, Pruning
+from ..intent.limits import Miss, Pruning, bound_text
 from ..intent.model import Intent
 from .evaluate import Candidate
 from .select import Choice, oriented, strict_best, tied
@@ -54,8 +54,6 @@ KEYS: dict[str, str] = {"fuel": "fuel_mps", "time": "time_s", "observation": "ob
 NEXT = "the next plan"
 NO_PLAN = "no plan satisfies"
 """The head of the reason when no converged plan meets every limit."""
-UNITS = {"max_dv_mps": " m/s", "min_margin_m": " m", "min_range_m": " m",
-         "min_observation_steps": " steps"}
 
 
 def _v(x: float) -> str:
@@ -145,16 +143,13 @@ class Excluded:
     excluded: int
     converged: int
 
-    def bound_text(self) -> str:
-        return (f"{self.limit} {'<=' if self.limit.startswith('max') else '>='} "
-                f"{self.bound:g}{UNITS[self.limit]}")
-
     def text(self) -> str:
-        return f"{self.bound_text()} excluded {self.excluded} of {self.converged} converged plans"
+        return (f"{bound_text(self.limit, self.bound)} excluded {self.excluded} of "
+                f"{self.converged} converged plans")
 
     def missed_text(self) -> str:
-        return (f"{self.bound_text()} ({self.excluded} of {self.converged} converged plans "
-                f"miss it)")
+        return (f"{bound_text(self.limit, self.bound)} ({self.excluded} of "
+                f"{self.converged} converged plans miss it)")
 
 
 @dataclass(frozen=True)

@@ -168,11 +168,24 @@ class Miss:
         return self.by / abs(self.bound) if self.bound else self.by
 
     def text(self) -> str:
-        unit = {"max_dv_mps": " m/s", "min_margin_m": " m", "min_range_m": " m",
-                "min_observation_steps": " steps"}[self.limit]
-        rel = ">" if self.limit.startswith("max") else "<"
-        return (f"{self.limit} by {self.by:.3g}{unit} ({self.value:.4g} {rel} "
-                f"{self.bound:.4g})")
+        rel = ">" if is_upper(self.limit) else "<"
+        return (f"{self.limit} by {self.by:.3g}{MEASURED_UNITS[self.limit]} "
+                f"({self.value:.4g} {rel} {self.bound:.4g})")
+
+
+MEASURED_UNITS = {"max_dv_mps": " m/s", "min_margin_m": " m", "min_range_m": " m",
+                  "min_observation_steps": " steps"}
+"""The unit of each measured limit, as printed after its number."""
+
+
+def is_upper(limit: str) -> bool:
+    """Whether a limit is an upper bound (max_...), else a lower one (min_...)."""
+    return limit.startswith("max")
+
+
+def bound_text(limit: str, bound: float) -> str:
+    """A measured limit and its bound, e.g. "max_dv_mps <= 0.03 m/s"."""
+    return f"{limit} {'<=' if is_upper(limit) else '>='} {bound:g}{MEASURED_UNITS[limit]}"
 
 
 def measured(metrics: Mapping[str, Any], r_koz_m: float) -> dict[str, float]:
@@ -189,7 +202,7 @@ def misses(intent: Intent, metrics: Mapping[str, Any], r_koz_m: float) -> list[M
     out = []
     for k, bound in intent.measured_limits().items():
         v = got[k]
-        bad = v > bound if k.startswith("max") else v < bound
+        bad = v > bound if is_upper(k) else v < bound
         if bad:
             out.append(Miss(k, v, float(bound)))
     return out
