@@ -71,6 +71,28 @@ def test_pinned_waypoint_inside_koz_is_infeasible_status_not_exception():
     assert "structurally infeasible" in res.diagnosis and "waypoint 1" in res.diagnosis
 
 
+def test_a_start_whose_own_drift_enters_cannot_be_missed_burn_safe():
+    """With missed-burn rows, node 0's is the drift from x_0 itself (data): a start 150 m
+    ahead on V-bar with da = 6 m (57 m per orbit toward the chief) enters the zone within 3
+    orbits, so no plan can be safe if its first burn is missed (the solver's own row of
+    that drift is violated). The solve ends before any conic solve, naming the start;
+    without missed-burn rows the first burn can still fix it (no certificate), nor is there
+    one for a start on a safe E/I orbit."""
+    p = prob([6.0, 150, 0, 2, 0, 2], [25], [[0, 200, 0, 50, 0, 50]])
+    p.drift_orbits = 3.0
+    s = SCPSolver(p, SCPSettings(missed_burn_safe=True, waypoint_regions="none"))
+    x = np.vstack([p.x0_m] * (p.N + 1))
+    c0 = s._optimizer_phase().missed.evaluate(x, np.zeros((p.N, 3)))["c"][0].max()
+    assert c0 > 0.0
+    res = s.solve()
+    assert res.status == "infeasible" and res.conic_solves == 0 and res.iterations == 0
+    assert "start state with its first burn missed" in res.diagnosis
+    assert SCPSolver(p, SCPSettings(waypoint_regions="none")).start_certificate() == ""
+    safe = prob([0, 150, 0, 50, 0, 50], [25], [[0, 200, 0, 50, 0, 50]])
+    safe.drift_orbits = 3.0
+    assert SCPSolver(safe, SCPSettings(missed_burn_safe=True)).start_certificate() == ""
+
+
 def test_three_sigma_margin_failure_is_diagnosed():
     # 31 m separation clears r_koz = 30 m deterministically but not with the 3-sigma margin
     s = SCPSolver(prob([0, 150, 0, 2, 0, 2], [25], [[0, 0, 0, 31, 0, 31]]), PAPER)

@@ -56,6 +56,7 @@ between its samples to the parabola's accuracy (tests check a grid 4x finer).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 from typing import Any
@@ -331,8 +332,8 @@ class SCPSolver:
         self.warm: Any
         self.regions = list(prob.wp_regions or [None] * len(prob.wp_nodes))
         self._memo: list[tuple[DriftGrid, tuple[bytes, bytes], np.ndarray]] = []
-        self._watch_key: tuple[int, bytes, bytes] | None = None  # `_watched`'s last answer
-        self._watch_sel = np.zeros((0, 0), dtype=np.intp)
+        # `_watched`'s last answer per grid: (the grid, reference (x, u) bytes, samples)
+        self._watch: dict[int, tuple[DriftGrid, tuple[bytes, bytes], np.ndarray]] = {}
         self._opt = Phase("optimizer", self.grid, 0.0)  # one object: its grids memoise
         self.active: list[WaypointRegion | None] = [None] * len(self.regions)  # this phase's
         self.sub_region: Any = None
@@ -368,6 +369,26 @@ class SCPSolver:
         if self.cfg.missed_burn_safe:  # a pinned waypoint's own state is a missed-burn start
             out |= {int(j) for j, r in zip(p.wp_nodes, self.active, strict=True) if r is None}
         return out
+
+    def start_certificate(self) -> str:
+        """A proof of infeasibility from the start state alone (empty string if none): with
+        missed-burn rows, node 0's is the drift from x_0 itself, which is data (no impulse,
+        navigation error at x_0's range), so if its row is violated no plan can be
+        missed-burn safe, whatever the waypoints."""
+        if not self.cfg.missed_burn_safe:
+            return ""
+        p = self.prob
+        x = np.vstack([p.x0_m] * (p.N + 1))
+        ev = self._optimizer_phase().missed.evaluate(x, np.zeros((p.N, 3)))
+        c_max = float(ev["c"][0].max())
+        if c_max <= self.cfg.violation_tol:
+            return ""
+        g = self.grid
+        return ("structurally infeasible: the start state with its first burn missed drifts "
+                f"to {g.describe_distance(float(ev['f'][0].min()))}, inside the keep-out zone "
+                f"+ 3 sigma within {g.drift_orbits:g} orbit(s) of free drift (c = "
+                f"{c_max:.3g} > 0): no plan from this start can be safe if its first burn "
+                "is missed (plan without missed-burn safety, or from another start)")
 
     def pinned_certificate(self) -> str:
         """A proof of infeasibility that needs no solve. Empty string if there is none.
@@ -461,34 +482,35 @@ class SCPSolver:
         """A lower bound of merit(x, u)[0] from the watched samples of the reference
         iterate ref (module docstring, step 3), or None where the grid is too short to
         screen (the full merit is as cheap)."""
-        grids = [(phase.grid, u)]
-        if self.cfg.missed_burn_safe:
-            grids.append((phase.missed, np.zeros_like(u)))
         if phase.grid.M1.shape[1] < SCREEN_MIN_SAMPLES:
             return None
+        x_ref, u_ref = ref
+        grids = [(phase.grid, u, u_ref)]      # (grid, its impulses here, at the reference)
+        if self.cfg.missed_burn_safe:         # the missed-burn rows: no impulse
+            grids.append((phase.missed, np.zeros_like(u), np.zeros_like(u_ref)))
         c = np.full(x.shape[0], -np.inf)
-        for grid, uu in grids:
-            uref = ref[1] if uu is u else np.zeros_like(ref[1])
-            sel = self._watched(grid, ref[0], uref)
+        for grid, uu, uu_ref in grids:
+            sel = self._watched(grid, x_ref, uu_ref)
             c = np.maximum(c, grid.evaluate(x, uu, select=sel)["c"].max(axis=1))
         return fuel(u) + w * float(np.maximum(c + phase.margin, 0.0).sum())
 
     def _watched(self, grid: DriftGrid, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Per node (J, SCREEN_MAXIMA) the samples of the largest local maxima of c at
         (x, u) (the full grid, memoised; a node with fewer repeats its largest)."""
-        key = (id(grid), x.tobytes(), u.tobytes())
-        if self._watch_key == key:
-            return self._watch_sel
+        key = (x.tobytes(), u.tobytes())
+        held = self._watch.get(id(grid))
+        if held is not None and held[0] is grid and held[1] == key:
+            return held[2]
         c = self._values(grid, x, u)
         pad = np.pad(c, ((0, 0), (1, 1)), constant_values=-np.inf)
         peak = np.where((c >= pad[:, :-2]) & (c >= pad[:, 2:]), c, -np.inf)
         m = min(SCREEN_MAXIMA, c.shape[1])
         sel = np.argpartition(-peak, m - 1, axis=1)[:, :m]
-        self._watch_key, self._watch_sel = key, sel
+        self._watch[id(grid)] = (grid, key, sel)
         return sel
 
     def _trial_merit(self, x: np.ndarray, u: np.ndarray, st: LoopState, phase: Phase,
-                     passes) -> tuple[float, float, bool]:
+                     passes: Callable[[float], bool]) -> tuple[float, float, bool]:
         """(merit, max violation, exact) of a trial point for a test `passes(merit)` that
         is monotone (a lower merit passes whenever a higher one does): the screening
         bound when it already fails the test (exact False, max violation inf), else the
@@ -712,7 +734,7 @@ class SCPSolver:
             if sub is not None:
                 sub.set_x0(x0)
         self._memo = []
-        self._watch_key = None
+        self._watch = {}
 
     def _first_iterate(self, reference: tuple[np.ndarray, np.ndarray] | None
                        ) -> ConicSolution:
@@ -739,9 +761,17 @@ class SCPSolver:
         moving waypoints can only lower the fuel; a structurally infeasible pinned problem
         starts it from the warm start). The region result is taken when it converges,
         else a converged pinned one. reference: start from it (`_first_iterate`) instead
-        of the convex problem without safety."""
+        of the convex problem without safety. A start certificate (`start_certificate`)
+        ends it before any solve."""
         self.active = [None] * len(self.regions)
         self._reference = reference
+        start = self.start_certificate()
+        if start:
+            p = self.prob
+            res = self._result("infeasible", np.vstack([p.x0_m] * (p.N + 1)),
+                               np.zeros((p.N, 3)), np.inf, 0, _Timer(), [], start)
+            res.waypoints_moved_m = [0.0] * len(self.regions)
+            return res
         if self.sub_region is None:
             return self._solve_pinned()
         tm = _Timer()
@@ -791,8 +821,8 @@ class SCPSolver:
         start is skipped): with waypoint regions, the region problem alone, started at the
         safety subproblem linearised at the reference (`_first_iterate`), its loop and
         dense pass; if that does not converge, `solve(reference)`. Without regions,
-        `solve(reference)`."""
-        if self.sub_region is None:
+        `solve(reference)` (and so a start certificate ends it at once)."""
+        if self.sub_region is None or self.start_certificate():
             return self.solve(reference)
         cfg = self.cfg
         self.active = list(self.regions)
