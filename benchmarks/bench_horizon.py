@@ -144,8 +144,9 @@ def part_table(a) -> str:
     for r in rows:
         groups[(r["model"], r["h"], r["wk"], r["reg"])].append(r)
     lines = ["| model | horizon [orbits] | waypoints | pinned / region | success (95 % CI) | "
-             "median fuel [m/s] | solve median / p90 [s] | peak traced memory [MB] (first 3) | "
-             "truth MC entries / draws |", "|---|---|---|---|---|---|---|---|---|"]
+             "median fuel [m/s] | fuel / its 1-orbit fuel, median (cases) | "
+             "solve median / p90 [s] | peak traced memory [MB] (first 3) | "
+             "truth MC entries / draws |", "|---|---|---|---|---|---|---|---|---|---|"]
     order = sorted(groups, key=lambda k: (k[0] != "paper", k[1], k[2], k[3] != "none"))
     for key in order:
         g = groups[key]
@@ -154,10 +155,15 @@ def part_table(a) -> str:
         walls = [r["wall"] for r in g if "wall" in r]
         mcs = [r["mc"] for r in g if r.get("mc")]
         mc = (f"{sum(k for k, _ in mcs)} / {sum(n for _, n in mcs):,}" if mcs else "-")
+        # the fuel cost of the horizon: the same case at this horizon and at one orbit
+        one = {r["i"]: r["fuel"] for r in groups.get((key[0], 1.0, key[2], key[3]), [])
+               if r["ok"]}
+        ratios = [r["fuel"] / one[r["i"]] for r in ok if r["i"] in one and one[r["i"]] > 0]
+        paired = f"{_pct(ratios, 50):.2f} ({len(ratios)})" if ratios else "-"
         lines.append(
             f"| {key[0]} | {key[1]:g} | {key[2]} | {'pinned' if key[3] == 'none' else 'region'}"
             f" | {len(ok)}/{len(g)} = {100 * len(ok) / len(g):.1f} % ({lo:.0f}-{hi:.0f}) | "
-            f"{_pct([r['fuel'] for r in ok], 50):.4f} | {_pct(walls, 50):.3f} / "
+            f"{_pct([r['fuel'] for r in ok], 50):.4f} | {paired} | {_pct(walls, 50):.3f} / "
             f"{_pct(walls, 90):.3f} | {max(r.get('peak_mb', 0.0) for r in g):.0f} | {mc} |")
     return "\n".join([
         "## Passive-safety horizons, 1 to 16 orbits (`benchmarks/bench_horizon.py`)", "",
@@ -168,7 +174,9 @@ def part_table(a) -> str:
         f"{a.cases} heuristic plans of seed {a.seed} (the paper's distribution; every mission),"
         " each solved per cell; success = converged and verified (dynamics, waypoints, the "
         "dense chance constraint of the cell's model, no truth); the truth Monte Carlo "
-        f"covers the first {a.mc_plans} cases' converged plans, {a.draws} draws per burn.",
+        f"covers the first {a.mc_plans} cases' converged plans, {a.draws} draws per burn. "
+        "The fuel of a longer horizon is compared case by case with the same case at one "
+        "orbit (same model, waypoints and regions; cases that succeed at both).",
         "", *lines])
 
 
