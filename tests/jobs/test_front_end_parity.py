@@ -140,6 +140,28 @@ def test_a_plan_that_does_not_converge(tmp_path, client):
     assert "structurally infeasible" in api["diagnosis"]
 
 
+def test_the_monte_carlo_method_reaches_both_safety_reports(tmp_path, client):
+    """`plan --mc-method nonlinear` and the API's `"mc_method": "nonlinear"`: the same plan,
+    and both safety reports integrate every draw (the same seeded entries and the method
+    recorded); a bad method names its field in both."""
+    sc = json.loads(json.dumps(_default_dict()))
+    cli, api = _both(tmp_path, client, sc,
+                     ["--search", "1", "--mc", "20", "--mc-method", "nonlinear",
+                      *_flags(HEURISTIC)],
+                     {"search": 1, "mc": 20, "mc_method": "nonlinear", **HEURISTIC})
+    _assert_same(cli, api)
+    file = json.loads((tmp_path / "run" / "safety.json").read_text())
+    assert file["monte_carlo"]["method"] == api["safety"]["monte_carlo"]["method"] \
+        == api["mc_method"] == "nonlinear"
+    assert [e["monte_carlo"] for e in file["entries"]] == [
+        e["monte_carlo"] for e in api["safety"]["entries"]]
+    r = client.post("/api/plan", json={"scenario": sc, "mc_method": "exact", **HEURISTIC})
+    assert r.status_code == 422 and "mc_method" in r.text
+    res = CliRunner().invoke(cli_app, ["plan", "--scenario", "default", "--out",
+                                       str(tmp_path / "bad"), "--mc-method", "exact"])
+    assert res.exit_code == 2 and "--mc-method" in res.stderr
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("form", ["mean+rtn", "eci+eci", "osculating+roe"])
 def test_every_scenario_form_with_the_shipped_stages(tmp_path, client, form):

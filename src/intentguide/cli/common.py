@@ -86,7 +86,7 @@ FLAGS: dict[str, str] = {
     "openai_base_url": "--base-url", "openai_model": "--model", "device": "--device",
     "lora": "--lora", "epochs": "--epochs", "time_budget_min": "--time-budget-min",
     "samples_per_step": "--samples-per-step", "search": "--search", "mass_kg": "--mass-kg",
-    "isp_s": "--isp-s", "drift_orbits": "--drift-orbits", "mc": "--mc",
+    "isp_s": "--isp-s", "drift_orbits": "--drift-orbits", "mc": "--mc", "mc_method": "--mc-method",
     "safety_model": "--safety-model", "waypoint_regions": "--waypoint-regions",
     "intent_file": "--intent-file",
     "min_impulse_mps": "--min-impulse-mps",

@@ -15,6 +15,7 @@ import typer
 from ..errors import InputError
 from ..jobs.plan import DEFAULT_MC, DEFAULT_SEARCH
 from ..limits import MAX_MC, MAX_SEARCH, MAX_WORKERS
+from ..safety.draws import MC_METHOD_DEFAULT
 from ..vocab import BEHAVIOR_IDS
 from .common import (
     EXIT_CODES_HELP,
@@ -215,6 +216,10 @@ def plan_cmd(
     mc: int = typer.Option(DEFAULT_MC, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none, at "
                            f"most {MAX_MC})"),
+    mc_method: str = typer.Option(MC_METHOD_DEFAULT, "--mc-method", help="how the truth "
+                                  "Monte Carlo propagates its draws: tangent (the nominal "
+                                  "drift integrated, each draw on the truth's tangent map "
+                                  "about it) | nonlinear (every draw integrated)"),
     min_impulse_mps: float | None = SolveOptions.min_impulse_mps,
 ) -> None:
     """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,
@@ -246,7 +251,7 @@ def plan_cmd(
         seed=seed, search=search, workers=workers, verify=verify, mc=mc,
         drift_orbits=drift_orbits, safety_model=safety_model,
         waypoint_regions=waypoint_regions, missed_burn_safe=missed_burn_safe,
-        min_impulse_mps=min_impulse_mps)
+        min_impulse_mps=min_impulse_mps, mc_method=mc_method)
     if understood:  # the words as understood, before planning
         console.print("understood as:\n" + "\n".join(f"  {x}" for x in understood),
                       markup=False)

@@ -11,8 +11,7 @@ import typer
 
 from ..errors import InputError
 from ..limits import MAX_MC
-from ..safety.draws import MC_DRAWS_VERIFY
-from ..safety.montecarlo import MC_METHOD_DEFAULT, check_mc_method
+from ..safety.draws import MC_DRAWS_VERIFY, MC_METHOD_DEFAULT, check_mc_method
 from .common import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,

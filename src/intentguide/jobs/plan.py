@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SEARCH, MAX_WORKERS
-from ..safety.draws import MC_DRAWS_PLAN
+from ..safety.draws import MC_DRAWS_PLAN, MC_METHOD_DEFAULT, check_mc_method
 from ..schemas import Plan, Scenario, Waypoints, json_safe
 
 if TYPE_CHECKING:  # the solver stack is imported when a job runs, not with the front end
@@ -86,6 +86,7 @@ class PlanRequest:
     min_impulse_mps: float | None = None     # the burn plan's (None: scp.burns' default)
     wanted: Any = None                       # intent.Intent: limits, tie bands, rules
     understood: tuple[str, ...] = ()         # the parser's lines when given in words
+    mc_method: str = MC_METHOD_DEFAULT       # how the truth Monte Carlo propagates draws
 
     @property
     def overridden(self) -> bool:
@@ -104,10 +105,11 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
                  safety_model: str = SAFETY_MODEL_DEFAULT,
                  waypoint_regions: str | None = None,
                  missed_burn_safe: bool = False,
-                 min_impulse_mps: float | None = None) -> PlanRequest:
+                 min_impulse_mps: float | None = None,
+                 mc_method: str = MC_METHOD_DEFAULT) -> PlanRequest:
     """The checked request of a plan (InputError naming the field: `intent`, `behaviors`,
     `plan`, `seed`, `search`, `workers`, `mc`, `drift_orbits`, `reasoning`, `waypointer`,
-    `safety_model`, `waypoint_regions`). The intent is a list of metric names or the
+    `safety_model`, `waypoint_regions`, `mc_method`). The intent is a list of metric names or the
     comma-separated form (None: the scenario's), `wanted` the operator's intent object
     (`intent.Intent`: limits, tie bands, rules; from a file, an API object or words, whose
     parser lines are `understood`); waypoint regions default to "learned", and to "none"
@@ -122,6 +124,7 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
     check_count("search", search, 1, MAX_SEARCH, "proposals")
     check_count("workers", workers, 1, MAX_WORKERS, "worker processes")
     check_count("mc", mc, 0, MAX_MC, "draws per burn")
+    check_mc_method(mc_method)
     reasoner_stage(reasoning, seed)  # InputError `reasoning` / `waypointer` naming the
     waypointer_stage(waypointer, seed)  # registered stages; loaded once per process
     if behaviors is not None and plan is not None:
@@ -137,7 +140,8 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
     return PlanRequest(sc, tuple(prio), reasoning, waypointer, plan,
                        tuple(behaviors) if behaviors is not None else None, waypoints,
                        seed, search, workers, verify, safety, mc, safety_model, regions,
-                       missed_burn_safe, min_impulse_mps, wanted, tuple(understood))
+                       missed_burn_safe, min_impulse_mps, wanted, tuple(understood),
+                       mc_method)
 
 
 @lru_cache(maxsize=16)
@@ -313,7 +317,7 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
         # then renders while the verification runs, instead of after it
         t1 = time.perf_counter()
         if r.safety:
-            safety = trajectory_safety(solved, mc=r.mc, seed=r.seed,
+            safety = trajectory_safety(solved, mc=r.mc, seed=r.seed, mc_method=r.mc_method,
                                        min_impulse_mps=r.min_impulse_mps, shared=shared)
             if bg is not None:
                 from ..safety.figure import safety_png

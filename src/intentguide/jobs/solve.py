@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ..limits import MAX_MC
+from ..safety.draws import MC_METHOD_DEFAULT, check_mc_method
 from ..schemas import Plan, Scenario, Waypoints, json_safe
 from .plan import (
     DEFAULT_MC,
@@ -42,6 +43,7 @@ class SolveRequest:
     mc: int = DEFAULT_MC
     seed: int = 0
     min_impulse_mps: float | None = None  # the burn plan's (None: scp.burns' default)
+    mc_method: str = MC_METHOD_DEFAULT    # how the truth Monte Carlo propagates draws
 
 
 def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = None, *,
@@ -49,7 +51,8 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
                   safety_model: str = SAFETY_MODEL_DEFAULT,
                   waypoint_regions: str | None = None, missed_burn_safe: bool = False,
                   verify: bool = False, safety: bool = False, mc: int = DEFAULT_MC,
-                  seed: int = 0, min_impulse_mps: float | None = None) -> SolveRequest:
+                  seed: int = 0, min_impulse_mps: float | None = None,
+                  mc_method: str = MC_METHOD_DEFAULT) -> SolveRequest:
     """The checked request of a solve (InputError naming the field)."""
     # lazy: cli.pipeline loads jobs (and this module) for `--help`
     from ..scenario.admissibility import check_plan, check_waypoints, check_waypoints_alone
@@ -58,6 +61,7 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
     sc = with_drift_orbits(scenario, drift_orbits)
     check_count("seed", seed, 0, MAX_SEED, "")
     check_count("mc", mc, 0, MAX_MC, "draws per burn")
+    check_mc_method(mc_method)
     if min_impulse_mps is not None:
         from ..scp.burns import check_min_impulse
 
@@ -70,7 +74,7 @@ def solve_request(scenario: Scenario, waypoints: Waypoints, plan: Plan | None = 
         check_waypoints_alone(sc, waypoints, warnings)
     cfg = operator_settings(safety_model, waypoint_regions or "none", missed_burn_safe)
     return SolveRequest(sc, waypoints, plan, cfg, tuple(warnings), verify, safety, mc, seed,
-                        min_impulse_mps)
+                        min_impulse_mps, mc_method)
 
 
 @dataclass
@@ -114,7 +118,7 @@ def solve(request: SolveRequest) -> SolveOutcome:
     if ver is not None:
         traj = traj.with_record("verification", json_safe(ver.to_dict()))
     traj, burns = with_burn_plan(traj, r.min_impulse_mps)  # what is executed
-    safety = (trajectory_safety(solved, mc=r.mc, seed=r.seed,
+    safety = (trajectory_safety(solved, mc=r.mc, seed=r.seed, mc_method=r.mc_method,
                                 min_impulse_mps=r.min_impulse_mps) if r.safety else None)
     return SolveOutcome(r, sol, traj, ver, safety, list(r.warnings), burns, solve_s,
                         time.perf_counter() - t0)

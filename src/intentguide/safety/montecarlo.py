@@ -19,8 +19,8 @@ from ..astro.elements import KeplerElements
 from ..astro.roe import roe_eci_jacobian
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from ..astro.truth import min_range_pairs, osculating_pairs, rtn_pairs
-from ..errors import InputError
 from .covariance import exe_cov, nav_cov
+from .draws import MC_METHOD_DEFAULT, check_mc_method
 from .koz import KeepOutZone
 from .passive import DriftGrid, process_step_cov
 
@@ -29,18 +29,8 @@ if TYPE_CHECKING:
 
 CONFIDENCE = 0.95          # two-sided level of the reported intervals
 CHOLESKY_JITTER_M2 = 1e-12  # added to covariances before Cholesky (rank-deficient at rho=0)
-MC_METHODS = ("tangent", "nonlinear")  # truth_drift_hits: how the draws are propagated
-MC_METHOD_DEFAULT = "tangent"
 TANGENT_STEP_SIGMA = 0.1   # tangent map's central-difference step, in start-error sigmas
 _TANGENT_BLOCK = 2_000_000  # (sample x draw) entries per block of the tangent distances
-
-
-def check_mc_method(method: str, field: str = "mc_method") -> str:
-    """`method` if it is one of MC_METHODS, else InputError naming `field`."""
-    if method not in MC_METHODS:
-        raise InputError(field, f"expected a Monte Carlo method, one of "
-                         f"{', '.join(MC_METHODS)}, got {method!r}")
-    return method
 
 
 def clopper_pearson(k: np.ndarray | int, n: int, level: float = CONFIDENCE

@@ -9,9 +9,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..safety.draws import MC_DRAWS_PLAN, MC_DRAWS_VERIFY
+from ..safety.draws import MC_DRAWS_PLAN, MC_DRAWS_VERIFY, MC_METHOD_DEFAULT
 from ..safety.figure import plot_safety
-from ..safety.montecarlo import MC_METHOD_DEFAULT
 from ..safety.passive import DRIFT_ORBITS_MAX
 from ..safety.report import SafetyReport, safety_report
 from ..safety.start import koz_of

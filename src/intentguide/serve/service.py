@@ -33,7 +33,7 @@ from ..jobs.plan import DEFAULT_MC, DEFAULT_STAGE, MAX_SEED, reasoner_stage, way
 from ..limits import DEFAULT_SEARCH, MAX_MC, MAX_SAMPLES_PER_STEP, MAX_SEARCH
 from ..pipeline import REASONERS, WAYPOINTERS, parse_behaviors
 from ..plotting import dense_rtn
-from ..safety.montecarlo import MC_METHOD_DEFAULT, MC_METHODS
+from ..safety.draws import MC_METHOD_DEFAULT, MC_METHODS
 from ..safety.start import scenario_domain_overlaps
 from ..scenario.context import ScenarioContext
 from ..scenario.domains import X0_TOL_M, boxes, distances, domain_of, domain_scale
@@ -303,7 +303,8 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
     and diagnosis and `metrics` null."""
     body = _obj(body, "body")
     _known_keys(body, ("scenario", "intent", "reasoning", "waypointer", "seed", "behaviors",
-                       "plan", "waypoints", "search", "verify", "safety", "mc", *SOLVE_KEYS))
+                       "plan", "waypoints", "search", "verify", "safety", "mc", "mc_method",
+                       *SOLVE_KEYS))
     sc = scenario_of(body)
 
     order, wanted, understood = (request_intent(body["intent"], sc) if isinstance(
@@ -324,6 +325,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
         search=_int(body, "search", default_search(), 1, MAX_SEARCH),
         verify=_bool(body, "verify", True), safety=_bool(body, "safety", True),
         mc=_int(body, "mc", default_mc(), 0, MAX_MC), min_impulse_mps=min_impulse_of(body),
+        mc_method=_choice(body, "mc_method", MC_METHOD_DEFAULT, MC_METHODS),
         **_solver_options(body))
     out = run_plan(request)
     safety, views = _views(out.trajectory, out.safety)
@@ -336,8 +338,8 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
             "metrics": out.metrics, "verification": traj.get("verification"),
             "burns": traj["burn_plan"],
             "safety": safety, "views": views, "stages": out.stages, "search": out.search,
-            "mc": request.mc if request.safety else 0, "warnings": out.warnings,
-            "intent": wanted.to_json() if wanted is not None else None,
+            "mc": request.mc if request.safety else 0, "mc_method": request.mc_method,
+            "warnings": out.warnings, "intent": wanted.to_json() if wanted is not None else None,
             "understood": list(understood), "seed": request.seed, "wall_s": out.wall_s,
             "safety_wall_s": out.safety_wall_s}
 
@@ -348,7 +350,7 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
     `safety` true also the safety report (`mc` draws, `seed`)."""
     body = _obj(body, "body")
     _known_keys(body, ("scenario", "plan", "waypoints", "verify", "safety", "mc", "seed",
-                       *SOLVE_KEYS))
+                       "mc_method", *SOLVE_KEYS))
     sc = scenario_of(body)
     if body.get("waypoints") is None:
         raise InputError("waypoints", "is required (an intentguide.waypoints/1 object)")
@@ -357,14 +359,16 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
         parse_strict(body["plan"], Plan, "plan") if body.get("plan") is not None else None,
         verify=_bool(body, "verify", False), safety=_bool(body, "safety", False),
         mc=_int(body, "mc", default_mc(), 0, MAX_MC), seed=_int(body, "seed", 0, 0, MAX_SEED),
-        min_impulse_mps=min_impulse_of(body), **_solver_options(body))
+        min_impulse_mps=min_impulse_of(body),
+        mc_method=_choice(body, "mc_method", MC_METHOD_DEFAULT, MC_METHODS),
+        **_solver_options(body))
     out = run_solve(request)
     safety, views = _views(out.trajectory, out.safety)
     traj = out.trajectory.to_json()
     return {"trajectory": traj, "views": views, "status": out.status,
             "metrics": out.metrics, "verification": traj.get("verification"),
             "burns": traj["burn_plan"], "safety": safety,
-            "mc": request.mc if request.safety else 0,
+            "mc": request.mc if request.safety else 0, "mc_method": request.mc_method,
             "seed": request.seed, "warnings": out.warnings, "solve_s": out.solve_s,
             "wall_s": out.wall_s}
 

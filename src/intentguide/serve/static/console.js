@@ -3,6 +3,7 @@
 
 const METRIC_LABELS = {fuel: "fuel", time: "time", observation: "observation",
                        safety_margin: "safety margin"};
+const MC_METHOD_WORDS = {tangent: ", on the truth's tangent map", nonlinear: ", each integrated"};
 const BEHAVIOUR_COLOURS = ["#2458c6", "#d9822b", "#1f9d55", "#9b3fb5", "#c23b3b", "#3a8ea8"];
 const CHIEF_KEYS = ["a_m", "e", "i_deg", "raan_deg", "argp_deg", "mean_anomaly_deg"];
 const AXES = ["R", "T", "N"];
@@ -330,7 +331,8 @@ async function runPlan(withSequence, adopted) {
     sc = readScenario();
     body = {scenario: sc, intent: intentOfRequest(), reasoning: $("reasoning").value,
             waypointer: $("waypointer").value, seed: integerField("seed", "seed"),
-            search: integerField("search", "search"), mc: integerField("mc", "mc")};
+            search: integerField("search", "search"), mc: integerField("mc", "mc"),
+            mc_method: $("mc_method").value};
   } catch (e) { showError(e.message); return; }
   if (withSequence) {
     const s = state.describe && state.describe.sequences[Number($("seq-select").value)];
@@ -384,7 +386,8 @@ async function resolve() {
     const mc = integerField("mc", "mc"), seed = integerField("seed", "seed");
     const [v, s] = await Promise.all([
       api("/api/verify", {trajectory: state.trajectory, mc: 0}),
-      api("/api/safety", {trajectory: state.trajectory, mc, seed})]);
+      api("/api/safety", {trajectory: state.trajectory, mc, seed,
+                          mc_method: $("mc_method").value})]);
     Object.assign(state, {verification: v, safety: s.safety, fan: s.drift_fan});
     // the record an export reads, as the plan's trajectory carries it
     state.trajectory = {...state.trajectory,
@@ -582,7 +585,7 @@ function renderSafety() {
         + (s.chance_constraint_holds ? "≤ 0 ✓" : "> 0 ✗"),
     `worst after a burn: node ${w.node}, min range ${fmt(w.min_range_m)} m, d = ${fmt(w.min_distance_ratio)} (${s.truth ? "J2 truth" : "linear"})`,
     wm ? `burn missed (reported, not guaranteed): node ${wm.node}, min range ${fmt(wm.min_range_m)} m, d = ${fmt(wm.min_distance_ratio)}` : "no burn to miss",
-    mc ? `Monte Carlo: ${mc.draws_per_burn} draws per burn (seed ${mc.seed}): p = ${fmt(mc.p_trajectory)}, 95 % CI ${fmt(mc.ci_trajectory[0])}–${fmt(mc.ci_trajectory[1])}; design risk ${s.design_risk_per_drift != null ? `${fmt(s.design_risk_per_drift)} per drift` : `${fmt(s.design_risk_per_sample)} per sample`}`
+    mc ? `Monte Carlo: ${mc.draws_per_burn} draws per burn (seed ${mc.seed}${MC_METHOD_WORDS[mc.method] || ""}): p = ${fmt(mc.p_trajectory)}, 95 % CI ${fmt(mc.ci_trajectory[0])}–${fmt(mc.ci_trajectory[1])}; design risk ${s.design_risk_per_drift != null ? `${fmt(s.design_risk_per_drift)} per drift` : `${fmt(s.design_risk_per_sample)} per sample`}`
       : "Monte Carlo not run",
   ];
   for (const t of lines) {
