@@ -4,6 +4,7 @@ module of a higher layer, and there is no import cycle between modules."""
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -53,12 +54,15 @@ def _imports(path: Path, module: str) -> set[str]:
     return out
 
 
-def _graph() -> dict[str, set[str]]:
-    files = {_module(p): p for p in PKG.rglob("*.py")}
-    graph = {}
-    for mod, path in files.items():
-        graph[mod] = {m for m in _imports(path, mod) if m in files and m != mod}
-    return graph
+FILES = {_module(p): p for p in PKG.rglob("*.py")}
+
+
+@functools.cache
+def graph() -> dict[str, set[str]]:
+    """module -> the intentguide modules it imports (parsed once, when a test asks: not
+    while every worker collects)."""
+    return {mod: {m for m in _imports(path, mod) if m in FILES and m != mod}
+            for mod, path in FILES.items()}
 
 
 def _layer(module: str) -> str:
@@ -66,18 +70,17 @@ def _layer(module: str) -> str:
     return parts[1] if len(parts) > 1 else "intentguide"
 
 
-GRAPH = _graph()
 
 
 def test_every_package_has_a_layer():
-    assert {_layer(m) for m in GRAPH} - {"intentguide"} <= set(RANK)
+    assert {_layer(m) for m in FILES} - {"intentguide"} <= set(RANK)
 
 
-@pytest.mark.parametrize("module", sorted(GRAPH))
+@pytest.mark.parametrize("module", sorted(FILES))
 def test_no_import_from_a_higher_layer(module):
     if _layer(module) == "intentguide":
         return
-    up = sorted(m for m in GRAPH[module]
+    up = sorted(m for m in graph()[module]
                 if _layer(m) != "intentguide" and RANK[_layer(m)] > RANK[_layer(module)])
     assert not up, f"{module} imports higher layers: {up}"
 
@@ -89,7 +92,7 @@ def test_no_import_cycle():
     def visit(m: str) -> None:
         state[m] = 1
         stack.append(m)
-        for n in sorted(GRAPH[m]):
+        for n in sorted(graph()[m]):
             if state.get(n) == 1:
                 raise AssertionError("import cycle: " + " -> ".join(
                     stack[stack.index(n):] + [n]))
@@ -98,7 +101,7 @@ def test_no_import_cycle():
         stack.pop()
         state[m] = 2
 
-    for m in sorted(GRAPH):
+    for m in sorted(FILES):
         if m not in state:
             visit(m)
 

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.stats import chi2
+from scipy.special import chdtri
 
 from intentguide.astro.elements import KeplerElements
 from intentguide.astro.stm import control_matrix, rtn_map, stm_j2
@@ -199,7 +199,7 @@ def test_keep_out_zone():
 
 # --- the separating-plane model -------------------------------------------------------
 
-Q_ELLIPSOID = float(np.sqrt(chi2.ppf(1.0 - 1.35e-3, 6)))
+Q_ELLIPSOID = float(np.sqrt(chdtri(6, 1.35e-3)))  # chi2_6 quantile of 1 - 1.35e-3
 
 
 def test_the_drift_bound_is_the_six_dimensional_ellipsoid():

@@ -7,7 +7,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.stats import binomtest
 
 from intentguide.astro.elements import KeplerElements
 from intentguide.astro.truth import propagate_relative
@@ -111,6 +110,8 @@ def test_guarantee_sentence():
 
 
 def test_clopper_pearson_matches_scipy():
+    from scipy.stats import binomtest  # heavy: here, not while every worker collects
+
     for k, n in ((0, 200), (3, 200), (200, 200), (17, 1000)):
         lo, hi = clopper_pearson(k, n)
         ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
