@@ -18,6 +18,7 @@ from typer._click import exceptions as click_exc  # typer vendors its own click
 
 from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS, MIN_IMPULSE_MAX_MPS
 from ..errors import InputError
+from ..safety.draws import MC_METHOD_DEFAULT
 
 if TYPE_CHECKING:  # the trajectory type is imported by the verbs that read one
     from ..scp.trajectory import Trajectory
@@ -272,6 +273,10 @@ MIN_IMPULSE_OPTION: Any = typer.Option(
     "retargeted to the waypoints, the trajectory re-verified); default "
     f"{MIN_IMPULSE_DEFAULT_MPS:g} (solver round-off), for export and metrics the "
     "trajectory's recorded one")
+MC_METHOD_OPTION: Any = typer.Option(
+    MC_METHOD_DEFAULT, "--mc-method", help="how the truth Monte Carlo propagates its draws: "
+    "tangent (the nominal drift integrated, each draw on the truth's tangent map about it) | "
+    "nonlinear (every draw integrated)")
 
 
 class SolveOptions:

@@ -15,12 +15,12 @@ import typer
 from ..errors import InputError
 from ..jobs.plan import DEFAULT_MC, DEFAULT_SEARCH
 from ..limits import MAX_MC, MAX_SEARCH, MAX_WORKERS
-from ..safety.draws import MC_METHOD_DEFAULT
 from ..vocab import BEHAVIOR_IDS
 from .common import (
     EXIT_CODES_HELP,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
+    MC_METHOD_OPTION,
     SolveOptions,
     command,
     console,
@@ -216,10 +216,7 @@ def plan_cmd(
     mc: int = typer.Option(DEFAULT_MC, "--mc", help="Monte Carlo draws per burn of the "
                            "navigation and execution errors in safety.json (0 = none, at "
                            f"most {MAX_MC})"),
-    mc_method: str = typer.Option(MC_METHOD_DEFAULT, "--mc-method", help="how the truth "
-                                  "Monte Carlo propagates its draws: tangent (the nominal "
-                                  "drift integrated, each draw on the truth's tangent map "
-                                  "about it) | nonlinear (every draw integrated)"),
+    mc_method: str = MC_METHOD_OPTION,
     min_impulse_mps: float | None = SolveOptions.min_impulse_mps,
 ) -> None:
     """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,

@@ -11,10 +11,11 @@ import typer
 
 from ..errors import InputError
 from ..limits import MAX_MC
-from ..safety.draws import MC_DRAWS_VERIFY, MC_METHOD_DEFAULT, check_mc_method
+from ..safety.draws import MC_DRAWS_VERIFY, check_mc_method
 from .common import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
+    MC_METHOD_OPTION,
     check_out_dir,
     check_size,
     command,
@@ -33,10 +34,7 @@ def verify_cmd(
     mc: int = typer.Option(MC_DRAWS_VERIFY, "--mc", help="Monte Carlo draws per burn of the "
                            f"navigation and execution errors (0 = none, at most {MAX_MC})"),
     seed: int = typer.Option(0, "--seed", help="seed of the Monte Carlo draws"),
-    mc_method: str = typer.Option(MC_METHOD_DEFAULT, "--mc-method", help="how the truth "
-                                  "Monte Carlo propagates its draws: tangent (the nominal "
-                                  "drift integrated, each draw on the truth's tangent map "
-                                  "about it) | nonlinear (every draw integrated)"),
+    mc_method: str = MC_METHOD_OPTION,
     out: Path | None = typer.Option(None, "--out", help="folder to write the safety report "
                                     "into (safety.json, safety.png)"),
     as_json: bool = typer.Option(False, "--json", help="print the report as JSON"),

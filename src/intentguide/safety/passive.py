@@ -535,7 +535,10 @@ def dense_values(chief: KeplerElements, t_nodes_s: np.ndarray, x: np.ndarray,
     coarse = np.arange(0, n + 1, factor)
     if coarse[-1] != n:
         coarse = np.append(coarse, n)
-    if coarse_cf is not None and coarse_cf[0].shape == (J, coarse.size):
+    if coarse_cf is not None:
+        if coarse_cf[0].shape != (J, coarse.size):
+            raise ValueError(f"coarse_cf is {coarse_cf[0].shape}, the coarse samples "
+                             f"{(J, coarse.size)}")
         cc, fc = coarse_cf
     else:
         cc, fc = ev.blocks(np.broadcast_to(coarse, (J, coarse.size)))

@@ -36,15 +36,9 @@ from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from .covariance import Q_SIGMA, design_risk_per_drift, q_for
+from .draws import MC_METHOD_DEFAULT, check_mc_method
 from .koz import KeepOutZone
-from .montecarlo import (
-    CONFIDENCE,
-    MC_METHOD_DEFAULT,
-    check_mc_method,
-    clopper_pearson,
-    drift_hits,
-    truth_drift_hits,
-)
+from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
 from .passive import (
     DENSE_FACTOR,
     SAFETY_MODEL_DEFAULT,
@@ -68,6 +62,7 @@ GUARANTEE = {
     "paper": ("no keep-out violation for {h} of free drift after any burn{missed}, at 3 "
               "sigma of the stated navigation and execution errors, per sample (the paper's "
               "quadratic model)")}
+
 
 @dataclass(frozen=True)
 class DriftArcs:

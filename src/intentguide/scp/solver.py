@@ -510,16 +510,14 @@ class SCPSolver:
         return sel
 
     def _trial_merit(self, x: np.ndarray, u: np.ndarray, st: LoopState, phase: Phase,
-                     passes: Callable[[float], bool]) -> tuple[float, float, bool]:
-        """(merit, max violation, exact) of a trial point for a test `passes(merit)` that
-        is monotone (a lower merit passes whenever a higher one does): the screening
-        bound when it already fails the test (exact False, max violation inf), else the
-        full merit."""
+                     passes: Callable[[float], bool]) -> tuple[float, float]:
+        """(merit, max violation) of a trial point for a test `passes(merit)` that is
+        monotone (a lower merit passes whenever a higher one does): the screening bound
+        when it already fails the test (max violation inf), else the full merit."""
         lo = self._merit_bound(x, u, st.weight, phase, (st.x, st.u))
         if lo is not None and not passes(lo):
-            return lo, float("inf"), False
-        Jn, vn = self.merit(x, u, st.weight, phase)
-        return Jn, vn, True
+            return lo, float("inf")
+        return self.merit(x, u, st.weight, phase)
 
     def _optimizer_phase(self) -> Phase:
         return self._opt
@@ -577,7 +575,7 @@ class SCPSolver:
             act = st.merit - merit
             return (ratio_of(act) >= cfg.rho0) or (small and act >= -cfg.tol_abs_mps)
 
-        Jn, vn, _ = self._trial_merit(sol.x, sol.u, st, phase, accepts)
+        Jn, vn = self._trial_merit(sol.x, sol.u, st, phase, accepts)
         act = st.merit - Jn
         ratio = ratio_of(act)
         accepted = accepts(Jn)
@@ -592,7 +590,7 @@ class SCPSolver:
                 def enough(merit: float, a: float = a) -> bool:
                     return (st.merit - merit) >= cfg.rho1 * a * pred
 
-                Ja, va, _ = self._trial_merit(xa, ua, st, phase, enough)
+                Ja, va = self._trial_merit(xa, ua, st, phase, enough)
                 if enough(Ja):
                     out = Step(xa, ua, Ja, va, pred, act, (st.merit - Ja) / (a * pred), True,
                                small, a * step_m)

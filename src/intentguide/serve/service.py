@@ -101,6 +101,11 @@ def min_impulse_of(body: dict[str, Any], default: float | None = None) -> float:
     return check_min_impulse(body["min_impulse_mps"], "min_impulse_mps")
 
 
+def mc_method_of(body: dict[str, Any]) -> str:
+    """The body's `mc_method` (`safety.draws.MC_METHODS`), else the default."""
+    return _choice(body, "mc_method", MC_METHOD_DEFAULT, MC_METHODS)
+
+
 def _known_keys(body: dict[str, Any], allowed: tuple[str, ...]) -> None:
     for k in body:
         if k not in allowed:
@@ -325,7 +330,7 @@ def plan(body: dict[str, Any]) -> dict[str, Any]:
         search=_int(body, "search", default_search(), 1, MAX_SEARCH),
         verify=_bool(body, "verify", True), safety=_bool(body, "safety", True),
         mc=_int(body, "mc", default_mc(), 0, MAX_MC), min_impulse_mps=min_impulse_of(body),
-        mc_method=_choice(body, "mc_method", MC_METHOD_DEFAULT, MC_METHODS),
+        mc_method=mc_method_of(body),
         **_solver_options(body))
     out = run_plan(request)
     safety, views = _views(out.trajectory, out.safety)
@@ -360,7 +365,7 @@ def solve(body: dict[str, Any]) -> dict[str, Any]:
         verify=_bool(body, "verify", False), safety=_bool(body, "safety", False),
         mc=_int(body, "mc", default_mc(), 0, MAX_MC), seed=_int(body, "seed", 0, 0, MAX_SEED),
         min_impulse_mps=min_impulse_of(body),
-        mc_method=_choice(body, "mc_method", MC_METHOD_DEFAULT, MC_METHODS),
+        mc_method=mc_method_of(body),
         **_solver_options(body))
     out = run_solve(request)
     safety, views = _views(out.trajectory, out.safety)
@@ -411,7 +416,7 @@ def safety(body: dict[str, Any]) -> dict[str, Any]:
     _known_keys(body, ("trajectory", "mc", "seed", "mc_method"))
     mc = _int(body, "mc", default_mc(), 0, MAX_MC)
     seed = _int(body, "seed", 0, 0, MAX_SEED)
-    method = _choice(body, "mc_method", MC_METHOD_DEFAULT, MC_METHODS)
+    method = mc_method_of(body)
     traj = trajectory_of(body)
     report, fan = safety_of(traj, mc, seed, method)
     return {"safety": report, "drift_fan": fan, "mc": mc, "seed": seed, "mc_method": method,
