@@ -17,7 +17,8 @@ from typer.testing import CliRunner
 from intentguide.cli import app
 from intentguide.schemas import default_scenario, dump
 
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+               "INTENTGUIDE_SOLVE_THREADS")
 
 # The order in which `make test` hands out its units of work (`--dist loadfile
 # --no-loadscope-reorder`; `_unit_of`): longest first, so that no long unit starts last and
@@ -47,7 +48,9 @@ def pytest_configure(config: pytest.Config) -> None:
     a pool of one thread per core in every worker, would oversubscribe the cores and spin
     (the torch-heavy test files use about twice the CPU so). One thread each, set before
     numpy or torch is first imported (nothing above imports them; the workers of the code
-    under test inherit the variables). A value already in the environment is kept."""
+    under test inherit the variables). The decision's solve threads likewise (one per
+    process: the two workers already fill the two cores; tests/pipeline/test_decision.py
+    runs two threads on purpose). A value already in the environment is kept."""
     for var in THREAD_VARS:
         os.environ.setdefault(var, "1")
 

@@ -92,3 +92,45 @@ from intentguide.cli import app  # every verb
 from intentguide.cli.common import main
 main()
 """
+
+
+_PLAN_PROBE = """
+import json, os, sys
+os.environ.pop('OPENBLAS_NUM_THREADS', None)
+from intentguide.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit as exc:
+    code = exc.code
+heavy = sorted({m.split('.')[0] for m in sys.modules if m.split('.')[0] in
+                ('scipy', 'torch', 'transformers', 'matplotlib', 'cvxpy')}
+               | {m for m in sys.modules if m == 'intentguide.intent.parse'})
+print(json.dumps({'code': code, 'heavy': heavy,
+                  'blas': os.environ.get('OPENBLAS_NUM_THREADS')}), file=sys.stderr)
+"""
+
+
+def test_a_plan_loads_none_of_the_heavy_libraries(tmp_path) -> None:
+    """A whole default plan (decision, verification, safety report with its Monte Carlo;
+    the figures are drawn in a forked process) imports neither scipy, torch, the figure
+    library nor the parser of words in the main process, and runs numpy's BLAS on one
+    thread: the import costs `plan` does not pay (docs/BENCHMARKS.md, "plan wall time")."""
+    out = tmp_path / "run"
+    p = subprocess.run([sys.executable, "-c", _PLAN_PROBE, "plan", "--scenario", "default",
+                        "--out", str(out), "--search", "2"], capture_output=True, text=True,
+                       check=False, timeout=300)
+    info = json.loads(p.stderr.strip().splitlines()[-1])
+    assert info["code"] in (0, None), p.stderr
+    assert info["heavy"] == []
+    assert info["blas"] == "1"
+    assert (out / "trajectory.png").is_file() and (out / "safety.json").is_file()
+
+
+def test_the_intent_packages_lazy_names_all_resolve() -> None:
+    import intentguide.intent as pkg
+
+    assert set(pkg.__all__) == set(pkg._WHERE)
+    for name in pkg.__all__:
+        assert getattr(pkg, name) is not None
+    with pytest.raises(AttributeError):
+        pkg.no_such_name  # noqa: B018

@@ -147,6 +147,38 @@ def test_bad_search_and_workers(engine):
             decide(default_scenario(), list(METRICS), make_reasoner("heuristic"), engine, k)
     with pytest.raises(InputError, match="^workers"):
         DecisionEngine(StageEvaluator(None, None), 0)
+    for t in (0, True, 1.5):
+        with pytest.raises(InputError, match="^threads"):
+            DecisionEngine(StageEvaluator(None, None), 1, t)
+
+
+def test_two_threads_decide_as_one(engine):
+    """The one-process decision on two threads (`decision.evaluate`, the pipeline's
+    default on two cores): the same candidates, bit for bit, in proposal order, with
+    proposal 0 started while the rest are ranked."""
+    sc = sample_scenario(3, 1)
+    intent = ["safety_margin", "fuel", "time", "observation"]
+    reasoner = make_reasoner("neural")
+    with DecisionEngine(engine.evaluator, 1, 2) as two:
+        assert two.parallel
+        b = decide(sc, intent, reasoner, two, 5)
+    a = decide(sc, intent, reasoner, engine, 5)
+    assert a.chosen == b.chosen and a.reason == b.reason
+    assert [c.plan for c in a.candidates] == [c.plan for c in b.candidates]
+    assert [c.metrics for c in a.candidates] == [c.metrics for c in b.candidates]
+    assert all(np.array_equal(x.outcome.roe_m, y.outcome.roe_m)
+               and np.array_equal(x.outcome.dv_rtn_mps, y.outcome.dv_rtn_mps)
+               for x, y in zip(a.candidates, b.candidates, strict=True))
+
+
+def test_solve_threads_follow_the_environment(monkeypatch):
+    from intentguide.decision.evaluate import MAX_SOLVE_THREADS, THREADS_ENV, solve_threads
+
+    monkeypatch.setenv(THREADS_ENV, "3")
+    assert solve_threads() == 3
+    for bad in ("0", "x", ""):
+        monkeypatch.setenv(THREADS_ENV, bad)
+        assert 1 <= solve_threads() <= MAX_SOLVE_THREADS
 
 
 class _NeverConverges:

@@ -119,6 +119,27 @@ def test_clopper_pearson_matches_scipy():
         assert float(hi) == pytest.approx(ref.high, abs=1e-12)
 
 
+def test_closed_forms_agree_with_scipys_special_functions():
+    """The interval's closed forms at k = 0 and k = n and the normal tail that replace
+    scipy.special in a plan agree with scipy's routines to 1e-15 relative."""
+    from scipy.special import betaincinv, ndtr
+
+    from intentguide.safety.covariance import Q_DRIFT, Q_SIGMA, normal_sf
+
+    a = 0.025
+    for n in (1, 2, 7, 200, 500, 2000, 10_000):
+        lo0, hi0 = clopper_pearson(0, n)
+        lon, hin = clopper_pearson(n, n)
+        assert (float(lo0), float(hin)) == (0.0, 1.0)
+        assert float(hi0) == pytest.approx(float(betaincinv(1.0, n, 1 - a)), rel=1e-15)
+        assert float(lon) == pytest.approx(float(betaincinv(n, 1.0, a)), rel=1e-15)
+    k = np.array([0, 1, 250, 499, 500])
+    lo, hi = clopper_pearson(k, 500)
+    assert lo.shape == hi.shape == (5,) and np.all(lo < hi)
+    for q in (0.0, 1.0, Q_SIGMA, Q_DRIFT, 6.0, -2.0):
+        assert normal_sf(q) == pytest.approx(float(ndtr(-q)), rel=1e-14)
+
+
 def test_monte_carlo_finds_an_unsafe_drift_and_is_seeded():
     """A state on a 31 m E/I orbit around a 30 m sphere: 3-sigma unsafe, so draws enter;
     a 200 m orbit: none do. The same seed gives the same draws."""

@@ -216,3 +216,29 @@ def test_a_restarted_solver_equals_a_new_one_bit_for_bit():
         reference=(fresh.x, fresh.u))
     assert warm.status == "converged"
     assert warm.fuel_mps == pytest.approx(fresh.fuel_mps, rel=2e-2)
+
+
+def test_the_conic_programs_sparse_structure_is_scipys():
+    """`problem.CscMatrix.structure` (numpy) gives the canonical CSC order scipy.sparse
+    gives the same entries, so Clarabel receives the same data; a repeated entry is an
+    error instead of a silent sum."""
+    import scipy.sparse as sp
+
+    from intentguide.scp.problem import CscMatrix
+
+    rng = np.random.default_rng(5)
+    shape = (40, 30)
+    flat = rng.choice(shape[0] * shape[1], size=300, replace=False)
+    rows, cols = flat // shape[1], flat % shape[1]
+    vals = rng.normal(size=rows.size)
+    perm, indices, indptr = CscMatrix.structure(rows, cols, shape)
+    ref = sp.csc_matrix((vals, (rows, cols)), shape=shape)
+    assert np.array_equal(indices, ref.indices) and np.array_equal(indptr, ref.indptr)
+    assert np.array_equal(vals[perm], ref.data)
+    m = CscMatrix(vals[perm], indices, indptr, shape)
+    assert m.nnz == ref.nnz and m.has_canonical_format
+    assert np.array_equal(sp.csc_matrix((m.data, m.indices, m.indptr), shape=shape).toarray(),
+                          ref.toarray())
+    assert CscMatrix.zeros((3, 3)).nnz == 0
+    with pytest.raises(ValueError, match="duplicate"):
+        CscMatrix.structure(np.array([1, 1]), np.array([2, 2]), (3, 3))

@@ -55,8 +55,21 @@ def modules_for(args: Sequence[str]) -> tuple[str, ...]:
     return MODULES
 
 
+BLAS_THREADS_ENV = "OPENBLAS_NUM_THREADS"
+"""numpy's BLAS (OpenBLAS) threads: the command line sets 1 unless the environment says
+otherwise, before numpy is loaded. Its matrices are small (the reasoner's 256-wide layers,
+6-state transition matrices); its parallelism is the decision's solve threads, the figure
+process and the worker pools, and a second BLAS thread spinning beside them cost a `plan`
+0.25 s of wall and 1 s of CPU on the 2-core reference machine (docs/BENCHMARKS.md)."""
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Console-script entry point (`common.main`) with only the verb's modules loaded."""
+    """Console-script entry point (`common.main`) with only the verb's modules loaded
+    (numpy's BLAS on one thread unless the environment sets it: `BLAS_THREADS_ENV`)."""
+    import os
+
+    if "numpy" not in sys.modules:  # read once, when OpenBLAS loads
+        os.environ.setdefault(BLAS_THREADS_ENV, "1")
     from .common import main as run
 
     args = list(sys.argv[1:] if argv is None else argv)

@@ -3,9 +3,18 @@
 A case evaluator is a picklable callable (scenario, plan) -> typed outcome (`Outcome`:
 status, metrics, diagnosis, max_violation; the pipeline's `pipeline.stages.StageEvaluator`
 returns the SCP stage's `metrics.trajectory.MeasuredSolution`, the evaluations the case
-runner's `data.case.CaseResult`). `DecisionEngine` runs it serially for one worker, else in
-a process pool whose workers build the evaluator's stages (loaded models, solver settings)
-once and keep them for every later case; the outcomes come back pickled.
+runner's `data.case.CaseResult`). `DecisionEngine` runs it in this process for one worker
+(serially, or on `threads` threads), else in a process pool whose workers build the
+evaluator's stages (loaded models, solver settings) once and keep them for every later case;
+the outcomes come back pickled.
+
+Threads: a case's solve spends most of its time in the conic solver (Clarabel) and in
+numpy's larger kernels, which release the interpreter lock, so two cases on two threads
+take about 0.65 of their serial time on two cores (docs/BENCHMARKS.md, "plan wall time").
+Each case reads only its own arguments and the evaluator's loaded (read-only) stages, so
+every outcome is the serial one, bit for bit (tests/pipeline/test_decision.py).
+`solve_threads()` is the pipeline's choice: min(2, the cores this process may use),
+INTENTGUIDE_SOLVE_THREADS in the environment overriding it.
 
 `Candidate` is an evaluated proposal: the proposal, the outcome (its solve status), the
 metrics (None unless it converged: an iterate's numbers are no results) and the limit
@@ -16,9 +25,10 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Generic, Protocol, TypeVar
 
@@ -153,18 +163,41 @@ def _ready() -> bool:
     return bool(_worker_evaluator)
 
 
-class DecisionEngine(Generic[OutcomeT]):
-    """Evaluates plans with one case evaluator, serially (workers = 1) or in a process
-    pool of `workers` processes started once (spawn) and reused by every call. A context
-    manager: `close` shuts the pool down."""
+THREADS_ENV = "INTENTGUIDE_SOLVE_THREADS"
+MAX_SOLVE_THREADS = 2
+"""Threads of one process's decision (module docstring): more than two gained nothing on
+the 2-core reference machine."""
 
-    def __init__(self, evaluator: CaseEvaluator[OutcomeT], workers: int = 1) -> None:
+
+def solve_threads() -> int:
+    """The threads a one-process decision solves its proposals on (module docstring):
+    INTENTGUIDE_SOLVE_THREADS when set to a positive integer, else min(2, the cores this
+    process may run on)."""
+    env = os.environ.get(THREADS_ENV, "").strip()
+    if env.isdigit() and int(env) >= 1:
+        return int(env)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(MAX_SOLVE_THREADS, cores or 1))
+
+
+class DecisionEngine(Generic[OutcomeT]):
+    """Evaluates plans with one case evaluator: in this process (workers = 1), serially or
+    on `threads` threads (module docstring), or in a process pool of `workers` processes
+    started once (spawn) and reused by every call. A context manager: `close` shuts the
+    pool down."""
+
+    def __init__(self, evaluator: CaseEvaluator[OutcomeT], workers: int = 1,
+                 threads: int = 1) -> None:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise InputError("workers", f"must be a positive integer (got {workers!r})")
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise InputError("threads", f"must be a positive integer (got {threads!r})")
         self.evaluator = evaluator
         self.workers = workers
-        self._pool: ProcessPoolExecutor | None = None
-        if workers > 1:
+        self._pool: Executor | None = None
+        if workers == 1 and threads > 1:  # the evaluator is shared, not copied
+            self._pool = ThreadPoolExecutor(threads, thread_name_prefix="intentguide-solve")
+        elif workers > 1:
             self._pool = ProcessPoolExecutor(
                 workers, mp_context=multiprocessing.get_context("spawn"),
                 initializer=_init_worker, initargs=(evaluator,))
@@ -173,15 +206,21 @@ class DecisionEngine(Generic[OutcomeT]):
 
     @property
     def parallel(self) -> bool:
-        """Whether cases run in the worker pool (workers > 1)."""
+        """Whether cases run in a pool (workers > 1, or threads > 1)."""
         return self._pool is not None
+
+    def _submit(self, scenario: Scenario, plan: Plan) -> Future[OutcomeT]:
+        assert self._pool is not None
+        if isinstance(self._pool, ThreadPoolExecutor):
+            return self._pool.submit(self.evaluator, scenario, plan)
+        return self._pool.submit(_run_case, scenario, plan)
 
     def submit(self, scenario: Scenario, plan: Plan) -> Future[OutcomeT]:
         """Start one case in the pool now (`evaluate(..., started=...)` collects it);
         parallel engines only."""
         if self._pool is None:
-            raise RuntimeError("submit needs a worker pool (workers > 1)")
-        return self._pool.submit(_run_case, scenario, plan)
+            raise RuntimeError("submit needs a pool (workers > 1 or threads > 1)")
+        return self._submit(scenario, plan)
 
     def evaluate(self, scenario: Scenario, plans: Sequence[Plan],
                  started: dict[int, Future[OutcomeT]] | None = None) -> list[OutcomeT]:
@@ -193,8 +232,7 @@ class DecisionEngine(Generic[OutcomeT]):
         # longest first (t_f: the problem's size), so the last case to start is a short one
         order = sorted((i for i in range(len(plans)) if i not in started),
                        key=lambda i: (-plans[i].tf_s, i))
-        futures = {**started, **{i: self._pool.submit(_run_case, scenario, plans[i])
-                                 for i in order}}
+        futures = {**started, **{i: self._submit(scenario, plans[i]) for i in order}}
         return [futures[i].result() for i in range(len(plans))]
 
     def close(self) -> None:

@@ -5,7 +5,7 @@ command line's `--intent a,b,c,d`, a list, the scenario's), an intent object
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..scenario.context import ScenarioContext
@@ -13,7 +13,9 @@ from ..schemas import Scenario, read_json
 from ..vocab import METRICS
 from .limits import allowed_answers, with_mission
 from .model import Intent, plain_intent
-from .parse import Parsed, parse_text
+
+if TYPE_CHECKING:  # the parser (its lexicon's regular expressions, 0.3 s) is imported
+    from .parse import Parsed  # where words are parsed, not by every plan
 
 
 def metric_order(value: str | list[str] | None, scenario: Scenario) -> list[str]:
@@ -40,6 +42,8 @@ def scenario_units(scenario: Scenario) -> tuple[float, float]:
 
 def parse_for(text: str, scenario: Scenario) -> Parsed:
     """`parse.parse_text` with the scenario's chief period and dt."""
+    from .parse import parse_text
+
     return parse_text(text, *scenario_units(scenario))
 
 

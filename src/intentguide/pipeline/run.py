@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..decision.evaluate import DecisionEngine
+from ..decision.evaluate import DecisionEngine, solve_threads
 from ..decision.explain import NO_PLAN
 from ..decision.stage import Decision, check_plan_rules, decide, single_decision
 from ..errors import InputError
@@ -122,7 +122,8 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
     bad input (an inadmissible plan, waypoints that do not fit it) is an InputError.
 
     Without overrides the reasoner's `search` proposals go through the decision stage
-    (`decision.stage.decide`, `workers` processes; search = 1 is the paper's single answer);
+    (`decision.stage.decide`, `workers` processes, or one process solving on
+    `decision.evaluate.solve_threads()` threads; search = 1 is the paper's single answer);
     an operator's plan or waypoints is the one candidate.
 
     `wanted`: the operator's intent file (`intent.Intent`, e.g. from `--intent-file` or
@@ -136,7 +137,8 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
         if sorted(intent) != sorted(METRICS):
             raise InputError("intent", f"expected a permutation of {','.join(METRICS)}")
         check_start(scenario)
-        with DecisionEngine(StageEvaluator(waypointer, solver), workers) as engine:
+        threads = solve_threads() if workers == 1 and search > 1 else 1
+        with DecisionEngine(StageEvaluator(waypointer, solver), workers, threads) as engine:
             dec = decide(scenario, intent, reasoner, engine, search, wanted)
         traj = dec.trajectory
         ver = verify_measured(traj) if verify else None

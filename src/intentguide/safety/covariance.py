@@ -24,6 +24,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..astro.constants import MIN_IMPULSE_MPS
@@ -50,6 +52,13 @@ def q_for(model: str) -> float:
     """The chance constraint's q of a safety model: Q_SIGMA per sample for "paper",
     Q_DRIFT (the drift-level bound) for "separation"."""
     return Q_SIGMA if model == "paper" else Q_DRIFT
+
+
+def normal_sf(q: float) -> float:
+    """P(N(0, 1) > q) = erfc(q / sqrt 2) / 2 (the standard library's erfc: scipy.special
+    costs about 0.2 s of every plan to import; agrees with scipy's ndtr(-q) to 1e-15
+    relative, tests/safety)."""
+    return 0.5 * math.erfc(float(q) / math.sqrt(2.0))
 
 
 def design_risk_per_drift(model: str) -> float | None:

@@ -10,10 +10,10 @@ intervals: Clopper-Pearson (exact, valid at zero counts).
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.special import betaincinv  # = scipy.stats.beta.ppf (same Boost routine), light import
 
 from ..astro.elements import KeplerElements
 from ..astro.roe import roe_eci_jacobian
@@ -35,11 +35,26 @@ _TANGENT_BLOCK = 2_000_000  # (sample x draw) entries per block of the tangent d
 
 def clopper_pearson(k: np.ndarray | int, n: int, level: float = CONFIDENCE
                     ) -> tuple[np.ndarray, np.ndarray]:
-    """Exact binomial interval (Clopper & Pearson 1934) for k successes in n trials."""
+    """Exact binomial interval (Clopper & Pearson 1934) for k successes in n trials: the
+    beta quantiles B^-1(a; k, n - k + 1) and B^-1(1 - a; k + 1, n - k), a = (1 - level) / 2.
+    At k = 0 (every plan that no draw enters) and k = n they have closed forms,
+    hi = 1 - a^(1/n) and lo = a^(1/n), so scipy.special (about 0.2 s to import) is loaded
+    only for 0 < k < n; the closed forms agree with scipy's betaincinv to 1e-15 relative
+    (tests/safety)."""
     k = np.asarray(k, float)
     a = 0.5 * (1.0 - level)
-    lo = np.where(k > 0, betaincinv(np.maximum(k, 1e-300), n - k + 1, a), 0.0)
-    hi = np.where(k < n, betaincinv(k + 1, np.maximum(n - k, 1e-300), 1 - a), 1.0)
+    lo = np.zeros(k.shape)
+    hi = np.ones(k.shape)
+    mid = (k > 0) & (k < n)
+    if np.any(mid):
+        from scipy.special import betaincinv  # = scipy.stats.beta.ppf (same Boost routine)
+
+        km = k[mid]
+        lo[mid] = betaincinv(km, n - km + 1, a)
+        hi[mid] = betaincinv(km + 1, n - km, 1 - a)
+    upper = -math.expm1(math.log(a) / n)   # 1 - a^(1/n), at k = 0
+    hi = np.where(k == 0, upper, hi)
+    lo = np.where(k == n, math.exp(math.log(a) / n), lo)   # a^(1/n), at k = n
     return lo, hi
 
 

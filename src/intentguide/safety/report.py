@@ -30,12 +30,11 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
-from scipy.special import ndtr  # norm.sf(q) = ndtr(-q); scipy.stats costs ~1 s to import
 
 from ..astro.constants import MIN_IMPULSE_DEFAULT_MPS
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
-from .covariance import Q_SIGMA, design_risk_per_drift, q_for
+from .covariance import Q_SIGMA, design_risk_per_drift, normal_sf, q_for
 from .draws import MC_METHOD_DEFAULT, check_mc_method
 from .koz import KeepOutZone
 from .montecarlo import CONFIDENCE, clopper_pearson, drift_hits, truth_drift_hits
@@ -159,7 +158,7 @@ def guarantee_sentence(drift_orbits: float, p_mc: float | None = None,
 
 def design_risk(q: float = Q_SIGMA) -> float:
     """Delta = P(N(0,1) > q): the per-sample risk of the q-sigma chance constraint."""
-    return float(ndtr(-q))
+    return normal_sf(q)
 
 
 def truth_tau(chief: KeplerElements, drift_orbits: float) -> np.ndarray:

@@ -14,6 +14,12 @@ u = U_SCALE * u~ (mm/s internally, for conditioning). Rows (Clarabel: A z + s = 
   SOC(4)      ||u_j|| <= s_j
 Objective: U_SCALE * sum s_j + w * sum nu_j. Only values of A, b and q change between SCP
 iterations; the sparsity pattern is fixed, so Clarabel's data update is used.
+
+The matrices are handed to Clarabel as `CscMatrix`: the attributes its Python binding
+reads of a scipy.sparse.csc_matrix (data, indices, indptr, nnz, shape,
+has_canonical_format), built here in numpy with the same canonical order (columns, then
+rows ascending), so the solver gets the same data without importing scipy.sparse (about
+0.1 s of every plan; tests/scp check the structure against scipy's).
 """
 
 from __future__ import annotations
@@ -22,11 +28,46 @@ from dataclasses import dataclass
 
 import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 U_SCALE = 1e-3  # impulse variable unit [m/s]
 REGION_MARGIN_M = 1e-5  # a region's box is shrunk by this, so the solver's round-off (about
 #                         1e-8 m here) keeps a moved waypoint inside its domain exactly
+
+
+@dataclass(frozen=True)
+class CscMatrix:
+    """A compressed-sparse-column matrix in canonical form (sorted row indices in each
+    column, no duplicates): what Clarabel reads of a scipy.sparse.csc_matrix."""
+
+    data: np.ndarray      # (nnz,) float
+    indices: np.ndarray   # (nnz,) row of each value
+    indptr: np.ndarray    # (n + 1,) start of each column in data
+    shape: tuple[int, int]
+    has_canonical_format: bool = True
+
+    @property
+    def nnz(self) -> int:
+        return int(self.indptr[-1])
+
+    @classmethod
+    def structure(cls, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(perm, indices, indptr) of the entries (rows, cols), all distinct: value i of
+        the COO order is data[position] with perm[position] = i (scipy's COO -> CSC)."""
+        rows, cols = np.asarray(rows, np.int64), np.asarray(cols, np.int64)
+        perm = np.lexsort((rows, cols))   # by column, then row
+        r, c = rows[perm], cols[perm]
+        if r.size > 1 and np.any((np.diff(c) == 0) & (np.diff(r) == 0)):
+            raise ValueError("duplicate entries in a sparse structure")
+        indptr = np.zeros(shape[1] + 1, np.int64)
+        np.cumsum(np.bincount(c, minlength=shape[1]), out=indptr[1:])
+        return perm, r.astype(np.int32), indptr.astype(np.int32)
+
+    @classmethod
+    def zeros(cls, shape: tuple[int, int]) -> CscMatrix:
+        """The all-zero matrix (no stored values)."""
+        return cls(np.zeros(0), np.zeros(0, np.int32), np.zeros(shape[1] + 1, np.int32),
+                   shape)
 
 
 @dataclass(frozen=True)
@@ -147,10 +188,7 @@ class ConvexSubproblem:
         Ra, Ca = np.concatenate(R), np.concatenate(C)
         self._vals = np.concatenate(V)
         # permutation from our value order to CSC data order (no value is ever dropped)
-        tag = sp.csc_matrix((np.arange(1, Ra.size + 1, dtype=float), (Ra, Ca)),
-                            shape=(r, self.nvar))
-        self._perm = tag.data.astype(np.int64) - 1
-        self._indices, self._indptr = tag.indices.copy(), tag.indptr.copy()
+        self._perm, self._indices, self._indptr = CscMatrix.structure(Ra, Ca, (r, self.nvar))
         self.b = np.concatenate(b)
         self.q = np.zeros(self.nvar)
         self.q[self.os:self.os + ns] = U_SCALE
@@ -168,12 +206,12 @@ class ConvexSubproblem:
             setattr(st, k, v)
         self._settings = st
         self._solver: clarabel.DefaultSolver | None = None
-        self.P = sp.csc_matrix((self.nvar, self.nvar))
+        self.P = CscMatrix.zeros((self.nvar, self.nvar))
 
     # --- data updates ------------------------------------------------------------------
-    def _A(self) -> sp.csc_matrix:
-        return sp.csc_matrix((self._vals[self._perm], self._indices, self._indptr),
-                             shape=(self.m, self.nvar))
+    def _A(self) -> CscMatrix:
+        return CscMatrix(self._vals[self._perm], self._indices, self._indptr,
+                         (self.m, self.nvar))
 
     def set_safety(self, a_x: np.ndarray, a_u: np.ndarray, rhs: np.ndarray) -> None:
         """Rows a_x (J, K, 6) . x_j + a_u (J, K, 3) . u_j - nu_j <= rhs (J, K); u in m/s.

@@ -31,13 +31,12 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.special import ndtr  # standard normal CDF; scipy.stats costs ~1 s to import
 
 from ..astro.elements import KeplerElements
 from ..astro.stm import control_matrix, rtn_map, stm_j2
 from ..astro.truth import propagate_relative
 from ..errors import InputError
-from ..safety.covariance import design_risk_per_drift
+from ..safety.covariance import design_risk_per_drift, normal_sf
 from ..safety.montecarlo import monte_carlo
 from ..safety.passive import (
     DENSE_FACTOR,
@@ -251,7 +250,7 @@ def _verify(sc: Scenario, t_s: np.ndarray, x: np.ndarray, u: np.ndarray,
         # the model's bound per drift (separation), else the paper's per-sample risk
         # Phi(-q) (normal survival function) against a per-drift frequency (as the paper)
         per_drift = design_risk_per_drift(model)
-        delta = float(ndtr(-grid.q)) if per_drift is None else per_drift
+        delta = normal_sf(grid.q) if per_drift is None else per_drift
         limit = delta + MC_CONFIDENCE_SIGMA * np.sqrt(delta * (1 - delta) / mc)
         checks.append(Check("Monte Carlo: max per-node drift violation probability",
                             bool(p.max() <= limit), float(p.max()), float(limit),
