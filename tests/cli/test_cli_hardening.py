@@ -25,6 +25,9 @@ def _plan(cli, out, *extra):
     return cli("plan", "--scenario", "default", "--out", out, *FAST, *extra)
 
 
+NO_FIGURES = "--no-figures"  # where a test reads no PNG (tests/pipeline draw and compare them)
+
+
 def _not_converged(monkeypatch):
     """Make every SCP solve report max_iterations (the iterate is kept)."""
     import intentguide.scp.api as api
@@ -67,7 +70,7 @@ def test_plan_writes_safety_and_provenance(cli, tmp_path):
 def test_plan_records_the_sha256_of_each_model(cli, tmp_path):
     out = tmp_path / "run"
     res = cli("plan", "--scenario", "default", "--out", out, "--search", "1", "--mc", "0",
-              "--no-verify")
+              "--no-verify", NO_FIGURES)
     assert res.exit_code in (0, 3), res.stderr
     models = json.loads((out / "run.json").read_text())["models"]
     for stage in ("reasoner", "waypointer"):
@@ -105,7 +108,7 @@ def test_git_describe_without_git(monkeypatch):
 def test_plan_not_converged_exits_3_without_fake_results(cli, tmp_path, monkeypatch):
     _not_converged(monkeypatch)
     out = tmp_path / "run"
-    res = _plan(cli, out)
+    res = _plan(cli, out, NO_FIGURES)
     assert res.exit_code == 3, (res.stdout, res.stderr)
     assert json.loads((out / "trajectory.json").read_text())["status"] == "max_iterations"
     assert (out / "safety.json").exists() and (out / "run.json").exists()
@@ -130,7 +133,7 @@ def test_plan_failed_verification_exits_3(cli, tmp_path, monkeypatch):
     monkeypatch.setattr(verification, "verify", failing)
     out = tmp_path / "run"
     args = [a for a in FAST if a != "--no-verify"]
-    res = cli("plan", "--scenario", "default", "--out", out, *args)
+    res = cli("plan", "--scenario", "default", "--out", out, *args, NO_FIGURES)
     assert res.exit_code == 3, (res.stdout, res.stderr)
     assert "FAILED" in res.stdout
 
@@ -168,7 +171,7 @@ def fast_plan(tmp_path_factory):
 
     first = tmp_path_factory.mktemp("fast") / "first"
     res = CliRunner().invoke(app, ["plan", "--scenario", "default", "--out", str(first),
-                                   *FAST], catch_exceptions=False)
+                                   *FAST, NO_FIGURES], catch_exceptions=False)
     assert res.exit_code == 0, res.stderr
     return first
 
@@ -216,7 +219,7 @@ def test_plan_refuses_a_non_empty_folder_and_force_clears_the_old_run(cli, tmp_p
     assert res.exit_code == 2 and res.stderr.count("\n") == 1
     assert res.stderr.startswith("error: --out: ") and "--force" in res.stderr
     assert {p.name for p in out.iterdir()} == {"trajectory.html", "notes.txt"}
-    res = _plan(cli, out, "--force")
+    res = _plan(cli, out, "--force", NO_FIGURES)
     assert res.exit_code == 0, res.stderr
     names = {p.name for p in out.iterdir()}
     assert "trajectory.html" not in names and "notes.txt" in names

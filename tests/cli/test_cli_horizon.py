@@ -17,7 +17,7 @@ import pytest
 def test_default_plan_is_certified_for_the_horizon(cli, tmp_path, orbits, extra):
     out = tmp_path / f"h{orbits}"
     res = cli("plan", "--scenario", "default", "--drift-orbits", orbits, "--out", out,
-              "--mc", "40", "--workers", "2", *extra)
+              "--mc", "40", "--workers", "2", "--no-figures", *extra)
     assert res.exit_code == 0, res.stdout + res.stderr
     traj = json.loads((out / "trajectory.json").read_text())
     safety = json.loads((out / "safety.json").read_text())

@@ -65,7 +65,8 @@ def test_plan_perturbed_x0(cli, write_json, scenario_dict, tmp_path):
     f = write_json("sc.json", _scenario(scenario_dict, x0_roe_m=PERTURBED_X0))
     out = tmp_path / "run"
     res = cli("plan", "--scenario", f, "--out", out, "--reasoning", "heuristic",
-              "--waypointer", "heuristic", "--search", "1", "--mc", "0", "--no-verify")
+              "--waypointer", "heuristic", "--search", "1", "--mc", "0", "--no-verify",
+              "--no-figures")
     assert res.exit_code in (0, 3), res.stderr
     traj = json.loads((out / "trajectory.json").read_text())
     assert traj["roe_m"][0] == PERTURBED_X0

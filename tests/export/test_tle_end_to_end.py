@@ -38,7 +38,7 @@ def _run(*args: str) -> None:
 ])
 def test_tle_scenario_plans_and_exports_an_oem(tmp_path: Path, stages: str) -> None:
     _run("plan", "--scenario", str(EXAMPLE), "--reasoning", stages, "--waypointer", stages,
-         "--out", str(tmp_path / "run"))
+         "--out", str(tmp_path / "run"), "--no-figures")
     traj_path = tmp_path / "run" / "trajectory.json"
     traj = json.loads(traj_path.read_text())
     sc = traj["scenario"]

@@ -76,7 +76,7 @@ def _both(tmp_path: Path, client: Any, scenario: dict[str, Any] | str,
         spec = Path(scenario)
     out = tmp_path / "run"
     res = CliRunner().invoke(cli_app, ["plan", "--scenario", str(spec), "--out", str(out),
-                                       *cli_args], catch_exceptions=False)
+                                       *cli_args, "--no-figures"], catch_exceptions=False)
     assert res.exit_code in (0, 3), res.stderr
     files = {k: json.loads((out / f"{k}.json").read_text())
              for k in ("plan", "waypoints", "trajectory", "candidates")}

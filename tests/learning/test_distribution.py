@@ -134,7 +134,8 @@ def test_plan_warns_and_records(tmp_path):
     out = tmp_path / "out"
     res = CliRunner().invoke(app, ["plan", "--scenario", str(path), "--out", str(out),
                                    "--reasoning", "heuristic", "--waypointer", "neural",
-                                   "--search", "1", "--mc", "0", "--no-verify"],
+                                   "--search", "1", "--mc", "0", "--no-verify",
+                                   "--no-figures"],
                              catch_exceptions=False)
     assert res.exit_code == 0, res.stderr
     warn = [ln for ln in res.stderr.splitlines() if ln.startswith("warning:")]
@@ -147,7 +148,7 @@ def test_plan_warns_and_records(tmp_path):
     res = CliRunner().invoke(app, ["plan", "--scenario", "default", "--out",
                                    str(tmp_path / "o2"), "--reasoning", "heuristic",
                                    "--waypointer", "neural", "--search", "1", "--mc", "0",
-                                   "--no-verify"],
+                                   "--no-verify", "--no-figures"],
                              catch_exceptions=False)
     assert res.exit_code == 0 and "warning:" not in res.stderr
     assert json.loads((tmp_path / "o2" / "run.json").read_text())["out_of_distribution"] == []

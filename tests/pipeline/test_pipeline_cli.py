@@ -61,7 +61,10 @@ def test_plan_default_writes_everything(tmp_path):
     # same seed, same plan and waypoints
     again = tmp_path / "again"
     assert _cli("plan", "--scenario", "default", "--out", again, "--seed", 3, "--mc", 0,
-                "--no-verify").exit_code == 0
+                "--no-verify", "--no-figures").exit_code == 0
+    assert not (again / "trajectory.png").exists() and not (again / "safety.png").exists()
+    assert set(json.loads((again / "run.json").read_text())["files"]) == \
+        {"plan", "waypoints", "trajectory", "candidates", "safety", "run"}
     for name in ("plan.json", "waypoints.json"):
         assert (out / name).read_text() == (again / name).read_text()
 
@@ -75,7 +78,7 @@ def test_plan_search_writes_the_candidates(tmp_path):
     out = tmp_path / "out"
     intent = "observation,safety_margin,fuel,time"
     res = _cli("plan", "--scenario", "default", "--out", out, "--search", 6, "--intent",
-               intent, "--mc", 0, "--no-verify")
+               intent, "--mc", 0, "--no-verify", "--no-figures")
     assert res.exit_code == 0, res.stderr
     doc = Candidates.model_validate(json.loads((out / "candidates.json").read_text()))
     assert len(doc.candidates) == 6 and doc.intent == intent.split(",")
@@ -99,7 +102,7 @@ def test_plan_search_writes_the_candidates(tmp_path):
     # --search 1: the paper's single answer, still a candidates file of one
     one = tmp_path / "one"
     assert _cli("plan", "--scenario", "default", "--out", one, "--search", 1, "--intent",
-                intent, "--mc", 0, "--no-verify").exit_code == 0
+                intent, "--mc", 0, "--no-verify", "--no-figures").exit_code == 0
     doc1 = json.loads((one / "candidates.json").read_text())
     assert len(doc1["candidates"]) == 1 and doc1["candidates"][0]["rank"] == 0
     assert doc1["candidates"][0]["b_seq"] == cands[0]["b_seq"]
@@ -113,7 +116,7 @@ def test_plan_with_operator_overrides(tmp_path):
     out = tmp_path / "out"
     res = _cli("plan", "--scenario", "default", "--behaviors", SEQ, "--waypoints", wfile,
                "--intent", "fuel,time,observation,safety_margin", "--out", out,
-               "--mc", 0, "--no-verify")
+               "--mc", 0, "--no-verify", "--no-figures")
     status = json.loads((out / "trajectory.json").read_text())["status"]
     assert res.exit_code == (0 if status == "converged" else 3), res.stderr
     got = Plan.model_validate(json.loads((out / "plan.json").read_text()))
@@ -128,7 +131,7 @@ def test_plan_with_operator_overrides(tmp_path):
     pfile = _write(tmp_path / "in" / "p.json", dump(plan))
     out2 = tmp_path / "out2"
     res = _cli("plan", "--scenario", "default", "--plan", pfile, "--out", out2, "--mc", 0,
-               "--no-verify")
+               "--no-verify", "--no-figures")
     assert res.exit_code in (0, 3), res.stderr
     assert json.loads((out2 / "plan.json").read_text()) == dump(plan)
 
@@ -211,7 +214,8 @@ def test_search_clipped_to_the_admissible_answers_says_so(tmp_path):
     path = _write(tmp_path / "sc.json", sc)
     out = tmp_path / "out"
     res = _cli("plan", "--scenario", path, "--out", out, "--reasoning", "heuristic",
-               "--waypointer", "heuristic", "--search", 16, "--mc", 0, "--no-verify")
+               "--waypointer", "heuristic", "--search", 16, "--mc", 0, "--no-verify",
+               "--no-figures")
     assert res.exit_code in (0, 3), res.stderr
     notes = [ln for ln in res.stderr.splitlines() if ln.startswith("note: --search")]
     assert notes == ["note: --search 16 clipped to 4: the reasoner found 4 distinct "
@@ -219,7 +223,7 @@ def test_search_clipped_to_the_admissible_answers_says_so(tmp_path):
     assert len(json.loads((out / "candidates.json").read_text())["candidates"]) == 4
     res = _cli("plan", "--scenario", path, "--out", tmp_path / "one", "--reasoning",
                "heuristic", "--waypointer", "heuristic", "--search", 4, "--mc", 0,
-               "--no-verify")
+               "--no-verify", "--no-figures")
     assert "note:" not in res.stderr
 
 

@@ -14,7 +14,7 @@ from intentguide.cli import app
 
 TEXT = "safety first, then fuel; at most 3 cm/s; done within 12 hours"
 FAST = ("--reasoning", "heuristic", "--waypointer", "heuristic", "--search", "2",
-        "--no-verify", "--mc", "0")
+        "--no-verify", "--mc", "0", "--no-figures")
 
 
 def _cli(*args):

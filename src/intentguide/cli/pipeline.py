@@ -201,6 +201,9 @@ def plan_cmd(
                              "Monte Carlo draws"),
     html: bool = typer.Option(False, "--html", help="also write an interactive "
                               "trajectory.html"),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="draw "
+                                 "trajectory.png and safety.png (--no-figures: the files "
+                                 "without the two figures, for scripts)"),
     verify: bool = typer.Option(True, "--verify/--no-verify",
                                 help="independent verification of the trajectory"),
     search: int = typer.Option(DEFAULT_SEARCH, "--search", help="proposals evaluated, at most "
@@ -221,7 +224,8 @@ def plan_cmd(
 ) -> None:
     """Intent -> plan -> waypoints -> safe trajectory. Writes plan.json, waypoints.json,
     trajectory.json, candidates.json, safety.json, safety.png, trajectory.png and run.json
-    into --out and prints a summary with the passive-safety guarantee.
+    into --out and prints a summary with the passive-safety guarantee (--no-figures: the
+    same without the two PNGs).
 
     A run that does not converge (or fails verification) still writes its files, with its
     status, and exits 3."""
@@ -252,13 +256,14 @@ def plan_cmd(
     if understood:  # the words as understood, before planning
         console.print("understood as:\n" + "\n".join(f"  {x}" for x in understood),
                       markup=False)
-    outcome = run_plan(request, figures=True)
+    outcome = run_plan(request, figures=figures)
     result, traj, safety = outcome.result, outcome.trajectory, outcome.safety
     assert safety is not None  # the CLI always writes safety.json
     files = {"plan": out / "plan.json", "waypoints": out / "waypoints.json",
              "trajectory": out / "trajectory.json", "candidates": out / "candidates.json",
-             "safety": out / "safety.json", "safety_plot": out / "safety.png",
-             "plot": out / "trajectory.png"}
+             "safety": out / "safety.json"}
+    if figures:
+        files["safety_plot"], files["plot"] = out / "safety.png", out / "trajectory.png"
     if html:
         files["html"] = out / "trajectory.html"
     files["run"] = out / "run.json"
@@ -272,8 +277,9 @@ def plan_cmd(
         page = trajectory_html(traj, rows)
 
     clear_run_files(out)
-    write_bytes_atomic(files["plot"], outcome.figures["trajectory"])
-    write_safety(safety, out, png=outcome.figures["safety"])
+    if figures:
+        write_bytes_atomic(files["plot"], outcome.figures["trajectory"])
+    write_safety(safety, out, figure=figures, png=outcome.figures.get("safety"))
     if page is not None:
         write_bytes_atomic(files["html"], page.encode())
     write_json_atomic(files["plan"], result.plan)

@@ -282,7 +282,9 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     matplotlib meanwhile) beside the safety report and the verification, which share one
     truth drift (`scp.verify.plan_truth`); the report runs first, so that the safety figure
     is drawn while the verification runs."""
+    from ..intent.limits import with_mission
     from ..pipeline import SCPStageSolver, run_pipeline
+    from ..pipeline.run import check_start
     from ..scp.burns import with_burn_plan
     from ..scp.certify import trajectory_safety
     from ..scp.solver import operator_settings
@@ -291,6 +293,8 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
 
     t0 = time.perf_counter()
     r = request
+    # the start's checks (run_pipeline repeats them, cached) before a figure process starts
+    check_start(r.scenario if r.wanted is None else with_mission(r.scenario, r.wanted))
     reasoner = reasoner_stage(r.reasoning, r.seed)
     waypointer = waypointer_stage(r.waypointer, r.seed)
     cfg = operator_settings(r.safety_model, r.waypoint_regions, r.missed_burn_safe)
