@@ -164,3 +164,37 @@ def test_rejects_bad_inputs(kwargs):
         truth.propagate_pairs(**args)
     with pytest.raises(ValueError):
         truth.min_range_pairs(chief, dep, owner, np.array([0.0, 10.0]), [1.0, -1.0, 1.0])
+
+
+@pytest.mark.parametrize("n_dep", [1, 3, 6])
+def test_the_scalar_path_is_the_array_path_bit_for_bit(monkeypatch, n_dep):
+    """Chunks of few columns are stepped in Python floats (`truth._scalar_chunk`): the
+    states, the interpolated samples, the minimum ranges and the open-loop truth with
+    impulses are those of the numpy path, bit for bit."""
+    chief = KeplerElements(6_778_137.0, 0.001, np.deg2rad(51.6), 0.3, 1.1, 0.2)
+    rng = np.random.default_rng(n_dep)
+    x0 = np.array([0.0, 180.0, 0.0, 40.0, 0.0, 40.0])
+    c0, d0 = truth.initial_eci(chief, x0)
+    c = np.stack([c0, oe_to_eci(np.asarray(chief.as_array()) + [2e3, 0, 0, 0, 0, 0.5])])
+    d = d0 + rng.normal(size=(n_dep, 6)) * [80.0, 80.0, 80.0, 0.08, 0.08, 0.08]
+    own = (np.arange(n_dep) % 2).astype(np.intp)
+    te = np.sort(np.r_[0.0, rng.uniform(0.0, 2.5 * chief.period_s, 9)])
+    t = np.arange(0.0, 6 * 900.0 + 1.0, 900.0)
+    imp = [(t[j], rng.normal(size=3) * 0.01) for j in range(len(t) - 1)]
+
+    def run():
+        return (truth.propagate_pairs(c, d, own, te), truth.propagate_pairs(c, d, own, te,
+                                                                            at_nodes=True),
+                tuple(truth.min_range_pairs(c, d, own, te, 30.0)),
+                truth.propagate_relative(chief, x0, t, impulses=imp).rtn_m)
+
+    assert 2 + n_dep <= truth.PAIRS_SCALAR_COLUMNS  # the scalar path runs
+    scalar = run()
+    monkeypatch.setattr(truth, "PAIRS_SCALAR_COLUMNS", 0)
+    vector = run()
+    flat_s, flat_v = [], []
+    for tree, out in ((scalar, flat_s), (vector, flat_v)):
+        for part in tree:
+            out.extend(np.asarray(x) for x in (part if isinstance(part, tuple) else (part,)))
+    assert len(flat_s) == len(flat_v) and all(
+        a.shape == b.shape and np.array_equal(a, b) for a, b in zip(flat_s, flat_v, strict=True))

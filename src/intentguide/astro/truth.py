@@ -20,6 +20,7 @@ for a alone; it leaves an RTN offset of order J2 x separation, docs/VALIDATION.m
 from __future__ import annotations
 
 import importlib.util
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -444,6 +445,9 @@ def _pairs_run(c: np.ndarray, d: np.ndarray, own: np.ndarray, t: np.ndarray,
         y = np.empty((6, n_col))
         y[:, :m] = c.T
         y[:, m:] = (d[lo:hi] - c[own_c]).T
+        if n_col <= PAIRS_SCALAR_COLUMNS:
+            _scalar_chunk(y, m, own_c, t, nodes, bounds, lo, hi, sink)
+            continue
         n_st = _RKN_AA.shape[0]
         stages = np.empty((n_st, 3, n_col))                # stage accelerations
         flat = stages.reshape(n_st, 3 * n_col)
@@ -470,6 +474,93 @@ def _pairs_run(c: np.ndarray, d: np.ndarray, own: np.ndarray, t: np.ndarray,
                 sink(lo, hi, j0, j1, (y, stages[0].copy(), y1, f1, h), (t[j0:j1] - t0) / h)
             y = y1
             stages[0] = f1
+
+
+PAIRS_SCALAR_COLUMNS = 8
+"""Up to this many columns (chiefs and deputies of a chunk) `_pairs_run` steps each column
+in Python floats (`_scalar_chunk`) instead of numpy arrays: the same operations in the
+same order on every column, so the same bits (tests/astro/test_truth_pairs.py), without
+numpy's per-call cost, which is most of the time of one pair (the open-loop truth of a
+plan's verification, an export's ephemeris)."""
+
+
+def _accel_scalar(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """`_accel_cols` of one position, in floats, operation for operation (the same bits)."""
+    r2 = x * x + y * y + z * z
+    ir2 = 1.0 / r2
+    ir3 = ir2 * math.sqrt(ir2)
+    f = (1.5 * J2 * MU_M3PS2 * R_E_M**2) * ir3 * ir2
+    g = f * (5.0 * (z * z) * ir2 - 1.0) - MU_M3PS2 * ir3
+    return x * g, y * g, z * (g - 2.0 * f)
+
+
+def _accel_columns(r: list[list[float]], m: int, own: list[int]) -> list[tuple[float, ...]]:
+    """`_pairs_accel` of column positions r (n_col lists of 3): chiefs absolute, deputies
+    a(r_c + d) - a(r_c)."""
+    out = [_accel_scalar(*p) for p in r[:m]]
+    for p, o in zip(r[m:], own, strict=True):
+        rc = r[o]
+        a = _accel_scalar(p[0] + rc[0], p[1] + rc[1], p[2] + rc[2])
+        ac = out[o]
+        out.append((a[0] - ac[0], a[1] - ac[1], a[2] - ac[2]))
+    return out
+
+
+def _scalar_chunk(y_np: np.ndarray, m: int, own_c: np.ndarray, t: np.ndarray,
+                  nodes: np.ndarray, bounds: np.ndarray, lo: int, hi: int, sink) -> None:
+    """`_pairs_run`'s steps of one chunk (its start states y_np (6, n_col)) column by column
+    in Python floats: every product and sum of the array code, in its order (the stage
+    sums as numpy's einsum makes them: 0 + w_0 a_0 + w_1 a_1 + ...), so the states and the
+    sink's arguments are the array code's, bit for bit."""
+    n_st = _RKN_AA.shape[0]
+    aa = _RKN_AA.tolist()
+    ba, bw, cc = _RKN_BA_ROW.tolist(), _RK_B_ROW.tolist(), _RK_C.tolist()
+    own = [int(o) for o in own_c]
+    cols = y_np.T.tolist()                              # n_col x [r(3), v(3)]
+    n_col = len(cols)
+    f0 = _accel_columns([p[:3] for p in cols], m, own)
+    sink(lo, hi, 0, 1, None, None)
+    for n in range(nodes.size - 1):
+        t0 = nodes[n]
+        h = float(nodes[n + 1] - t0)
+        hh = h * h
+        stages = [f0]
+        for s in range(1, n_st):
+            w = [hh * x for x in aa[s][:s]]
+            ch = cc[s] * h
+            r = []
+            for i in range(n_col):
+                p = cols[i]
+                ri = []
+                for q in range(3):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += w[j] * stages[j][i][q]
+                    ri.append((p[q] + ch * p[q + 3]) + acc)
+                r.append(ri)
+            stages.append(_accel_columns(r, m, own))
+        wb = [hh * x for x in ba]
+        wv = [h * x for x in bw]
+        new = []
+        for i in range(n_col):
+            p = cols[i]
+            pos, vel = [], []
+            for q in range(3):
+                ap = 0.0
+                av = 0.0
+                for j in range(n_st):
+                    a = stages[j][i][q]
+                    ap += wb[j] * a
+                    av += wv[j] * a
+                pos.append((p[q] + h * p[q + 3]) + ap)
+                vel.append(p[q + 3] + av)
+            new.append(pos + vel)
+        f1 = _accel_columns([p[:3] for p in new], m, own)
+        j0, j1 = bounds[n], bounds[n + 1]
+        if j1 > j0:
+            step = (np.array(cols).T, np.array(f0).T, np.array(new).T, np.array(f1).T, h)
+            sink(lo, hi, j0, j1, step, (t[j0:j1] - t0) / h)
+        cols, f0 = new, f1
 
 
 class _Hermite:
