@@ -494,7 +494,8 @@ def _accel_scalar(x: float, y: float, z: float) -> tuple[float, float, float]:
     return x * g, y * g, z * (g - 2.0 * f)
 
 
-def _accel_columns(r: list[list[float]], m: int, own: list[int]) -> list[tuple[float, ...]]:
+def _accel_columns(r: list[list[float]], m: int, own: list[int]
+                   ) -> list[tuple[float, float, float]]:
     """`_pairs_accel` of column positions r (n_col lists of 3): chiefs absolute, deputies
     a(r_c + d) - a(r_c)."""
     out = [_accel_scalar(*p) for p in r[:m]]
