@@ -10,12 +10,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-import erfa
 import numpy as np
 import pytest
-from astropy.time import Time
-from ccsds_ndm.ndm_io import NdmIo
-from oem import OrbitEphemerisMessage
 from typer.testing import CliRunner
 
 from intentguide.astro.roe import eci_to_rtn_relative, rtn_basis
@@ -27,6 +23,28 @@ from intentguide.metrics.trajectory import trajectory_of
 from intentguide.scenario.context import chief_elements
 from intentguide.scenario.inputs import load_scenario, start_states
 from intentguide.schemas import default_scenario, dump
+
+
+# The independent readers (astropy, ccsds-ndm, oem: about 1.2 s to import) are loaded when a
+# test uses them, not while every xdist worker collects this file.
+def Time(*args: Any, **kw: Any) -> Any:
+    from astropy.time import Time as _Time
+
+    return _Time(*args, **kw)
+
+
+def NdmIo() -> Any:
+    from ccsds_ndm.ndm_io import NdmIo as _NdmIo
+
+    return _NdmIo()
+
+
+class OrbitEphemerisMessage:
+    @staticmethod
+    def open(path: Any) -> Any:
+        from oem import OrbitEphemerisMessage as _Oem
+
+        return _Oem.open(path)
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "tle_case.json"
 STEPS = 10
@@ -42,6 +60,8 @@ RTN_TOL_M = 1.0          # linear plan vs truth over 10 steps (docs/VALIDATION.m
 def _true_pole(epoch_utc: str) -> np.ndarray:
     """GCRF -> true equator and equinox of the epoch (erfa.pnm06a at TT via astropy): the
     frame in which the export's truth applies J2 (astro/pole.py)."""
+    import erfa
+
     tt = Time(epoch_utc.rstrip("Z"), scale="utc").tt
     return np.asarray(erfa.pnm06a(tt.jd1, tt.jd2))
 

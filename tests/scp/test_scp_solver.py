@@ -1,7 +1,6 @@
 """SCP solver: the convex limit, an active safety case verified independently, failure
 statuses, determinism, and the two conic back-ends agreeing."""
 
-import cvxpy as cp
 import numpy as np
 import pytest
 
@@ -24,6 +23,8 @@ def prob(x0, nodes, wps, r_koz=30.0, beta=1.0):
 
 def plain_convex_fuel(p: TransferProblem) -> tuple[float, np.ndarray]:
     """Independent reference: min sum ||u|| s.t. dynamics and waypoints, written directly."""
+    import cvxpy as cp  # about 1 s to import: here, not while every worker collects
+
     N = p.N
     t = p.t_s
     Phi = stm_j2(p.chief, t[:-1], t[1:])
