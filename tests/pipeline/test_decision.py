@@ -172,7 +172,14 @@ def test_two_threads_decide_as_one(engine):
 
 
 def test_solve_threads_follow_the_environment(monkeypatch):
-    from intentguide.decision.evaluate import MAX_SOLVE_THREADS, THREADS_ENV, solve_threads
+    from intentguide.decision.evaluate import (
+        MAX_SOLVE_THREADS,
+        THREADS_ENV,
+        solve_threads,
+        trim_heap,
+    )
+
+    assert isinstance(trim_heap(), bool)  # glibc's malloc_trim where there is one
 
     monkeypatch.setenv(THREADS_ENV, "3")
     assert solve_threads() == 3

@@ -180,6 +180,22 @@ def solve_threads() -> int:
     return max(1, min(MAX_SOLVE_THREADS, cores or 1))
 
 
+def trim_heap() -> bool:
+    """Give the C heap's free memory back to the system (glibc's malloc_trim; False where
+    there is none). The solve threads' malloc arenas keep what the two solves freed
+    resident: a day's plan then peaked at 507 MB in the truth drifts after the decision,
+    389 MB with the arenas trimmed when the threads end (404 MB on one thread)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(libc.malloc_trim(0))
+    except (OSError, AttributeError):
+        return False
+
+
 class DecisionEngine(Generic[OutcomeT]):
     """Evaluates plans with one case evaluator: in this process (workers = 1), serially or
     on `threads` threads (module docstring), or in a process pool of `workers` processes
@@ -237,8 +253,11 @@ class DecisionEngine(Generic[OutcomeT]):
 
     def close(self) -> None:
         if self._pool is not None:
+            threaded = isinstance(self._pool, ThreadPoolExecutor)
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+            if threaded:
+                trim_heap()
 
     def __enter__(self) -> DecisionEngine[OutcomeT]:
         return self
