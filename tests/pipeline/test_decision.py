@@ -182,7 +182,9 @@ def test_solve_threads_follow_the_environment(monkeypatch):
     assert isinstance(trim_heap(), bool)  # glibc's malloc_trim where there is one
 
     monkeypatch.setenv(THREADS_ENV, "3")
-    assert solve_threads() == 3
+    assert solve_threads() == 3 and solve_threads(processes=8) == 3  # the setting wins
+    monkeypatch.delenv(THREADS_ENV)
+    assert solve_threads(processes=64) == 1  # the cores shared by that many processes
     for bad in ("0", "x", ""):
         monkeypatch.setenv(THREADS_ENV, bad)
         assert 1 <= solve_threads() <= MAX_SOLVE_THREADS

@@ -169,15 +169,15 @@ MAX_SOLVE_THREADS = 2
 the 2-core reference machine."""
 
 
-def solve_threads() -> int:
+def solve_threads(processes: int = 1) -> int:
     """The threads a one-process decision solves its proposals on (module docstring):
     INTENTGUIDE_SOLVE_THREADS when set to a positive integer, else min(2, the cores this
-    process may run on)."""
+    process may run on, shared by `processes` such processes: the console's workers)."""
     env = os.environ.get(THREADS_ENV, "").strip()
     if env.isdigit() and int(env) >= 1:
         return int(env)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, min(MAX_SOLVE_THREADS, cores or 1))
+    return max(1, min(MAX_SOLVE_THREADS, (cores or 1) // max(1, int(processes))))
 
 
 def trim_heap() -> bool:

@@ -156,10 +156,16 @@ CACHE_VARS = ("XDG_CACHE_HOME", "MPLCONFIGDIR", "HF_HOME", "TORCH_HOME")
 """Cache locations of the libraries a worker may load, pointed into the server's folder."""
 
 
-def _init_worker(cache_dir: str, preload: bool) -> None:
-    """Worker start: caches inside the server's folder; with `preload`, load the stages."""
+def _init_worker(cache_dir: str, preload: bool, workers: int = 1) -> None:
+    """Worker start: caches inside the server's folder; the decision's solve threads for
+    `workers` such processes sharing the cores (`decision.evaluate.solve_threads`: one
+    each for two workers on two cores, where two threads each measured 0.99 against 1.06
+    plans/s under load); with `preload`, load the stages."""
+    from ..decision.evaluate import THREADS_ENV, solve_threads
+
     for var in CACHE_VARS:
         os.environ[var] = os.path.join(cache_dir, var.lower())
+    os.environ.setdefault(THREADS_ENV, str(solve_threads(workers)))
     if preload:
         service.warm_up()
 
@@ -203,7 +209,8 @@ class Console:
         pool = ProcessPoolExecutor(
             max_workers=self.settings.workers, mp_context=get_context("spawn"),
             initializer=_init_worker,
-            initargs=(str(self.work_dir / "cache"), self.settings.preload))
+            initargs=(str(self.work_dir / "cache"), self.settings.preload,
+                      self.settings.workers))
         self._warming = ([pool.submit(_noop) for _ in range(self.settings.workers)]
                          if self.settings.preload else [])
         return pool
