@@ -9,8 +9,8 @@ evaluator's stages (loaded models, solver settings) once and keep them for every
 the outcomes come back pickled.
 
 Threads: a case's solve spends most of its time in the conic solver (Clarabel) and in
-numpy's larger kernels, which release the interpreter lock, so two cases on two threads
-take about 0.65 of their serial time on two cores (docs/BENCHMARKS.md, "plan wall time").
+numpy's larger kernels, which release the interpreter lock, so eight cases on two threads
+take about 0.55 of their serial time on two cores (docs/BENCHMARKS.md, "plan wall time").
 Each case reads only its own arguments and the evaluator's loaded (read-only) stages, so
 every outcome is the serial one, bit for bit (tests/pipeline/test_decision.py).
 `solve_threads()` is the pipeline's choice: min(2, the cores this process may use),
@@ -183,8 +183,9 @@ def solve_threads(processes: int = 1) -> int:
 def trim_heap() -> bool:
     """Give the C heap's free memory back to the system (glibc's malloc_trim; False where
     there is none). The solve threads' malloc arenas keep what the two solves freed
-    resident: a day's plan then peaked at 507 MB in the truth drifts after the decision,
-    389 MB with the arenas trimmed when the threads end (404 MB on one thread)."""
+    resident: a day's plan with --missed-burn-safe then peaked at 499 MB (in the truth
+    drifts after the decision), 408 MB with the heap trimmed when the threads end
+    (docs/BENCHMARKS.md)."""
     if not sys.platform.startswith("linux"):
         return False
     try:
@@ -211,7 +212,11 @@ class DecisionEngine(Generic[OutcomeT]):
         self.evaluator = evaluator
         self.workers = workers
         self._pool: Executor | None = None
-        if workers == 1 and threads > 1:  # the evaluator is shared, not copied
+        self._threaded = workers == 1 and threads > 1
+        # a thread calls the shared evaluator; a process its own copy (`_init_worker`)
+        self._case: Callable[[Scenario, Plan], Any] = (evaluator if self._threaded
+                                                       else _run_case)
+        if self._threaded:
             self._pool = ThreadPoolExecutor(threads, thread_name_prefix="intentguide-solve")
         elif workers > 1:
             self._pool = ProcessPoolExecutor(
@@ -227,9 +232,7 @@ class DecisionEngine(Generic[OutcomeT]):
 
     def _submit(self, scenario: Scenario, plan: Plan) -> Future[OutcomeT]:
         assert self._pool is not None
-        if isinstance(self._pool, ThreadPoolExecutor):
-            return self._pool.submit(self.evaluator, scenario, plan)
-        return self._pool.submit(_run_case, scenario, plan)
+        return self._pool.submit(self._case, scenario, plan)
 
     def submit(self, scenario: Scenario, plan: Plan) -> Future[OutcomeT]:
         """Start one case in the pool now (`evaluate(..., started=...)` collects it);
@@ -253,10 +256,9 @@ class DecisionEngine(Generic[OutcomeT]):
 
     def close(self) -> None:
         if self._pool is not None:
-            threaded = isinstance(self._pool, ThreadPoolExecutor)
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
-            if threaded:
+            if self._threaded:
                 trim_heap()
 
     def __enter__(self) -> DecisionEngine[OutcomeT]:

@@ -137,7 +137,7 @@ def run_pipeline(scenario: Scenario, intent: list[str], reasoner: Reasoner,
         if sorted(intent) != sorted(METRICS):
             raise InputError("intent", f"expected a permutation of {','.join(METRICS)}")
         check_start(scenario)
-        threads = solve_threads() if workers == 1 and search > 1 else 1
+        threads = solve_threads() if search > 1 else 1  # used with one worker only
         with DecisionEngine(StageEvaluator(waypointer, solver), workers, threads) as engine:
             dec = decide(scenario, intent, reasoner, engine, search, wanted)
         traj = dec.trajectory
