@@ -3,7 +3,10 @@ to back.
 
 The revision (default `main`, the main branch's HEAD) is checked out with `git worktree add
 --detach` into a temporary folder (removed afterwards); both trees run with this Python
-(the same installed dependencies), each with PYTHONPATH at its own src/. Runs alternate
+(the same installed dependencies), each with PYTHONPATH at its own src/, whose bytecode is
+compiled first (as pip compiles an installed package: without it, where
+PYTHONDONTWRITEBYTECODE is set, a tree without .pyc files compiles every module in every
+run, about 0.4 s, and the comparison is not fair). Runs alternate
 (this tree, the revision, this tree, ...) after one warm-up run each, so that a change of
 the machine's load hits both alike; each run is a fresh process (imports included), wall
 clock from start to exit, K = --search proposals, verification and safety report on (the
@@ -101,6 +104,9 @@ def main() -> None:
         wt = tmp_p / "rev"
         _git("worktree", "add", "--detach", str(wt), rev)
         try:
+            for src in (ROOT / "src", wt / "src"):  # both trees' bytecode, as pip installs it
+                subprocess.run([sys.executable, "-m", "compileall", "-q", str(src)],
+                               check=True, capture_output=True)
             load_before = _load()
             trees = {"this tree": (ROOT / "src", extra),
                      f"{args.rev} ({rev})": (wt / "src", extra)}
@@ -131,10 +137,8 @@ def main() -> None:
         f"beside it): load average {load_before} before, {load_after} after; only the two "
         "columns measured back to back compare.",
         f"- Each run a fresh process, K = {args.search}, verification and safety report on; "
-        f"{args.runs} timed runs per tree, alternating, after one warm-up each; bytecode "
-        + ("not cached (PYTHONDONTWRITEBYTECODE set: every run compiles every module)."
-           if os.environ.get("PYTHONDONTWRITEBYTECODE") else
-           "cached (the warm-up writes the .pyc files, as an installed package has them)."),
+        f"{args.runs} timed runs per tree, alternating, after one warm-up each; both trees' "
+        "bytecode compiled first (`compileall`, as pip compiles an installed package).",
         "",
         "| tree | median wall [s] | range [s] | runs [s] |",
         "|---|---|---|---|",

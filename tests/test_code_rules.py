@@ -12,6 +12,7 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "src" / "intentguide"
 CASE_RUNNER = Path("data") / "case.py"
 CLI_TOP = Path("cli") / "common.py"  # `guarded`: an internal error -> one line, exit 1
+LANE = Path("jobs") / "background.py"  # `_serve`: the call's exception, sent to its caller
 
 
 @functools.cache
@@ -63,8 +64,10 @@ def test_no_catch_all_outside_the_case_runner():
     """A handler of Exception/BaseException/bare except must re-raise (clean-up), except
     the one in data/case.py, which records the case and feeds the error-rate guard, and
     the one at the top of every command (cli/common.py `guarded`), which ends the command
-    with one line and exit code 1 (it raises; it never keeps going)."""
-    found, runner, top = [], 0, 0
+    with one line and exit code 1 (it raises; it never keeps going), and the one of the
+    figures' second lane (jobs/background.py `_serve`), which sends a call's exception to
+    the caller, where `result()` raises it (as concurrent.futures' workers do)."""
+    found, runner, top, lane = [], 0, 0, 0
     for path, tree in _trees():
         for node in ast.walk(tree):
             if not isinstance(node, ast.ExceptHandler) or not _catch_all(node):
@@ -73,10 +76,12 @@ def test_no_catch_all_outside_the_case_runner():
                 runner += 1
             elif path == CLI_TOP and node.body and isinstance(node.body[-1], ast.Raise):
                 top += 1
+            elif path == LANE and node.name is not None:
+                lane += 1
             elif not (node.body and isinstance(node.body[-1], ast.Raise)
                       and node.body[-1].exc is None):
                 found.append(f"{path}:{node.lineno}")
-    assert runner == 1 and top == 1
+    assert runner == 1 and top == 1 and lane == 1
     assert not found, "catch-all handlers that keep going: " + ", ".join(found)
 
 

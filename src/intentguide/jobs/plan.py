@@ -281,7 +281,8 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     forked worker (`jobs.background`, started before the decision so that it imports
     matplotlib meanwhile) beside the safety report and the verification, which share one
     truth drift (`scp.verify.plan_truth`); the report runs first, so that the safety figure
-    is drawn while the verification runs."""
+    is drawn while the verification runs, in the worker's second lane, beside the
+    trajectory figure."""
     from ..intent.limits import with_mission
     from ..pipeline import SCPStageSolver, run_pipeline
     from ..pipeline.run import check_start
@@ -302,10 +303,10 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     safety = None
     with ExitStack() as stack:
         bg = stack.enter_context(Background()) if figures else None
-        if bg is not None:  # forked now: the worker imports matplotlib during the decision
-            from ..plotting import warm_up
+        if bg is not None:  # forked now: the worker imports matplotlib during the decision,
+            from ..plotting import warm_up  # then forks its second lane in that state
 
-            bg.submit(warm_up)
+            bg.warm(warm_up)
         result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
                               SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
                               search=r.search, workers=r.workers, wanted=r.wanted)
@@ -317,8 +318,8 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
 
             pngs["trajectory"] = bg.submit(trajectory_png, traj)  # needs no verification
         shared = plan_truth(solved) if r.verify or r.safety else None  # one truth drift
-        # the safety report first: its figure (the last thing the figure process draws)
-        # then renders while the verification runs, instead of after it
+        # the safety report first: its figure then renders while the verification runs,
+        # instead of after it
         t1 = time.perf_counter()
         if r.safety:
             safety = trajectory_safety(solved, mc=r.mc, seed=r.seed, mc_method=r.mc_method,
@@ -326,7 +327,7 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
             if bg is not None:
                 from ..safety.figure import safety_png
 
-                pngs["safety"] = bg.submit(safety_png, safety)
+                pngs["safety"] = bg.submit_beside(safety_png, safety)  # beside the other
         if r.verify:
             ver = verify(solved, shared=shared)
             result = replace(result, verification=ver)
