@@ -115,6 +115,7 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
     parser lines are `understood`); waypoint regions default to "learned", and to "none"
     (pinned) with the operator's waypoints."""
     from ..pipeline import parse_intent, plan_from_behaviors
+    from ..pipeline.stages import check_stages
     from ..scp.solver import operator_settings
 
     sc = with_drift_orbits(scenario, drift_orbits)
@@ -125,8 +126,7 @@ def plan_request(scenario: Scenario, *, intent: Sequence[str] | str | None = Non
     check_count("workers", workers, 1, MAX_WORKERS, "worker processes")
     check_count("mc", mc, 0, MAX_MC, "draws per burn")
     check_mc_method(mc_method)
-    reasoner_stage(reasoning, seed)  # InputError `reasoning` / `waypointer` naming the
-    waypointer_stage(waypointer, seed)  # registered stages; loaded once per process
+    check_stages(reasoning, waypointer)  # the names (the models load in `plan`)
     if behaviors is not None and plan is not None:
         raise InputError("plan", "give either behaviors or a plan, not both")
     if behaviors is not None:
@@ -278,7 +278,7 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     """Run a checked plan request (module docstring). Non-convergence and a failed
     verification are the outcome's status; bad input is an InputError raised before
     anything is solved. With `figures` the trajectory and safety figures are drawn in a
-    forked worker (`jobs.background`, started before the decision so that it imports
+    forked worker (`jobs.background`, started before the models load so that it imports
     matplotlib meanwhile) beside the safety report and the verification, which share one
     truth drift (`scp.verify.plan_truth`); the report runs first, so that the safety figure
     is drawn while the verification runs, in the worker's second lane, beside the
@@ -296,17 +296,17 @@ def plan(request: PlanRequest, figures: bool = False) -> PlanOutcome:
     r = request
     # the start's checks (run_pipeline repeats them, cached) before a figure process starts
     check_start(r.scenario if r.wanted is None else with_mission(r.scenario, r.wanted))
-    reasoner = reasoner_stage(r.reasoning, r.seed)
-    waypointer = waypointer_stage(r.waypointer, r.seed)
     cfg = operator_settings(r.safety_model, r.waypoint_regions, r.missed_burn_safe)
     pngs: dict[str, Any] = {}
     safety = None
     with ExitStack() as stack:
         bg = stack.enter_context(Background()) if figures else None
-        if bg is not None:  # forked now: the worker imports matplotlib during the decision,
-            from ..plotting import warm_up  # then forks its second lane in that state
+        if bg is not None:  # forked now: the worker imports matplotlib while the models
+            from ..plotting import warm_up  # load, then forks its second lane in that state
 
             bg.warm(warm_up)
+        reasoner = reasoner_stage(r.reasoning, r.seed)  # loaded once per process
+        waypointer = waypointer_stage(r.waypointer, r.seed)
         result = run_pipeline(r.scenario, list(r.intent), reasoner, waypointer,
                               SCPStageSolver(cfg), r.plan, r.waypoints, verify=False,
                               search=r.search, workers=r.workers, wanted=r.wanted)

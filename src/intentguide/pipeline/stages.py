@@ -230,6 +230,13 @@ def _lookup(registry: Mapping[str, Any], name: str, field: str) -> Any:
     return registry[name]
 
 
+def check_stages(reasoning: str, waypointer: str) -> None:
+    """InputError `reasoning` / `waypointer` where a name is not a registered stage (what
+    make_reasoner / make_waypointer raise), without loading a model."""
+    _lookup(REASONERS, reasoning, "reasoning")
+    _lookup(WAYPOINTERS, waypointer, "waypointer")
+
+
 def make_reasoner(name: str, seed: int = 0) -> Reasoner:
     """The registered reasoner `name` (InputError `reasoning` listing the choices)."""
     return _lookup(REASONERS, name, "reasoning")(seed)
