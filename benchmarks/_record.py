@@ -6,6 +6,9 @@ import datetime as _dt
 import os
 import platform
 import re
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +30,24 @@ def machine() -> str:
     return (f"{platform.system()} {platform.machine()}, {cpu_model()}, {os.cpu_count()} cores, "
             f"Python {platform.python_version()}, numpy {np.__version__}, "
             f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")
+
+
+_SPIN = "s = 0\nfor i in range(4_000_000):\n    s += i * i"
+
+
+def cores_free(n: int = 2) -> float:
+    """How many of n cores this machine gives now: n x (one pure-Python spin alone) / (the
+    slowest of n run at once). A shared machine's second core can be partly taken by
+    other guests (it is then below n, and parallel work gains less than on a quiet one)."""
+    def spins(k: int) -> float:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", _SPIN]) for _ in range(k)]
+        for pr in procs:
+            pr.wait()
+        return time.perf_counter() - t0
+
+    one = min(spins(1) for _ in range(2))
+    return n * one / spins(n)
 
 
 def today() -> str:

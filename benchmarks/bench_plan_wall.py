@@ -34,7 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks._record import machine, record, today
+from benchmarks._record import cores_free, machine, record, today
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMAND = "OMP_NUM_THREADS=1 .venv/bin/python -m benchmarks.bench_plan_wall --record"
@@ -108,12 +108,14 @@ def main() -> None:
                 subprocess.run([sys.executable, "-m", "compileall", "-q", str(src)],
                                check=True, capture_output=True)
             load_before = _load()
+            free_before = cores_free()
             trees = {"this tree": (ROOT / "src", extra),
                      f"{args.rev} ({rev})": (wt / "src", extra)}
             if args.also_one_orbit and extra:
                 trees["this tree, the scenario's horizon"] = (ROOT / "src", ())
             times = measure(trees, args.runs, args.search, tmp_p)
             load_after = _load()
+            free_after = cores_free()
             same = metrics(tmp_p / "this tree") == metrics(tmp_p / f"{args.rev} ({rev})")
         finally:
             _git("worktree", "remove", "--force", str(wt))
@@ -134,8 +136,9 @@ def main() -> None:
         f"- Command: `{cmd}` (revision `{args.rev}` = {rev}; this tree {here}"
         f"{' with uncommitted changes' if dirty else ''})",
         f"- Date: {today()}; machine: {machine()}. **Shared machine** (other jobs ran "
-        f"beside it): load average {load_before} before, {load_after} after; only the two "
-        "columns measured back to back compare.",
+        f"beside it): load average {load_before} before, {load_after} after; cores free "
+        f"(`_record.cores_free`: 2 x one spin alone / two at once) {free_before:.2f} before, "
+        f"{free_after:.2f} after; only the columns measured back to back compare.",
         f"- Each run a fresh process, K = {args.search}, verification and safety report on; "
         f"{args.runs} timed runs per tree, alternating, after one warm-up each; both trees' "
         "bytecode compiled first (`compileall`, as pip compiles an installed package).",
