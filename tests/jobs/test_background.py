@@ -78,6 +78,7 @@ def test_second_lane_runs_beside_the_worker_and_keeps_the_order():
         beside = [bg.submit_beside(_where, k) for k in (2, 3, 4)]
         w_value, w_pid = worker.result()
         got = [t.result() for t in reversed(beside)][::-1]
+        assert beside[0].result() == got[0]  # an answer read twice is the same
     assert w_value == 2 and w_pid != PARENT
     assert [v for v, _ in got] == [4, 6, 8]
     pids = {p for _, p in got}

@@ -116,11 +116,14 @@ class _LaneTask:
     def __init__(self, owner: Background, seq: int, fn: Callable[..., Any],
                  args: tuple[Any, ...]) -> None:
         self._owner, self._seq, self._fn, self._args = owner, seq, fn, args
+        self._answer: tuple[bool | None, Any] | None = None
 
     def result(self) -> Any:
-        ok, value = self._owner._answer(self._seq)
-        if ok is None:  # lane 2 died without an answer: redo the work here
-            return self._fn(*self._args)
+        if self._answer is None:
+            self._answer = self._owner._answer(self._seq)
+            if self._answer[0] is None:  # lane 2 died without an answer: redo it here
+                self._answer = (True, self._fn(*self._args))
+        ok, value = self._answer
         if not ok:
             raise value
         return value
@@ -205,10 +208,11 @@ class Background:
         where it died first."""
         while seq not in self._answers:
             try:
-                assert self._lane is not None
+                if self._lane is None:
+                    raise EOFError
                 self._answers[self._received] = self._lane.recv()
                 self._received += 1
-            except (EOFError, OSError, AssertionError):  # lane 2 is gone
+            except (EOFError, OSError):  # lane 2 is gone: no answer will come
                 for k in range(self._received, self._sent):
                     self._answers.setdefault(k, (None, None))
                 self._received = self._sent
