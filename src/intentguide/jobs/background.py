@@ -11,8 +11,8 @@ in its order and atomically.
 Two lanes. `warm(fn)` runs fn (the figures' import and first render) in the worker, which
 then forks a second process in that warm state (lane 2, `submit_beside`): the safety
 figure is drawn there beside the trajectory figure, instead of after it in the one worker
-(the trajectory figure takes about 0.6 s, and the caller has finished the verification
-before it is drawn). Lane 2 talks to the caller over a pipe made before the worker is
+(the trajectory figure takes about 0.6 s, the caller's truth drifts and safety report
+about 0.45 s: the safety figure, submitted last, waited for the other). Lane 2 talks to the caller over a pipe made before the worker is
 forked; each call's answer is read in its order.
 
 Where "fork" is not a start method (Windows, or INTENTGUIDE_INLINE_FIGURES=1 in the
