@@ -103,7 +103,7 @@ try:
 except SystemExit as exc:
     code = exc.code
 heavy = sorted({m.split('.')[0] for m in sys.modules if m.split('.')[0] in
-                ('scipy', 'torch', 'transformers', 'matplotlib', 'cvxpy')}
+                ('scipy', 'torch', 'transformers', 'matplotlib', 'cvxpy', 'jinja2')}
                | {m for m in sys.modules if m == 'intentguide.intent.parse'})
 print(json.dumps({'code': code, 'heavy': heavy,
                   'blas': os.environ.get('OPENBLAS_NUM_THREADS')}), file=sys.stderr)
@@ -113,7 +113,8 @@ print(json.dumps({'code': code, 'heavy': heavy,
 def test_a_plan_loads_none_of_the_heavy_libraries(tmp_path) -> None:
     """A whole default plan (decision, verification, safety report with its Monte Carlo;
     the figures are drawn in a forked process) imports neither scipy, torch, the figure
-    library nor the parser of words in the main process, and runs numpy's BLAS on one
+    library, jinja2 (the shipped chat template is rendered without it) nor the parser of
+    words in the main process, and runs numpy's BLAS on one
     thread: the import costs `plan` does not pay (docs/BENCHMARKS.md, "plan wall time")."""
     out = tmp_path / "run"
     p = subprocess.run([sys.executable, "-c", _PLAN_PROBE, "plan", "--scenario", "default",

@@ -157,3 +157,43 @@ def test_encoded_example_masks_the_prompt_and_weights_the_decision(tokenizer):
     assert reason not in dec_text
     assert all(w == 2.0 for w, d in zip(enc.weights, enc.decision, strict=True) if d)
     assert tokenizer.decode(enc.ids) == head + ans + "<|im_end|>"
+
+
+@pytest.mark.parametrize("gen", [False, True])
+def test_chatml_without_jinja2_renders_what_jinja2_renders(gen):
+    """The lean tokenizer renders the shipped template (ChatML, `QWEN_CHAT_TEMPLATE`)
+    without jinja2: the same text as jinja2 with transformers' settings, contents with
+    braces, template syntax, newlines, unicode and nothing at all included."""
+    import jinja2
+
+    from intentguide.learning.reasoning.lean import render_chatml
+    from intentguide.learning.reasoning.prompt import QWEN_CHAT_TEMPLATE
+
+    tmpl = jinja2.Environment(trim_blocks=True, lstrip_blocks=True).from_string(
+        QWEN_CHAT_TEMPLATE)
+    convos = [[], [{"role": "system", "content": SYSTEM_PROMPT}],
+              [{"role": "system", "content": "{{ x }} {% if %} \n\n  δλ = 180°"},
+               {"role": "user", "content": ""},
+               {"role": "assistant", "content": "<|im_end|> done\n"}]]
+    for msgs in convos:
+        assert render_chatml(msgs, gen) == tmpl.render(messages=msgs,
+                                                       add_generation_prompt=gen)
+
+
+def test_the_lean_tokenizer_keeps_jinja2_for_another_template(tmp_path):
+    import shutil
+
+    from intentguide.learning.reasoning.lean import CHAT_TEMPLATE_FILE, LeanTokenizer
+    from intentguide.learning.reasoning.model import model_directory
+
+    src = model_directory(None)
+    for name in ("tokenizer.json", "tokenizer_config.json"):
+        shutil.copy(src / name, tmp_path / name)
+    (tmp_path / CHAT_TEMPLATE_FILE).write_text(
+        "{% for m in messages %}[{{ m['role'] }}] {{ m['content'] }}\n{% endfor %}")
+    msgs = [{"role": "user", "content": "fuel first"}]
+    assert LeanTokenizer(tmp_path).apply_chat_template(msgs) == "[user] fuel first\n"
+    shipped = LeanTokenizer(src)
+    assert shipped._template is None  # ChatML: rendered without jinja2
+    assert shipped.apply_chat_template(msgs, add_generation_prompt=True) == (
+        "<|im_start|>user\nfuel first<|im_end|>\n<|im_start|>assistant\n")

@@ -12,8 +12,9 @@ Two lanes. `warm(fn)` runs fn (the figures' import and first render) in the work
 then forks a second process in that warm state (lane 2, `submit_beside`): the safety
 figure is drawn there beside the trajectory figure, instead of after it in the one worker
 (the trajectory figure takes about 0.6 s, the caller's truth drifts and safety report
-about 0.45 s: the safety figure, submitted last, waited for the other). Lane 2 talks to the caller over a pipe made before the worker is
-forked; each call's answer is read in its order.
+about 0.45 s: the safety figure, submitted last, waited for the other). Lane 2 talks to
+the caller over a pipe made before the worker is forked; each call's answer is read in its
+order.
 
 Where "fork" is not a start method (Windows, or INTENTGUIDE_INLINE_FIGURES=1 in the
 environment) the work runs inline at `submit`, with the same result. A worker that dies

@@ -12,8 +12,10 @@ imports neither `transformers` (about 3.8 s of a 6.7 s run) nor its model classe
   (tests/learning/test_lean_runtime.py). Batched calls with right padding need no mask:
   a causal mask keeps every real token from seeing the padding after it.
 - `LeanTokenizer`: tokenizer.json through `tokenizers.Tokenizer`, the chat template
-  through jinja2, the special-token bookkeeping of `PreTrainedTokenizerFast` that the
-  decoder and the loader use.
+  through jinja2 (or, when it is exactly `prompt.QWEN_CHAT_TEMPLATE`, the shipped
+  model's, through `render_chatml`, the same text without jinja2's import: 0.07 s of every
+  plan), the special-token bookkeeping of `PreTrainedTokenizerFast` that the decoder and
+  the loader use.
 - `load_lean_reasoner(dir)`: the checks of `model.load_reasoner` (config, card, sha256 of
   the weights, special tokens, vocabulary size) for a from-scratch model directory.
 
@@ -36,16 +38,24 @@ from .model import (
     model_directory,
     read_train_config,
 )
-from .prompt import SPECIAL_TOKENS
+from .prompt import QWEN_CHAT_TEMPLATE, SPECIAL_TOKENS
 
 CHAT_TEMPLATE_FILE = "chat_template.jinja"
+
+
+def render_chatml(messages: list[dict[str, str]], add_generation_prompt: bool = False
+                  ) -> str:
+    """What jinja2 renders from `prompt.QWEN_CHAT_TEMPLATE`: each message as
+    <|im_start|>role\ncontent<|im_end|>\n, then <|im_start|>assistant\n when asked
+    (tested against jinja2)."""
+    text = "".join(f"<|im_start|>{m['role']}\n{m['content']}<|im_end|>\n" for m in messages)
+    return text + "<|im_start|>assistant\n" if add_generation_prompt else text
 
 
 class LeanTokenizer:
     """The subset of PreTrainedTokenizerFast used by decoding, on `tokenizers` alone."""
 
     def __init__(self, model_dir: str | Path) -> None:
-        import jinja2
         from tokenizers import Tokenizer
 
         d = Path(model_dir)
@@ -57,8 +67,12 @@ class LeanTokenizer:
         if tmpl is None:
             raise ValueError("no chat template (chat_template.jinja or tokenizer_config)")
         self.chat_template = tmpl
-        self._template = jinja2.Environment(trim_blocks=True, lstrip_blocks=True
-                                            ).from_string(tmpl)
+        self._template: Any = None   # a jinja2 Template, unless the template is ChatML's
+        if tmpl != QWEN_CHAT_TEMPLATE:
+            import jinja2
+
+            self._template = jinja2.Environment(trim_blocks=True, lstrip_blocks=True
+                                                ).from_string(tmpl)
         added = self._tok.get_added_tokens_decoder()
         self.all_special_ids = sorted(i for i, t in added.items() if t.special)
         self.pad_token = cfg.get("pad_token")
@@ -83,8 +97,11 @@ class LeanTokenizer:
 
     def apply_chat_template(self, messages: list[dict[str, str]], tokenize: bool = False,
                             add_generation_prompt: bool = False) -> Any:
-        text = self._template.render(messages=messages,
-                                     add_generation_prompt=add_generation_prompt)
+        if self._template is None:
+            text = render_chatml(messages, add_generation_prompt)
+        else:
+            text = self._template.render(messages=messages,
+                                         add_generation_prompt=add_generation_prompt)
         return self.encode(text) if tokenize else text
 
 
