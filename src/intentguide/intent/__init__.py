@@ -4,7 +4,7 @@ what it means for the admissible answers and the evaluated plans (`limits`).
 
 The names are loaded when first asked for: importing a submodule (`intent.limits`, as
 every plan does) does not import the parser, whose lexicon compiles some hundred regular
-expressions (about 0.3 s of a `plan` run that parses no words)."""
+expressions (about 0.1 s of a `plan` run that parses no words)."""
 
 from __future__ import annotations
 

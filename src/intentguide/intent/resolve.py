@@ -14,7 +14,7 @@ from ..vocab import METRICS
 from .limits import allowed_answers, with_mission
 from .model import Intent, plain_intent
 
-if TYPE_CHECKING:  # the parser (its lexicon's regular expressions, 0.3 s) is imported
+if TYPE_CHECKING:  # the parser (its lexicon's regular expressions, 0.1 s) is imported
     from .parse import Parsed  # where words are parsed, not by every plan
 
 

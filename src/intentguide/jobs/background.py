@@ -138,8 +138,7 @@ class Background:
     def __init__(self) -> None:
         self._pool: Any = None
         self._lane: Connection | None = None      # the caller's end of lane 2's pipe
-        self._warm: Future[Any] | None = None
-        self._lane_ready: bool | None = None       # None: not known yet
+        self._warm: Future[Any] | None = None     # the warm-up, until `_lane_up` reads it
         self._sent = self._received = 0
         self._answers: dict[int, tuple[bool | None, Any]] = {}
 
@@ -186,23 +185,20 @@ class Background:
         try:
             self._lane.send((fn, args))
         except OSError:  # lane 2 is gone: the worker's lane
-            self._lane_ready = False
             self._close_lane()
             return self.submit(fn, *args)
         self._sent += 1
         return _LaneTask(self, self._sent - 1, fn, args)
 
     def _lane_up(self) -> bool:
-        if self._lane_ready is None:
-            pid = None
-            # a broken worker or a failed warm-up: no lane 2 (the call goes to the worker,
-            # which raises the warm-up's error, or to the inline path)
-            if self._warm is not None and self._warm.exception() is None:
-                pid = self._warm.result()[1]
-            self._lane_ready = pid is not None
-            if not self._lane_ready:
+        """Whether lane 2 is there; the first call waits for the warm-up to have forked it.
+        A broken worker or a failed warm-up: no lane 2 (the call goes to the worker, which
+        raises the warm-up's error, or to the inline path)."""
+        if self._warm is not None:
+            warm, self._warm = self._warm, None
+            if warm.exception() is not None or warm.result()[1] is None:
                 self._close_lane()
-        return self._lane_ready
+        return self._lane is not None
 
     def _answer(self, seq: int) -> tuple[bool | None, Any]:
         """Lane 2's answer to call `seq`: (True, value), (False, exception), or (None, None)
@@ -228,7 +224,6 @@ class Background:
                 pass
             self._lane.close()
             self._lane = None
-        self._lane_ready = False
 
     def __exit__(self, *exc: Any) -> None:
         self._close_lane()
